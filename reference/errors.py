@@ -1,0 +1,25 @@
+"""The one error hierarchy of fitref.
+
+Every error meant for a user carries one sentence saying what is wrong.  The
+service maps these classes to status codes; the command line prints the
+sentence and exits with status 2.
+"""
+from __future__ import annotations
+
+__all__ = ["FitrefError", "InputError", "DegenerateDataError", "UnknownFeatureError"]
+
+
+class FitrefError(Exception):
+    """Base of every error fitref raises on purpose."""
+
+
+class InputError(FitrefError, ValueError):
+    """The input (points, parameters, options) is malformed or out of range."""
+
+
+class DegenerateDataError(InputError):
+    """The points do not determine the feature (e.g. collinear points for a plane)."""
+
+
+class UnknownFeatureError(InputError):
+    """The feature or criterion name is not one fitref knows."""

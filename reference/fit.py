@@ -1,0 +1,354 @@
+"""The certified reference fit: ``fit(feature, points, ...) -> FitResult``.
+
+Pipeline (DESIGN.md, "The reference fitter"):
+
+1. the points are taken as exact decimals and shifted to an exact decimal
+   origin near their centroid;
+2. every starting value the feature proposes (closed forms, seed 002) is
+   solved in float64, and the lowest minimum kept; on ill-conditioned data more
+   starts are tried around it, so that a spurious local minimum is not taken;
+3. Newton's method polishes it in mpmath at a working precision well above
+   the target;
+4. Krawczyk's test (:mod:`reference.certify`) encloses the exact minimiser,
+   and the enclosure is mapped to the canonical parameters, whose published
+   decimal values carry bounds that include their own rounding;
+5. sensitivities by implicit differentiation and the propagated covariance
+   (:mod:`reference.sensitivity`) complete the record.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from decimal import Decimal
+
+import numpy as np
+from mpmath import iv, mp
+
+from . import sensitivity
+from .arith import F64, IV, MP, iv_hi, iv_lo
+from .certify import krawczyk
+from .errors import InputError, UnknownFeatureError
+from .geometry import FEATURES, get_feature
+from .numbers import bound_string, centroid, decimals_for, fixed, to_decimal
+from .solver import polish, solve_float
+
+__all__ = ["FitResult", "fit", "prepare_points", "STATUS_MESSAGES"]
+
+STATUS_MESSAGES = {
+    "certified": "the minimiser is enclosed and every parameter carries a verified bound",
+    "uncertified": "a minimiser was found but its enclosure could not be verified to the requested digits",
+    "not-a-minimum": "the solution is a stationary point whose Hessian is not positive definite",
+    "not-converged": "the iteration did not converge",
+}
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """An immutable certified reference fit (cf. scipy's ``OptimizeResult``)."""
+
+    feature: str
+    criterion: str
+    n_points: int
+    parameters: dict            # canonical, decimal strings
+    bounds: dict                # same shape, decimal strings: |error| ≤ bound
+    certified_digits: int
+    rms_residual: str
+    objective: str              # Σ d² at the published solution's enclosure midpoint
+    condition: float            # scaled condition number of the Hessian
+    status: str
+    message: str
+    covariance: list            # canonical covariance, rows/cols as covariance_parameters
+    covariance_parameters: tuple
+    sigma: float                # coordinate standard uncertainty used
+    sigma_source: str           # "stated" or "residuals"
+    working_digits: int
+    starts: int
+    distinct_minima: int
+    mode: str | None
+    ill_conditioned: bool
+    warnings: tuple = ()
+    trace: tuple = field(default=(), repr=False)
+    # for reuse by sensitivities, datasets and comparison (not serialised)
+    internal: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def to_dict(self, include_trace: bool = False) -> dict:
+        out = {
+            "feature": self.feature,
+            "criterion": self.criterion,
+            "n_points": self.n_points,
+            "parameters": self.parameters,
+            "bounds": self.bounds,
+            "certified_digits": self.certified_digits,
+            "rms_residual": self.rms_residual,
+            "objective": self.objective,
+            "condition": f"{self.condition:.3e}",
+            "status": self.status,
+            "message": self.message,
+            "covariance": {
+                "parameters": list(self.covariance_parameters),
+                "sigma": f"{self.sigma:.6e}",
+                "sigma_source": self.sigma_source,
+                "matrix": [[f"{x:.6e}" for x in row] for row in self.covariance],
+            },
+            "working_digits": self.working_digits,
+            "starts": self.starts,
+            "distinct_minima": self.distinct_minima,
+            "ill_conditioned": self.ill_conditioned,
+            "warnings": list(self.warnings),
+        }
+        if include_trace:
+            out["trace"] = [s.__dict__ for s in self.trace]
+        return out
+
+
+def prepare_points(points, dim: int):
+    """Exact decimals, their exact origin c0, the centred decimals and float64 copies."""
+    try:
+        rows = list(points)
+    except TypeError:
+        raise InputError("the points must be a list of coordinate rows") from None
+    if not rows:
+        raise InputError("there are no points")
+    dec = []
+    for i, row in enumerate(rows, 1):
+        try:
+            vals = list(row)
+        except TypeError:
+            raise InputError(f"point {i} is not a list of coordinates") from None
+        if len(vals) != dim:
+            raise InputError(f"point {i} has {len(vals)} coordinates, expected {dim}")
+        dec.append([to_decimal(v, f"coordinate {j + 1} of point {i}") for j, v in enumerate(vals)])
+    c0 = centroid(dec)
+    centred = [[x - c for x, c in zip(p, c0)] for p in dec]
+    X64 = np.array([[float(x) for x in p] for p in centred])
+    return dec, c0, centred, X64
+
+
+def _sign_canonical(feature, params):
+    return feature.orient(params)
+
+
+def _distinct(feature, sols, best, X):
+    scale = max(float(np.max(np.abs(X))), 1e-300)
+    reps = []
+    for s in sols:
+        if not s.converged:
+            continue
+        if s.objective > best.objective * (1 + 1e-6) + 1e-24 * scale**2:
+            continue
+        v = feature.comparable(s.q, s.chart)
+        if all(np.max(np.abs(v - r)) > 1e-6 * max(1.0, np.max(np.abs(r))) for r in reps):
+            reps.append(v)
+    return max(1, len(reps))
+
+
+def _scaled_condition(H) -> float:
+    d = np.sqrt(np.maximum(np.abs(np.diag(H)), 1e-300))
+    Hs = H / np.outer(d, d)
+    try:
+        s = np.linalg.svd(Hs, compute_uv=False)
+    except np.linalg.LinAlgError:
+        return math.inf
+    return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+
+
+def fit(feature: str, points, *, criterion: str = "orthogonal", digits: int = 30, sigma=None, seed: int = 0) -> FitResult:
+    """Certified least-squares fit of ``feature`` to ``points``.
+
+    Parameters
+    ----------
+    feature : str
+        One of :data:`reference.geometry.FEATURES`.
+    points : sequence of sequences
+        Coordinates as decimal strings, ints or floats (a float is taken at its
+        shortest repr).  Taken as exact.
+    criterion : str
+        ``"orthogonal"`` (default) or, for ``circle3d``, ``"projected"``.
+    digits : int
+        Significant digits to certify (default 30).
+    sigma : float, optional
+        Coordinate standard uncertainty for the covariance; estimated from the
+        residuals when omitted.
+    seed : int
+        Seed of the extra starts on ill-conditioned data (reproducibility).
+    """
+    if feature not in FEATURES:
+        raise UnknownFeatureError(f"unknown feature {feature!r}; known features: {', '.join(sorted(FEATURES))}")
+    feat = get_feature(feature, criterion)
+    if not isinstance(digits, int) or isinstance(digits, bool) or not 1 <= digits <= 200:
+        raise InputError(f"digits must be an integer from 1 to 200, got {digits!r}")
+    if sigma is not None:
+        if not (isinstance(sigma, (int, float)) and math.isfinite(sigma) and sigma > 0):
+            raise InputError(f"sigma must be a positive number, got {sigma!r}")
+    dec, c0, centred, X = prepare_points(points, feat.dim)
+    feat.check_points(X)
+    n = X.shape[0]
+    size = max(float(np.max(np.abs(X))), 1e-300)
+
+    # --- float64: several starts, keep the lowest minimum -----------------
+    sols = []
+    for params in feat.initial_estimates(X):
+        params = _sign_canonical(feat, params)
+        chart = feat.chart_for(params)
+        q0 = feat.from_canonical(params, chart)
+        scales = feat.scales(q0, size)
+        sols.append(feat.solve_float(X, q0, chart, scales))
+    good = [s for s in sols if np.isfinite(s.objective)]
+    if not good:
+        return _failure(feat, criterion, n, "not-converged", "no starting value led to a finite objective")
+    best = min(good, key=lambda s: s.objective)
+    cond = _scaled_condition(best.hessian)
+    ill = not (cond < 1e8)
+    if ill or not best.converged:
+        rng = np.random.default_rng(seed)
+        base = feat.canonical_f64(best.q, best.chart)
+        for _ in range(12):
+            params = feat.perturb(base, rng, size)
+            params = _sign_canonical(feat, params)
+            chart = feat.chart_for(params)
+            q0 = feat.from_canonical(params, chart)
+            s = feat.solve_float(X, q0, chart, feat.scales(q0, size))
+            sols.append(s)
+            if np.isfinite(s.objective) and s.objective < best.objective * (1 - 1e-12):
+                best = s
+        cond = _scaled_condition(best.hessian)
+        ill = not (cond < 1e8)
+    distinct = _distinct(feat, sols, best, X)
+    # restate the best in its conventional sign and mode
+    params = _sign_canonical(feat, feat.canonical_f64(best.q, best.chart))
+    chart = feat.chart_for(params)
+    q64 = feat.from_canonical(params, chart)
+    scales = feat.scales(q64, size)
+    warnings = []
+    if distinct > 1:
+        warnings.append(f"{distinct} distinct minima with nearly the same objective were found; the lowest is reported")
+    if ill:
+        warnings.append(f"the problem is ill-conditioned (scaled condition number {cond:.1e})")
+
+    # --- mpmath polish and interval certification ---------------------------
+    extra = int(math.ceil(math.log10(cond))) if math.isfinite(cond) and cond > 1 else 0
+    dps = digits + 15 + min(extra, 60)
+    trace = list(best.trace)
+    result = None
+    saved_iv = iv.prec
+    try:
+        for attempt in range(3):
+            with mp.workdps(dps):
+                iv.prec = mp.prec
+                Xmp = MP.array(centred)
+                q, ok, tr = polish(feat, Xmp, list(q64), chart, scales, tol_digits=dps - 6)
+                trace.extend(tr)
+                if not ok:
+                    if attempt == 2:
+                        return _failure(feat, criterion, n, "not-converged", "Newton's method did not converge in extended precision", trace)
+                    dps += 20
+                    continue
+                E_mp, _, H_mp = feat.system(q, chart, Xmp, MP, 2)
+                Xiv = IV.array(centred)
+                enc = krawczyk(
+                    lambda qq, order: feat.system(qq, chart, Xiv, IV, order),
+                    q, scales, feat.pd_blocks(), J_approx=H_mp.tolist(),
+                )
+                if enc.success and not enc.positive_definite:
+                    return _failure(feat, criterion, n, "not-a-minimum", enc.message, trace)
+                if not enc.success:
+                    if attempt == 2:
+                        result = _publish(feat, criterion, n, q, chart, None, c0, digits, dps, Xmp, E_mp, "uncertified", enc.message)
+                        break
+                    dps += 20
+                    continue
+                result = _publish(feat, criterion, n, q, chart, enc, c0, digits, dps, Xmp, E_mp, None, None)
+                if result["certified_digits"] >= digits or attempt == 2:
+                    break
+                dps += 20
+    finally:
+        iv.prec = saved_iv
+    status = result.pop("status")
+    message = result.pop("message")
+    q_final = result.pop("q")
+    # --- sensitivities and covariance ---------------------------------------
+    q_f = np.array([float(x) for x in q_final])
+    cov, names, sig, src = sensitivity.canonical_covariance(feat, q_f, chart, X, sigma, q_final)
+    return FitResult(
+        feature=feature,
+        criterion=criterion,
+        n_points=n,
+        condition=cond,
+        status=status,
+        message=message,
+        covariance=cov,
+        covariance_parameters=names,
+        sigma=sig,
+        sigma_source=src,
+        starts=len(sols),
+        distinct_minima=distinct,
+        mode=chart.mode,
+        ill_conditioned=ill,
+        warnings=tuple(warnings),
+        trace=tuple(trace),
+        internal={"q": tuple(q_final), "chart": chart, "c0": tuple(c0), "feature": feat},
+        **result,
+    )
+
+
+def _failure(feat, criterion, n, status, message, trace=()):
+    return FitResult(
+        feature=feat.name, criterion=criterion, n_points=n, parameters={}, bounds={}, certified_digits=0,
+        rms_residual="", objective="", condition=math.inf, status=status,
+        message=f"{STATUS_MESSAGES[status]}: {message}", covariance=[], covariance_parameters=(),
+        sigma=math.nan, sigma_source="", working_digits=0, starts=0, distinct_minima=0, mode=None,
+        ill_conditioned=True, trace=tuple(trace),
+    )
+
+
+def _publish(feat, criterion, n, q, chart, enc, c0, digits, dps, Xmp, E_mp, status, message):
+    """Decimal values and verified bounds for the canonical parameters."""
+    sig = digits + 6
+    if enc is not None:
+        canon_iv = feat.canonical(list(enc.box), chart, IV)
+    else:
+        canon_iv = feat.canonical([iv.mpf(x) for x in q], chart, IV)
+    positions = feat.position_entries
+    values, bounds, digs = {}, {}, []
+    for name, val in canon_iv.items():
+        vec = val if isinstance(val, list) else [val]
+        if name in positions:
+            vec = [x + iv.mpf(str(c)) for x, c in zip(vec, c0)]
+        mids = [(iv_lo(x) + iv_hi(x)) / 2 for x in vec]
+        scale = max(abs(m) for m in mids)
+        if scale == 0:
+            scale = mp.mpf(1)
+        places = decimals_for(scale, sig)
+        strs = [fixed(m, places) for m in mids]
+        bs = []
+        for s, x in zip(strs, vec):
+            diff = iv.mpf(s) - x
+            bs.append(max(abs(iv_lo(diff)), abs(iv_hi(diff))))
+        worst = max(bs)
+        digs.append(int(math.floor(float(mp.log10(scale / worst)))) if worst > 0 else sig)
+        bstr = [bound_string(b) for b in bs]
+        values[name] = strs if isinstance(val, list) else strs[0]
+        bounds[name] = bstr if isinstance(val, list) else bstr[0]
+    res = feat.residuals(q, chart, Xmp, MP)
+    rms = mp.sqrt(sum(r**2 for r in res) / n)
+    certified = min(digs) if enc is not None else 0
+    if status is None:
+        status = "certified" if certified >= digits else "uncertified"
+        message = STATUS_MESSAGES[status] + (
+            "" if status == "certified" else f" (certified {certified} of {digits} digits)"
+        )
+    else:
+        message = f"{STATUS_MESSAGES[status]}: {message}"
+        if enc is None:
+            bounds = {}
+    return {
+        "parameters": values,
+        "bounds": bounds,
+        "certified_digits": certified,
+        "rms_residual": mp.nstr(rms, 20),
+        "objective": mp.nstr(E_mp, 25),
+        "working_digits": dps,
+        "status": status,
+        "message": message,
+        "q": q,
+    }

@@ -1,0 +1,336 @@
+"""Machinery shared by every feature: naive parameters, the chain rule, sums.
+
+A feature is described in three layers.
+
+1. **Internal parameters** ``q``: minimal and free of singularities (Hopp's
+   angles and in-plane location for axes, seed 001).  The solver works on q.
+2. **Naive parameters** ``v = m(q)``: the point ``a`` (axis point, centre or
+   plane point), the unit direction or normal ``n`` (for features that have
+   one), then the feature's extras (radii, angles).  ``m`` and its first and
+   second derivatives ``M = ∂v/∂q`` and ``T = ∂²v/∂q²`` depend only on q.
+3. **Per-point objective terms** ``φ_i(v) = d_i²``, the squared orthogonal
+   distance, written through two building blocks with simple derivatives:
+
+   .. math::
+      h_i = (x_i - a)\\cdot n, \\qquad P_i = \\lVert x_i - a \\rVert^2 - h_i^2
+
+   (for features without a direction, ``P_i = ‖x_i − a‖²``).  A feature
+   supplies only the scalar function ``φ = F(h, P, extras)`` with its partial
+   derivatives up to second order.
+
+The gradient and Hessian of :math:`E(q) = \\sum_i φ_i(m(q))` follow by the
+chain rule,
+
+.. math::
+   \\nabla_q E = M^T \\sum_i \\nabla_v φ_i, \\qquad
+   \\nabla_q^2 E = M^T \\Big(\\sum_i \\nabla_v^2 φ_i\\Big) M
+                 + \\sum_k \\Big(\\sum_i \\partial φ_i/\\partial v_k\\Big) T_k .
+
+Because the data enter only through ``x_i − a``, the mixed derivatives needed
+for sensitivities are ``∂²φ_i/∂v∂x_i = −∂²φ_i/∂v∂a`` (seed 000 §2.2).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..arith import F64
+
+__all__ = ["Partials", "Feature", "Chart", "CHUNK"]
+
+CHUNK = 4096
+
+
+@dataclass
+class Partials:
+    """Partial derivatives of φ = F(h, P, e) for every point (None = identically 0)."""
+
+    value: Any
+    h: Any = None
+    P: Any = None
+    hh: Any = None
+    hP: Any = None
+    PP: Any = None
+    e: list = field(default_factory=list)        # ∂F/∂e_j
+    he: list = field(default_factory=list)       # ∂²F/∂h∂e_j
+    Pe: list = field(default_factory=list)       # ∂²F/∂P∂e_j
+    ee: list = field(default_factory=list)       # ∂²F/∂e_j∂e_k (nested lists)
+
+
+@dataclass(frozen=True)
+class Chart:
+    """The fixed part of a parameterisation: the axis mode (or None)."""
+
+    mode: str | None = None
+
+
+def _z(x):
+    return x is not None
+
+
+class Feature:
+    """Base class of every feature module in :mod:`reference.geometry`."""
+
+    name: ClassVar[str]
+    dim: ClassVar[int] = 3
+    has_direction: ClassVar[bool] = False
+    n_extras: ClassVar[int] = 0
+    n_params: ClassVar[int]
+    min_points: ClassVar[int]
+    criteria: ClassVar[tuple[str, ...]] = ("orthogonal",)
+    # canonical parameter name -> length (0 for a scalar)
+    canonical_shape: ClassVar[dict[str, int]]
+    param_names: ClassVar[tuple[str, ...]]
+    # "angle" or "length", one per internal parameter (sets step scales)
+    param_kinds: ClassVar[tuple[str, ...]]
+    # canonical entries that are positions (shifted back by the frame origin)
+    position_entries: ClassVar[tuple[str, ...]] = ("center", "point")
+    direction_entry: ClassVar[str | None] = None
+
+    # -- to be provided by each feature -------------------------------------
+    def F(self, h, P, ext, B, order: int) -> Partials:
+        raise NotImplementedError
+
+    def naive(self, q, chart: Chart, B, order: int):
+        """Return v (k), M (k×p) and T (k×p×p) (M, T None below that order)."""
+        raise NotImplementedError
+
+    def canonical(self, q, chart: Chart, B) -> dict:
+        """Canonical parameters (centred frame) as backend scalars or lists."""
+        raise NotImplementedError
+
+    def from_canonical(self, params: dict, chart: Chart) -> np.ndarray:
+        """Internal float64 q for canonical float64 parameters (centred frame)."""
+        raise NotImplementedError
+
+    def chart_for(self, params: dict) -> Chart:
+        return Chart(None)
+
+    def renormalize(self, q, chart: Chart):
+        """Return (q, chart), switching the axis mode when Hopp's rule says so."""
+        return q, chart
+
+    def initial_estimates(self, X: np.ndarray) -> list[dict]:
+        """Float64 canonical starting values for centred float64 points."""
+        raise NotImplementedError
+
+    def check_points(self, X: np.ndarray) -> None:
+        """Raise DegenerateDataError if the points cannot determine the feature."""
+
+    def size_scale(self, params: dict, X: np.ndarray) -> float:
+        return float(np.max(np.abs(X))) if X.size else 1.0
+
+    # -- generic machinery -----------------------------------------------------
+    def canonical_f64(self, q, chart: Chart) -> dict:
+        out = {}
+        for k, v in self.canonical(list(np.asarray(q, dtype=float)), chart, F64).items():
+            out[k] = np.array(v, dtype=float) if isinstance(v, list) else float(v)
+        return out
+
+    def orient(self, params: dict) -> dict:
+        """The conventional sign of a free direction: largest component positive."""
+        key = self.direction_entry
+        if key is None:
+            return params
+        d = np.asarray(params[key], dtype=float)
+        if d[np.argmax(np.abs(d))] < 0:
+            params = dict(params)
+            params[key] = -d
+        return params
+
+    def comparable(self, q, chart: Chart) -> np.ndarray:
+        """A flat vector that is the same for the same geometry (for telling minima apart)."""
+        p = self.orient(self.canonical_f64(q, chart))
+        return np.concatenate([np.atleast_1d(np.asarray(p[k], dtype=float)) for k in self.canonical_shape])
+
+    def scales(self, q, size: float) -> list[float]:
+        return [1.0 if kind == "angle" else size for kind in self.param_kinds]
+
+    def solve_float(self, X, q0, chart: Chart, scales):
+        from ..solver import solve_float
+
+        return solve_float(self, X, q0, chart, scales)
+
+    def perturb(self, params: dict, rng, size: float) -> dict:
+        """A nearby starting value, for the extra starts on ill-conditioned data."""
+        out = {}
+        for k, v in params.items():
+            if k == self.direction_entry:
+                d = np.asarray(v, float) + 0.15 * rng.standard_normal(len(v))
+                out[k] = d / np.linalg.norm(d)
+            elif isinstance(v, np.ndarray):
+                out[k] = v + 0.05 * size * rng.standard_normal(len(v))
+            elif k == "apex_angle_deg":
+                out[k] = float(np.clip(v * (1 + 0.1 * rng.standard_normal()), 0.5, 170))
+            else:
+                out[k] = abs(v * (1 + 0.1 * rng.standard_normal()))
+        return out
+
+    @property
+    def k(self) -> int:
+        return self.dim * (2 if self.has_direction else 1) + self.n_extras
+
+    def point_terms(self, v, X, B, order: int = 2):
+        """Per-point φ_i, ∇_v φ_i (n×k) and ∇²_v φ_i (n×k×k) for rows X."""
+        d = self.dim
+        k = self.k
+        n_pts = X.shape[0]
+        a = np.array(v[:d], dtype=B.dtype)
+        u = X - a
+        if self.has_direction:
+            nv = np.array(v[d : 2 * d], dtype=B.dtype)
+            h = u @ nv
+            P = (u**2).sum(axis=1) - h**2
+        else:
+            nv = None
+            h = None
+            P = (u**2).sum(axis=1)
+        ext = list(v[k - self.n_extras :])
+        pt = self.F(h, P, ext, B, order)
+        if order == 0:
+            return pt.value, None, None
+        off = k - self.n_extras
+        # gradients of the building blocks
+        Gh = GP = None
+        if self.has_direction:
+            Gh = B.zeros((n_pts, k))
+            Gh[:, :d] = -nv
+            Gh[:, d : 2 * d] = u
+            w = u - h[:, None] * nv
+            GP = B.zeros((n_pts, k))
+            GP[:, :d] = -2 * w
+            GP[:, d : 2 * d] = -2 * h[:, None] * u
+        else:
+            GP = B.zeros((n_pts, k))
+            GP[:, :d] = -2 * u
+        g = B.zeros((n_pts, k))
+        if _z(pt.h):
+            g = g + _col(pt.h, n_pts, B) * Gh
+        if _z(pt.P):
+            g = g + _col(pt.P, n_pts, B) * GP
+        for j, fe in enumerate(pt.e):
+            if _z(fe):
+                g[:, off + j] = g[:, off + j] + fe
+        if order == 1:
+            return pt.value, g, None
+        H = B.zeros((n_pts, k, k))
+
+        def outer(wt, A, C):
+            return _col(wt, n_pts, B)[:, :, None] * A[:, :, None] * C[:, None, :]
+
+        if _z(pt.hh):
+            H = H + outer(pt.hh, Gh, Gh)
+        if _z(pt.PP):
+            H = H + outer(pt.PP, GP, GP)
+        if _z(pt.hP):
+            t = outer(pt.hP, Gh, GP)
+            H = H + t + t.transpose(0, 2, 1)
+        I = np.eye(d, dtype=int)
+        if _z(pt.h):
+            fh = _col(pt.h, n_pts, B)[:, 0]
+            for i in range(d):
+                H[:, i, d + i] = H[:, i, d + i] - fh
+                H[:, d + i, i] = H[:, d + i, i] - fh
+        if _z(pt.P):
+            fP = _col(pt.P, n_pts, B)[:, 0]
+            if self.has_direction:
+                aa = 2 * (I - np.outer(nv, nv))
+                H[:, :d, :d] = H[:, :d, :d] + fP[:, None, None] * aa
+                an = 2 * nv[None, :, None] * u[:, None, :] + 2 * h[:, None, None] * I
+                an = fP[:, None, None] * an
+                H[:, :d, d : 2 * d] = H[:, :d, d : 2 * d] + an
+                H[:, d : 2 * d, :d] = H[:, d : 2 * d, :d] + an.transpose(0, 2, 1)
+                nn = -2 * u[:, :, None] * u[:, None, :]
+                H[:, d : 2 * d, d : 2 * d] = H[:, d : 2 * d, d : 2 * d] + fP[:, None, None] * nn
+            else:
+                H[:, :d, :d] = H[:, :d, :d] + fP[:, None, None] * (2 * I)
+        for j in range(self.n_extras):
+            col = B.zeros((n_pts, k))
+            if j < len(pt.he) and _z(pt.he[j]):
+                col = col + _col(pt.he[j], n_pts, B) * Gh
+            if j < len(pt.Pe) and _z(pt.Pe[j]):
+                col = col + _col(pt.Pe[j], n_pts, B) * GP
+            H[:, :, off + j] = H[:, :, off + j] + col
+            H[:, off + j, :] = H[:, off + j, :] + col   # col is 0 on the extras
+            for m in range(self.n_extras):
+                if j < len(pt.ee) and _z(pt.ee[j][m]):
+                    H[:, off + j, off + m] = H[:, off + j, off + m] + pt.ee[j][m]
+        return pt.value, g, H
+
+    def objective(self, q, chart: Chart, X, B, order: int = 2):
+        """E(q), ∇E and ∇²E (None below ``order``) for centred points X."""
+        v, M, T = self.naive(q, chart, B, order)
+        E = B.number(0)
+        gv = B.zeros(self.k) if order >= 1 else None
+        hv = B.zeros((self.k, self.k)) if order >= 2 else None
+        for start in range(0, X.shape[0], CHUNK):
+            phi, g, H = self.point_terms(v, X[start : start + CHUNK], B, order)
+            E = E + phi.sum()
+            if order >= 1:
+                gv = gv + g.sum(axis=0)
+            if order >= 2:
+                hv = hv + H.sum(axis=0)
+        if order == 0:
+            return E, None, None
+        grad = M.T @ gv
+        if order == 1:
+            return E, grad, None
+        hess = M.T @ hv @ M + np.tensordot(gv, T, axes=(0, 0))
+        return E, grad, hess
+
+    def system(self, q, chart: Chart, X, B, order: int = 2):
+        """(E, F, J): the equations F(q) = 0 that define the fit and their Jacobian.
+
+        For a least-squares criterion F = ∇E and J = ∇²E; criteria defined in
+        stages (the projected 3D circle) override this.
+        """
+        return self.objective(q, chart, X, B, order)
+
+    def accepts(self, E_new, E_old) -> bool:
+        """Whether a polishing step may be taken (the objective did not rise)."""
+        from mpmath import mp
+
+        return E_new <= E_old * (1 + 1000 * mp.eps) + mp.eps**4
+
+    def pd_blocks(self) -> list[list[int]]:
+        """Index sets of J that must be positive definite at a minimiser."""
+        return [list(range(self.n_params))]
+
+    def mixed(self, q, chart: Chart, X) -> np.ndarray:
+        """∂²φ_i/∂q∂x_i for every point, float64 (n×p×d): seed 000 eq. (2.2.7) rhs."""
+        v, M, _ = self.naive(q, chart, F64, 1)
+        out = []
+        for start in range(0, X.shape[0], CHUNK):
+            _, _, H = self.point_terms(v, X[start : start + CHUNK], F64, 2)
+            Hva = -H[:, :, : self.dim]           # ∂²φ/∂v∂x = −∂²φ/∂v∂a
+            out.append(np.einsum("kp,nkd->npd", M, Hva))
+        return np.concatenate(out, axis=0)
+
+    def residuals(self, q, chart: Chart, X, B):
+        """Signed orthogonal distances (the feature's own sign convention)."""
+        v, _, _ = self.naive(q, chart, B, 0)
+        d = self.dim
+        a = np.array(v[:d], dtype=B.dtype)
+        u = X - a
+        if self.has_direction:
+            nv = np.array(v[d : 2 * d], dtype=B.dtype)
+            h = u @ nv
+            P = (u**2).sum(axis=1) - h**2
+        else:
+            h = None
+            P = (u**2).sum(axis=1)
+        return self.signed_distance(h, P, list(v[self.k - self.n_extras :]), B)
+
+    def signed_distance(self, h, P, ext, B):
+        raise NotImplementedError
+
+
+def _col(w, n_pts, B):
+    """A weight as an (n, 1) column, broadcasting constants."""
+    if isinstance(w, np.ndarray) and w.ndim == 1:
+        return w[:, None]
+    arr = np.empty((n_pts, 1), dtype=B.dtype)
+    arr.fill(w)
+    return arr

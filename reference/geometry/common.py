@@ -1,0 +1,93 @@
+"""Pieces used by several features: radial partials, estimates, axis charts."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import axis as hopp
+from ..arith import F64
+from ..errors import DegenerateDataError, InputError
+from .base import Chart, Feature, Partials
+
+__all__ = ["radial_partials", "algebraic_sphere", "principal_axes", "AxisFeature", "require_points"]
+
+
+def radial_partials(P, R, B, order):
+    """φ = (√P − R)² with its partials in P and R (sphere, circle, cylinder).
+
+    With ρ = √P and r = ρ − R: φ_P = r/ρ, φ_PP = R/(2ρ³), φ_R = −2r,
+    φ_PR = −1/ρ, φ_RR = 2.
+    """
+    rho = B.sqrt(P)
+    r = rho - R
+    if order == 0:
+        return Partials(value=r**2)
+    out = Partials(value=r**2, P=r / rho, e=[-2 * r])
+    if order >= 2:
+        out.PP = R / (2 * rho**3)
+        out.Pe = [-1 / rho]
+        out.ee = [[2]]
+    return out
+
+
+def require_points(X: np.ndarray, feature: str, minimum: int) -> None:
+    if X.shape[0] < minimum:
+        raise InputError(f"a {feature} needs at least {minimum} points, got {X.shape[0]}")
+
+
+def principal_axes(X: np.ndarray):
+    """Eigenvalues (ascending) and eigenvectors (columns) of the scatter of centred X."""
+    C = X - X.mean(axis=0)
+    w, V = np.linalg.eigh(C.T @ C)
+    return w, V
+
+
+def check_rank(X: np.ndarray, rank: int, sentence: str) -> None:
+    """Raise if the centred points span fewer than ``rank`` dimensions."""
+    C = X - X.mean(axis=0)
+    s = np.linalg.svd(C, compute_uv=False)
+    scale = max(float(np.max(np.abs(X))), 1e-300)
+    tol = 1e-12 * scale * math.sqrt(X.shape[0])
+    if np.sum(s > tol) < rank:
+        raise DegenerateDataError(sentence)
+
+
+def algebraic_sphere(X: np.ndarray):
+    """Centre and radius from the linear fit of |x|² + b·x + c = 0 (seed 002 §5.2)."""
+    A = np.hstack([X, np.ones((X.shape[0], 1))])
+    rhs = -(X**2).sum(axis=1)
+    sol, *_ = np.linalg.lstsq(A, rhs, rcond=None)
+    center = -sol[:-1] / 2
+    r2 = float(center @ center - sol[-1])
+    if not np.all(np.isfinite(center)) or r2 <= 0:
+        return None
+    return center, math.sqrt(r2)
+
+
+class AxisFeature(Feature):
+    """Features located by an axis in Hopp's representation (line, cylinder, cone)."""
+
+    has_direction = True
+
+    def chart_for(self, params):
+        return Chart(hopp.choose_mode(params["direction"]))
+
+    def direction_of(self, q, chart):
+        n, _, _ = hopp.orientation(chart.mode, q[0], q[1], F64)
+        return np.array(n, dtype=float)
+
+    def renormalize(self, q, chart):
+        n = self.direction_of(q, chart)
+        if hopp.needs_switch(chart.mode, n):
+            params = self.canonical(q, chart, F64)
+            params = {k: (np.array(v, dtype=float) if isinstance(v, list) else float(v)) for k, v in params.items()}
+            new = Chart(hopp.other(chart.mode))
+            return self.from_canonical(params, new), new
+        return q, chart
+
+    def axis_q(self, point, direction, chart):
+        """(t1, t2, e, f) of the axis through ``point`` along ``direction``."""
+        t1, t2 = hopp.angles_from_direction(chart.mode, direction)
+        e, f = hopp.location_from_point(chart.mode, direction, point)
+        return [t1, t2, e, f]

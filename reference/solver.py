@@ -1,0 +1,130 @@
+"""Solving: a float64 Levenberg-Marquardt-damped Newton, then mpmath Newton.
+
+Low precision to start, high precision to polish (mpmath's ``MDNewton``
+advice): the float64 phase uses the same analytic gradient and Hessian as the
+polish, run on numpy float arrays, and switches the axis mode with Hopp's
+thresholds at the points where no old derivative information is reused
+(seed 001, "Modified Levenberg-Marquardt Algorithm", steps 2 and 5).  The
+polish is Newton's method with the exact Hessian, which converges
+quadratically also on problems with large residuals, where Gauss-Newton would
+be linear.  Every step is kept in a trace, which is evidence for the
+certificate.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from mpmath import mp
+
+from .arith import F64, MP
+from .geometry.base import Chart, Feature
+
+__all__ = ["Step", "FloatSolution", "solve_float", "polish"]
+
+
+@dataclass(frozen=True)
+class Step:
+    """One entry of the iteration trace."""
+
+    phase: str          # "float64", "mode-switch" or "newton"
+    iteration: int
+    objective: float
+    step: float         # largest scaled step component
+    mode: str | None
+
+
+@dataclass(frozen=True)
+class FloatSolution:
+    q: np.ndarray
+    chart: Chart
+    objective: float
+    converged: bool
+    trace: tuple
+    hessian: np.ndarray
+    gradient: np.ndarray
+
+
+def _scaled_norm(s, q, scales):
+    return float(np.max(np.abs(s) / (np.abs(q) + scales)))
+
+
+def solve_float(feature: Feature, X: np.ndarray, q0, chart: Chart, scales, max_iter: int = 300) -> FloatSolution:
+    """Damped Newton (Levenberg-Marquardt on the exact Hessian) in float64."""
+    q = np.asarray(q0, dtype=float)
+    trace = []
+    E, g, H = feature.system(q, chart, X, F64, 2)
+    mu = 1e-4
+    converged = False
+    for it in range(max_iter):
+        q_new, chart_new = feature.renormalize(q, chart)
+        if chart_new != chart:
+            q, chart = np.asarray(q_new, dtype=float), chart_new
+            E, g, H = feature.system(q, chart, X, F64, 2)
+            trace.append(Step("mode-switch", it, float(E), 0.0, chart.mode))
+        if not (np.all(np.isfinite(H)) and np.all(np.isfinite(g)) and math.isfinite(E)):
+            break
+        D = np.maximum(np.abs(np.diag(H)), 1e-300)
+        accepted = False
+        while mu < 1e20:
+            A = H + mu * np.diag(D)
+            try:
+                L = np.linalg.cholesky(A)
+            except np.linalg.LinAlgError:
+                mu *= 10
+                continue
+            s = -np.linalg.solve(L.T, np.linalg.solve(L, g))
+            q_try = q + s
+            E_try, _, _ = feature.system(q_try, chart, X, F64, 0)
+            if math.isfinite(E_try) and E_try <= E * (1 + 1e-15) + 1e-300:
+                accepted = True
+                break
+            mu *= 10
+        if not accepted:
+            # no decrease possible at float64 resolution: at a minimum or stuck
+            converged = _scaled_norm(-np.linalg.lstsq(H, g, rcond=None)[0], q, scales) < 1e-9
+            break
+        step = _scaled_norm(s, q, scales)
+        q = q_try
+        E, g, H = feature.system(q, chart, X, F64, 2)
+        trace.append(Step("float64", it, float(E), step, chart.mode))
+        mu = max(mu / 30, 1e-14)
+        if step < 1e-14:
+            converged = True
+            break
+    return FloatSolution(q, chart, float(E), converged, tuple(trace), H, g)
+
+
+def polish(feature: Feature, X_mp, q0, chart: Chart, scales, tol_digits: int, max_iter: int = 30):
+    """Newton's method in the current mpmath precision; damped only if E rises.
+
+    Returns (q, converged, trace).  Convergence: the scaled Newton step is below
+    10^-tol_digits.
+    """
+    q = [mp.mpf(float(x)) if not isinstance(x, type(mp.mpf(0))) else x for x in q0]
+    trace = []
+    tol = mp.mpf(10) ** (-tol_digits)
+    E, g, H = feature.system(q, chart, X_mp, MP, 2)
+    for it in range(max_iter):
+        try:
+            s = mp.lu_solve(mp.matrix(H.tolist()), -mp.matrix(list(g)))
+        except ZeroDivisionError:
+            return q, False, tuple(trace)
+        s = [s[i] for i in range(len(q))]
+        lam = mp.mpf(1)
+        for _ in range(40):
+            q_try = [qi + lam * si for qi, si in zip(q, s)]
+            E_try, _, _ = feature.system(q_try, chart, X_mp, MP, 0)
+            if feature.accepts(E_try, E):
+                break
+            lam /= 2
+        else:
+            return q, False, tuple(trace)
+        q = q_try
+        step = max(abs(lam * si) / (abs(qi) + sc) for si, qi, sc in zip(s, q, scales))
+        trace.append(Step("newton", it, float(E_try), float(step), chart.mode))
+        if step < tol:
+            return q, True, tuple(trace)
+        E, g, H = feature.system(q, chart, X_mp, MP, 2)
+    return q, False, tuple(trace)

@@ -1,0 +1,15 @@
+"""The ``fitref`` command line."""
+from __future__ import annotations
+
+import typer
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, help="Certified reference fits for geometric fitting software.")
+
+
+@app.callback()
+def _root() -> None:
+    """fitref: certified reference fits, datasets and scoring."""
+
+
+def main() -> None:
+    app()

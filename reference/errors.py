@@ -6,7 +6,7 @@ sentence and exits with status 2.
 """
 from __future__ import annotations
 
-__all__ = ["FitrefError", "InputError", "DegenerateDataError", "UnknownFeatureError"]
+__all__ = ["FitrefError", "InputError", "DegenerateDataError", "UnknownFeatureError", "NotFoundError"]
 
 
 class FitrefError(Exception):
@@ -23,3 +23,7 @@ class DegenerateDataError(InputError):
 
 class UnknownFeatureError(InputError):
     """The feature or criterion name is not one fitref knows."""
+
+
+class NotFoundError(FitrefError):
+    """A named thing (dataset id, file) does not exist."""

@@ -80,6 +80,13 @@ def solve_float(feature: Feature, X: np.ndarray, q0, chart: Chart, scales, max_i
             if math.isfinite(E_try) and E_try <= E * (1 + 1e-15) + 1e-300:
                 accepted = True
                 break
+            if math.isfinite(E_try) and abs(E_try - E) <= 1e-12 * abs(E):
+                # Near the minimum the decrease of E drowns in its rounding; the
+                # gradient still tells whether the step went toward the stationary point.
+                _, g_try, _ = feature.system(q_try, chart, X, F64, 1)
+                if np.linalg.norm(g_try) < 0.5 * np.linalg.norm(g):
+                    accepted = True
+                    break
             mu *= 10
         if not accepted:
             # no decrease possible at float64 resolution: at a minimum or stuck

@@ -98,14 +98,18 @@ IV = Backend(
 )
 
 
+def _as_iv(x):
+    return x if hasattr(x, "_mpi_") else iv.mpf(x)
+
+
 def iv_lo(x) -> mpmath.mpf:
-    """Lower endpoint of an interval as an mpf (exact)."""
-    return mp.mpf(x._mpi_[0])
+    """Lower endpoint of an interval (or an exact number) as an mpf."""
+    return mp.mpf(_as_iv(x)._mpi_[0])
 
 
 def iv_hi(x) -> mpmath.mpf:
-    """Upper endpoint of an interval as an mpf (exact)."""
-    return mp.mpf(x._mpi_[1])
+    """Upper endpoint of an interval (or an exact number) as an mpf."""
+    return mp.mpf(_as_iv(x)._mpi_[1])
 
 
 def iv_mid(x) -> mpmath.mpf:

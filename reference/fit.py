@@ -304,6 +304,7 @@ def _failure(feat, criterion, n, status, message, trace=()):
 def _publish(feat, criterion, n, q, chart, enc, c0, digits, dps, Xmp, E_mp, status, message):
     """Decimal values and verified bounds for the canonical parameters."""
     sig = digits + 6
+    extent = max(abs(x) for x in Xmp.flatten()) or mp.mpf(1)
     if enc is not None:
         canon_iv = feat.canonical(list(enc.box), chart, IV)
     else:
@@ -315,9 +316,14 @@ def _publish(feat, criterion, n, q, chart, enc, c0, digits, dps, Xmp, E_mp, stat
         if name in positions:
             vec = [x + iv.mpf(str(c)) for x, c in zip(vec, c0)]
         mids = [(iv_lo(x) + iv_hi(x)) / 2 for x in vec]
-        scale = max(abs(m) for m in mids)
-        if scale == 0:
+        # the magnitude that significant digits refer to: a position near the
+        # origin is judged against the data's extent, a unit vector against 1
+        if name in positions:
+            scale = max(max(abs(m) for m in mids), extent)
+        elif name == feat.direction_entry:
             scale = mp.mpf(1)
+        else:
+            scale = max(abs(m) for m in mids) or extent
         places = decimals_for(scale, sig)
         strs = [fixed(m, places) for m in mids]
         bs = []

@@ -1,0 +1,64 @@
+"""Krawczyk enclosures and the positive-definiteness test on systems with known zeros."""
+from __future__ import annotations
+
+import numpy as np
+from mpmath import iv, mp
+
+from reference.certify import interval_cholesky_pd, krawczyk
+
+
+def _system_from(f, jac):
+    def system(q, order):
+        F = np.array(f(q), dtype=object)
+        J = np.array(jac(q), dtype=object) if order >= 2 else None
+        return None, F, J
+
+    return system
+
+
+def test_enclosure_contains_the_exact_zero_and_is_tight():
+    # F = grad of E = (x² − 2)²/4 + (y − x)²/2 : zero at x = y = √2
+    f = lambda q: [q[0] * (q[0] ** 2 - 2) - (q[1] - q[0]), q[1] - q[0]]
+    jac = lambda q: [[3 * q[0] ** 2 - 2 + 1, -1], [-1, 1]]
+    with mp.workdps(40):
+        iv.prec = mp.prec
+        c = [mp.sqrt(2) + mp.mpf(10) ** -30, mp.sqrt(2) - mp.mpf(10) ** -31]
+        enc = krawczyk(_system_from(f, jac), c, [1, 1], [[0, 1]])
+        assert enc.success and enc.positive_definite
+        for lo, hi in zip(enc.lo, enc.hi):
+            assert lo <= mp.sqrt(2) <= hi
+            assert hi - lo < mp.mpf(10) ** -28
+
+
+def test_a_saddle_is_enclosed_but_not_positive_definite():
+    # E = x²/2 − y²/2 has a stationary point at 0 that is not a minimum
+    f = lambda q: [q[0], -q[1]]
+    jac = lambda q: [[1, 0], [0, -1]]
+    with mp.workdps(30):
+        iv.prec = mp.prec
+        enc = krawczyk(_system_from(f, jac), [mp.mpf(10) ** -20, mp.mpf(0)], [1, 1], [[0, 1]])
+        assert enc.success
+        assert not enc.positive_definite
+        assert "not positive definite" in enc.message
+
+
+def test_no_zero_in_reach_fails_honestly():
+    # F = x² + 1 has no real zero
+    f = lambda q: [q[0] ** 2 + 1]
+    jac = lambda q: [[2 * q[0]]]
+    with mp.workdps(30):
+        iv.prec = mp.prec
+        enc = krawczyk(_system_from(f, jac), [mp.mpf("0.001")], [1], [[0]])
+        assert not enc.success
+
+
+def test_interval_cholesky_decides_positive_definiteness():
+    with mp.workdps(30):
+        iv.prec = mp.prec
+        A = [[iv.mpf([3.9, 4.1]), iv.mpf(1)], [iv.mpf(1), iv.mpf([2.9, 3.1])]]
+        assert interval_cholesky_pd(A)
+        B = [[iv.mpf(1), iv.mpf(2)], [iv.mpf(2), iv.mpf(1)]]
+        assert not interval_cholesky_pd(B)
+        # straddling singularity cannot be proved definite
+        C = [[iv.mpf([-0.1, 1]), iv.mpf(0)], [iv.mpf(0), iv.mpf(1)]]
+        assert not interval_cholesky_pd(C)

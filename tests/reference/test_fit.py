@@ -1,0 +1,88 @@
+"""The fit() entry point: input checks, the result record, near-degenerate data."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from reference.errors import DegenerateDataError, InputError, UnknownFeatureError
+from reference.fit import fit
+
+from .test_sensitivity import _circle_points, _sphere_points
+
+
+def _rows(X, places=5):
+    return [[f"{x:.{places}f}" for x in p] for p in X]
+
+
+SPHERE4 = [["1", "0", "0"], ["0", "1", "0"], ["0", "0", "1"], ["-1", "0", "0"], ["0", "-1", "0"]]
+
+
+@pytest.mark.parametrize(
+    "kwargs, points, exc, sentence",
+    [
+        ({"feature": "blob"}, SPHERE4, UnknownFeatureError, "unknown feature 'blob'"),
+        ({"feature": "sphere", "criterion": "chebyshev"}, SPHERE4, UnknownFeatureError,
+         "the criterion 'chebyshev' is not available for a sphere"),
+        ({"feature": "sphere", "digits": 0}, SPHERE4, InputError, "digits must be an integer from 1 to 200, got 0"),
+        ({"feature": "sphere", "sigma": -1.0}, SPHERE4, InputError, "sigma must be a positive number, got -1.0"),
+        ({"feature": "sphere"}, SPHERE4[:3], InputError, "a sphere needs at least 4 points, got 3"),
+        ({"feature": "sphere"}, [["1", "0"]] * 5, InputError, "point 1 has 2 coordinates, expected 3"),
+        ({"feature": "sphere"}, [["1", "0", "nan"]] + SPHERE4, InputError, "coordinate 3 of point 1 must be finite"),
+        ({"feature": "sphere"}, [[1.0, 0.0, math.inf]] + SPHERE4, InputError, "coordinate 3 of point 1 must be finite"),
+        ({"feature": "sphere"}, [["1", "x", "0"]] + SPHERE4, InputError, "coordinate 2 of point 1 must be a number"),
+        ({"feature": "sphere"}, [], InputError, "there are no points"),
+        ({"feature": "sphere"}, [["1", "0", "0"], ["0", "1", "0"], ["-1", "0", "0"], ["0", "-1", "0"]],
+         DegenerateDataError, "the points are coplanar, so no sphere is defined"),
+        ({"feature": "circle2d"}, [["0", "0"], ["1", "1"], ["2", "2"]], DegenerateDataError,
+         "the points are collinear, so no circle is defined"),
+    ],
+)
+def test_bad_input_is_rejected_with_one_sentence(kwargs, points, exc, sentence):
+    with pytest.raises(exc, match=sentence):
+        fit(points=points, **kwargs)
+
+
+def test_result_is_immutable_and_serialisable():
+    res = fit("sphere", SPHERE4, digits=20)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        res.status = "x"
+    d = res.to_dict()
+    assert d["status"] == "certified" and d["certified_digits"] >= 20
+    assert set(d["parameters"]) == set(d["bounds"]) == {"center", "radius"}
+    assert all(isinstance(s, str) for s in d["parameters"]["center"])
+
+
+def test_exact_points_give_the_exact_sphere():
+    res = fit("sphere", SPHERE4 + [["0", "0", "-1"]])
+    for v, b in zip(res.parameters["center"], res.bounds["center"]):
+        assert abs(float(v)) <= float(b)
+    assert abs(float(res.parameters["radius"]) - 1) <= float(res.bounds["radius"])
+
+
+def test_five_degree_cap_is_certified_and_flagged_when_ill_conditioned():
+    rng = np.random.default_rng(2)
+    foot, u = _sphere_points(rng, 40, cap_deg=2)
+    X = foot + rng.normal(0, 0.001, (40, 1)) * u
+    res = fit("sphere", _rows(X))
+    assert res.status == "certified" and res.certified_digits >= 30
+    assert res.ill_conditioned
+    assert any("ill-conditioned" in w for w in res.warnings)
+    assert res.starts > 2  # extra starts were tried around the best minimum
+    assert res.working_digits > 45  # precision raised with the conditioning
+
+
+def test_short_arc_circle_is_certified():
+    rng = np.random.default_rng(4)
+    foot, u = _circle_points(rng, 20, arc_deg=5)
+    X = foot + rng.normal(0, 0.0001, (20, 1)) * u
+    res = fit("circle2d", _rows(X, 6))
+    assert res.status == "certified" and res.certified_digits >= 30
+
+
+def test_digits_setting_is_honoured():
+    res = fit("sphere", SPHERE4 + [["0.1", "0.2", "1.1"]], digits=50)
+    assert res.certified_digits >= 50
+    assert len(res.parameters["radius"].replace(".", "").lstrip("0")) >= 50

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from decimal import Decimal
+from decimal import Decimal, Inexact, localcontext
 
 import numpy as np
 from mpmath import iv, mp
@@ -119,7 +119,11 @@ def prepare_points(points, dim: int):
             raise InputError(f"point {i} has {len(vals)} coordinates, expected {dim}")
         dec.append([to_decimal(v, f"coordinate {j + 1} of point {i}") for j, v in enumerate(vals)])
     c0 = centroid(dec)
-    centred = [[x - c for x, c in zip(p, c0)] for p in dec]
+    with localcontext() as ctx:
+        # the shift must be exact: enough digits, and a trap if it ever is not
+        ctx.prec = 10000
+        ctx.traps[Inexact] = True
+        centred = [[x - c for x, c in zip(p, c0)] for p in dec]
     X64 = np.array([[float(x) for x in p] for p in centred])
     return dec, c0, centred, X64
 

@@ -11,5 +11,10 @@ def _root() -> None:
     """fitref: certified reference fits, datasets and scoring."""
 
 
+from service.cli_generate import generate_command  # noqa: E402
+
+app.command("generate")(generate_command)
+
+
 def main() -> None:
     app()

@@ -1,0 +1,297 @@
+"""The dataset suites: designs spread over the design axes, and writing them out.
+
+Every suite is a pure function of its name: the designs (and their seeds) come
+from a generator seeded by a hash of the dataset id, so the list never depends
+on what was generated before, and one dataset can be regenerated alone.
+
+Suites
+------
+``open``
+    For every registered (feature, criterion), :data:`PER_LEVEL` datasets at
+    each difficulty level, in the manner of NIST StRD:
+
+    * ``lower`` — full features, 10–100 mm, within 100 mm of the origin,
+      40–120 points, residuals 0 to 10⁻³ of the size;
+    * ``average`` — 1–500 mm, up to 1000 mm away, 10–500 points, partial
+      features down to 90°, residuals 10⁻⁴ to 10⁻² of the size;
+    * ``higher`` — alternately short arcs, small caps, narrow sectors and
+      strips (5°–30°, with small residuals) and large residuals (1–3 % of
+      the size, on 90°–360°) with few points, 500–1000 mm away.
+
+    Orientations cycle through x, y, z, three 45° directions, the body
+    diagonal and random ones, so that both modes of Hopp's axis
+    representation (seed 001) are exercised at every level.
+``stress``
+    Average designs placed 10⁴, 10⁵ and 10⁶ mm from the origin.
+``scale``
+    10⁴ points for every (feature, criterion), and 10⁵ for a few.
+
+References
+----------
+DESIGN.md, section "Datasets" (design axes after ASME B89.4.10 / ISO 10360-6,
+difficulty levels after NIST StRD).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .dataset_file import DATASETS_DIR, dump_document, points_sha256
+from .errors import InputError
+from .generate import GENERATOR_VERSION, ORIENTATIONS_2D, ORIENTATIONS_3D, Design, generate_document
+from .geometry import CRITERIA, FEATURES, get_feature
+
+__all__ = ["example_design", "LEVELS", "PER_LEVEL", "SUITES", "Entry", "suite_entries", "build_entry", "write_suite", "write_manifest"]
+
+LEVELS = ("lower", "average", "higher")
+PER_LEVEL = 12
+SUITES = ("open", "stress", "scale")
+STRESS_POSITIONS = (1e4, 1e5, 1e6)
+SCALE_POINTS = 10_000
+SCALE_LARGE = {("sphere", "orthogonal"): 100_000, ("plane", "orthogonal"): 100_000}
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One dataset of a suite: its id, where it goes, and its design."""
+
+    id: str
+    suite: str
+    difficulty: str
+    design: Design
+
+    @property
+    def file(self) -> str:
+        return f"{self.suite}/{self.id}.json"
+
+
+_EXAMPLE_SHAPE = {
+    "sphere": {"extent_deg": 360.0},
+    "circle2d": {"extent_deg": 360.0},
+    "circle3d": {"extent_deg": 360.0},
+    "cylinder": {"extent_deg": 360.0, "length": 1.5},
+    "cone": {"extent_deg": 360.0, "length": 1.0, "apex_angle_deg": 60.0},
+    "torus": {"extent_deg": 360.0, "minor_ratio": 0.3, "tube_extent_deg": 360.0},
+    "plane": {"aspect": 1.0},
+    "line2d": {},
+    "line3d": {},
+}
+
+
+def example_design(feature: str, criterion: str = "orthogonal", **overrides) -> Design:
+    """A sensible design for any feature (full extent, 30 points, 10 mm, random orientation).
+
+    ``overrides`` replace any design axis; a shape axis that the feature does
+    not have is ignored.
+    """
+    kw = {"feature": feature, "criterion": criterion, "size": 10.0, "position": 100.0, "n_points": 30,
+          "residual": 1e-3, "orientation": "random", "decimals": 5, "seed": 1}
+    kw.update(_EXAMPLE_SHAPE.get(feature, {}))
+    shape_axes = {"extent_deg", "length", "aspect", "apex_angle_deg", "minor_ratio", "tube_extent_deg"}
+    for k, v in overrides.items():
+        if k in shape_axes and k not in _EXAMPLE_SHAPE.get(feature, {}):
+            continue
+        kw[k] = v
+    return Design(**kw)
+
+
+def _pairs():
+    return [(f, c) for f in FEATURES for c in CRITERIA[f]]
+
+
+def _stem(feature, criterion):
+    return feature if criterion == "orthogonal" else f"{feature}-{criterion}"
+
+
+def _rng(key: str) -> np.random.Generator:
+    return np.random.default_rng(int.from_bytes(hashlib.sha256(key.encode()).digest()[:8], "little"))
+
+
+def _sig(x: float, digits: int = 3) -> float:
+    """x rounded to ``digits`` significant digits (design values read as short decimals)."""
+    if x == 0:
+        return 0.0
+    return float(f"{x:.{digits - 1}e}")
+
+
+def _loguniform(rng, lo, hi):
+    return math.exp(rng.uniform(math.log(lo), math.log(hi)))
+
+
+def _seed(rng) -> int:
+    return int(rng.integers(0, 2**31 - 1))
+
+
+def _design(feature, criterion, level, index, rng) -> Design:
+    """A design of the given level; ``index`` picks the orientation and the sub-kind."""
+    feat = get_feature(feature, criterion)
+    orients = ORIENTATIONS_2D if feat.dim == 2 else ORIENTATIONS_3D
+    orientation = orients[index % len(orients)]
+    minimum = feat.min_points
+    kw = {"feature": feature, "criterion": criterion, "orientation": orientation}
+    curved = feature not in ("line2d", "line3d", "plane")
+    if level == "lower":
+        kw["size"] = _sig(_loguniform(rng, 10, 100))
+        kw["position"] = round(rng.uniform(0, 100), 1)
+        kw["n_points"] = int(rng.integers(40, 121))
+        kw["residual"] = 0.0 if index % 4 == 0 else _sig(_loguniform(rng, 1e-5, 1e-3), 2)
+        extent, tube = 360.0, 360.0
+        length, aspect = _sig(rng.uniform(1, 2), 2), 1.0
+        apex, minor = _sig(rng.uniform(30, 90), 2), _sig(rng.uniform(0.25, 0.4), 2)
+    elif level == "average":
+        kw["size"] = _sig(_loguniform(rng, 1, 500))
+        kw["position"] = round(rng.uniform(0, 1000), 1)
+        kw["n_points"] = max(minimum + 3, int(_loguniform(rng, 10, 500)))
+        kw["residual"] = _sig(_loguniform(rng, 1e-4, 1e-2), 2)
+        extent = 360.0 if index % 3 == 0 else _sig(rng.uniform(90, 360), 2)
+        tube = 360.0 if index % 2 == 0 else _sig(rng.uniform(180, 360), 2)
+        length, aspect = _sig(rng.uniform(0.5, 3), 2), _sig(rng.uniform(0.3, 1), 2)
+        apex, minor = _sig(rng.uniform(10, 120), 2), _sig(rng.uniform(0.15, 0.5), 2)
+    elif level == "higher":
+        kw["size"] = _sig(_loguniform(rng, 1, 500))
+        kw["position"] = round(rng.uniform(500, 1000), 1)
+        small = index % 2 == 0
+        if small:
+            # short arcs, small caps, narrow sectors and strips: nearly degenerate, small residuals
+            kw["n_points"] = int(rng.integers(max(minimum + 4, 10), 61))
+            kw["residual"] = _sig(_loguniform(rng, 1e-6, 1e-4), 2)
+            extent = _sig(_loguniform(rng, 5, 30), 2)
+            tube = _sig(rng.uniform(60, 180), 2)
+            length, aspect = _sig(rng.uniform(0.2, 1), 2), _sig(_loguniform(rng, 0.02, 0.1), 2)
+            apex = _sig(rng.uniform(1, 5), 2) if index % 4 == 0 else _sig(rng.uniform(10, 120), 2)
+            minor = _sig(rng.uniform(0.15, 0.5), 2)
+            if not curved:
+                kw["size"] = _sig(_loguniform(rng, 1, 20))
+        else:
+            # large residuals (a few per cent of the size) on few points
+            kw["n_points"] = int(rng.integers(minimum + 2, max(minimum + 3, 41)))
+            kw["residual"] = _sig(rng.uniform(1e-2, 3e-2), 2)
+            extent = 360.0 if index % 3 == 1 else _sig(rng.uniform(90, 360), 2)
+            tube = 360.0
+            length, aspect = _sig(rng.uniform(0.5, 3), 2), _sig(rng.uniform(0.3, 1), 2)
+            apex, minor = _sig(rng.uniform(10, 120), 2), _sig(rng.uniform(0.2, 0.5), 2)
+    else:
+        raise InputError(f"unknown difficulty {level!r}; known: {', '.join(LEVELS)}")
+    if feature in ("sphere", "circle2d", "circle3d", "cylinder", "cone", "torus"):
+        kw["extent_deg"] = extent
+    if feature in ("cylinder", "cone"):
+        kw["length"] = length
+    if feature == "plane":
+        kw["aspect"] = aspect
+    if feature == "cone":
+        kw["apex_angle_deg"] = apex
+    if feature == "torus":
+        kw["minor_ratio"] = minor
+        kw["tube_extent_deg"] = tube
+    kw["seed"] = _seed(rng)
+    return Design(**kw)
+
+
+def suite_entries(name: str) -> list[Entry]:
+    """Every dataset of the suite ``name``, in a fixed order."""
+    out = []
+    if name == "open":
+        for feature, criterion in _pairs():
+            for level in LEVELS:
+                for i in range(1, PER_LEVEL + 1):
+                    id_ = f"{_stem(feature, criterion)}-{level}-{i:03d}"
+                    out.append(Entry(id_, "open", level, _design(feature, criterion, level, i, _rng(id_))))
+    elif name == "stress":
+        for feature, criterion in _pairs():
+            for i, pos in enumerate(STRESS_POSITIONS, 1):
+                id_ = f"{_stem(feature, criterion)}-stress-{i:03d}"
+                d = _design(feature, criterion, "average", i, _rng(id_))
+                d = Design(**{**d.__dict__, "position": pos, "n_points": min(d.n_points, 200)})
+                out.append(Entry(id_, "stress", "higher", d))
+    elif name == "scale":
+        for feature, criterion in _pairs():
+            sizes = [SCALE_POINTS] + ([SCALE_LARGE[(feature, criterion)]] if (feature, criterion) in SCALE_LARGE else [])
+            for i, n in enumerate(sizes, 1):
+                id_ = f"{_stem(feature, criterion)}-scale-{i:03d}"
+                d = _design(feature, criterion, "lower", i, _rng(id_))
+                d = Design(**{**d.__dict__, "n_points": n})
+                out.append(Entry(id_, "scale", "average", d))
+    else:
+        raise InputError(f"unknown suite {name!r}; known suites: {', '.join(SUITES)}")
+    return out
+
+
+def build_entry(entry: Entry) -> str:
+    """The document text of one entry (byte-identical for the same entry)."""
+    doc = generate_document(entry.design, id=entry.id, suite=entry.suite, difficulty=entry.difficulty)
+    return dump_document(doc)
+
+
+def _manifest_row(entry_doc: dict, file: str, text: str) -> dict:
+    return {
+        "id": entry_doc["id"],
+        "suite": entry_doc["suite"],
+        "feature": entry_doc["feature"],
+        "criterion": entry_doc["criterion"],
+        "difficulty": entry_doc["difficulty"],
+        "n_points": entry_doc["n_points"],
+        "file": file,
+        "points_sha256": entry_doc["points_sha256"],
+        "file_sha256": hashlib.sha256(text.encode("ascii")).hexdigest(),
+    }
+
+
+def write_manifest(root, rows: list[dict]) -> Path:
+    """Write ``manifest.json`` under ``root`` (rows sorted by suite, then id)."""
+    rows = sorted(rows, key=lambda r: (SUITES.index(r["suite"]) if r["suite"] in SUITES else len(SUITES), r["suite"], r["id"]))
+    doc = {"generator_version": GENERATOR_VERSION, "count": len(rows), "datasets": rows}
+    path = Path(root) / "manifest.json"
+    path.write_text(json.dumps(doc, indent=1) + "\n", encoding="ascii")
+    return path
+
+
+def _existing_rows(root) -> list[dict]:
+    path = Path(root) / "manifest.json"
+    if not path.exists():
+        return []
+    return json.loads(path.read_text(encoding="utf-8")).get("datasets", [])
+
+
+def write_suite(name: str, root=DATASETS_DIR, *, progress=None, jobs: int = 1, only=None) -> list[dict]:
+    """Generate suite ``name`` into ``root``/``name``/ and update ``root``/manifest.json.
+
+    ``progress(entry)`` is called after each dataset is written; ``jobs`` > 1
+    generates in that many processes (the files are the same either way);
+    ``only`` limits the work to the given ids.  The manifest keeps the rows of
+    other suites.
+    """
+    root = Path(root)
+    entries = suite_entries(name)
+    if only is not None:
+        wanted = set(only)
+        entries = [e for e in entries if e.id in wanted]
+    (root / name).mkdir(parents=True, exist_ok=True)
+    rows = {}
+
+    def done(entry, text):
+        path = root / entry.file
+        tmp = path.with_suffix(".json.tmp")
+        tmp.write_text(text, encoding="ascii")
+        tmp.replace(path)
+        rows[entry.id] = _manifest_row(json.loads(text), entry.file, text)
+        if progress is not None:
+            progress(entry)
+
+    if jobs > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = [(e, pool.submit(build_entry, e)) for e in entries]
+            for e, fut in futures:
+                done(e, fut.result())
+    else:
+        for e in entries:
+            done(e, build_entry(e))
+    keep = [r for r in _existing_rows(root) if r["id"] not in rows and (r["suite"] != name or only is not None)]
+    write_manifest(root, keep + list(rows.values()))
+    return [rows[e.id] for e in entries]

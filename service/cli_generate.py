@@ -1,0 +1,66 @@
+"""``fitref generate``: regenerate dataset suites with a progress bar."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+__all__ = ["generate_command"]
+
+
+def generate_command(
+    suite: Annotated[
+        Optional[list[str]],
+        typer.Option("--suite", help="Suite to generate: open, stress or scale (repeatable; default: all three)."),
+    ] = None,
+    out: Annotated[
+        Optional[Path],
+        typer.Option("--out", help="Directory that receives SUITE/ID.json and manifest.json (default: the package's datasets/)."),
+    ] = None,
+    only: Annotated[
+        Optional[list[str]],
+        typer.Option("--id", help="Generate only this dataset id (repeatable)."),
+    ] = None,
+    jobs: Annotated[int, typer.Option(help="Worker processes (the files are identical for any number).")] = 1,
+) -> None:
+    """Regenerate certified datasets by the null-space method and update the manifest."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from reference.dataset_file import DATASETS_DIR
+    from reference.errors import FitrefError
+    from reference.suites import SUITES, suite_entries, write_suite
+
+    names = suite or list(SUITES)
+    root = out if out is not None else DATASETS_DIR
+    if jobs < 1:
+        typer.echo(f"fitref: jobs must be at least 1, got {jobs}", err=True)
+        raise typer.Exit(2)
+    try:
+        counts = {}
+        for name in names:
+            entries = suite_entries(name)
+            counts[name] = len(entries) if not only else sum(e.id in set(only) for e in entries)
+    except FitrefError as exc:
+        typer.echo(f"fitref: {exc}", err=True)
+        raise typer.Exit(2)
+    root.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    total = 0
+    with Progress(
+        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+        TextColumn("{task.fields[last]}"), transient=False,
+    ) as bar:
+        for name in names:
+            task = bar.add_task(f"{name:6s}", total=counts[name], last="")
+            try:
+                rows = write_suite(
+                    name, root, jobs=jobs, only=only,
+                    progress=lambda e, task=task: bar.update(task, advance=1, last=e.id),
+                )
+            except FitrefError as exc:
+                typer.echo(f"fitref: {exc}", err=True)
+                raise typer.Exit(1)
+            total += len(rows)
+    typer.echo(f"{total} datasets written to {root} in {time.perf_counter() - t0:.1f} s")

@@ -681,7 +681,9 @@ def _projected_points(feet, normals, level, n, draws):
         np.array([mp.mpf(1)] * n, dtype=object),
     ]
     r = np.array([mp.mpf(float(x)) for x in draws["noise"][:n]], dtype=object)
-    r = _scaled(_project_out(cols, r), level, n)
+    # half of the squared rms level in the plane, half out of it: the 3D distances have the design's rms
+    part = level / mp.sqrt(2)
+    r = _scaled(_project_out(cols, r), part, n)
     inplane = [_add(feet[i], _scale(r[i], radial[i])) for i in range(n)]
     # stage 1: the least-squares plane of the final points, Jacobian at the in-plane points
     cols = [
@@ -690,7 +692,7 @@ def _projected_points(feet, normals, level, n, draws):
         np.array([_dot(p, e2) for p in inplane], dtype=object),
     ]
     h = np.array([mp.mpf(float(x)) for x in draws["noise2"][:n]], dtype=object)
-    h = _scaled(_project_out(cols, h), level, n)
+    h = _scaled(_project_out(cols, h), part, n)
     pts = [_add(inplane[i], _scale(h[i], d)) for i in range(n)]
     dist = [mp.sqrt(r[i] ** 2 + h[i] ** 2) for i in range(n)]
     return pts, dist

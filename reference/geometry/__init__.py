@@ -4,13 +4,19 @@ from __future__ import annotations
 from ..errors import UnknownFeatureError
 from .base import Chart, Feature
 from .circle2d import FEATURE as _circle2d
+from .circle3d import FEATURE as _circle3d
+from .circle3d import PROJECTED as _circle3d_projected
 from .sphere import FEATURE as _sphere
+from .torus import FEATURE as _torus
 
 __all__ = ["Chart", "Feature", "FEATURES", "CRITERIA", "get_feature"]
 
 _REGISTRY = {
     ("sphere", "orthogonal"): _sphere,
     ("circle2d", "orthogonal"): _circle2d,
+    ("circle3d", "orthogonal"): _circle3d,
+    ("circle3d", "projected"): _circle3d_projected,
+    ("torus", "orthogonal"): _torus,
 }
 
 FEATURES = tuple(sorted({name for name, _ in _REGISTRY}))

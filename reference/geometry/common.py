@@ -10,7 +10,7 @@ from ..arith import F64
 from ..errors import DegenerateDataError, InputError
 from .base import Chart, Feature, Partials
 
-__all__ = ["radial_partials", "algebraic_sphere", "principal_axes", "AxisFeature", "require_points"]
+__all__ = ["radial_partials", "algebraic_sphere", "principal_axes", "AxisFeature", "CenterNormalFeature", "require_points"]
 
 
 def radial_partials(P, R, B, order):
@@ -91,3 +91,30 @@ class AxisFeature(Feature):
         t1, t2 = hopp.angles_from_direction(chart.mode, direction)
         e, f = hopp.location_from_point(chart.mode, direction, point)
         return [t1, t2, e, f]
+
+
+class CenterNormalFeature(Feature):
+    """Features located by a centre and a normal in Hopp's angles (circle3d, torus).
+
+    The normal's two angles sit at ``angle_slots`` of q; a mode switch keeps
+    the geometry and re-expresses q in the other mode (seed 001, "Fitting
+    Considerations": switch when the declination comes within 30° of the pole).
+    """
+
+    has_direction = True
+    direction_entry = "normal"
+    angle_slots: tuple[int, int] = (3, 4)
+
+    def chart_for(self, params):
+        return Chart(hopp.choose_mode(params["normal"]))
+
+    def normal_of(self, q, chart):
+        i, j = self.angle_slots
+        n, _, _ = hopp.orientation(chart.mode, float(q[i]), float(q[j]), F64)
+        return np.array(n, dtype=float)
+
+    def renormalize(self, q, chart):
+        if hopp.needs_switch(chart.mode, self.normal_of(q, chart)):
+            new = Chart(hopp.other(chart.mode))
+            return self.from_canonical(self.canonical_f64(q, chart), new), new
+        return q, chart

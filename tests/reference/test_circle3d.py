@@ -15,18 +15,11 @@ from reference.fit import fit
 from reference.geometry import get_feature
 from reference.geometry.base import Chart
 
+from .construct import frame, quaternion_matrix
+
 CRITERIA = ["orthogonal", "projected"]
 # integer in-plane offsets at distance 5 (Pythagorean triples)
 RING5 = [(5, 0), (0, 5), (-5, 0), (0, -5), (3, 4), (-4, 3), (-3, -4), (4, -3)]
-
-
-def quaternion_matrix(a, b, c, d):
-    """Integer M with M/(a²+b²+c²+d²) a rotation: rational data stay exact decimals."""
-    return np.array([
-        [a*a + b*b - c*c - d*d, 2*(b*c - a*d), 2*(b*d + a*c)],
-        [2*(b*c + a*d), a*a - b*b + c*c - d*d, 2*(c*d - a*b)],
-        [2*(b*d - a*c), 2*(c*d + a*b), a*a - b*b - c*c + d*d],
-    ], dtype=object)
 
 
 def exact_case(kind):
@@ -86,21 +79,13 @@ def test_points_on_a_circle_give_the_exact_circle_within_the_bounds(kind, criter
         assert mp.mpf(res.rms_residual) < mp.mpf(10) ** -30 * R
 
 
-def _frame(n):
-    n = np.asarray(n, float) / np.linalg.norm(n)
-    t = np.array([1.0, 0, 0]) if abs(n[0]) < 0.9 else np.array([0, 1.0, 0])
-    u = np.cross(n, t)
-    u /= np.linalg.norm(u)
-    return n, u, np.cross(n, u)
-
-
 def symmetric_cloud(center, normal, R, eps, eta, m=12):
     """m equally spaced points, radial ±eps and axial ±eta alternating: (center, n, R) is the fit of both criteria.
 
     The even and the odd points are each equally spaced, so every first-order
     sum that could move the centre, tilt the normal or change the radius cancels.
     """
-    n, u, w = _frame(normal)
+    n, u, w = frame(normal)
     t = 2 * np.pi * np.arange(m) / m + 0.3
     s = np.where(np.arange(m) % 2 == 0, 1.0, -1.0)
     X = (np.asarray(center, float) + ((R + s * eps) * np.cos(t))[:, None] * u
@@ -127,7 +112,7 @@ def test_symmetric_perturbations_leave_the_constructed_circle(normal, criterion)
 
 def nonplanar_cloud(seed=3, m=20):
     rng = np.random.default_rng(seed)
-    n, u, w = _frame([0.2, 0.5, 0.84])
+    n, u, w = frame([0.2, 0.5, 0.84])
     t = rng.uniform(0, 2 * np.pi, m)
     X = (np.array([10.0, 20.0, -5.0]) + (6 + 0.05 * rng.standard_normal(m))[:, None] * (np.cos(t)[:, None] * u + np.sin(t)[:, None] * w)
          + (0.8 * rng.standard_normal(m))[:, None] * n)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from decimal import Decimal
 from pathlib import Path
 
 import numpy as np
@@ -22,30 +23,52 @@ CRITERIA = ["orthogonal", "projected"]
 RING5 = [(5, 0), (0, 5), (-5, 0), (0, -5), (3, 4), (-4, 3), (-3, -4), (4, -3)]
 
 
-def exact_case(kind):
-    """(points as ints, exact centre, exact normal, exact radius) as mpf, for points on a circle."""
-    c = [1, 2, 3]
+def exact_case(kind, perturbed=False):
+    """(decimal-string points, exact centre, normal, radius as mpf) with a known exact answer.
+
+    Unperturbed, the points lie on the circle.  Perturbed, they are moved
+    radially by the factor 1 + 0.1 s_k and axially by 0.25 s_k (times the
+    scale of the construction), with weights s_k that sum to zero over
+    every subset whose in-plane directions sum to zero: each stationarity
+    condition of both criteria is then a sum that cancels, so the circle
+    stays the exact answer while the residuals are not zero.
+    """
+    D = Decimal
+    c = [D(1), D(2), D(3)]
+    k_rad, k_ax = (D("0.1"), D("0.25")) if perturbed else (D(0), D(0))
     if kind in ("x", "y", "z"):
         # normal along the axis ``kind``: offsets in the other two coordinates
+        axis = {"x": 0, "y": 1, "z": 2}[kind]
         free = {"x": (1, 2), "y": (2, 0), "z": (0, 1)}[kind]
         pts = []
-        for u, w in RING5:
+        for k, (u, w) in enumerate(RING5):
+            sk = 1 if k < 4 else -1           # two groups of four equally spaced directions
             p = list(c)
-            p[free[0]] += u
-            p[free[1]] += w
+            p[free[0]] += (1 + sk * k_rad) * u
+            p[free[1]] += (1 + sk * k_rad) * w
+            p[axis] += sk * k_ax
             pts.append(p)
         n = [0, 0, 0]
-        n[{"x": 0, "y": 1, "z": 2}[kind]] = 1
-        return pts, [mp.mpf(v) for v in c], [mp.mpf(v) for v in n], mp.mpf(5)
+        n[axis] = 1
+        return [[str(x) for x in p] for p in pts], [mp.mpf(v) for v in c], [mp.mpf(v) for v in n], mp.mpf(5)
     if kind == "45deg":
-        # normal (1,1,0)/√2: positions a e_z + b (1,−1,0) with a² + 2b² = 9
+        # normal (1,1,0)/√2: positions a e_z + b (1,−1,0) with a² + 2b² = 9; the
+        # directions of the first two and of the last four each sum to zero
         ab = [(3, 0), (-3, 0), (1, 2), (1, -2), (-1, 2), (-1, -2)]
-        pts = [[c[0] + b, c[1] - b, c[2] + a] for a, b in ab]
+        pts = []
+        for k, (a, b) in enumerate(ab):
+            sk = 2 if k < 2 else -1
+            f, t = 1 + sk * k_rad, sk * k_ax
+            pts.append([str(c[0] + f * b + t), str(c[1] - f * b + t), str(c[2] + f * a)])
         s = 1 / mp.sqrt(2)
         return pts, [mp.mpf(v) for v in c], [s, s, mp.mpf(0)], mp.mpf(3)
     if kind == "rational-rotation":
         M = quaternion_matrix(1, 2, 3, 4)      # |q|² = 30
-        pts = [[c[i] + sum(M[i, j] * p for j, p in enumerate((u, w, 0))) for i in range(3)] for u, w in RING5]
+        pts = []
+        for k, (u, w) in enumerate(RING5):
+            sk = 1 if k < 4 else -1
+            loc = ((1 + sk * k_rad) * u, (1 + sk * k_rad) * w, sk * k_ax)
+            pts.append([str(c[i] + sum(int(M[i, j]) * loc[j] for j in range(3))) for i in range(3)])
         n = [mp.mpf(int(M[i, 2])) / 30 for i in range(3)]
         return pts, [mp.mpf(v) for v in c], n, mp.mpf(150)
     raise ValueError(kind)
@@ -77,6 +100,18 @@ def test_points_on_a_circle_give_the_exact_circle_within_the_bounds(kind, criter
         assert res.certified_digits >= 30
         assert_bounds_hold(res, c, n, R)
         assert mp.mpf(res.rms_residual) < mp.mpf(10) ** -30 * R
+
+
+@pytest.mark.parametrize("criterion", CRITERIA)
+@pytest.mark.parametrize("kind", ["z", "45deg", "rational-rotation"])
+def test_exact_symmetric_perturbations_keep_the_circle_within_the_bounds(kind, criterion):
+    with mp.workdps(50):
+        pts, c, n, R = exact_case(kind, perturbed=True)
+        res = fit("circle3d", pts, criterion=criterion)
+        assert res.status == "certified", res.message
+        assert res.certified_digits >= 30
+        assert_bounds_hold(res, c, n, R)
+        assert mp.mpf(res.rms_residual) > mp.mpf("0.1")   # far from a zero-residual fit
 
 
 def symmetric_cloud(center, normal, R, eps, eta, m=12):

@@ -22,20 +22,33 @@ UNIT = [tuple(Decimal(v) for v in pair) for pair in
         [("1", "0"), ("0", "1"), ("-1", "0"), ("0", "-1"), ("0.6", "0.8"), ("-0.8", "0.6"), ("-0.6", "-0.8"), ("0.8", "-0.6")]]
 
 
-def _canonical_torus_points(R=20, r=5):
-    """Points exactly on the torus centred at 0 with normal e_z: every ring angle, three tube angles each."""
+def _canonical_torus_points(perturbed, R=20, r=5):
+    """Exact decimal points about the torus centred at 0 with normal e_z.
+
+    Unperturbed: on the torus, three tube angles per ring angle.  Perturbed:
+    four tube angles 90° apart at every ring angle, tube distance r + 0.5 for
+    the ring angles 0°, 90°, 180°, 270° and r − 0.5 for the other four; each
+    stationarity condition is then a sum over equally spaced directions with
+    weights summing to zero, so the torus stays the exact answer.
+    """
     pts = []
     for k, (cp, sp) in enumerate(UNIT):
-        for ct, st in (UNIT[k % 8], UNIT[(k + 3) % 8], UNIT[(k + 5) % 8]):
-            rho = R + r * ct
-            pts.append((rho * cp, rho * sp, r * st))
+        if perturbed:
+            d = r + (Decimal("0.5") if k < 4 else Decimal("-0.5"))
+            tubes = UNIT[:4]
+        else:
+            d = r
+            tubes = (UNIT[k % 8], UNIT[(k + 3) % 8], UNIT[(k + 5) % 8])
+        for ct, st in tubes:
+            rho = R + d * ct
+            pts.append((rho * cp, rho * sp, d * st))
     return pts
 
 
-def exact_case(kind):
-    """(decimal-string points, exact centre, normal, R, r) for points exactly on a torus."""
+def exact_case(kind, perturbed=False):
+    """(decimal-string points, exact centre, normal, R, r) with a known exact answer."""
     c = [Decimal(1), Decimal("-2.5"), Decimal(3)]
-    base = _canonical_torus_points()
+    base = _canonical_torus_points(perturbed)
     if kind in ("x", "y", "z"):
         # cyclic relabelling puts the normal on the axis ``kind``
         shift = {"z": 0, "x": 1, "y": 2}[kind]
@@ -74,6 +87,17 @@ def test_points_on_a_torus_give_the_exact_torus_within_the_bounds(kind):
         assert res.status == "certified", res.message
         assert res.certified_digits >= 30
         assert_bounds_hold(res, c, n, R, r)
+
+
+@pytest.mark.parametrize("kind", ["y", "rational-rotation"])
+def test_exact_symmetric_perturbations_keep_the_torus_within_the_bounds(kind):
+    with mp.workdps(50):
+        pts, c, n, R, r = exact_case(kind, perturbed=True)
+        res = fit("torus", pts)
+        assert res.status == "certified", res.message
+        assert res.certified_digits >= 30
+        assert_bounds_hold(res, c, n, R, r)
+        assert mp.mpf(res.rms_residual) > mp.mpf("0.4")   # far from a zero-residual fit
 
 
 def torus_points(center, normal, R, r, ring, tube, tube_offsets=None):

@@ -15,7 +15,9 @@ covariance (seed 000 §2.3, eq. 2.3.1–2.3.2; GUM §5) is
    \\mathrm{cov}(q) = σ^2 \\sum_i S_i S_i^T, \\qquad S_i = \\partial q/\\partial x_i,
 
 and that of the canonical parameters c(q) is G cov(q) Gᵀ with G = ∂c/∂q.
-When no σ is stated it is estimated from the residuals, σ̂² = E/(n − p).
+When no σ is stated it is estimated from the residuals, σ̂² = E/(k n − p),
+k the feature's codimension (2 for space curves, whose squared distances
+each hold two components of the coordinate noise, 1 otherwise).
 """
 from __future__ import annotations
 
@@ -73,7 +75,8 @@ def canonical_covariance(feat, q, chart, X, sigma, q_mp):
     n, p = X.shape[0], feat.n_params
     if sigma is None:
         E, _, _ = feat.system(np.asarray(q, float), chart, X, F64, 0)
-        sigma = math.sqrt(E / (n - p)) if n > p else math.nan
+        dof = feat.codimension * n - p
+        sigma = math.sqrt(E / dof) if dof > 0 else math.nan
         source = "residuals"
     else:
         source = "stated"

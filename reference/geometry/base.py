@@ -88,6 +88,10 @@ class Feature:
     # canonical entries that are positions (shifted back by the frame origin)
     position_entries: ClassVar[tuple[str, ...]] = ("center", "point")
     direction_entry: ClassVar[str | None] = None
+    # independent directions in which a point can leave the feature: 1 for
+    # surfaces and plane curves, 2 for space curves (line3d, circle3d), whose
+    # squared distance gathers two noise components per point
+    codimension: ClassVar[int] = 1
 
     # -- to be provided by each feature -------------------------------------
     def F(self, h, P, ext, B, order: int) -> Partials:

@@ -80,6 +80,7 @@ class Circle3d(CenterNormalFeature):
     """
 
     name = "circle3d"
+    codimension = 2
     n_extras = 1
     n_params = 6
     min_points = 3

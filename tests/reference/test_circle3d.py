@@ -363,6 +363,18 @@ def test_fit_is_invariant_under_a_rigid_motion():
 
 
 @pytest.mark.parametrize("criterion", CRITERIA)
+def test_sigma_from_residuals_counts_two_noise_components_per_point(criterion):
+    """Isotropic coordinate noise σ puts two components into each squared distance to a space curve."""
+    rng = np.random.default_rng(12)
+    n, u, w = frame([0.3, 0.2, 0.9])
+    t = rng.uniform(0, 2 * np.pi, 150)
+    X = 5 * (np.cos(t)[:, None] * u + np.sin(t)[:, None] * w) + 0.01 * rng.standard_normal((150, 3))
+    res = fit("circle3d", X.tolist(), criterion=criterion, digits=15)
+    assert res.sigma_source == "residuals"
+    assert res.sigma == pytest.approx(0.01, rel=0.1)
+
+
+@pytest.mark.parametrize("criterion", CRITERIA)
 def test_too_few_points_is_rejected(criterion):
     with pytest.raises(InputError, match=r"^a circle3d needs at least 3 points, got 2$"):
         fit("circle3d", [[0, 0, 0], [1, 0, 0]], criterion=criterion)

@@ -193,6 +193,17 @@ def test_renormalize_switches_mode_near_the_pole_and_keeps_the_torus():
         np.testing.assert_allclose(back[k], params[k], atol=1e-14)
 
 
+def test_sigma_from_residuals_estimates_the_coordinate_noise():
+    rng = np.random.default_rng(13)
+    ring = rng.uniform(0, 2 * np.pi, 15)
+    tube = np.linspace(0, 2 * np.pi, 8, endpoint=False)
+    X, _ = torus_points(np.zeros(3), [0.3, 0.2, 0.9], 6.0, 2.0, ring, tube)
+    X = X + 0.01 * rng.standard_normal(X.shape)
+    res = fit("torus", X.tolist(), digits=15)
+    assert res.sigma_source == "residuals"
+    assert res.sigma == pytest.approx(0.01, rel=0.1)
+
+
 def test_too_few_points_is_rejected():
     with pytest.raises(InputError, match=r"^a torus needs at least 7 points, got 6$"):
         fit("torus", [[i, i * i % 5, i % 3] for i in range(6)])

@@ -55,7 +55,8 @@ def circle_in_plane(X: np.ndarray, normal) -> tuple[np.ndarray, float]:
     """
     n = np.asarray(normal, dtype=float)
     n = n / np.linalg.norm(n)
-    _, u, w = hopp.orientation(hopp.choose_mode(n), *hopp.angles_from_direction(hopp.choose_mode(n), n), F64)
+    mode = hopp.choose_mode(n)
+    _, u, w = hopp.orientation(mode, *hopp.angles_from_direction(mode, n), F64)
     u, w = np.array(u, dtype=float), np.array(w, dtype=float)
     m = X.mean(axis=0)
     Y = np.column_stack([(X - m) @ u, (X - m) @ w])
@@ -117,7 +118,7 @@ class Circle3d(CenterNormalFeature):
         check_rank(X, 2, "the points are collinear, so no circle is defined")
 
     def initial_estimates(self, X):
-        """The circle in the least-squares plane, and in the planes normal to the other principal axes.
+        """The circle in the least-squares plane, and in the plane normal to the middle principal axis.
 
         The smallest-variance direction is the normal of a full or long arc;
         on a short arc with noise of the size of its sagitta it may instead be

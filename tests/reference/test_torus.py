@@ -204,6 +204,24 @@ def test_sigma_from_residuals_estimates_the_coordinate_noise():
     assert res.sigma == pytest.approx(0.01, rel=0.1)
 
 
+def test_fit_is_invariant_under_a_rigid_motion():
+    rng = np.random.default_rng(14)
+    ring = rng.uniform(0, 2 * np.pi, 10)
+    tube = rng.uniform(0, 2 * np.pi, 4)
+    X, _ = torus_points(np.array([1.0, 2.0, 3.0]), [0.5, -0.2, 0.8], 6.0, 1.5, ring, tube)
+    X = X + 0.02 * rng.standard_normal(X.shape)
+    Q = np.array(quaternion_matrix(2, -1, 3, 1), float) / 15
+    t = np.array([-300.0, 45.0, 1200.0])
+    a = fit("torus", X.tolist(), digits=20)
+    b = fit("torus", (X @ Q.T + t).tolist(), digits=20)
+    pa, pb = a.parameters, b.parameters
+    np.testing.assert_allclose(np.array(pa["center"], float) @ Q.T + t, np.array(pb["center"], float), atol=1e-9)
+    na, nb = np.array(pa["normal"], float) @ Q.T, np.array(pb["normal"], float)
+    assert min(np.max(np.abs(na - nb)), np.max(np.abs(na + nb))) < 1e-11
+    for k in ("major_radius", "minor_radius"):
+        assert abs(float(pa[k]) - float(pb[k])) < 1e-11
+
+
 def test_too_few_points_is_rejected():
     with pytest.raises(InputError, match=r"^a torus needs at least 7 points, got 6$"):
         fit("torus", [[i, i * i % 5, i % 3] for i in range(6)])

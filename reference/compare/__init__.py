@@ -1,0 +1,17 @@
+"""Scoring a submitted fit against the certified reference (DESIGN.md, "Comparison").
+
+* :mod:`.submission` — reading submissions (and references) into exact decimals
+  with their quantization boxes, in any accepted representation;
+* :mod:`.measures` — separation, tilt, radius, minor-radius and apex-angle
+  differences and the objective, written once for mpmath and ``mpmath.iv``;
+* :mod:`.uncertainty` — guaranteed bounds, standard uncertainty, ISO 14253-1
+  verdicts;
+* :mod:`.core` — :func:`compare` and :func:`compare_dataset`.
+"""
+from .core import COVERAGE_FACTOR, Comparison, Measure, compare, compare_dataset
+from .measures import MEASURES
+from .submission import parse_submission
+from .uncertainty import CONFORMANCE, NON_CONFORMANCE, UNDECIDED
+
+__all__ = ["compare", "compare_dataset", "Comparison", "Measure", "MEASURES", "COVERAGE_FACTOR",
+           "parse_submission", "CONFORMANCE", "NON_CONFORMANCE", "UNDECIDED"]

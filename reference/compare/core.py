@@ -1,0 +1,343 @@
+"""``compare``: a submitted fit against the certified reference, over the data.
+
+Pure: reference, submission and points in, a :class:`Comparison` out.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from decimal import Decimal
+
+from mpmath import iv, mp
+
+from ..errors import InputError, UnknownFeatureError
+from ..fit import prepare_points
+from ..numbers import bound_string, to_decimal
+from . import measures as M
+from .submission import CANONICAL, FEATURE_SPECS, parse_reference, parse_submission
+from .uncertainty import (CONFORMANCE, NON_CONFORMANCE, UNDECIDED, decide, enclosure_bound, overall,
+                          standard_uncertainty)
+
+__all__ = ["Measure", "Comparison", "compare", "compare_dataset", "COVERAGE_FACTOR"]
+
+COVERAGE_FACTOR = 2
+WORKING_DIGITS = 50
+UNITS = {M.LENGTH: None, M.ANGLE: "rad"}
+
+
+@dataclass(frozen=True)
+class Measure:
+    """One measure with its uncertainty and verdict (values are mpmath numbers)."""
+
+    name: str
+    kind: str                    # "length" or "angle"
+    value: object
+    bound: object                # guaranteed: |true − value| ≤ bound
+    bound_reference: object      # the reference's bounds alone
+    bound_quantization: object   # the submission's quantization alone
+    uncertainty: object          # standard uncertainty u
+    expanded: object             # U = k·u
+    mpe: Decimal | None
+    verdict: str | None
+    verdict_by_bound: str | None  # the same rule with the guaranteed bound in place of U
+
+    def to_dict(self, unit: str) -> dict:
+        return {
+            "value": _value_string(self.value, self.bound),
+            "uncertainty": _up(self.uncertainty),
+            "expanded_uncertainty": _up(self.expanded),
+            "bound": _up(self.bound),
+            "bound_reference": _up(self.bound_reference),
+            "bound_quantization": _up(self.bound_quantization),
+            "unit": unit,
+            "mpe": None if self.mpe is None else str(self.mpe),
+            "verdict": self.verdict,
+        }
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """The scored comparison: measures, digits of agreement, objective excess, verdict."""
+
+    feature: str
+    criterion: str
+    units: str
+    measures: dict                # name -> Measure, in the feature's order
+    digits: dict                  # canonical name -> str or list of str
+    objective_submission: object
+    objective_reference: object
+    objective_excess: object      # (E_T − E_R)/E_R; for "projected" the circle stage
+    objective_excess_plane: object | None
+    coverage_factor: int
+    verdict: str | None
+    warnings: tuple = ()
+    normalised: dict = field(default_factory=dict)   # the submission in the reference's representation
+
+    def to_dict(self, dataset_id: str | None = None) -> dict:
+        unit = {M.LENGTH: self.units, M.ANGLE: "rad"}
+        out = {
+            "dataset_id": dataset_id,
+            "feature": self.feature,
+            "criterion": self.criterion,
+            "measures": {k: m.to_dict(unit[m.kind]) for k, m in self.measures.items()},
+            "digits": self.digits,
+            "objective_excess": _num(self.objective_excess),
+            "objective": {"submission": _num(self.objective_submission),
+                          "reference": _num(self.objective_reference)},
+            "coverage_factor": self.coverage_factor,
+            "verdict": self.verdict,
+            "warnings": list(self.warnings),
+            "uncertainty_sources": "the reference's certified bounds and the submission's quantization; "
+                                   "the data points are taken as exact",
+        }
+        if self.objective_excess_plane is not None:
+            out["objective_excess_plane"] = _num(self.objective_excess_plane)
+        return out
+
+
+def _up(x) -> str:
+    if not mp.isfinite(x):
+        return "inf"
+    return bound_string(x)
+
+
+def _num(x, digits: int = 6) -> str:
+    if x is None:
+        return None
+    if not mp.isfinite(x):
+        return "inf" if x > 0 else "-inf"
+    return mp.nstr(x, digits)
+
+
+def _value_string(v, bound) -> str:
+    """Enough significant digits that the last one shown lies below the bound."""
+    if v == 0:
+        return "0"
+    if not mp.isfinite(bound) or bound == 0:
+        n = 3 if not mp.isfinite(bound) else 40
+    else:
+        n = int(math.ceil(float(mp.log10(abs(v) / bound)))) + 2
+    return mp.nstr(v, max(3, min(n, 40)), min_fixed=-4, max_fixed=6)
+
+
+def _mpe(x, what):
+    if x is None:
+        return None
+    d = to_decimal(x, what)
+    if d <= 0:
+        raise InputError(f"{what} must be positive, got {x}")
+    return d
+
+
+def compare(feature: str, reference, submission, points, *, criterion: str = "orthogonal", units: str = "mm",
+            mpe_length=None, mpe_angle=None, coverage_factor: int = COVERAGE_FACTOR) -> Comparison:
+    """Score a submitted fit against the certified reference over the data points.
+
+    Parameters
+    ----------
+    feature : str
+        The dataset's feature (:data:`reference.compare.measures.MEASURES`).
+    reference : dict
+        The dataset's reference block: canonical ``parameters`` and their
+        certified ``bounds`` (decimal strings).
+    submission : dict
+        ``{"feature", "parameters", "convention"}`` in any representation of
+        :mod:`reference.compare.submission`.
+    points : sequence of rows
+        The data points as published (decimal strings; taken as exact).
+    criterion : str
+        The dataset's fit criterion; it changes only the objective excess.
+    mpe_length, mpe_angle : number or decimal string, optional
+        Maximum permissible errors for the length measures (data units) and the
+        angle measures (radians).
+    coverage_factor : int
+        k in U = k·u (2, ISO 14253-1 practice).
+
+    Returns
+    -------
+    Comparison
+        Measures with value, standard and expanded uncertainty, guaranteed
+        bound and verdict; digits of agreement; objective excess; the overall
+        verdict and warnings.
+
+    Notes
+    -----
+    Digits of agreement are NIST StRD's log relative error,
+    :math:`\\mathrm{LRE} = -\\log_{10}(|T - R| / s)`, after the submission is
+    restated in the reference's representation (unit direction, the sign of the
+    reference's where the sign is free, the axis point nearest the reference's
+    point, a cone's radius there).  The scale s is the largest magnitude in the
+    parameter's vector (a scalar's own magnitude), as for the reference's
+    certified digits, so that a zero component of a direction is not scored
+    against itself; LRE is capped at the digits the reference certifies for
+    that component and floored at 0.
+
+    The objective excess is :math:`(E_T - E_R)/E_R` with
+    :math:`E = \\sum_i d_i^2` over the data in mpmath.  It is ≥ 0 up to the
+    reference's rounding when R is the minimiser; for the two-stage
+    ``projected`` 3D circle it is given per stage (plane: Σh², circle:
+    Σ(ρ − r)² about each fit's own axis).
+
+    References
+    ----------
+    DESIGN.md, "Comparison"; NIST StRD, "Certification Method & Definitions"
+    (LRE); ISO 14253-1:2017.
+    """
+    if feature not in M.MEASURES:
+        raise UnknownFeatureError(
+            f"unknown feature {feature!r}; known features: {', '.join(sorted(M.MEASURES))}")
+    if criterion not in ("orthogonal", "projected") or (criterion == "projected" and feature != "circle3d"):
+        raise UnknownFeatureError(f"the criterion {criterion!r} is not available for comparing a {feature}")
+    if not isinstance(coverage_factor, int) or isinstance(coverage_factor, bool) or coverage_factor < 1:
+        raise InputError(f"the coverage factor must be a positive integer, got {coverage_factor!r}")
+    mpes = {M.LENGTH: _mpe(mpe_length, "the length MPE"), M.ANGLE: _mpe(mpe_angle, "the angle MPE")}
+    R = parse_reference(feature, reference)
+    T = parse_submission(feature, submission)
+    dec, c0, _, _ = prepare_points(points, FEATURE_SPECS[feature][0])
+    if len(dec) < 2 and M._SEPARATION[feature] != "centre":
+        raise InputError(f"comparing a {feature} needs at least 2 data points, got {len(dec)}")
+
+    saved = (mp.prec, iv.prec)
+    try:
+        mp.dps = WORKING_DIGITS
+        iv.prec = mp.prec   # equal precisions: interval endpoints convert to mpf exactly
+        return _compare(feature, criterion, units, R, T, dec, c0, mpes, coverage_factor)
+    finally:
+        mp.prec, iv.prec = saved
+
+
+def _compare(feature, criterion, units, R, T, dec, c0, mpes, k):
+    B, I = M.Arith(mp), M.Arith(iv)
+    pts, ipts = M.centred_points(dec, c0, B), M.centred_points(dec, c0, I)
+    Rm, Tm = M.geometry(R, B, c0, False), M.geometry(T, B, c0, False)
+    Rbox, Tbox = M.geometry(R, I, c0, True), M.geometry(T, I, c0, True)
+    Rpt, Tpt = M.geometry(R, I, c0, False), M.geometry(T, I, c0, False)
+    values = M.measures(feature, Rm, Tm, pts, B)
+    joint = M.measures(feature, Rbox, Tbox, ipts, I)
+    ref_only = M.measures(feature, Rbox, Tpt, ipts, I)
+    sub_only = M.measures(feature, Rpt, Tbox, ipts, I)
+
+    warnings = []
+    out = {}
+    for name in M.MEASURES[feature]:
+        kind = M.KIND[name]
+        v = values[name]
+        G = enclosure_bound(v, joint[name])
+        b_ref = enclosure_bound(v, ref_only[name])
+        b_q = enclosure_bound(v, sub_only[name])
+        u = standard_uncertainty(b_ref, b_q)
+        U = k * u
+        mpe = mpes[kind]
+        verdict = decide(v, U, mpe)
+        by_bound = decide(v, G, mpe)
+        out[name] = Measure(name, kind, v, G, b_ref, b_q, u, U, mpe, verdict, by_bound)
+        label = name.replace("_", " ")
+        if not mp.isfinite(G):
+            warnings.append(f"the {label} cannot be bounded: the result's values are written with too few digits")
+        if mpe is not None and mp.isfinite(U) and U >= mp.mpf(str(mpe)):
+            warnings.append(
+                f"the {kind} MPE {mpe} is not larger than the expanded uncertainty {_up(U)} of the {label}, "
+                f"so conformance cannot be shown whatever the result")
+        elif verdict is not None and by_bound != verdict:
+            warnings.append(
+                f"the {label} verdict {verdict!r} rests on the expanded uncertainty U = {_up(U)}; "
+                f"with the guaranteed bound {_up(G)} it would be {by_bound!r}")
+
+    # objective excess
+    ET = M.objective(feature, Tm, pts, B, criterion)
+    ER = M.objective(feature, Rm, pts, B, criterion)
+    plane_excess = None
+    if isinstance(ET, tuple):
+        plane_excess = _excess(ET[0], ER[0])
+        ET, ER = ET[1], ER[1]
+    excess = _excess(ET, ER)
+    if plane_excess is None and excess < -mp.mpf(10) ** -20:
+        warnings.append("the result's sum of squared distances is smaller than the reference's: "
+                        "check that the result was fitted with the dataset's criterion")
+    if feature == "cone":
+        g = [sum(c) / len(pts) for c in zip(*pts)]
+        n = B.unit(Tm["dir"])
+        r_g = Tm["r"] + B.dot([a - b for a, b in zip(g, Tm["pos"])], n) * mp.tan(Tm["half"])
+        if r_g < 0:
+            warnings.append("the result's cone has a negative radius at the data: its direction seems to point "
+                            "toward decreasing radius; if so, say \"convention\": \"tracim\"")
+
+    normalised = _normalise(feature, R, Rm, Tm, c0, B)
+    digits = _digits(R, normalised)
+    return Comparison(
+        feature=feature, criterion=criterion, units=units, measures=out, digits=digits,
+        objective_submission=ET, objective_reference=ER, objective_excess=excess,
+        objective_excess_plane=plane_excess, coverage_factor=k,
+        verdict=overall(m.verdict for m in out.values()), warnings=tuple(warnings), normalised=normalised,
+    )
+
+
+def _excess(ET, ER):
+    if ER == 0:
+        return mp.zero if ET == 0 else mp.inf
+    return (ET - ER) / ER
+
+
+def _normalise(feature, R, Rm, Tm, c0, B) -> dict:
+    """The submission in the reference's canonical representation (mp, uncentred)."""
+    names = CANONICAL[feature]
+    out = {}
+    pos = list(Tm["pos"])
+    r = Tm["r"]
+    n = None
+    if Tm["dir"] is not None:
+        n = B.unit(Tm["dir"])
+        if feature != "cone" and B.dot(n, Rm["dir"]) < 0:
+            n = [-x for x in n]
+        kind = M._SEPARATION[feature]
+        s = B.dot([a - b for a, b in zip(Rm["pos"], pos)], n)
+        if kind == "axis":
+            pos = [a + s * x for a, x in zip(pos, n)]
+            if feature == "cone":
+                r = r + s * mp.tan(Tm["half"])
+        elif kind == "plane":
+            pos = [a - s * x for a, x in zip(Rm["pos"], n)]
+    for name in names:
+        if name in ("center", "point"):
+            out[name] = [a + mp.mpf(str(c)) for a, c in zip(pos, c0)]
+        elif name in ("direction", "normal"):
+            out[name] = n
+        elif name in ("radius", "major_radius"):
+            out[name] = r
+        elif name == "minor_radius":
+            out[name] = Tm["rminor"]
+        elif name == "apex_angle_deg":
+            out[name] = 2 * Tm["half"] * 180 / mp.pi
+    return out
+
+
+def _digits(R, normalised) -> dict:
+    out = {}
+    for name, t in normalised.items():
+        ref, bnd = R.values[name], R.halfwidths[name]
+        vec = isinstance(ref, list)
+        rs = [mp.mpf(str(x)) for x in (ref if vec else [ref])]
+        bs = [mp.mpf(str(x)) for x in (bnd if vec else [bnd])]
+        ts = t if vec else [t]
+        scale = max(abs(x) for x in rs) or mp.one
+        lres = []
+        for tj, rj, bj in zip(ts, rs, bs):
+            cap = mp.log10(scale / bj) if bj > 0 else mp.mpf(WORKING_DIGITS - 5)
+            err = abs(tj - rj)
+            lre = cap if err == 0 else min(cap, -mp.log10(err / scale))
+            lres.append(f"{float(max(lre, 0)):.1f}")
+        out[name] = lres if vec else lres[0]
+    return out
+
+
+def compare_dataset(dataset: dict, submission, *, mpe_length=None, mpe_angle=None,
+                    coverage_factor: int = COVERAGE_FACTOR) -> Comparison:
+    """:func:`compare` with the feature, criterion, units, points and reference taken from a dataset document."""
+    if not isinstance(dataset, dict):
+        raise InputError("the dataset must be an object with 'feature', 'points' and 'reference'")
+    for key in ("feature", "points", "reference"):
+        if key not in dataset:
+            raise InputError(f"the dataset has no {key!r}")
+    return compare(dataset["feature"], dataset["reference"], submission, dataset["points"],
+                   criterion=dataset.get("criterion", "orthogonal"), units=dataset.get("units", "mm"),
+                   mpe_length=mpe_length, mpe_angle=mpe_angle, coverage_factor=coverage_factor)

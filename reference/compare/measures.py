@@ -1,0 +1,316 @@
+"""The comparison measures, written once over two arithmetics.
+
+The same formulas run in mpmath floating point (``Arith(mp)``) for the reported
+values and in mpmath interval arithmetic (``Arith(iv)``) over boxes of
+parameters for the guaranteed bounds (:mod:`reference.compare.uncertainty`).
+
+All positions are in a frame centred on an exact decimal origin ``c0`` near the
+data centroid (the shift is done exactly, in decimals, before any rounding), so
+that the interval evaluation does not lose width to cancellation far from the
+origin.
+
+Measures (DESIGN.md, "Comparison"), with unit directions
+:math:`\\hat n = n/\\lVert n\\rVert`:
+
+* ``separation`` of centres: :math:`\\lVert c_T - c_R\\rVert`.
+* ``separation`` of axes (lines, cylinders, cones): with the axial positions
+  :math:`t_i = (p_i - a_R)\\cdot\\hat n_R` of the points on axis R,
+
+  .. math:: \\max_{t\\in[\\min t_i,\\,\\max t_i]}
+            \\lVert (a_R + t\\hat n_R - a_T)\\times\\hat n_T\\rVert .
+
+  The distance is the norm of an affine function of t, hence convex in t, and
+  its maximum over the interval is taken at an endpoint.
+* ``separation`` of planes: with the feet :math:`f_i = p_i - ((p_i-a_R)\\cdot
+  \\hat n_R)\\hat n_R` of the points on R, the distance from :math:`f_i` along
+  :math:`\\hat n_R` to plane T is :math:`|(f_i - a_T)\\cdot n_T / (\\hat n_R\\cdot
+  n_T)|`; the measure is its maximum over the points.
+* ``tilt``: :math:`\\operatorname{atan2}(\\lVert n_R\\times n_T\\rVert,
+  |n_R\\cdot n_T|)` in [0, π/2] for free signs; without the absolute value, in
+  [0, π], for the oriented cone axis.  atan2 is accurate for small and for
+  right angles alike, where acos and asin are not.
+* ``radius_difference``: :math:`r_T - r_R`; for cones the radii at the axial
+  position of the data centroid g on each axis,
+  :math:`r(t) = r_a + ((g - a)\\cdot\\hat n)\\tan(\\alpha/2)`.
+* ``minor_radius_difference`` (torus), ``apex_angle_difference`` (cone,
+  full angle T − R in radians).
+
+References
+----------
+DESIGN.md, "Comparison"; seed 001, §2 (an axis as a point and a direction, any
+point on it serving); seed 002, §4 and §7–8 (orthogonal distances to lines,
+planes, cylinders, cones).
+"""
+from __future__ import annotations
+
+from decimal import Decimal
+
+from mpmath import iv, mp
+
+from ..arith import iv_hi, iv_lo
+from ..errors import InputError
+
+__all__ = ["Arith", "MEASURES", "LENGTH", "ANGLE", "geometry", "measures", "distances", "objective"]
+
+LENGTH = "length"
+ANGLE = "angle"
+
+# feature -> the measures it reports, in order, with their kind
+MEASURES = {
+    "sphere": ("separation", "radius_difference"),
+    "circle2d": ("separation", "radius_difference"),
+    "circle3d": ("separation", "tilt", "radius_difference"),
+    "torus": ("separation", "tilt", "radius_difference", "minor_radius_difference"),
+    "line2d": ("separation", "tilt"),
+    "line3d": ("separation", "tilt"),
+    "plane": ("separation", "tilt"),
+    "cylinder": ("separation", "tilt", "radius_difference"),
+    "cone": ("separation", "tilt", "radius_difference", "apex_angle_difference"),
+}
+KIND = {"separation": LENGTH, "radius_difference": LENGTH, "minor_radius_difference": LENGTH,
+        "tilt": ANGLE, "apex_angle_difference": ANGLE}
+_SEPARATION = {"sphere": "centre", "circle2d": "centre", "circle3d": "centre", "torus": "centre",
+               "line2d": "axis", "line3d": "axis", "cylinder": "axis", "cone": "axis", "plane": "plane"}
+
+
+class Arith:
+    """mpmath floating point or interval arithmetic behind one small interface."""
+
+    def __init__(self, ctx):
+        self.ctx = ctx
+        self.interval = ctx is iv
+
+    def num(self, d) -> object:
+        """An exact decimal: rounded to nearest (mp) or enclosed (iv)."""
+        return self.ctx.mpf(str(d))
+
+    def box(self, d: Decimal, h: Decimal):
+        """The interval [d − h, d + h] (outward rounded); its midpoint in mp."""
+        if not self.interval or h == 0:
+            return self.num(d)
+        return self.ctx.mpf([str(_exact_sub(d, h)), str(_exact_sub(d, -h))])
+
+    def sqrt(self, x):
+        return self.ctx.sqrt(x)
+
+    def atan2(self, y, x):
+        return self.ctx.atan2(y, x)
+
+    def tan(self, x):
+        return self.ctx.tan(x)
+
+    def cos(self, x):
+        return self.ctx.cos(x)
+
+    def sin(self, x):
+        return self.ctx.sin(x)
+
+    @property
+    def pi(self):
+        return self.ctx.pi
+
+    def max(self, xs):
+        xs = list(xs)
+        if not self.interval:
+            return max(xs)
+        return iv.mpf([max(iv_lo(x) for x in xs), max(iv_hi(x) for x in xs)])
+
+    def min(self, xs):
+        xs = list(xs)
+        if not self.interval:
+            return min(xs)
+        return iv.mpf([min(iv_lo(x) for x in xs), min(iv_hi(x) for x in xs)])
+
+    # -- small vector algebra on lists of scalars ------------------------------
+    @staticmethod
+    def dot(u, v):
+        s = u[0] * v[0]
+        for a, b in zip(u[1:], v[1:]):
+            s = s + a * b
+        return s
+
+    def norm(self, u):
+        s = u[0] ** 2
+        for a in u[1:]:
+            s = s + a**2   # squares, not products, keep intervals non-negative
+        return self.sqrt(s)
+
+    def cross_norm(self, u, v):
+        """‖u × v‖ (3D) or |u₀v₁ − u₁v₀| (2D)."""
+        if len(u) == 2:
+            return abs(u[0] * v[1] - u[1] * v[0])
+        return self.norm([u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]])
+
+    def unit(self, u):
+        n = self.norm(u)
+        return [x / n for x in u]
+
+
+def _sub(u, v):
+    return [a - b for a, b in zip(u, v)]
+
+
+
+def geometry(parsed, B: Arith, c0, boxed: bool) -> dict:
+    """The feature's geometry in the centred frame, from parsed parameters.
+
+    Returns ``pos`` (centre or axis point), ``dir`` (direction or normal, any
+    length, or None), ``r`` (radius; for a cone at ``pos``), ``rminor``
+    (torus) and ``half`` (a cone's half apex angle in radians).  With
+    ``boxed`` every written value is the interval of its half-width, and every
+    conversion (diameter, NIST distance, degrees) is done in that arithmetic,
+    so the geometry encloses every parameter set the box allows.
+    """
+    v, hw = parsed.values, parsed.halfwidths
+
+    def get(name, shift=None):
+        val, h = v[name], hw[name]
+        if isinstance(val, list):
+            out = []
+            for i, (x, hx) in enumerate(zip(val, h)):
+                if shift is not None:
+                    x = _exact_sub(x, shift[i])
+                out.append(B.box(x, hx) if boxed else B.num(x))
+            return out
+        return B.box(val, h) if boxed else B.num(val)
+
+    g = {"dir": None, "r": None, "rminor": None, "half": None}
+    names = set(parsed.names)
+    for pos in ("center", "point", "apex"):
+        if pos in names:
+            g["pos"] = get(pos, c0)
+    for d in ("direction", "normal"):
+        if d in names:
+            g["dir"] = get(d)
+    if "apex_angle_deg" in names:
+        g["half"] = get("apex_angle_deg") * B.pi / 360
+    if "radius" in names:
+        g["r"] = get("radius")
+    elif "diameter" in names:
+        g["r"] = get("diameter") / 2
+    elif "distance" in names:
+        g["r"] = get("distance") / B.cos(g["half"])
+    elif "apex" in names:
+        g["r"] = B.num(0)
+    if "major_radius" in names:
+        g["r"] = get("major_radius")
+        g["rminor"] = get("minor_radius")
+    if parsed.feature == "cone" and parsed.convention == "tracim":
+        g["dir"] = [-x for x in g["dir"]]
+    return g
+
+
+def _exact_sub(x: Decimal, c: Decimal) -> Decimal:
+    from decimal import Inexact, localcontext
+
+    with localcontext() as ctx:
+        ctx.prec = 1000
+        ctx.traps[Inexact] = True
+        try:
+            return x - c
+        except Inexact:
+            raise InputError(f"the value {x} has too many digits to be compared exactly") from None
+
+
+def centred_points(dec, c0, B: Arith):
+    """The data points minus ``c0`` (exact decimals, then rounded or enclosed)."""
+    return [[B.num(_exact_sub(x, c)) for x, c in zip(p, c0)] for p in dec]
+
+
+def _centroid(pts, B):
+    n = len(pts)
+    s = list(pts[0])
+    for p in pts[1:]:
+        s = [a + b for a, b in zip(s, p)]
+    return [a / n for a in s]
+
+
+def measures(feature: str, R: dict, T: dict, pts, B: Arith) -> dict:
+    """Every measure of ``feature`` for reference R and test T over points ``pts``."""
+    out = {}
+    kind = _SEPARATION[feature]
+    if kind == "centre":
+        out["separation"] = B.norm(_sub(T["pos"], R["pos"]))
+    elif kind == "axis":
+        nR, nT = B.unit(R["dir"]), B.unit(T["dir"])
+        ts = [B.dot(_sub(p, R["pos"]), nR) for p in pts]
+
+        def dist(t):
+            w = [a + t * n - b for a, n, b in zip(R["pos"], nR, T["pos"])]
+            return B.cross_norm(w, nT)
+
+        out["separation"] = B.max([dist(B.min(ts)), dist(B.max(ts))])
+    else:
+        nR = B.unit(R["dir"])
+        den = B.dot(nR, T["dir"])
+        seps = []
+        for p in pts:
+            u = _sub(p, R["pos"])
+            h = B.dot(u, nR)
+            f = [x - h * n for x, n in zip(p, nR)]
+            seps.append(abs(B.dot(_sub(f, T["pos"]), T["dir"]) / den))
+        out["separation"] = B.max(seps)
+    if R["dir"] is not None:
+        s = B.cross_norm(R["dir"], T["dir"])
+        c = B.dot(R["dir"], T["dir"])
+        out["tilt"] = B.atan2(s, c if feature == "cone" else abs(c))
+    if feature == "cone":
+        g = _centroid(pts, B)
+
+        def r_at(G):
+            n = B.unit(G["dir"])
+            return G["r"] + B.dot(_sub(g, G["pos"]), n) * B.tan(G["half"])
+
+        out["radius_difference"] = r_at(T) - r_at(R)
+        out["apex_angle_difference"] = 2 * (T["half"] - R["half"])
+    elif R["r"] is not None:
+        out["radius_difference"] = T["r"] - R["r"]
+    if R["rminor"] is not None:
+        out["minor_radius_difference"] = T["rminor"] - R["rminor"]
+    return out
+
+
+def distances(feature: str, G: dict, pts, B: Arith, criterion: str = "orthogonal"):
+    """Signed (or unsigned) orthogonal distances from the points to the feature.
+
+    For ``criterion="projected"`` (3D circle, NIST's two-stage fit) the pair
+    (plane distances, in-plane circle residuals) is returned instead.
+    """
+    a, n = G["pos"], G["dir"]
+    nh = B.unit(n) if n is not None else None
+    out, out2 = [], []
+    for p in pts:
+        u = _sub(p, a)
+        if nh is None:
+            out.append(B.norm(u) - G["r"] if G["r"] is not None else B.norm(u))
+            continue
+        h = B.dot(u, nh)
+        rho = B.cross_norm(u, nh)
+        if feature in ("line2d", "line3d"):
+            out.append(rho)
+        elif feature == "plane":
+            out.append(h)
+        elif feature == "cylinder":
+            out.append(rho - G["r"])
+        elif feature == "cone":
+            # distance to the generator line in the (h, ρ) half-plane
+            cb, sb = B.cos(G["half"]), B.sin(G["half"])
+            out.append(rho * cb - h * sb - G["r"] * cb)
+        elif feature == "circle3d" and criterion == "projected":
+            out.append(h)
+            out2.append(rho - G["r"])
+        elif feature == "circle3d":
+            out.append(B.sqrt(h**2 + (rho - G["r"]) ** 2))
+        elif feature == "torus":
+            out.append(B.sqrt(h**2 + (rho - G["r"]) ** 2) - G["rminor"])
+    if feature == "circle3d" and criterion == "projected":
+        return out, out2
+    return out
+
+
+def objective(feature: str, G: dict, pts, B: Arith, criterion: str = "orthogonal"):
+    """Σ d² (a tuple of the two stages' sums for the projected 3D circle)."""
+    d = distances(feature, G, pts, B, criterion)
+    if isinstance(d, tuple):
+        return tuple(sum(x**2 for x in part) for part in d)
+    return sum(x**2 for x in d)

@@ -1,0 +1,202 @@
+"""Reading a submitted fit (or a reference) into exact decimals with quantization boxes.
+
+A submission is ``{"feature": ..., "parameters": {...}, "convention": ...}``.
+Every number may be a JSON number, a Python ``Decimal`` (what ``json`` gives with
+``parse_float=Decimal``, keeping the digits as written) or a decimal string.
+
+Quantization.  A value written with its last digit in the place ``10**e`` is
+known to ``±5·10**(e-1)`` (half a unit in the last place); a binary float is
+read at the digits of its shortest ``repr``.  The reference's own values carry
+their certified bounds instead.
+
+Accepted representations (all give the same geometry, :func:`geometry`):
+
+=============  ==============================================================
+feature        parameters
+=============  ==============================================================
+sphere         ``center``, ``radius`` or ``diameter``
+circle2d       ``center`` (2), ``radius`` or ``diameter``
+circle3d       ``center``, ``normal``, ``radius`` or ``diameter``
+line2d/line3d  ``point``, ``direction``
+plane          ``point``, ``normal``
+cylinder       ``point``, ``direction``, ``radius`` or ``diameter``
+cone           ``point``, ``direction``, ``apex_angle_deg`` and either
+               ``radius`` (of the cross-section at ``point``) or ``distance``
+               (NIST ``.fit`` line 7: orthogonal distance from ``point`` to the
+               surface, = radius · cos(half angle)); or ``apex``, ``direction``,
+               ``apex_angle_deg``
+torus          ``center``, ``normal``, ``major_radius``, ``minor_radius``
+=============  ==============================================================
+
+A cone's direction points toward increasing radius, unless the document says
+``"convention": "tracim"`` (TraCIM gives the axis toward the apex, i.e. toward
+decreasing radius).  Any axis point, either sign of a free direction and any
+nonzero length are accepted.
+
+References
+----------
+DESIGN.md, "Features and their canonical parameters" and "Comparison";
+shared/nist-reference-pairs/README.md (the ``.fit`` layouts).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from decimal import Decimal
+
+from ..errors import InputError
+from ..numbers import to_decimal
+
+__all__ = ["FEATURE_SPECS", "CANONICAL", "Parsed", "half_ulp", "parse_parameters", "parse_submission", "parse_reference"]
+
+CONVENTIONS = ("fitref", "tracim")
+
+# feature -> (dimension, vector entries, alternatives: list of (required names, optional names))
+# Each alternative is a set of names that together give the geometry.
+_VEC = {"center", "point", "apex", "direction", "normal"}
+
+FEATURE_SPECS = {
+    "sphere": (3, [("center", "radius"), ("center", "diameter")]),
+    "circle2d": (2, [("center", "radius"), ("center", "diameter")]),
+    "circle3d": (3, [("center", "normal", "radius"), ("center", "normal", "diameter")]),
+    "line2d": (2, [("point", "direction")]),
+    "line3d": (3, [("point", "direction")]),
+    "plane": (3, [("point", "normal")]),
+    "cylinder": (3, [("point", "direction", "radius"), ("point", "direction", "diameter")]),
+    "cone": (3, [("point", "direction", "radius", "apex_angle_deg"),
+                 ("point", "direction", "distance", "apex_angle_deg"),
+                 ("apex", "direction", "apex_angle_deg")]),
+    "torus": (3, [("center", "normal", "major_radius", "minor_radius")]),
+}
+
+# The canonical names (DESIGN.md) are each feature's first alternative.
+CANONICAL = {f: spec[1][0] for f, spec in FEATURE_SPECS.items()}
+
+_NONNEGATIVE = ("radius", "diameter", "distance", "major_radius", "minor_radius")
+_DIRECTIONS = ("direction", "normal")
+
+
+def half_ulp(d: Decimal) -> Decimal:
+    """Half a unit in the last written place of ``d``: ``5·10**(exponent-1)``."""
+    return Decimal(5).scaleb(d.as_tuple().exponent - 1)
+
+
+@dataclass(frozen=True)
+class Parsed:
+    """A feature's parameters as exact decimals, each with its half-width.
+
+    ``values[name]`` is a Decimal or a list of Decimals, ``halfwidths`` has the
+    same shape: the value is known to lie within ±halfwidth (quantization for a
+    submission, the certified bound for a reference).
+    """
+
+    feature: str
+    names: tuple
+    values: dict
+    halfwidths: dict
+    convention: str = "fitref"
+
+
+def _names_sentence(feature):
+    alts = FEATURE_SPECS[feature][1]
+    return " or ".join("(" + ", ".join(a) + ")" for a in alts)
+
+
+def parse_parameters(feature: str, params, *, who: str = "the result", convention: str = "fitref",
+                     halfwidths=None) -> Parsed:
+    """Check and read one parameter set; ``halfwidths`` overrides the quantization (references)."""
+    if feature not in FEATURE_SPECS:
+        raise InputError(f"unknown feature {feature!r}; known features: {', '.join(sorted(FEATURE_SPECS))}")
+    dim, alts = FEATURE_SPECS[feature]
+    if not isinstance(params, dict):
+        raise InputError(f"the parameters of {who} must be an object of named values")
+    given = set(params)
+    known = set().union(*map(set, alts))
+    unknown = sorted(given - known)
+    if unknown:
+        raise InputError(
+            f"unknown parameter {unknown[0]!r} for a {feature} in {who}; expected {_names_sentence(feature)}")
+    match = [a for a in alts if set(a) == given]
+    if not match:
+        # the alternative sharing most names says what is missing or doubled
+        best = max(alts, key=lambda a: (len(given & set(a)), -len(set(a) - given)))
+        missing = [n for n in best if n not in given]
+        extra = sorted(given - set(best))
+        if extra:
+            raise InputError(
+                f"{who} mixes representations of a {feature}: {extra[0]!r} does not go with "
+                f"{', '.join(repr(n) for n in best if n in given)}; give {_names_sentence(feature)}")
+        raise InputError(f"{who} is missing the parameter {missing[0]!r} of a {feature}")
+    names = match[0]
+    values, hw = {}, {}
+    for name in names:
+        raw = params[name]
+        if name in _VEC:
+            if not isinstance(raw, (list, tuple)):
+                raise InputError(f"{name!r} of a {feature} in {who} must be a list of {dim} coordinates")
+            if len(raw) != dim:
+                raise InputError(f"{name!r} of a {feature} in {who} needs {dim} coordinates, got {len(raw)}")
+            vals = [to_decimal(x, f"coordinate {i + 1} of {name!r} in {who}") for i, x in enumerate(raw)]
+            if name in _DIRECTIONS and all(v == 0 for v in vals):
+                raise InputError(f"{name!r} of a {feature} in {who} has zero length")
+            values[name] = vals
+            hw[name] = [half_ulp(v) for v in vals]
+        else:
+            if isinstance(raw, (list, tuple, dict)):
+                raise InputError(f"{name!r} of a {feature} in {who} must be a single number")
+            v = to_decimal(raw, f"{name!r} in {who}")
+            if name in _NONNEGATIVE and v < 0:
+                raise InputError(f"{name!r} of a {feature} in {who} must not be negative, got {raw}")
+            if name == "apex_angle_deg" and not 0 < v < 180:
+                raise InputError(
+                    f"'apex_angle_deg' of a cone in {who} must lie strictly between 0 and 180 degrees, got {raw}")
+            values[name] = v
+            hw[name] = half_ulp(v)
+    if halfwidths is not None:
+        hw = _read_bounds(feature, names, values, halfwidths, who)
+    return Parsed(feature, tuple(names), values, hw, convention)
+
+
+def _read_bounds(feature, names, values, bounds, who):
+    if not isinstance(bounds, dict) or not bounds:  # an uncertified reference has {}
+        raise InputError(f"{who} carries no certified bounds, so no guaranteed comparison is possible")
+    out = {}
+    for name in names:
+        if name not in bounds:
+            raise InputError(f"{who} has no bound for {name!r}")
+        b = bounds[name]
+        if isinstance(values[name], list):
+            if not isinstance(b, (list, tuple)) or len(b) != len(values[name]):
+                raise InputError(f"the bound of {name!r} in {who} must have {len(values[name])} entries")
+            vec = [to_decimal(x, f"the bound of {name!r} in {who}") for x in b]
+        else:
+            vec = [to_decimal(b, f"the bound of {name!r} in {who}")]
+        if any(x < 0 for x in vec):
+            raise InputError(f"the bound of {name!r} in {who} must not be negative")
+        out[name] = vec if isinstance(values[name], list) else vec[0]
+    return out
+
+
+def parse_submission(feature: str, doc) -> Parsed:
+    """Read a submitted result document for a dataset of ``feature``."""
+    if not isinstance(doc, dict):
+        raise InputError("the result must be a JSON object with 'feature' and 'parameters'")
+    f = doc.get("feature", feature)
+    if f != feature:
+        raise InputError(f"the result is for a {f}, but the dataset holds a {feature}")
+    if "parameters" not in doc:
+        raise InputError("the result has no 'parameters' object")
+    conv = doc.get("convention", "fitref")
+    if conv not in CONVENTIONS:
+        raise InputError(f"unknown convention {conv!r}; known conventions: {', '.join(CONVENTIONS)}")
+    return parse_parameters(feature, doc["parameters"], who="the result", convention=conv)
+
+
+def parse_reference(feature: str, ref) -> Parsed:
+    """Read a reference block (``parameters`` and ``bounds``, canonical names only)."""
+    if not isinstance(ref, dict) or "parameters" not in ref:
+        raise InputError("the reference must be an object with 'parameters' and 'bounds'")
+    params = ref["parameters"]
+    if isinstance(params, dict) and set(params) != set(CANONICAL.get(feature, ())) and feature in CANONICAL:
+        raise InputError(
+            f"the reference parameters of a {feature} must be exactly {', '.join(CANONICAL[feature])}")
+    return parse_parameters(feature, params, who="the reference", halfwidths=ref.get("bounds") or {})

@@ -50,7 +50,7 @@ class Measure:
             "bound_reference": _up(self.bound_reference),
             "bound_quantization": _up(self.bound_quantization),
             "unit": unit,
-            "mpe": None if self.mpe is None else str(self.mpe),
+            "mpe": None if self.mpe is None else f"{self.mpe:g}",
             "verdict": self.verdict,
         }
 
@@ -236,7 +236,7 @@ def _compare(feature, criterion, units, R, T, dec, c0, mpes, k):
             warnings.append(f"the {label} cannot be bounded: the result's values are written with too few digits")
         if mpe is not None and mp.isfinite(U) and U >= mp.mpf(str(mpe)):
             warnings.append(
-                f"the {kind} MPE {mpe} is not larger than the expanded uncertainty {_up(U)} of the {label}, "
+                f"the {kind} MPE {mpe:g} is not larger than the expanded uncertainty {_up(U)} of the {label}, "
                 f"so conformance cannot be shown whatever the result")
         elif verdict is not None and by_bound != verdict:
             warnings.append(

@@ -1,0 +1,118 @@
+"""``fitref compare``: table, JSON document, exit statuses, one-sentence errors (issue 4, item 5)."""
+from __future__ import annotations
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from reference.dataset_file import points_sha256, write_document
+from reference.fit import fit
+from service.cli import app
+
+from ..reference.compare_cases import sphere_points
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    pts = sphere_points([100, 200, 300], 10, n=20, seed=1)
+    res = fit("sphere", pts, digits=30)
+    doc = {"id": "test-sphere-1", "feature": "sphere", "criterion": "orthogonal", "units": "mm",
+           "difficulty": "lower", "points": pts, "points_sha256": points_sha256(pts),
+           "reference": res.to_dict(), "design": {"seed": 1}}
+    path = tmp_path_factory.mktemp("ds") / "test-sphere-1.json"
+    write_document(doc, path)
+    return path, res
+
+
+def _result(tmp_path, params, name="result.json", **extra):
+    p = tmp_path / name
+    p.write_text(json.dumps({"feature": "sphere", "parameters": params, **extra}))
+    return str(p)
+
+
+def _float_params(res):
+    return {"center": [float(x) for x in res.parameters["center"]], "radius": float(res.parameters["radius"])}
+
+
+def test_json_document_has_the_issue_shape_and_exit_0(dataset, tmp_path):
+    path, res = dataset
+    out = runner.invoke(app, ["compare", str(path), _result(tmp_path, _float_params(res)),
+                              "--mpe-length", "1e-9", "--json"])
+    assert out.exit_code == 0, out.output
+    doc = json.loads(out.stdout)
+    assert doc["dataset_id"] == "test-sphere-1" and doc["feature"] == "sphere"
+    assert set(doc["measures"]) == {"separation", "radius_difference"}
+    sep = doc["measures"]["separation"]
+    for key in ("value", "uncertainty", "bound", "unit", "mpe", "verdict"):
+        assert key in sep
+    assert sep["unit"] == "mm" and sep["mpe"] == "1e-9"
+    assert sep["verdict"] == "conformance" and doc["verdict"] == "conformance"
+    assert len(doc["digits"]["center"]) == 3 and float(doc["digits"]["radius"]) > 14
+    assert float(doc["objective_excess"]) < 1e-12
+    assert doc["warnings"] == []
+
+
+def test_table_and_no_mpe_exit_0(dataset, tmp_path):
+    path, res = dataset
+    out = runner.invoke(app, ["compare", str(path), _result(tmp_path, res.parameters)])
+    assert out.exit_code == 0, out.output
+    assert "separation" in out.stdout and "radius_difference" in out.stdout
+    assert "verdict: not assessed (no MPE given)" in out.stdout
+    assert "digits of agreement: center" in out.stdout
+
+
+def test_non_conformance_exits_1(dataset, tmp_path):
+    path, res = dataset
+    p = dict(_float_params(res), radius=_float_params(res)["radius"] + 0.01)
+    out = runner.invoke(app, ["compare", str(path), _result(tmp_path, p), "--mpe-length", "0.001", "--json"])
+    assert out.exit_code == 1
+    doc = json.loads(out.stdout)
+    assert doc["measures"]["radius_difference"]["verdict"] == "non-conformance"
+    assert doc["verdict"] == "non-conformance"
+
+
+def test_undecided_exits_1(dataset, tmp_path):
+    path, res = dataset
+    # radius written to 2 decimals: ±0.005 quantization against an MPE of 0.004
+    p = dict(_float_params(res), radius=round(_float_params(res)["radius"], 2))
+    out = runner.invoke(app, ["compare", str(path), _result(tmp_path, p), "--mpe-length", "0.004"])
+    assert out.exit_code == 1
+    assert "undecided" in out.stdout
+    assert "warning: the length MPE 0.004 is not larger than the expanded uncertainty" in out.stdout
+
+
+def test_digits_as_written_set_the_quantization(dataset, tmp_path):
+    """A JSON number keeps its written digits: 10.000000 is ±5e-7, not the ±0.05 of float 10.0."""
+    path, res = dataset
+    p = tmp_path / "r.json"
+    c = res.parameters["center"]
+    p.write_text('{"feature": "sphere", "parameters": {"center": [%s, %s, %s], "radius": 10.000000}}'
+                 % tuple(x[:12] for x in c))
+    out = runner.invoke(app, ["compare", str(path), str(p), "--json"])
+    m = json.loads(out.stdout)["measures"]["radius_difference"]
+    # ½·10⁻⁶, rounded up at two significant digits
+    assert 5e-7 <= float(m["bound_quantization"]) <= 5.1e-7
+
+
+@pytest.mark.parametrize("args, message", [
+    (["{tmp}/no-such-dataset.json", "x.json"], "fitref: no dataset file at '{tmp}/no-such-dataset.json'"),
+    (["{ds}", "{tmp}/missing.json"], "fitref: no result file at '{tmp}/missing.json'"),
+    (["{ds}", "{bad}"], "fitref: the result file '{bad}' is not valid JSON (line 1)"),
+    (["{ds}", "{zero}"], "fitref: 'center' of a sphere in the result needs 3 coordinates, got 2"),
+    (["{ds}", "{ok}", "--mpe-length", "-1"], "fitref: the length MPE must be positive, got -1"),
+])
+def test_bad_input_is_one_sentence_on_stderr_and_exit_2(dataset, tmp_path, args, message):
+    path, res = dataset
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    names = {"ds": str(path), "tmp": str(tmp_path), "bad": str(bad),
+             "zero": _result(tmp_path, {"center": [1, 2], "radius": 3}, "zero.json"),
+             "ok": _result(tmp_path, res.parameters, "ok.json")}
+    out = runner.invoke(app, ["compare"] + [a.format(**names) for a in args])
+    assert out.exit_code == 2
+    assert out.stdout == ""
+    assert out.stderr.strip() == message.format(**names)
+    assert "Traceback" not in out.stderr

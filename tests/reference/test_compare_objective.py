@@ -1,0 +1,75 @@
+"""The objective the excess is measured with: Σd² for points exactly on constructed features."""
+from __future__ import annotations
+
+import pytest
+from mpmath import mp
+
+from reference.compare import compare
+
+from .compare_cases import ref_block, sub
+
+M = mp.mpf
+
+
+def _on(feature):
+    """Exact canonical parameters and points exactly on the feature (3-4-5 triangles)."""
+    mp.dps = 60
+    z = [M(0), M(0), M(1)]
+    o = [M(0)] * 3
+    if feature == "cylinder":
+        return {"point": o, "direction": z, "radius": M(5)}, [["3", "4", "0"], ["-5", "0", "7"], ["0", "-5", "2"],
+                                                                ["4", "-3", "9"]]
+    if feature == "cone":      # apex at the origin, 90° full angle: radius = height
+        return ({"point": o, "direction": z, "radius": M(0), "apex_angle_deg": M(90)},
+                [["3", "4", "5"], ["-5", "0", "5"], ["0", "2", "2"], ["6", "-8", "10"]])
+    if feature == "torus":     # R = 10, r = 5: (ρ − 10)² + h² = 25
+        return ({"center": o, "normal": z, "major_radius": M(10), "minor_radius": M(5)},
+                [["15", "0", "0"], ["13", "0", "4"], ["5", "12", "4"], ["0", "-10", "-5"], ["-15", "0", "0"]])
+    if feature == "circle3d":
+        return {"center": o, "normal": z, "radius": M(5)}, [["3", "4", "0"], ["-5", "0", "0"], ["0", "-5", "0"],
+                                                              ["4", "-3", "0"]]
+    if feature == "sphere":
+        return {"center": o, "radius": M(5)}, [["3", "4", "0"], ["0", "3", "-4"], ["-5", "0", "0"], ["0", "0", "5"]]
+    raise AssertionError(feature)
+
+
+def _shifted(feature, p, delta):
+    """T moved so that every point's distance becomes exactly ±delta·factor; returns (T, n·d² / n)."""
+    T = dict(p)
+    if feature in ("cylinder", "sphere"):
+        T["radius"] = p["radius"] + delta
+        return T, delta**2
+    if feature == "torus":
+        T["minor_radius"] = p["minor_radius"] + delta
+        return T, delta**2
+    if feature == "circle3d":
+        T["center"] = [M(0), M(0), delta]
+        return T, delta**2
+    # cone: the apex moved along the axis by δ shifts the generator by δ·sin(45°)
+    T["point"] = [M(0), M(0), delta]
+    return T, (delta * mp.sin(mp.pi / 4)) ** 2
+
+
+@pytest.mark.parametrize("feature", ["sphere", "cylinder", "cone", "torus", "circle3d"])
+def test_objective_is_zero_on_the_feature_and_n_delta_squared_off_it(feature):
+    p, pts = _on(feature)
+    delta = M("0.001")
+    T, d2 = _shifted(feature, p, delta)
+    res = compare(feature, ref_block(p), sub(feature, T), pts)
+    assert res.objective_reference < M(10) ** -80
+    assert abs(res.objective_submission - len(pts) * d2) < M(10) ** -40
+    assert res.objective_excess > 1e20         # relative to a zero (or rounding-level) objective
+
+
+def test_projected_circle_reports_both_stages():
+    p, pts = _on("circle3d")
+    pts = pts + [["0", "5", "1"], ["0", "5", "-1"]]   # off the plane by ±1, on the cylinder ρ = 5
+    T = dict(p, radius=p["radius"] + M("0.01"))
+    res = compare("circle3d", ref_block(p), sub("circle3d", T), pts, criterion="projected")
+    # plane stage: Σh² = 2 for both; circle stage: Σ(ρ − r)² = 6·0.01² for T, 0 for R
+    assert res.objective_excess_plane == 0
+    assert abs(res.objective_submission - 6 * M("0.01") ** 2) < M(10) ** -40
+    assert res.objective_reference < M(10) ** -80
+    ortho = compare("circle3d", ref_block(p), sub("circle3d", T), pts)
+    assert ortho.objective_excess_plane is None
+    assert abs(ortho.objective_reference - 2) < M(10) ** -40

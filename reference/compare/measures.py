@@ -243,13 +243,18 @@ def measures(feature: str, R: dict, T: dict, pts, B: Arith) -> dict:
     else:
         nR = B.unit(R["dir"])
         den = B.dot(nR, T["dir"])
+        if not B.interval and den == 0:
+            # T's normal is perpendicular to R's: along R's normal T is never reached
+            out["separation"] = B.ctx.inf
+            den = None
         seps = []
-        for p in pts:
+        for p in pts if den is not None else ():
             u = _sub(p, R["pos"])
             h = B.dot(u, nR)
             f = [x - h * n for x, n in zip(p, nR)]
             seps.append(abs(B.dot(_sub(f, T["pos"]), T["dir"]) / den))
-        out["separation"] = B.max(seps)
+        if seps:
+            out["separation"] = B.max(seps)
     if R["dir"] is not None:
         s = B.cross_norm(R["dir"], T["dir"])
         c = B.dot(R["dir"], T["dir"])

@@ -149,3 +149,13 @@ def test_digits_of_agreement_count_the_agreeing_digits():
     res = compare("sphere", ref, {"feature": "sphere", "parameters": dict(p, radius=mp.nstr(r, 40))}, pts)
     assert res.digits["radius"] == "7.0"
     assert all(float(d) > 30 for d in res.digits["center"])
+
+
+def test_plane_normal_perpendicular_to_the_reference_has_infinite_separation():
+    mp.dps = 60
+    R = {"point": [mp.mpf(0)] * 3, "normal": [mp.mpf(0), mp.mpf(0), mp.mpf(1)]}
+    T = {"point": [mp.mpf(0)] * 3, "normal": [mp.mpf(1), mp.mpf(0), mp.mpf(0)]}
+    res = compare("plane", ref_block(R), sub("plane", T), [["1", "1", "0"], ["-1", "2", "0"], ["0", "-1", "0"]])
+    assert res.measures["separation"].value == mp.inf
+    assert abs(res.measures["tilt"].value - mp.pi / 2) <= res.measures["tilt"].bound
+    assert res.to_dict()["measures"]["separation"]["bound"] == "inf"

@@ -201,12 +201,12 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
     try:
         mp.dps = WORKING_DIGITS
         iv.prec = mp.prec   # equal precisions: interval endpoints convert to mpf exactly
-        return _compare(feature, criterion, units, R, T, dec, c0, mpes, coverage_factor)
+        return _compare(feature, criterion, units, R, T, dec, c0, mpes, coverage_factor, reference.get("status"))
     finally:
         mp.prec, iv.prec = saved
 
 
-def _compare(feature, criterion, units, R, T, dec, c0, mpes, k):
+def _compare(feature, criterion, units, R, T, dec, c0, mpes, k, status):
     B, I = M.Arith(mp), M.Arith(iv)
     pts, ipts = M.centred_points(dec, c0, B), M.centred_points(dec, c0, I)
     Rm, Tm = M.geometry(R, B, c0, False), M.geometry(T, B, c0, False)
@@ -218,6 +218,9 @@ def _compare(feature, criterion, units, R, T, dec, c0, mpes, k):
     sub_only = M.measures(feature, Rpt, Tbox, ipts, I)
 
     warnings = []
+    if status not in (None, "certified"):
+        warnings.append(f"the reference's status is {status!r}, not 'certified'; the comparison uses the bounds "
+                        f"it carries")
     out = {}
     for name in M.MEASURES[feature]:
         kind = M.KIND[name]

@@ -101,3 +101,11 @@ def test_unknown_feature_and_too_few_points():
         compare("ellipse", REF, _sub(), PTS)
     with pytest.raises(InputError, match=r"^comparing a cone needs at least 2 data points, got 1$"):
         compare("cone", REF, _sub(), PTS[:1])
+
+
+def test_a_reference_that_is_not_certified_is_flagged():
+    ref = dict(REF, status="uncertified")
+    res = compare("cone", ref, _sub(), PTS)
+    assert "the reference's status is 'uncertified', not 'certified'; the comparison uses the bounds it carries" \
+        in res.warnings
+    assert not compare("cone", dict(REF, status="certified"), _sub(), PTS).warnings

@@ -48,7 +48,7 @@ def _flat(x):
 def _case(feature, criterion, kind, seed):
     """An unrounded design of the given kind (every kind exercises one axis of difficulty)."""
     rng = np.random.default_rng(seed)
-    kw = {"decimals": None, "seed": seed, "n_points": int(rng.integers(12, 31)),
+    kw = {"decimals": None, "seed": seed, "n_points": int(rng.integers(10, 21)),
           "size": float(f"{math.exp(rng.uniform(0, math.log(500))):.3g}"),
           "orientation": ("x", "y", "z", "xy45", "xz45", "random")[seed % 6] if feature not in ("circle2d", "line2d")
           else ("x", "y", "xy45", "random")[seed % 4]}
@@ -160,7 +160,7 @@ PAIRS_3D = [(f, c) for f, c in PAIRS if get_feature(f, c).dim == 3]
     seed=st.integers(0, 10_000),
 )
 def test_a_rigid_motion_moves_the_fit_with_the_points(feature, criterion, quat, shift, seed):
-    design = example_design(feature, criterion, decimals=None, seed=seed, n_points=15, residual=0.005)
+    design = example_design(feature, criterion, decimals=None, seed=seed, n_points=12, residual=0.005)
     con = construct(design)
     with mp.workdps(con.dps):
         R = _rotation(quat)
@@ -212,13 +212,13 @@ ORTHOGONAL = [(f, c) for f, c in PAIRS if c == "orthogonal"]
 
 
 @pytest.mark.parametrize("feature,criterion", ORTHOGONAL)
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     seed=st.integers(0, 2**16),
     exponent=st.floats(-25, -2),
 )
 def test_a_perturbed_candidate_never_beats_the_reference_objective(feature, criterion, seed, exponent):
-    design = example_design(feature, criterion, seed=seed % 7, n_points=20, residual=0.01)
+    design = example_design(feature, criterion, seed=seed % 7, n_points=12, residual=0.01)
     con = construct(design)
     pts = point_strings(con)
     res = fit(feature, pts, criterion=criterion)

@@ -292,6 +292,11 @@ def write_suite(name: str, root=DATASETS_DIR, *, progress=None, jobs: int = 1, o
     else:
         for e in entries:
             done(e, build_entry(e))
+    if only is None:
+        # a whole suite regenerated: files of datasets it no longer has go
+        for stale in (root / name).glob("*.json"):
+            if stale.stem not in rows:
+                stale.unlink()
     keep = [r for r in _existing_rows(root) if r["id"] not in rows and (r["suite"] != name or only is not None)]
     write_manifest(root, keep + list(rows.values()))
     return [rows[e.id] for e in entries]

@@ -1,0 +1,215 @@
+"""The committed suites in datasets/: hashes, manifest, schema, reproducibility, references, rounding."""
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mpmath import mp
+
+from reference import sensitivity
+from reference.dataset_file import DATASETS_DIR, points_sha256, read_manifest
+from reference.fit import fit, prepare_points
+from reference.generate import Design, canonical_at, internal_from_canonical
+from reference.geometry import CRITERIA, FEATURES, get_feature
+from reference.suites import SUITES, build_entry, suite_entries, write_suite
+
+jsonschema = pytest.importorskip("jsonschema")
+
+ROOT = DATASETS_DIR
+MANIFEST = read_manifest(ROOT) if (ROOT / "manifest.json").exists() else {"datasets": []}
+ROWS = MANIFEST["datasets"]
+DECIMAL = re.compile(r"-?[0-9]+(\.[0-9]+)?([eE][-+]?[0-9]+)?")
+
+pytestmark = pytest.mark.skipif(not ROWS, reason="no committed datasets")
+
+
+def _doc(row):
+    return json.loads((ROOT / row["file"]).read_text(encoding="ascii"))
+
+
+def _flat(x):
+    return list(x) if isinstance(x, list) else [x]
+
+
+def _sample():
+    """The smallest open dataset of every (feature, criterion) and of every difficulty, and one stress dataset."""
+    best = {}
+    for r in ROWS:
+        if r["suite"] not in ("open", "stress"):
+            continue
+        key = (r["feature"], r["criterion"], r["difficulty"]) if r["suite"] == "open" else ("stress",)
+        if key not in best or r["n_points"] < best[key]["n_points"]:
+            best[key] = r
+    picked = {}
+    for key, r in best.items():
+        # one per (feature, criterion), rotating the difficulty with the feature's position in the list
+        fc = (r["feature"], r["criterion"]) if key != ("stress",) else key
+        picked.setdefault(fc, []).append(r)
+    out = []
+    for i, (fc, rs) in enumerate(sorted(picked.items())):
+        out.append(sorted(rs, key=lambda r: r["difficulty"])[i % len(rs)])
+    return out
+
+
+SAMPLE = _sample()
+
+
+def test_every_file_matches_its_hashes_and_its_manifest_row():
+    listed = set()
+    for row in ROWS:
+        path = ROOT / row["file"]
+        text = path.read_bytes()
+        assert hashlib.sha256(text).hexdigest() == row["file_sha256"], row["id"]
+        doc = json.loads(text)
+        assert points_sha256(doc["points"]) == doc["points_sha256"] == row["points_sha256"], row["id"]
+        for k in ("id", "suite", "feature", "criterion", "difficulty", "n_points"):
+            assert doc[k] == row[k], (row["id"], k)
+        assert len(doc["points"]) == doc["n_points"]
+        listed.add(path.resolve())
+    on_disk = {p.resolve() for p in ROOT.glob("*/*.json")}
+    assert on_disk == listed, "files under datasets/ that the manifest does not list (or the reverse)"
+    assert MANIFEST["count"] == len(ROWS) == len({r["id"] for r in ROWS})
+
+
+def test_documents_and_manifest_follow_their_json_schemas():
+    schema = json.loads((ROOT / "schema.json").read_text())
+    mschema = json.loads((ROOT / "manifest.schema.json").read_text())
+    jsonschema.Draft202012Validator.check_schema(schema)
+    jsonschema.validate(MANIFEST, mschema)
+    validator = jsonschema.Draft202012Validator(schema)
+    for row in ROWS:
+        doc = _doc(row)
+        pts = doc["points"]
+        # the schema checks a few points; every coordinate is checked with the same pattern below
+        errors = list(validator.iter_errors({**doc, "points": pts[:20]}))
+        assert not errors, (row["id"], errors[0].message)
+        assert all(DECIMAL.fullmatch(x) for p in pts for x in p), row["id"]
+
+
+def test_every_registered_feature_and_criterion_has_thirty_open_datasets_over_three_levels():
+    count = defaultdict(lambda: defaultdict(int))
+    for r in ROWS:
+        if r["suite"] == "open":
+            count[(r["feature"], r["criterion"])][r["difficulty"]] += 1
+    for f in FEATURES:
+        for c in CRITERIA[f]:
+            levels = count[(f, c)]
+            assert sum(levels.values()) >= 30, (f, c)
+            assert set(levels) == {"lower", "average", "higher"}, (f, c)
+
+
+def test_the_manifest_holds_exactly_what_the_suite_definitions_say():
+    by_suite = defaultdict(list)
+    for r in ROWS:
+        by_suite[r["suite"]].append(r)
+    for name in SUITES:
+        if name not in by_suite:
+            continue
+        entries = suite_entries(name)
+        assert {e.id for e in entries} == {r["id"] for r in by_suite[name]}, name
+    # the design written in each file is the entry's design
+    entries = {e.id: e for name in by_suite if name in SUITES for e in suite_entries(name)}
+    for r in ROWS:
+        if r["id"] in entries:
+            design = _doc(r)["design"]
+            mine = entries[r["id"]].design.to_dict()
+            assert {k: design[k] for k in mine} == mine, r["id"]
+            assert Design.from_dict(design) == entries[r["id"]].design
+
+
+@pytest.mark.parametrize("row", SAMPLE, ids=lambda r: r["id"])
+def test_a_sample_regenerates_byte_identical(row):
+    entry = next(e for e in suite_entries(row["suite"]) if e.id == row["id"])
+    assert build_entry(entry) == (ROOT / row["file"]).read_text(encoding="ascii")
+
+
+def test_the_command_line_regenerates_a_dataset_and_its_manifest_row(tmp_path):
+    from typer.testing import CliRunner
+
+    from service.cli import app
+
+    row = SAMPLE[0]
+    out = CliRunner().invoke(app, ["generate", "--suite", row["suite"], "--id", row["id"], "--out", str(tmp_path)])
+    assert out.exit_code == 0, out.output
+    assert (tmp_path / row["file"]).read_bytes() == (ROOT / row["file"]).read_bytes()
+    assert json.loads((tmp_path / "manifest.json").read_text())["datasets"] == [row]
+
+
+def test_the_command_line_rejects_an_unknown_suite(tmp_path):
+    from typer.testing import CliRunner
+
+    from service.cli import app
+
+    out = CliRunner().invoke(app, ["generate", "--suite", "nope", "--out", str(tmp_path)])
+    assert out.exit_code == 2
+    assert "unknown suite 'nope'; known suites: open, stress, scale" in out.output
+
+
+def test_writing_one_dataset_keeps_the_other_manifest_rows(tmp_path):
+    rows = [dict(r) for r in ROWS[:3]]
+    (tmp_path / "manifest.json").write_text(json.dumps({"generator_version": "1", "count": 3, "datasets": rows}))
+    target = SAMPLE[0]
+    write_suite(target["suite"], tmp_path, only=[target["id"]])
+    got = json.loads((tmp_path / "manifest.json").read_text())["datasets"]
+    assert {r["id"] for r in got} == {r["id"] for r in rows} | {target["id"]}
+
+
+@pytest.mark.parametrize("row", SAMPLE, ids=lambda r: r["id"])
+def test_a_sample_of_references_refits_to_its_published_digits(row):
+    """A refit at 40 digits agrees with every published value within the published bound."""
+    doc = _doc(row)
+    ref = doc["reference"]
+    again = fit(doc["feature"], doc["points"], criterion=doc["criterion"], digits=40)
+    assert again.status == "certified"
+    assert again.certified_digits >= ref["certified_digits"]
+    for k, v in ref["parameters"].items():
+        for a, b, ba, bb in zip(_flat(v), _flat(again.parameters[k]), _flat(ref["bounds"][k]), _flat(again.bounds[k])):
+            assert abs(mp.mpf(a) - mp.mpf(b)) <= mp.mpf(ba) + mp.mpf(bb), (row["id"], k)
+
+
+def _budget(doc):
+    """(worst, typical) first-order effect of rounding the coordinates by half a unit (seed 000 §2.2)."""
+    feat = get_feature(doc["feature"], doc["criterion"])
+    _, c0, centred, X = prepare_points(doc["points"], feat.dim)
+    with mp.workdps(50):
+        c0m = [mp.mpf(str(c)) for c in c0]
+        pub = {k: ([mp.mpf(x) for x in v] if isinstance(v, list) else mp.mpf(v)) for k, v in doc["reference"]["parameters"].items()}
+        pub = canonical_at(doc["feature"], pub, c0m)
+        local = {k: ([a - b for a, b in zip(v, c0m)] if k in feat.position_entries else v) for k, v in pub.items()}
+        q, chart = internal_from_canonical(feat, local)
+    S = sensitivity.sensitivities(feat, np.array([float(x) for x in q]), chart, X)
+    G = sensitivity.canonical_jacobian(feat, q, chart)
+    Sc = np.einsum("cp,npd->ncd", G, S)
+    half = 0.5 * 10.0 ** -doc["design"]["decimals"]
+    return half * np.abs(Sc).sum(axis=(0, 2)), half * np.sqrt((Sc**2).sum(axis=(0, 2)) / 3)
+
+
+def test_rounding_explains_how_far_each_reference_is_from_its_construction():
+    """For every generated dataset: |reference − truth| ≤ u·‖S‖₁ (+ bounds), and typically about u·‖S‖₂/√3."""
+    ratios = defaultdict(list)
+    for row in ROWS:
+        if row["suite"] not in ("open", "stress") or row["n_points"] > 200:
+            continue
+        doc = _doc(row)
+        worst, typical = _budget(doc)
+        ref = doc["reference"]
+        true = doc["design"]["true_parameters"]
+        i = 0
+        for k, v in ref["parameters"].items():
+            tk = [mp.mpf(x) for x in _flat(true[k])]
+            if k in ("direction", "normal") and mp.fsum(mp.mpf(a) * t for a, t in zip(v, tk)) < 0:
+                tk = [-t for t in tk]     # a free sign on a tie of the largest components
+            for a, t, b in zip(_flat(v), tk, _flat(ref["bounds"][k])):
+                err = abs(mp.mpf(a) - mp.mpf(t))
+                assert err <= 1.05 * worst[i] + 2 * mp.mpf(b) + mp.mpf("1e-35"), (row["id"], k, err, worst[i])
+                if typical[i] > 0:
+                    ratios[(row["feature"], row["criterion"])].append(float(err) / typical[i])
+                i += 1
+    for key, rs in ratios.items():
+        # not far less either: the difference is the rounding's doing, of about its typical size
+        assert 0.2 < np.median(rs) < 3, (key, np.median(rs))

@@ -53,6 +53,10 @@ __all__ = [
     "Agreement",
     "compare",
     "last_digit_unit",
+    "FOLDERS",
+    "check_pair",
+    "Diagnosis",
+    "diagnose",
 ]
 
 # entry name -> number of lines, in file order, for every feature NIST publishes
@@ -335,3 +339,141 @@ def compare(feature: str, ours: dict, nist_lines, *, fixed_column=None, fixed_va
                                      float(diff), float(scale), digits, ulps))
             i += m
     return out
+
+
+def check_pair(feature: str, points, nist_lines, *, digits: int = 25):
+    """Fit a NIST data set with fitref and compare with NIST's reference fit.
+
+    Parameters
+    ----------
+    feature : str
+        fitref's name of the feature (see ``FOLDERS``); the criterion is
+        NIST's (:data:`NIST_CRITERION`).
+    points : reference.io.PointSet
+    nist_lines : sequence of str
+        The numbers of the ``.fit`` file.
+    digits : int
+        Digits fitref certifies (NIST prints about 20).
+
+    Returns
+    -------
+    result : reference.fit.FitResult
+    agreement : list of Agreement
+    fixed : tuple
+        (column, value) of the dropped constant coordinate for line2d, else (None, None).
+    """
+    from .fit import fit
+    from .geometry import get_feature
+    from .io import select_columns
+
+    criterion = NIST_CRITERION[feature]
+    feat = get_feature(feature, criterion)
+    rows, _, dropped = select_columns(points, feat.dim)
+    result = fit(feature, rows, criterion=criterion, digits=digits)
+    fixed = next(iter(dropped.items()), (None, None))
+    if result.status != "certified":
+        return result, [], fixed
+    agreement = compare(feature, result.parameters, nist_lines, fixed_column=fixed[0], fixed_value=fixed[1])
+    return result, agreement, fixed
+
+
+def _flatten(feat, canon):
+    out = []
+    for k, m in feat.canonical_shape.items():
+        v = canon[k]
+        out.extend(list(v) if m else [v])
+    return out
+
+
+@dataclass(frozen=True)
+class Diagnosis:
+    """Which side is off: fitref's minimiser against NIST's values, in 60 digits.
+
+    ``nist_offset[k]`` is the first-order distance of NIST's value of canonical
+    entry k from the exact minimiser, −G J⁻¹ F(q_N), with F the defining
+    equations (the gradient of Σd² for least squares) evaluated at NIST's
+    parameters q_N; ``ours_bound[k]`` is fitref's certified bound.
+    """
+
+    names: tuple
+    nist_offset: tuple      # predicted |NIST − exact| per canonical entry
+    ours_bound: tuple       # fitref's certified bound per canonical entry
+    gradient_nist: float    # max |F| at NIST's values
+    gradient_ours: float    # max |F| at fitref's values
+    objective_excess: float # Σd²(NIST) − Σd²(fitref)
+    representation_gap: float  # how far NIST's values are from fitref's manifold (should be ~0)
+
+
+def diagnose(result, points_rows, nist_lines, *, dps: int = 60) -> Diagnosis:
+    """Evaluate the fit equations at NIST's values (seed-free check, after NIST's README).
+
+    NIST's parameters are restated in fitref's representation (axis point
+    nearest the frame origin c0, direction with fitref's sign), mapped to
+    fitref's internal parameters by one linearised step from fitref's
+    minimiser q (δq = G⁺ δc, exact to second order in the tiny δc), and the
+    defining equations F and their Jacobian J are evaluated there at ``dps``
+    digits.  The Newton step −J⁻¹F from NIST's values estimates how far they
+    are from the exact minimiser; fitref's own distance is bounded by its
+    certificate.
+    """
+    import numpy as np
+
+    from .arith import MP
+    from .fit import prepare_points
+    from .sensitivity import canonical_jacobian, canonical_names
+
+    feat = result.internal["feature"]
+    chart = result.internal["chart"]
+    q = list(result.internal["q"])
+    feature = result.feature
+    with mp.workdps(dps):
+        c0 = [mp.mpf(str(x)) for x in result.internal["c0"]]
+        nist, _ = fit_to_canonical(feature, nist_lines, dps=dps)
+        ours = {k: _mpf_vec(v) for k, v in feat.canonical([mp.mpf(x) for x in q], chart, MP).items()}
+        # restate NIST's parameters like fitref's (centred frame)
+        key = feat.direction_entry
+        if key is not None:
+            nist[key] = _unit(nist[key])
+            ref = _unit(ours[key])
+            if feature != "cone" and _dot(nist[key], ref) < 0:
+                nist[key] = [-x for x in nist[key]]
+        for pos in feat.position_entries:
+            if pos in nist:
+                nist[pos] = [x - c for x, c in zip(nist[pos], c0)]
+        if feature in ("cylinder", "cone", "line3d", "line2d"):
+            n = nist["direction"]
+            t = -_dot(nist["point"], n)
+            nist["point"] = [x + t * m for x, m in zip(nist["point"], n)]
+            if feature == "cone":
+                nist["radius"] = nist["radius"] + t * mp.tan(_half_angle(nist["apex_angle_deg"]))
+        elif feature == "plane":
+            n = nist["normal"]
+            off = _dot(nist["point"], n)
+            nist["point"] = [off * m for m in n]
+        c_n = _flatten(feat, nist)
+        c_o = _flatten(feat, ours)
+        dc = np.array([float(a - b) for a, b in zip(c_n, c_o)])
+        G = canonical_jacobian(feat, q, chart)
+        dq, *_ = np.linalg.lstsq(G, dc, rcond=None)
+        gap = float(np.max(np.abs(G @ dq - dc))) if dc.size else 0.0
+        q_n = [mp.mpf(x) + mp.mpf(float(d)) for x, d in zip(q, dq)]
+        _, _, centred, _ = prepare_points(points_rows, feat.dim)
+        X = MP.array(centred)
+        E_n, F_n, J_n = feat.system(q_n, chart, X, MP, 2)
+        E_o, F_o, _ = feat.system([mp.mpf(x) for x in q], chart, X, MP, 1)
+        s = mp.lu_solve(mp.matrix(J_n.tolist()), -mp.matrix(list(F_n)))
+        step = np.array([float(s[i]) for i in range(len(q))])
+        offset = np.abs(G @ step)
+        bounds = []
+        for k, m in feat.canonical_shape.items():
+            b = result.bounds.get(k)
+            bounds.extend([float(x) for x in b] if m else [float(b)])
+        return Diagnosis(
+            names=canonical_names(feat),
+            nist_offset=tuple(float(x) for x in offset),
+            ours_bound=tuple(bounds),
+            gradient_nist=float(max(abs(x) for x in F_n)),
+            gradient_ours=float(max(abs(x) for x in F_o)),
+            objective_excess=float(E_n - E_o),
+            representation_gap=gap,
+        )

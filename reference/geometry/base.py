@@ -259,19 +259,149 @@ class Feature:
                     H[:, off + j, off + m] = H[:, off + j, off + m] + pt.ee[j][m]
         return pt.value, g, H
 
+    def point_sums(self, v, X, B, order: int = 2):
+        """Σ_i φ_i, Σ_i ∇_v φ_i (k) and Σ_i ∇²_v φ_i (k×k) for rows X, without per-point Hessians.
+
+        The same sums as :meth:`point_terms` followed by a sum over points, in
+        an order that costs O(n k) operations plus one dot product of length n
+        per entry of the upper triangle, instead of O(n k²) temporaries:
+
+        .. math::
+           \\sum_i w_i A_i C_i^T = (w \\odot A)^T C, \\qquad
+           \\sum_i φ_{P,i}\\,∂^2 P_i/∂a^2 = 2 (I - n n^T) \\sum_i φ_{P,i}, \\;\\ldots
+
+        The Hessians of h and P in (a, n) are those written out in
+        :meth:`point_terms` (the block structure of seed 001, Appendix).
+        """
+        d = self.dim
+        k = self.k
+        off = k - self.n_extras
+        n_pts = X.shape[0]
+        a = np.array(v[:d], dtype=B.dtype)
+        u = X - a
+        if self.has_direction:
+            nv = np.array(v[d : 2 * d], dtype=B.dtype)
+            h = u @ nv
+            P = (u**2).sum(axis=1) - h**2
+        else:
+            nv = h = None
+            P = (u**2).sum(axis=1)
+        ext = list(v[off:])
+        pt = self.F(h, P, ext, B, order)
+        E = pt.value.sum() if isinstance(pt.value, np.ndarray) else pt.value * n_pts
+        if order == 0:
+            return E, None, None
+
+        def wsum(w):
+            return w.sum() if isinstance(w, np.ndarray) else w * n_pts
+
+        def wcol(w):
+            return w[:, None] if isinstance(w, np.ndarray) else w
+
+        # nonzero columns (the first `off`) of the building blocks' gradients
+        if self.has_direction:
+            Gh = np.empty((n_pts, off), dtype=B.dtype)
+            Gh[:, :d] = -nv
+            Gh[:, d:] = u
+            GP = np.empty((n_pts, off), dtype=B.dtype)
+            GP[:, :d] = -2 * (u - h[:, None] * nv)
+            GP[:, d:] = -2 * h[:, None] * u
+        else:
+            Gh = None
+            GP = -2 * u
+        g = B.zeros(k)
+        if _z(pt.h):
+            g[:off] = g[:off] + _dot_cols(pt.h, Gh, B)
+        if _z(pt.P):
+            g[:off] = g[:off] + _dot_cols(pt.P, GP, B)
+        for j, fe in enumerate(pt.e):
+            if _z(fe):
+                g[off + j] = g[off + j] + wsum(fe)
+        if order == 1:
+            return E, g, None
+
+        H = B.zeros((k, k))
+        # Σ w A Aᵀ-type terms, upper triangle of the first `off` rows/columns
+        pairs = []
+        if _z(pt.hh):
+            pairs.append((wcol(pt.hh) * Gh, Gh))
+        if _z(pt.PP):
+            pairs.append((wcol(pt.PP) * GP, GP))
+        if _z(pt.hP):
+            wG = wcol(pt.hP) * Gh
+            pairs.append((wG, GP))
+            pairs.append((GP, wG))
+        for r in range(off):
+            for c in range(r, off):
+                acc = None
+                for A, C in pairs:
+                    t = np.dot(A[:, r], C[:, c])
+                    acc = t if acc is None else acc + t
+                if acc is not None:
+                    H[r, c] = acc
+        # second derivatives of h and P themselves, weighted by φ_h and φ_P
+        I = np.eye(d, dtype=int)
+        if _z(pt.h):
+            sh = wsum(pt.h)
+            for i in range(d):
+                H[i, d + i] = H[i, d + i] - sh
+        if _z(pt.P):
+            sP = wsum(pt.P)
+            if self.has_direction:
+                aa = 2 * sP * (I - np.outer(nv, nv))
+                wu = wcol(pt.P) * u
+                su = wu.sum(axis=0)                 # Σ φ_P u
+                sPh = np.dot(wcol(pt.P)[:, 0], h) if isinstance(pt.P, np.ndarray) else pt.P * h.sum()
+                an = 2 * np.outer(nv, su) + 2 * sPh * I
+                for r in range(d):
+                    for c in range(r, d):
+                        H[r, c] = H[r, c] + aa[r, c]
+                        H[d + r, d + c] = H[d + r, d + c] - 2 * np.dot(wu[:, r], u[:, c])
+                    for c in range(d):
+                        H[r, d + c] = H[r, d + c] + an[r, c]
+            else:
+                for i in range(d):
+                    H[i, i] = H[i, i] + 2 * sP
+        # extras: mixed columns and their own block
+        for j in range(self.n_extras):
+            col = None
+            if j < len(pt.he) and _z(pt.he[j]):
+                col = _dot_cols(pt.he[j], Gh, B)
+            if j < len(pt.Pe) and _z(pt.Pe[j]):
+                t = _dot_cols(pt.Pe[j], GP, B)
+                col = t if col is None else col + t
+            if col is not None:
+                for r in range(off):
+                    H[r, off + j] = H[r, off + j] + col[r]
+            for m in range(j, self.n_extras):
+                if j < len(pt.ee) and _z(pt.ee[j][m]):
+                    H[off + j, off + m] = H[off + j, off + m] + wsum(pt.ee[j][m])
+        for r in range(k):
+            for c in range(r):
+                H[r, c] = H[c, r]
+        return E, g, H
+
     def objective(self, q, chart: Chart, X, B, order: int = 2):
         """E(q), ∇E and ∇²E (None below ``order``) for centred points X."""
         v, M, T = self.naive(q, chart, B, order)
         E = B.number(0)
         gv = B.zeros(self.k) if order >= 1 else None
         hv = B.zeros((self.k, self.k)) if order >= 2 else None
+        # a feature that writes its own per-point terms is summed through them
+        summed = type(self).point_terms is Feature.point_terms
         for start in range(0, X.shape[0], CHUNK):
-            phi, g, H = self.point_terms(v, X[start : start + CHUNK], B, order)
-            E = E + phi.sum()
+            if summed:
+                phi, g, H = self.point_sums(v, X[start : start + CHUNK], B, order)
+            else:
+                phi, g, H = self.point_terms(v, X[start : start + CHUNK], B, order)
+                phi = phi.sum()
+                g = g.sum(axis=0) if g is not None else None
+                H = H.sum(axis=0) if H is not None else None
+            E = E + phi
             if order >= 1:
-                gv = gv + g.sum(axis=0)
+                gv = gv + g
             if order >= 2:
-                hv = hv + H.sum(axis=0)
+                hv = hv + H
         if order == 0:
             return E, None, None
         grad = M.T @ gv
@@ -325,6 +455,13 @@ class Feature:
 
     def signed_distance(self, h, P, ext, B):
         raise NotImplementedError
+
+
+def _dot_cols(w, A, B):
+    """Σ_i w_i A_i (a k-vector) for per-point weights or a constant weight."""
+    if isinstance(w, np.ndarray):
+        return w @ A
+    return w * A.sum(axis=0)
 
 
 def _col(w, n_pts, B):

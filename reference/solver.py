@@ -107,11 +107,15 @@ def polish(feature: Feature, X_mp, q0, chart: Chart, scales, tol_digits: int, ma
     """Newton's method in the current mpmath precision; damped only if E rises.
 
     Returns (q, converged, trace).  Convergence: the scaled Newton step is below
-    10^-tol_digits.
+    10^-tol_digits.  Once the full step is below 10^-(tol_digits/2), Newton's
+    method is in its quadratic regime and the step is taken as it is: the
+    decrease of E is then smaller than E's own rounding when the data lie far
+    from the origin of their frame (range data from a scanner at the origin).
     """
     q = [mp.mpf(float(x)) if not isinstance(x, type(mp.mpf(0))) else x for x in q0]
     trace = []
     tol = mp.mpf(10) ** (-tol_digits)
+    quadratic = mp.mpf(10) ** (-(tol_digits // 2))
     E, g, H = feature.system(q, chart, X_mp, MP, 2)
     for it in range(max_iter):
         try:
@@ -119,19 +123,20 @@ def polish(feature: Feature, X_mp, q0, chart: Chart, scales, tol_digits: int, ma
         except ZeroDivisionError:
             return q, False, tuple(trace)
         s = [s[i] for i in range(len(q))]
+        full = max(abs(si) / (abs(qi) + sc) for si, qi, sc in zip(s, q, scales))
         lam = mp.mpf(1)
         for _ in range(40):
             q_try = [qi + lam * si for qi, si in zip(q, s)]
             E_try, _, _ = feature.system(q_try, chart, X_mp, MP, 0)
-            if feature.accepts(E_try, E):
+            if full < quadratic or feature.accepts(E_try, E):
                 break
             lam /= 2
         else:
             return q, False, tuple(trace)
         q = q_try
-        step = max(abs(lam * si) / (abs(qi) + sc) for si, qi, sc in zip(s, q, scales))
-        trace.append(Step("newton", it, float(E_try), float(step), chart.mode))
-        if step < tol:
+        trace.append(Step("newton", it, float(E_try), float(lam * full), chart.mode))
+        # judged on the full step: a step shortened by the line search proves nothing
+        if full < tol:
             return q, True, tuple(trace)
         E, g, H = feature.system(q, chart, X_mp, MP, 2)
     return q, False, tuple(trace)

@@ -67,6 +67,9 @@ class FitResult:
     mode: str | None
     ill_conditioned: bool
     warnings: tuple = ()
+    coordinates: str = "cartesian"  # or "polar": rows d, φ, θ from a scanner at the origin
+    known: dict = field(default_factory=dict)  # canonical entries held at given values
+    noise_in: tuple = ()            # data coordinates σ applies to (empty: all)
     trace: tuple = field(default=(), repr=False)
     # for reuse by sensitivities, datasets and comparison (not serialised)
     internal: dict = field(default_factory=dict, repr=False, compare=False)
@@ -96,13 +99,22 @@ class FitResult:
             "ill_conditioned": self.ill_conditioned,
             "warnings": list(self.warnings),
         }
+        if self.coordinates != "cartesian":
+            out["coordinates"] = self.coordinates
+        if self.known:
+            out["known"] = dict(self.known)
+        if self.noise_in:
+            out["covariance"]["noise_in"] = list(self.noise_in)
         if include_trace:
             out["trace"] = [s.__dict__ for s in self.trace]
         return out
 
 
-def prepare_points(points, dim: int):
-    """Exact decimals, their exact origin c0, the centred decimals and float64 copies."""
+def prepare_points(points, dim: int, centre: bool = True):
+    """Exact decimals, their exact origin c0, the centred decimals and float64 copies.
+
+    With ``centre=False`` the origin is 0: the data's own frame is kept.
+    """
     try:
         rows = list(points)
     except TypeError:
@@ -118,7 +130,7 @@ def prepare_points(points, dim: int):
         if len(vals) != dim:
             raise InputError(f"point {i} has {len(vals)} coordinates, expected {dim}")
         dec.append([to_decimal(v, f"coordinate {j + 1} of point {i}") for j, v in enumerate(vals)])
-    c0 = centroid(dec)
+    c0 = centroid(dec) if centre else [Decimal(0)] * dim
     with localcontext() as ctx:
         # the shift must be exact: enough digits, and a trap if it ever is not
         ctx.prec = 10000
@@ -156,7 +168,17 @@ def _scaled_condition(H) -> float:
     return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
 
 
-def fit(feature: str, points, *, criterion: str = "orthogonal", digits: int = 30, sigma=None, seed: int = 0) -> FitResult:
+def fit(
+    feature: str,
+    points,
+    *,
+    criterion: str = "orthogonal",
+    coordinates: str = "cartesian",
+    radius=None,
+    digits: int = 30,
+    sigma=None,
+    seed: int = 0,
+) -> FitResult:
     """Certified least-squares fit of ``feature`` to ``points``.
 
     Parameters
@@ -167,24 +189,35 @@ def fit(feature: str, points, *, criterion: str = "orthogonal", digits: int = 30
         Coordinates as decimal strings, ints or floats (a float is taken at its
         shortest repr).  Taken as exact.
     criterion : str
-        ``"orthogonal"`` (default) or, for ``circle3d``, ``"projected"``.
+        ``"orthogonal"`` (default); ``"directional"`` for spheres scanned from
+        the origin (seed 000 §3); for ``circle3d``, ``"projected"``.
+    coordinates : str
+        ``"cartesian"`` (default) or ``"polar"``: rows ``d φ θ`` (range, azimuth,
+        elevation from the x-y plane, radians) from a scanner at the origin
+        (seed 000 eq. 3.1.1).  Range data are fitted in the scanner's frame and
+        their covariance propagates range noise only (seed 000 §2.3).
+    radius : decimal string or number, optional
+        A known radius, held fixed (range-data spheres: seed 000's case); the
+        result still gives the canonical ``radius``, and ``known`` records it.
     digits : int
         Significant digits to certify (default 30).
     sigma : float, optional
-        Coordinate standard uncertainty for the covariance; estimated from the
-        residuals when omitted.
+        Coordinate standard uncertainty for the covariance (the range's, for
+        range data); estimated from the residuals when omitted.
     seed : int
         Seed of the extra starts on ill-conditioned data (reproducibility).
     """
     if feature not in FEATURES:
         raise UnknownFeatureError(f"unknown feature {feature!r}; known features: {', '.join(sorted(FEATURES))}")
-    feat = get_feature(feature, criterion)
+    feat = get_feature(feature, criterion, coordinates)
+    if radius is not None:
+        feat = feat.with_known(radius=radius)
     if not isinstance(digits, int) or isinstance(digits, bool) or not 1 <= digits <= 200:
         raise InputError(f"digits must be an integer from 1 to 200, got {digits!r}")
     if sigma is not None:
         if not (isinstance(sigma, (int, float)) and math.isfinite(sigma) and sigma > 0):
             raise InputError(f"sigma must be a positive number, got {sigma!r}")
-    dec, c0, centred, X = prepare_points(points, feat.dim)
+    dec, c0, centred, X = prepare_points(points, feat.dim, centre=feat.centred)
     feat.check_points(X)
     n = X.shape[0]
     size = max(float(np.max(np.abs(X))), 1e-300)
@@ -199,7 +232,7 @@ def fit(feature: str, points, *, criterion: str = "orthogonal", digits: int = 30
         sols.append(feat.solve_float(X, q0, chart, scales))
     good = [s for s in sols if np.isfinite(s.objective)]
     if not good:
-        return _failure(feat, criterion, n, "not-converged", "no starting value led to a finite objective")
+        return _failure(feat, criterion, n, "not-converged", "no starting value led to a finite objective", (), coordinates)
     best = min(good, key=lambda s: s.objective)
     cond = _scaled_condition(best.hessian)
     ill = not (cond < 1e8)
@@ -244,7 +277,9 @@ def fit(feature: str, points, *, criterion: str = "orthogonal", digits: int = 30
                 trace.extend(tr)
                 if not ok:
                     if attempt == 2:
-                        return _failure(feat, criterion, n, "not-converged", "Newton's method did not converge in extended precision", trace)
+                        why = "Newton's method did not converge in extended precision"
+                        hint = feat.explain_failure(q64, chart, X)
+                        return _failure(feat, criterion, n, "not-converged", f"{why}; {hint}" if hint else why, trace, coordinates)
                     dps += 20
                     continue
                 E_mp, _, H_mp = feat.system(q, chart, Xmp, MP, 2)
@@ -254,10 +289,12 @@ def fit(feature: str, points, *, criterion: str = "orthogonal", digits: int = 30
                     q, scales, feat.pd_blocks(), J_approx=H_mp.tolist(),
                 )
                 if enc.success and not enc.positive_definite:
-                    return _failure(feat, criterion, n, "not-a-minimum", enc.message, trace)
+                    return _failure(feat, criterion, n, "not-a-minimum", enc.message, trace, coordinates)
                 if not enc.success:
                     if attempt == 2:
-                        result = _publish(feat, criterion, n, q, chart, None, c0, digits, dps, Xmp, E_mp, "uncertified", enc.message)
+                        hint = feat.explain_failure(q64, chart, X)
+                        why = f"{enc.message}; {hint}" if hint else enc.message
+                        result = _publish(feat, criterion, n, q, chart, None, c0, digits, dps, Xmp, E_mp, "uncertified", why)
                         break
                     dps += 20
                     continue
@@ -277,6 +314,7 @@ def fit(feature: str, points, *, criterion: str = "orthogonal", digits: int = 30
         feature=feature,
         criterion=criterion,
         n_points=n,
+        **_data_record(feat, coordinates),
         condition=cond,
         status=status,
         message=message,
@@ -295,8 +333,20 @@ def fit(feature: str, points, *, criterion: str = "orthogonal", digits: int = 30
     )
 
 
-def _failure(feat, criterion, n, status, message, trace=()):
+def _data_record(feat, coordinates) -> dict:
+    """What the result says about its data: kind of rows, known values, noisy coordinates."""
+    noisy = feat.noise_coordinates
+    names = getattr(feat, "data_coordinates", None)
+    return {
+        "coordinates": coordinates,
+        "known": feat.known_parameters(),
+        "noise_in": () if noisy is None or names is None else tuple(names[i] for i in noisy),
+    }
+
+
+def _failure(feat, criterion, n, status, message, trace=(), coordinates="cartesian"):
     return FitResult(
+        **_data_record(feat, coordinates),
         feature=feat.name, criterion=criterion, n_points=n, parameters={}, bounds={}, certified_digits=0,
         rms_residual="", objective="", condition=math.inf, status=status,
         message=f"{STATUS_MESSAGES[status]}: {message}", covariance=[], covariance_parameters=(),

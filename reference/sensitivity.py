@@ -15,18 +15,19 @@ covariance (seed 000 §2.3, eq. 2.3.1–2.3.2; GUM §5) is
    \\mathrm{cov}(q) = σ^2 \\sum_i S_i S_i^T, \\qquad S_i = \\partial q/\\partial x_i,
 
 and that of the canonical parameters c(q) is G cov(q) Gᵀ with G = ∂c/∂q.
-When no σ is stated it is estimated from the residuals, σ̂² = E/(n − p).
+When only some data coordinates are random (``Feature.noise_coordinates``:
+the ranges of scanner data, seed 000 §2.3), the sum runs over those alone.
+When no σ is stated the feature estimates it from the residuals
+(``Feature.residual_sigma``; σ̂² = E/(n − p) by default).
 """
 from __future__ import annotations
-
-import math
 
 import numpy as np
 from mpmath import mp
 
 from .arith import F64, MP
 
-__all__ = ["sensitivities", "canonical_jacobian", "canonical_covariance", "canonical_names"]
+__all__ = ["sensitivities", "canonical_sensitivities", "canonical_jacobian", "canonical_covariance", "canonical_names"]
 
 
 def sensitivities(feat, q, chart, X) -> np.ndarray:
@@ -68,16 +69,24 @@ def canonical_jacobian(feat, q_mp, chart) -> np.ndarray:
     return np.array(cols).T
 
 
+def canonical_sensitivities(feat, q, chart, X, q_mp) -> np.ndarray:
+    """∂c/∂x_i of the canonical parameters (flattened as ``canonical_names``): (n, c, d)."""
+    S = sensitivities(feat, q, chart, X)
+    G = canonical_jacobian(feat, q_mp, chart)
+    return np.einsum("cp,npd->ncd", G, S)
+
+
 def canonical_covariance(feat, q, chart, X, sigma, q_mp):
     """(covariance as nested lists, names, σ used, 'stated' | 'residuals')."""
-    n, p = X.shape[0], feat.n_params
     if sigma is None:
-        E, _, _ = feat.system(np.asarray(q, float), chart, X, F64, 0)
-        sigma = math.sqrt(E / (n - p)) if n > p else math.nan
+        sigma = feat.residual_sigma(q, chart, X)
         source = "residuals"
     else:
         source = "stated"
     S = sensitivities(feat, q, chart, X)
+    if feat.noise_coordinates is not None:
+        # only these data coordinates are random (range data: the ranges, seed 000 §2.3)
+        S = S[:, :, list(feat.noise_coordinates)]
     cov_q = sigma**2 * np.einsum("npd,nrd->pr", S, S)
     G = canonical_jacobian(feat, q_mp, chart)
     cov = G @ cov_q @ G.T

@@ -1,29 +1,41 @@
 """The features, one module each, and the registry that names them."""
 from __future__ import annotations
 
-from ..errors import UnknownFeatureError
+from ..errors import InputError, UnknownFeatureError
 from .base import Chart, Feature
 from .circle2d import FEATURE as _circle2d
 from .sphere import FEATURE as _sphere
 
-__all__ = ["Chart", "Feature", "FEATURES", "CRITERIA", "get_feature"]
+__all__ = ["Chart", "Feature", "FEATURES", "CRITERIA", "COORDINATES", "get_feature"]
 
 _REGISTRY = {
     ("sphere", "orthogonal"): _sphere,
     ("circle2d", "orthogonal"): _circle2d,
 }
 
+# range data given as polar triples (d, φ, θ) from a scanner at the origin
+_POLAR: dict = {}
+
 FEATURES = tuple(sorted({name for name, _ in _REGISTRY}))
 CRITERIA = {name: tuple(c for f, c in _REGISTRY if f == name) for name in FEATURES}
+COORDINATES = ("cartesian", "polar")
 
 
-def get_feature(name: str, criterion: str = "orthogonal") -> Feature:
-    """The feature object for a name and criterion, or a clear error."""
+def get_feature(name: str, criterion: str = "orthogonal", coordinates: str = "cartesian") -> Feature:
+    """The feature object for a name, criterion and kind of data rows, or a clear error."""
     if name not in FEATURES:
         raise UnknownFeatureError(f"unknown feature {name!r}; known features: {', '.join(FEATURES)}")
     try:
-        return _REGISTRY[(name, criterion)]
+        feat = _REGISTRY[(name, criterion)]
     except KeyError:
         raise UnknownFeatureError(
             f"the criterion {criterion!r} is not available for a {name}; available: {', '.join(CRITERIA[name])}"
         ) from None
+    if coordinates == "cartesian":
+        return feat
+    if coordinates != "polar":
+        raise InputError(f"coordinates must be 'cartesian' or 'polar', got {coordinates!r}")
+    try:
+        return _POLAR[(name, criterion)]
+    except KeyError:
+        raise UnknownFeatureError(f"polar range data are not available for a {name} fitted by the {criterion} criterion") from None

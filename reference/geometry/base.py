@@ -37,6 +37,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..arith import F64
+from ..errors import InputError
 
 __all__ = ["Partials", "Feature", "Chart", "CHUNK"]
 
@@ -88,6 +89,11 @@ class Feature:
     # canonical entries that are positions (shifted back by the frame origin)
     position_entries: ClassVar[tuple[str, ...]] = ("center", "point")
     direction_entry: ClassVar[str | None] = None
+    # False when the data's own frame carries meaning (a scanner at the origin),
+    # so that the fit must not shift the points to their centroid
+    centred: ClassVar[bool] = True
+    # indices of the data coordinates that carry the stated noise (None: all)
+    noise_coordinates: ClassVar[tuple[int, ...] | None] = None
 
     # -- to be provided by each feature -------------------------------------
     def F(self, h, P, ext, B, order: int) -> Partials:
@@ -121,6 +127,27 @@ class Feature:
 
     def size_scale(self, params: dict, X: np.ndarray) -> float:
         return float(np.max(np.abs(X))) if X.size else 1.0
+
+    def with_known(self, **known) -> "Feature":
+        """The same fit with some canonical parameters held at known values."""
+        name = sorted(known)[0]
+        raise InputError(f"a known {name} is not supported for this {self.name} fit")
+
+    def explain_failure(self, q, chart: Chart, X) -> str | None:
+        """A sentence on why a fit near float64 ``q`` could not be certified, if the feature knows one."""
+        return None
+
+    def known_parameters(self) -> dict:
+        """Canonical entries held at known values, as decimal strings (none by default)."""
+        return {}
+
+    def residual_sigma(self, q, chart: Chart, X) -> float:
+        """Noise standard deviation estimated from the residuals, √(E/(n − p))."""
+        n = X.shape[0]
+        if n <= self.n_params:
+            return float("nan")
+        E, _, _ = self.system(np.asarray(q, float), chart, X, F64, 0)
+        return float(np.sqrt(E / (n - self.n_params)))
 
     # -- generic machinery -----------------------------------------------------
     def canonical_f64(self, q, chart: Chart) -> dict:

@@ -5,16 +5,23 @@ from ..errors import InputError, UnknownFeatureError
 from .base import Chart, Feature
 from .circle2d import FEATURE as _circle2d
 from .sphere import FEATURE as _sphere
+from .sphere_directional import FEATURE as _sphere_directional
+from .sphere_directional import FEATURE_POLAR as _sphere_directional_polar
+from .sphere_range import FEATURE_POLAR as _sphere_orthogonal_polar
 
 __all__ = ["Chart", "Feature", "FEATURES", "CRITERIA", "COORDINATES", "get_feature"]
 
 _REGISTRY = {
     ("sphere", "orthogonal"): _sphere,
+    ("sphere", "directional"): _sphere_directional,
     ("circle2d", "orthogonal"): _circle2d,
 }
 
 # range data given as polar triples (d, φ, θ) from a scanner at the origin
-_POLAR: dict = {}
+_POLAR = {
+    ("sphere", "orthogonal"): _sphere_orthogonal_polar,
+    ("sphere", "directional"): _sphere_directional_polar,
+}
 
 FEATURES = tuple(sorted({name for name, _ in _REGISTRY}))
 CRITERIA = {name: tuple(c for f, c in _REGISTRY if f == name) for name in FEATURES}

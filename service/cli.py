@@ -156,6 +156,10 @@ def compare_command(
     if cmp.verdict not in (None, "conformance"):
         raise typer.Exit(1)
 
+from service.cli_generate import generate_command  # noqa: E402
+
+app.command("generate")(generate_command)
+
 
 def main() -> None:
     app()

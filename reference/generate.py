@@ -84,6 +84,7 @@ __all__ = [
     "canonical_at",
     "internal_from_canonical",
     "rounding_budget",
+    "cartesian_sensitivities",
     "truth_errors",
     "describe",
     "generate_document",
@@ -200,6 +201,18 @@ class Design:
             v = getattr(self, name)
             if v is not None and not 0 < v <= 360:
                 raise InputError(f"{name} must be in (0, 360], got {v!r}")
+        if self.criterion == "directional":
+            if not self.position >= 2 * self.size:
+                raise InputError(
+                    f"a scanned sphere must be at least two radii from the scanner, got {self.position!r} "
+                    f"for a radius of {self.size!r}"
+                )
+            limit = 2 * math.degrees(math.acos(self.size / self.position)) - 20
+            if self.extent_deg is None or not 0 < self.extent_deg <= limit:
+                raise InputError(
+                    f"the scanned cap's opening must be at most {limit:.4g} degrees (10 degrees inside the "
+                    f"limb seen from the scanner), got {self.extent_deg!r}"
+                )
         if self.feature == "cone":
             a = self.apex_angle_deg
             if a is None or not 0 < a < 170:
@@ -278,8 +291,8 @@ class Construction:
     are the construction's own reference point; use :func:`canonical_at` to
     restate them for another origin); ``points`` the exact constructed points
     (before rounding); ``residuals`` the orthogonal distances of the points;
-    ``stationarity`` the largest |∂E/∂q_j| at the truth relative to
-    Σ_i |d_i ∂d_i/∂q_j|, a measure of how exactly the truth is stationary.
+    ``stationarity`` the Newton step from the truth to the exact stationary
+    point, relative to each parameter's scale (angles 1, lengths the size).
     """
 
     design: Design
@@ -358,7 +371,7 @@ def _draws(design, dim):
     }
 
 
-def _feet(design, draws):
+def _feet(design, draws, origin):
     """Foot points (local frame, origin at the feature's reference point), normals, truth.
 
     Returns (feet, normals, truth_local, size) where normals[i] is a list of
@@ -390,7 +403,22 @@ def _feet(design, draws):
         truth = {"point": zero, "direction": _orient(d)}
     else:
         e1, e2 = _basis(d, mp.mpf(draws["roll"]))
-        if name == "sphere":
+        if name == "sphere" and design.criterion == "directional":
+            # the cap a scanner at the origin sees, around the line of sight; errors along the rays
+            d = _scale(-1, _unit(origin))
+            e1, e2 = _basis(d, mp.mpf(draws["roll"]))
+            half = mp.radians(_mpf(design.extent_deg) / 2)
+            cmin = mp.cos(half)
+            for i in range(n):
+                ct = 1 - (1 - cmin) * (i + mp.mpf(float(j1[i]))) / n
+                st = mp.sqrt(max(mp.mpf(0), 1 - ct**2))
+                az = 2 * mp.pi * lhs2[i]
+                u = _add(_add(_scale(st * mp.cos(az), e1), _scale(st * mp.sin(az), e2)), _scale(ct, d))
+                foot = _scale(size, u)
+                feet.append(foot)
+                normals.append([_unit(_add(foot, origin))])
+            truth = {"center": zero, "radius": size}
+        elif name == "sphere":
             half = mp.radians(_mpf(design.extent_deg or 360) / 2)
             cmin = mp.cos(half)
             for i in range(n):
@@ -589,12 +617,18 @@ def construct(design: Design, dps: int = CONSTRUCTION_DIGITS) -> Construction:
     feat = get_feature(design.feature, design.criterion)
     with mp.workdps(dps):
         draws = _draws(design, feat.dim)
-        feet, normals, truth_local, size = _feet(design, draws)
+        w = [mp.mpf(float(x)) for x in draws["where"][: feat.dim]]
+        origin = _scale(_mpf(design.position), _unit(w)) if design.position else [mp.mpf(0)] * feat.dim
+        feet, normals, truth, size = _feet(design, draws, origin)
+        if not getattr(feat, "centred", True):
+            # range data: the errors depend on the scanner at the origin, so work in its frame
+            feet = [_add(f, origin) for f in feet]
+            truth = {k: (_add(v, origin) if k in feat.position_entries else v) for k, v in truth.items()}
+            origin = [mp.mpf(0)] * feat.dim
         n = design.n_points
         level = _mpf(design.residual) * (size * _mpf(design.minor_ratio) if design.feature == "torus" else size)
-        q, chart = internal_from_canonical(feat, truth_local)
-        length_scale = size
-        scales = [mp.mpf(1) if kind == "angle" else length_scale for kind in feat.param_kinds]
+        q, chart = internal_from_canonical(feat, truth)
+        scales = [mp.mpf(1) if kind == "angle" else size for kind in feat.param_kinds]
         if design.criterion == "projected":
             points_local, dist = _projected_points(feet, normals, level, n, draws)
         else:
@@ -635,37 +669,25 @@ def construct(design: Design, dps: int = CONSTRUCTION_DIGITS) -> Construction:
                     f"a constructed point of the {design.feature} is not at its intended distance "
                     "(the residuals are too large for the curvature)"
                 )
-        stat = _stationarity(feat, q, chart, points_local)
+        stat = _stationarity(feat, q, chart, points_local, scales)
         if stat > mp.mpf(10) ** (-(dps // 2)):
             raise GenerationError(f"the constructed truth of the {design.feature} is not a stationary point")
-        w = [mp.mpf(float(x)) for x in draws["where"][: feat.dim]]
-        origin = _scale(_mpf(design.position), _unit(w)) if design.position else [mp.mpf(0)] * feat.dim
         points = [_add(p, origin) for p in points_local]
-        truth = {}
-        for k, v in truth_local.items():
-            truth[k] = _add(v, origin) if k in feat.position_entries else v
+        truth = {k: (_add(v, origin) if k in feat.position_entries else v) for k, v in truth.items()}
     return Construction(design, truth, points, list(dist), stat, dps)
 
 
-def _stationarity(feat, q, chart, points_local):
-    """max_j |∂E/∂q_j| / (2 Σ_i |d_i| |∂d_i/∂q_j|): 0 at an exact stationary point."""
+def _stationarity(feat, q, chart, points_local, scales):
+    """The Newton step from the truth to the exact zero of the fit's equations, relative to the scales.
+
+    ``max_j |(J⁻¹F)_j| / scale_j`` with F = 0 the equations that define the fit
+    (∇E for least squares, both stages for the projected circle): how far the
+    truth is from the exact stationary point of its own construction.
+    """
     X = np.array(points_local, dtype=object)
-    _, g, _ = feat.system(q, chart, X, MP, 1)
-    E, _, _ = feat.system(q, chart, X, MP, 0)
-    if E <= mp.mpf(10) ** (-(mp.dps - 10)) * len(points_local):
-        # points on the feature (residual level 0): every term of ∇E vanishes by itself
-        return mp.mpf(0)
-    # the scale of each gradient component: its value for residuals of one sign
-    _, gabs, _ = _abs_gradient(feat, q, chart, X)
-    return max(abs(g[j]) / gabs[j] if gabs[j] > 0 else abs(g[j]) for j in range(len(g)))
-
-
-def _abs_gradient(feat, q, chart, X):
-    """Σ_i |∂φ_i/∂q| for the points X (mpf): the size against which ∇E = 0 is judged."""
-    v, M, _ = feat.naive(q, chart, MP, 1)
-    _, gi, _ = feat.point_terms(v, X, MP, 1)
-    G = gi.dot(M)  # n × p
-    return None, [mp.fsum(abs(x) for x in G[:, j]) for j in range(G.shape[1])], None
+    _, F, J = feat.system(q, chart, X, MP, 2)
+    step = mp.lu_solve(mp.matrix(J.tolist()), -mp.matrix(list(F)))
+    return max(abs(step[j]) / scales[j] for j in range(len(q)))
 
 
 def _projected_points(feet, normals, level, n, draws):
@@ -742,6 +764,21 @@ def truth_errors(result, truth: dict, dps: int = 60) -> dict:
     return out
 
 
+def cartesian_sensitivities(feat, q, chart, X) -> np.ndarray:
+    """∂q/∂x_i with respect to the Cartesian coordinates of every point: (n, p, d).
+
+    Range-data features differentiate with respect to each point's range and
+    bearings (d, φ, θ) (seed 000 §2.2); for Cartesian rows these are mapped
+    back by the inverse of ∂x/∂(d, φ, θ) = [A, d ∂A/∂φ, d ∂A/∂θ].
+    """
+    S = sensitivity.sensitivities(feat, q, chart, X)
+    if not hasattr(feat, "rays") or getattr(feat, "polar", False):
+        return S
+    d, A, t_phi, t_theta = feat.rays(np.asarray(X, dtype=float), F64, tangents=True)
+    Jp = np.stack([A, d[:, None] * t_phi, d[:, None] * t_theta], axis=2)   # n × 3 (x) × 3 (d, φ, θ)
+    return np.einsum("npk,nkx->npx", S, np.linalg.inv(Jp))
+
+
 def rounding_budget(result, points, half_unit: float) -> tuple[dict, dict]:
     """First-order effect of rounding every coordinate by at most ``half_unit``.
 
@@ -755,8 +792,8 @@ def rounding_budget(result, points, half_unit: float) -> tuple[dict, dict]:
     chart = result.internal["chart"]
     q_mp = result.internal["q"]
     q = np.array([float(x) for x in q_mp])
-    _, _, _, X = prepare_points(points, feat.dim)
-    S = sensitivity.sensitivities(feat, q, chart, X)              # n × p × d
+    _, _, _, X = prepare_points(points, feat.dim, centre=getattr(feat, "centred", True))
+    S = cartesian_sensitivities(feat, q, chart, X)                # n × p × d
     G = sensitivity.canonical_jacobian(feat, q_mp, chart)         # c × p
     Sc = np.einsum("cp,npd->ncd", G, S)
     l1 = half_unit * np.abs(Sc).sum(axis=(0, 2))

@@ -97,6 +97,10 @@ def example_design(feature: str, criterion: str = "orthogonal", **overrides) -> 
         if k in shape_axes and k not in _EXAMPLE_SHAPE.get(feature, {}):
             continue
         kw[k] = v
+    if criterion == "directional":
+        # a scanner at the origin sees only the cap facing it: "full" is a 90° cap, 3 radii away at least
+        kw["extent_deg"] = min(kw["extent_deg"], 90.0)
+        kw["position"] = max(kw["position"], 3 * kw["size"])
     return Design(**kw)
 
 
@@ -183,6 +187,11 @@ def _design(feature, criterion, level, index, rng) -> Design:
         kw["length"] = length
     if feature == "plane":
         kw["aspect"] = aspect
+    if criterion == "directional":
+        # a scanner at the origin sees the cap facing it: the sphere 3 to 100 radii away, the cap inside the limb
+        lo, hi = {"lower": (3, 10), "average": (3, 50), "higher": (10, 100)}[level]
+        kw["position"] = max(_sig(kw["size"] * rng.uniform(lo, hi), 4), 3 * kw["size"])
+        kw["extent_deg"] = min(extent, 120.0)
     if feature == "cone":
         kw["apex_angle_deg"] = apex
     if feature == "torus":

@@ -82,7 +82,7 @@ def _exact_minimiser(result, points, truth):
     """
     feat = result.internal["feature"]
     chart = result.internal["chart"]
-    _, c0, centred, _ = prepare_points(points, feat.dim)
+    _, c0, centred, _ = prepare_points(points, feat.dim, centre=getattr(feat, "centred", True))
     with mp.workdps(100):
         c0m = [mp.mpf(str(c)) for c in c0]
         t = canonical_at(result.feature, truth, c0m)
@@ -165,6 +165,8 @@ def test_a_rigid_motion_moves_the_fit_with_the_points(feature, criterion, quat, 
     with mp.workdps(con.dps):
         R = _rotation(quat)
         t = [mp.mpf(s) / 7 for s in shift]
+        if not getattr(get_feature(feature, criterion), "centred", True):
+            t = [mp.mpf(0)] * 3     # range data: only rotations about the scanner leave the rays' geometry alone
         moved = [_apply(R, t, p) for p in con.points]
         a = fit(feature, _written(con.points), criterion=criterion)
         b = fit(feature, _written(moved), criterion=criterion)
@@ -198,7 +200,7 @@ def test_a_rigid_motion_moves_the_fit_with_the_points(feature, criterion, quat, 
 def _objective(feature, criterion, params, points):
     """Σ d² of canonical ``params`` over the decimal ``points`` (mpmath, 80 digits)."""
     feat = get_feature(feature, criterion)
-    _, c0, centred, _ = prepare_points(points, feat.dim)
+    _, c0, centred, _ = prepare_points(points, feat.dim, centre=getattr(feat, "centred", True))
     with mp.workdps(80):
         c0m = [mp.mpf(str(c)) for c in c0]
         p = canonical_at(feature, params, c0m)

@@ -14,7 +14,7 @@ from mpmath import mp
 from reference import sensitivity
 from reference.dataset_file import DATASETS_DIR, points_sha256, read_manifest
 from reference.fit import fit, prepare_points
-from reference.generate import Design, canonical_at, internal_from_canonical
+from reference.generate import Design, canonical_at, cartesian_sensitivities, internal_from_canonical
 from reference.geometry import CRITERIA, FEATURES, get_feature
 from reference.suites import SUITES, build_entry, suite_entries, write_suite
 
@@ -175,14 +175,14 @@ def test_a_sample_of_references_refits_to_its_published_digits(row):
 def _budget(doc):
     """(worst, typical) first-order effect of rounding the coordinates by half a unit (seed 000 §2.2)."""
     feat = get_feature(doc["feature"], doc["criterion"])
-    _, c0, centred, X = prepare_points(doc["points"], feat.dim)
+    _, c0, centred, X = prepare_points(doc["points"], feat.dim, centre=getattr(feat, "centred", True))
     with mp.workdps(50):
         c0m = [mp.mpf(str(c)) for c in c0]
         pub = {k: ([mp.mpf(x) for x in v] if isinstance(v, list) else mp.mpf(v)) for k, v in doc["reference"]["parameters"].items()}
         pub = canonical_at(doc["feature"], pub, c0m)
         local = {k: ([a - b for a, b in zip(v, c0m)] if k in feat.position_entries else v) for k, v in pub.items()}
         q, chart = internal_from_canonical(feat, local)
-    S = sensitivity.sensitivities(feat, np.array([float(x) for x in q]), chart, X)
+    S = cartesian_sensitivities(feat, np.array([float(x) for x in q]), chart, X)
     G = sensitivity.canonical_jacobian(feat, q, chart)
     Sc = np.einsum("cp,npd->ncd", G, S)
     half = 0.5 * 10.0 ** -doc["design"]["decimals"]

@@ -1,0 +1,35 @@
+"""POST /v1/fits: a certified reference fit of the caller's own points."""
+from __future__ import annotations
+
+import anyio
+from fastapi import APIRouter, Request
+from fastapi.responses import JSONResponse
+
+from ...errors import LimitExceeded, error_responses
+from ...schemas import FitCreate, FitPublic
+from ...services.fitting import run_fit
+from ..decimal_json import DecimalRoute
+from ..deps import SettingsDep
+
+router = APIRouter(prefix="/fits", tags=["fits"], route_class=DecimalRoute)
+
+@router.post("", operation_id="create_fit", response_model=FitPublic, summary="Fit your own points",
+             responses=error_responses(400, 413))
+async def create_fit(body: FitCreate, settings: SettingsDep, request: Request):
+    """Certified least-squares reference fit of the points sent, within the service's size and time limits.
+
+    The fit runs in a separate process; it is stopped, and the request answered
+    with 422, when it exceeds the time limit.
+    """
+    n = len(body.points)
+    if n > settings.fit_max_points:
+        raise LimitExceeded(f"a reference fit takes at most {settings.fit_max_points} points, got {n}")
+    if body.digits > settings.fit_max_digits:
+        raise LimitExceeded(f"a reference fit certifies at most {settings.fit_max_digits} digits, got {body.digits}")
+    points = [[str(x) for x in row] for row in body.points]
+    async with request.app.state.fit_semaphore:
+        doc = await anyio.to_thread.run_sync(
+            lambda: run_fit(pool=request.app.state.fit_pool, feature=body.feature, points=points, criterion=body.criterion, digits=body.digits,
+                            sigma=body.sigma, timeout_s=settings.fit_timeout_s)
+        )
+    return JSONResponse(doc)

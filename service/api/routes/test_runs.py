@@ -1,0 +1,80 @@
+"""Blind test runs: order, fetch the datasets, submit the results once, get the certificate."""
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, Query, Request
+from fastapi.responses import HTMLResponse, JSONResponse, Response
+
+from ... import crud
+from ...errors import ResultsPending, error_responses
+from ...schemas import TestRunCreate, TestRunPublic, TestRunReportPublic, TestRunResultsCreate
+from ...services import certificate
+from ...services.test_runs import order_run, owned_run, report_of, run_view, submit_results
+from ..decimal_json import DecimalRoute
+from ..deps import ParticipantDep, SessionDep, SettingsDep
+
+router = APIRouter(prefix="/test-runs", tags=["test-runs"], route_class=DecimalRoute)
+
+
+@router.post("", operation_id="create_test_run", status_code=201, response_model=TestRunPublic,
+             summary="Order a test run", responses=error_responses(400, 401, 413))
+def create_test_run(body: TestRunCreate, participant: ParticipantDep, session: SessionDep, settings: SettingsDep,
+                    request: Request):
+    """Generate fresh blind datasets (from the service's secret seed) for the features asked for.
+
+    Their references stay inside the service until the run's results are in.
+    """
+    run = order_run(session=session, participant=participant, order=body, secret=request.app.state.secret_key,
+                    max_datasets=settings.run_max_datasets, max_points=settings.run_max_points)
+    view = run_view(session=session, run=crud.get_test_run(session=session, run_id=run.id))
+    return JSONResponse(view, status_code=201, headers={"Location": f"/v1/test-runs/{run.id}"})
+
+
+@router.get("/{run_id}", operation_id="get_test_run", response_model=TestRunPublic, summary="A test run's datasets",
+            responses=error_responses(401, 403, 404))
+def get_test_run(run_id: str, participant: ParticipantDep, session: SessionDep):
+    """The run's blind datasets, points only (the participant who ordered it)."""
+    run = owned_run(session=session, run_id=run_id, participant=participant)
+    return JSONResponse(run_view(session=session, run=run))
+
+
+@router.post("/{run_id}/results", operation_id="submit_test_run_results", status_code=201,
+             response_model=TestRunReportPublic, summary="Submit a run's results (once)",
+             responses=error_responses(400, 401, 403, 404, 409, 413))
+def submit_test_run_results(run_id: str, body: TestRunResultsCreate, participant: ParticipantDep, session: SessionDep):
+    """Score all results of the run at once and return the run report; a second submission is refused (409)."""
+    run = owned_run(session=session, run_id=run_id, participant=participant)
+    report = submit_results(session=session, run=run, participant=participant, body=body)
+    return JSONResponse(report, status_code=201)
+
+
+@router.get("/{run_id}/report", operation_id="get_test_run_report", response_model=TestRunReportPublic,
+            summary="A completed run's report", responses=error_responses(404, 409))
+def get_test_run_report(run_id: str, session: SessionDep):
+    """The run report, as returned when the results were submitted (public, so that it can be verified)."""
+    report = report_of(crud.get_test_run(session=session, run_id=run_id))
+    if report is None:
+        raise ResultsPending(f"test run {run_id!r} has no results yet")
+    return JSONResponse(report)
+
+
+@router.get(
+    "/{run_id}/certificate", operation_id="get_test_run_certificate", summary="A completed run's certificate",
+    responses={**error_responses(404, 409), 200: {"content": {"text/html": {}, "application/pdf": {}},
+                                                  "description": "The certificate as HTML or PDF."}},
+)
+def get_test_run_certificate(
+    run_id: str, session: SessionDep, request: Request,
+    format: Annotated[Literal["html", "pdf"] | None, Query(description="html or pdf; default from the Accept header, else html.")] = None,
+):
+    """The run certificate with dataset hashes, software, measures and verdicts (public, like the report)."""
+    report = report_of(crud.get_test_run(session=session, run_id=run_id))
+    if report is None:
+        raise ResultsPending(f"test run {run_id!r} has no results yet, so it has no certificate")
+    if format is None:
+        format = "pdf" if "application/pdf" in request.headers.get("accept", "") else "html"
+    if format == "pdf":
+        return Response(certificate.pdf(report), media_type="application/pdf",
+                        headers={"Content-Disposition": f'inline; filename="fitref-certificate-{run_id}.pdf"'})
+    return HTMLResponse(certificate.html(report))

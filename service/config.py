@@ -1,0 +1,62 @@
+"""Settings of the service, read from the environment with the prefix ``FITREF_``.
+
+Nothing here touches the disk: the data directory and the database are
+created when the application starts (``service.db.init_database``), so that
+``from service.main import app`` has no side effects.
+"""
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+from pathlib import Path
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from reference.dataset_file import DATASETS_DIR
+
+__all__ = ["Settings", "get_settings", "default_data_dir"]
+
+
+def default_data_dir() -> Path:
+    """``$XDG_DATA_HOME/fitref``, else ``~/.local/share/fitref``."""
+    base = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
+    return Path(base) / "fitref"
+
+
+class Settings(BaseSettings):
+    """Every tunable of the service; each can be set as ``FITREF_<NAME>``."""
+
+    model_config = SettingsConfigDict(env_prefix="FITREF_", extra="ignore")
+
+    data_dir: Path = Field(default_factory=default_data_dir, description="Directory of the SQLite file and the secret key.")
+    database_url: str | None = Field(
+        default=None,
+        description="SQLAlchemy URL; default an SQLite file in data_dir (e.g. postgresql+psycopg://postgres@127.0.0.1/test).",
+    )
+    datasets_dir: Path = Field(default=DATASETS_DIR, description="Directory holding the open suite and its manifest.json.")
+    load_open_suite: bool = Field(default=True, description="Load the open suite into the database at start-up.")
+    auto_migrate: bool = Field(default=True, description="Apply migrations and load the suite when the app starts.")
+    secret_key: str | None = Field(
+        default=None, description="Secret from which blind datasets are seeded; default a key kept in data_dir/secret_key."
+    )
+    max_body_bytes: int = Field(default=32 * 1024 * 1024, description="Largest request body accepted, in bytes.")
+    max_batch: int = Field(default=1000, description="Most evaluations in one POST /v1/evaluations.")
+    fit_max_points: int = Field(default=2000, description="Most points in one POST /v1/fits.")
+    fit_timeout_s: float = Field(default=30.0, description="Wall-clock limit of one POST /v1/fits, in seconds.")
+    fit_max_digits: int = Field(default=50, description="Most significant digits a POST /v1/fits may ask for.")
+    fit_concurrency: int = Field(default=1, description="Reference fits run at the same time (each in its own process).")
+    run_max_datasets: int = Field(default=24, description="Most blind datasets in one test run.")
+    run_max_points: int = Field(default=200, description="Most points in each blind dataset of a test run.")
+
+    @property
+    def url(self) -> str:
+        """The database URL actually used."""
+        if self.database_url:
+            return self.database_url
+        return f"sqlite:///{(Path(self.data_dir) / 'fitref.db').as_posix()}"
+
+
+@lru_cache
+def get_settings() -> Settings:
+    return Settings()

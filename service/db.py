@@ -1,0 +1,131 @@
+"""Engine, sessions and start-up: migrations (Alembic) and the open suite.
+
+SQLite is opened in WAL mode with ``synchronous=FULL`` so that a committed
+transaction survives a crash of the process (and of the machine); every
+acknowledgement (201) is sent only after its transaction has committed.
+"""
+from __future__ import annotations
+
+import json
+import secrets
+from pathlib import Path
+
+from alembic import command
+from alembic.config import Config
+from sqlalchemy import create_engine, event, select
+from sqlalchemy.engine import Engine
+from sqlalchemy.orm import Session, sessionmaker
+
+from reference.dataset_file import read_document, read_manifest
+from reference.errors import NotFoundError
+
+from .config import Settings
+from .models import Dataset
+
+__all__ = ["make_engine", "migrate", "init_database", "load_open_suite", "secret_key", "MIGRATIONS_DIR"]
+
+MIGRATIONS_DIR = Path(__file__).resolve().parent / "migrations"
+
+
+def make_engine(settings: Settings) -> Engine:
+    """An engine for the configured URL (the SQLite file's directory is created)."""
+    url = settings.url
+    if url.startswith("sqlite"):
+        if url.startswith("sqlite:///") and ":memory:" not in url:
+            Path(url[len("sqlite:///"):]).parent.mkdir(parents=True, exist_ok=True)
+        engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30})
+
+        @event.listens_for(engine, "connect")
+        def _sqlite_pragmas(dbapi_conn, _record):
+            cur = dbapi_conn.cursor()
+            cur.execute("PRAGMA journal_mode=WAL")
+            cur.execute("PRAGMA synchronous=FULL")
+            cur.execute("PRAGMA foreign_keys=ON")
+            cur.execute("PRAGMA busy_timeout=30000")
+            cur.close()
+
+        return engine
+    return create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=20)
+
+
+def alembic_config(engine: Engine) -> Config:
+    cfg = Config()
+    cfg.set_main_option("script_location", str(MIGRATIONS_DIR))
+    cfg.attributes["engine"] = engine
+    return cfg
+
+
+def migrate(engine: Engine) -> None:
+    """Bring the schema to the newest migration."""
+    command.upgrade(alembic_config(engine), "head")
+
+
+def load_open_suite(engine: Engine, datasets_dir: Path) -> int:
+    """Insert or refresh the manifest's datasets; returns how many were (re)loaded.
+
+    A dataset already stored with the same points hash is left alone, so a
+    restart costs one manifest read.
+    """
+    try:
+        manifest = read_manifest(datasets_dir)
+    except NotFoundError:
+        return 0
+    entries = manifest.get("datasets", [])
+    loaded = 0
+    with Session(engine) as s, s.begin():
+        have = dict(s.execute(select(Dataset.id, Dataset.points_sha256).where(Dataset.blind.is_(False))).all())
+        for e in entries:
+            if have.get(e["id"]) == e.get("points_sha256") and e.get("points_sha256"):
+                continue
+            doc = read_document(Path(datasets_dir) / e["file"])
+            row = dataset_row(doc, blind=False)
+            s.merge(row)
+            loaded += 1
+    return loaded
+
+
+def dataset_row(doc: dict, *, blind: bool, test_run_id: str | None = None) -> Dataset:
+    """A Dataset row for a validated dataset document."""
+    return Dataset(
+        id=doc["id"],
+        suite=doc.get("suite") or ("blind" if blind else "open"),
+        feature=doc["feature"],
+        criterion=doc["criterion"],
+        difficulty=doc.get("difficulty"),
+        units=doc.get("units", "mm"),
+        n_points=len(doc["points"]),
+        points_sha256=doc["points_sha256"],
+        blind=blind,
+        test_run_id=test_run_id,
+        document=json.dumps(doc, separators=(",", ":")),
+    )
+
+
+def secret_key(settings: Settings) -> str:
+    """The secret that seeds blind datasets: the setting, else a key kept in data_dir."""
+    if settings.secret_key:
+        return settings.secret_key
+    path = Path(settings.data_dir) / "secret_key"
+    try:
+        return path.read_text().strip()
+    except FileNotFoundError:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        key = secrets.token_hex(32)
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(key)
+        tmp.chmod(0o600)
+        tmp.replace(path)
+        return path.read_text().strip()
+
+
+def init_database(settings: Settings, engine: Engine | None = None) -> Engine:
+    """Create the engine, migrate, and load the open suite (once, before serving)."""
+    engine = engine or make_engine(settings)
+    migrate(engine)
+    if settings.load_open_suite:
+        load_open_suite(engine, Path(settings.datasets_dir))
+    return engine
+
+
+def session_factory(engine: Engine) -> sessionmaker:
+    return sessionmaker(engine, expire_on_commit=False)

@@ -1,0 +1,113 @@
+"""The service's error hierarchy and its one response shape.
+
+Every failure answers ``{"error": <type>, "detail": <one sentence>}`` with the
+status code of its class.  The reference library's own errors are mapped in
+:mod:`service.main` (``NotFoundError`` → 404, ``InputError`` → 422).
+"""
+from __future__ import annotations
+
+from pydantic import BaseModel, Field
+
+__all__ = [
+    "ServiceError", "ErrorPublic", "DatasetNotFound", "EvaluationNotFound", "TestRunNotFound",
+    "SubmissionRejected", "ReferenceWithheld", "AuthenticationRequired", "InvalidAPIKey", "NotYourTestRun",
+    "AlreadySubmitted", "ResultsPending", "LimitExceeded", "BodyTooLarge", "MalformedJSON", "ValidationFailed",
+    "error_responses",
+]
+
+
+class ErrorPublic(BaseModel):
+    """The body of every error response."""
+
+    error: str = Field(description="The kind of error, e.g. DatasetNotFound, ValidationFailed.")
+    detail: str = Field(description="One sentence saying what is wrong.")
+
+
+class ServiceError(Exception):
+    """Base of the errors a route raises on purpose; carries its status code."""
+
+    status_code: int = 400
+
+    def __init__(self, message: str, status_code: int | None = None):
+        super().__init__(message)
+        self.message = message
+        if status_code is not None:
+            self.status_code = status_code
+
+    @property
+    def kind(self) -> str:
+        return type(self).__name__
+
+
+class DatasetNotFound(ServiceError):
+    status_code = 404
+
+
+class EvaluationNotFound(ServiceError):
+    status_code = 404
+
+
+class TestRunNotFound(ServiceError):
+    status_code = 404
+    __test__ = False  # not a pytest class
+
+
+class SubmissionRejected(ServiceError):
+    status_code = 422
+
+
+class ReferenceWithheld(ServiceError):
+    status_code = 403
+
+
+class AuthenticationRequired(ServiceError):
+    status_code = 401
+
+
+class InvalidAPIKey(ServiceError):
+    status_code = 401
+
+
+class NotYourTestRun(ServiceError):
+    status_code = 403
+
+
+class AlreadySubmitted(ServiceError):
+    status_code = 409
+
+
+class ResultsPending(ServiceError):
+    status_code = 409
+
+
+class LimitExceeded(ServiceError):
+    status_code = 422
+
+
+class BodyTooLarge(ServiceError):
+    status_code = 413
+
+
+class MalformedJSON(ServiceError):
+    status_code = 400
+
+
+class ValidationFailed(ServiceError):
+    status_code = 422
+
+
+_DESCRIPTIONS = {
+    400: "Malformed request (e.g. the body is not valid JSON).",
+    401: "No API key, or an unknown one.",
+    403: "The thing exists but is not yours to see or change.",
+    404: "No such thing.",
+    409: "Conflicts with what is already stored.",
+    413: "The request body is larger than the service accepts.",
+    422: "The request is well-formed but its content is invalid.",
+}
+
+
+def error_responses(*codes: int) -> dict:
+    """``responses=`` for a route: each listed status with the error shape (Polar's habit)."""
+    codes = sorted(set(codes) | {422})
+    return {c: {"model": ErrorPublic, "description": _DESCRIPTIONS[c]} for c in codes}

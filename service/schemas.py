@@ -1,0 +1,258 @@
+"""Request and response bodies (pydantic), apart from the tables.
+
+Named ``XCreate`` (what a client sends), ``XPublic`` (what the service
+returns) and ``XsPublic`` (a page of them), after the FastAPI full-stack
+template.  Every field has a description: it is the API's documentation.
+"""
+from __future__ import annotations
+
+from datetime import datetime
+from decimal import Decimal
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, StrictInt
+
+__all__ = [
+    "Number", "ParameterValue", "HealthPublic", "ParameterSpec", "FeaturePublic", "FeaturesPublic",
+    "DatasetPublic", "DatasetsPublic", "DatasetDocumentPublic", "PointsPublic", "ReferencePublic",
+    "SoftwareInfo", "MPECreate", "EvaluationCreate", "MeasurePublic", "EvaluationPublic", "EvaluationsPublic",
+    "ParticipantPublic", "TestRunCreate", "TestRunDatasetPublic", "TestRunPublic", "ResultCreate",
+    "TestRunResultsCreate", "TestRunReportPublic", "FitCreate", "FitPublic",
+]
+
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+FiniteDecimal = Annotated[Decimal, Field(allow_inf_nan=False)]
+Number = Annotated[
+    Union[StrictInt, FiniteDecimal, str],
+    Field(description="A JSON number or a decimal string (strings keep every digit you give)."),
+]
+ParameterValue = Union[Number, list[Number]]
+
+
+class HealthPublic(BaseModel):
+    status: Literal["ok"] = Field(description="Always 'ok' when the service answers.")
+    version: str = Field(description="The service's version.")
+
+
+class ParameterSpec(BaseModel):
+    name: str = Field(description="Canonical parameter name, e.g. 'center'.")
+    length: int = Field(description="Number of components; 0 for a scalar.")
+    kind: Literal["position", "direction", "length", "angle"] = Field(description="What the parameter is.")
+    description: str = Field(description="What the parameter means, with its conventions.")
+
+
+class FeaturePublic(BaseModel):
+    name: str = Field(description="Feature name, e.g. 'sphere'.")
+    dim: int = Field(description="Coordinates per point (2 or 3).")
+    min_points: int = Field(description="Fewest points that determine the feature.")
+    criteria: list[str] = Field(description="Fit criteria with a certified reference for this feature.")
+    parameters: list[ParameterSpec] = Field(description="The canonical parameters a result must give.")
+    measures: list[str] = Field(description="The comparison measures reported for this feature.")
+
+
+class FeaturesPublic(BaseModel):
+    data: list[FeaturePublic] = Field(description="Every feature the service knows.")
+    count: int = Field(description="Number of features.")
+
+
+class DatasetPublic(BaseModel):
+    id: str = Field(description="Dataset identifier, e.g. 'sphere-average-007'.")
+    suite: str = Field(description="Suite the dataset belongs to ('open', 'stress', 'scale', 'nist', 'blind', …).")
+    feature: str = Field(description="The feature fitted to the points.")
+    criterion: str = Field(description="The fit criterion of the reference.")
+    difficulty: str | None = Field(description="'lower', 'average' or 'higher' (NIST StRD style), if graded.")
+    units: str = Field(description="Units of the coordinates.")
+    n_points: int = Field(description="Number of points.")
+    points_sha256: str = Field(description="SHA-256 of the points written one per line, coordinates joined by commas.")
+    blind: bool = Field(description="True for a test run's blind dataset (reference withheld until results are in).")
+
+
+class DatasetsPublic(BaseModel):
+    data: list[DatasetPublic] = Field(description="This page of matching datasets.")
+    count: int = Field(description="How many datasets match the filters in all.")
+    limit: int = Field(description="Page size used.")
+    offset: int = Field(description="Offset of this page.")
+
+
+class DatasetDocumentPublic(BaseModel):
+    """The dataset file as published (blind datasets without reference and design until their run is complete)."""
+
+    model_config = ConfigDict(extra="allow")
+    id: str = Field(description="Dataset identifier.")
+    feature: str = Field(description="The feature fitted to the points.")
+    criterion: str = Field(description="The fit criterion of the reference.")
+    points_sha256: str = Field(description="SHA-256 of the points as text.")
+    points: list[list[str]] = Field(description="The points, coordinates as decimal strings (taken as exact).")
+    reference: dict[str, Any] | None = Field(default=None, description="The certified reference fit (absent for blind datasets).")
+
+
+class PointsPublic(BaseModel):
+    dataset_id: str = Field(description="Dataset identifier.")
+    dim: int = Field(description="Coordinates per point.")
+    points_sha256: str = Field(description="SHA-256 of the points as text (equal to the SHA-256 of the CSV download).")
+    points: list[list[str]] = Field(description="The points, coordinates as decimal strings.")
+
+
+class ReferencePublic(BaseModel):
+    """The certified reference fit of a dataset."""
+
+    model_config = ConfigDict(extra="allow")
+    dataset_id: str = Field(description="Dataset identifier.")
+    feature: str = Field(description="The feature.")
+    criterion: str = Field(description="The fit criterion.")
+    parameters: dict[str, Any] = Field(description="Canonical reference parameters, decimal strings.")
+    bounds: dict[str, Any] = Field(default_factory=dict, description="Same shape: bound on |published − exact minimiser|.")
+    certified_digits: int | None = Field(default=None, description="Certified significant digits of every parameter.")
+
+
+class SoftwareInfo(BaseModel):
+    name: str = Field(min_length=1, max_length=200, description="Name of the fitting software tested.")
+    version: str = Field(default="", max_length=100, description="Its version.")
+
+
+class ParticipantPublic(BaseModel):
+    id: int = Field(description="Participant number.")
+    name: str = Field(description="Participant name.")
+    created_at: datetime = Field(description="When the participant was registered.")
+
+
+class FitCreate(BaseModel):
+    feature: str = Field(description="Feature to fit, e.g. 'sphere' (see GET /v1/features).", examples=["sphere"])
+    criterion: str = Field(default="orthogonal", description="Fit criterion.")
+    points: list[list[Number]] = Field(description="The points; each a list of 2 or 3 coordinates, taken as exact decimals.")
+    digits: int = Field(default=30, ge=1, le=200, description="Significant digits to certify.")
+    sigma: FiniteFloat | None = Field(default=None, gt=0, description="Coordinate standard uncertainty for the covariance; estimated from the residuals when omitted.")
+
+
+class FitPublic(BaseModel):
+    """The certified reference fit (``reference.fit.FitResult.to_dict()``)."""
+
+    model_config = ConfigDict(extra="allow")
+    feature: str = Field(description="The feature fitted.")
+    criterion: str = Field(description="The fit criterion.")
+    n_points: int = Field(description="Number of points fitted.")
+    parameters: dict[str, Any] = Field(description="Canonical parameters, decimal strings.")
+    bounds: dict[str, Any] = Field(description="Same shape: verified bound on |published − exact minimiser|.")
+    certified_digits: int = Field(description="Certified significant digits (minimum over the parameters).")
+    status: str = Field(description="'certified', 'uncertified', 'not-a-minimum' or 'not-converged'.")
+    message: str = Field(description="What the status means for this fit.")
+
+
+class MPECreate(BaseModel):
+    """Maximum permissible errors, one per kind of measure (ISO 14253-1 verdicts use them)."""
+
+    length: Number | None = Field(default=None, description="MPE of length measures (separation, radius differences), data units.")
+    angle: Number | None = Field(default=None, description="MPE of angle measures (tilt, apex angle difference), radians.")
+
+
+class EvaluationCreate(BaseModel):
+    dataset_id: str = Field(max_length=120, description="The dataset the result was computed on.")
+    parameters: dict[str, ParameterValue] = Field(
+        description="The fitted parameters: the canonical ones of GET /v1/features (or an accepted alternative such as "
+                    "'diameter'); numbers or decimal strings, every digit given counts."
+    )
+    convention: Literal["fitref", "tracim"] = Field(
+        default="fitref", description="'tracim' when a cone's direction points toward its apex."
+    )
+    mpe: MPECreate | None = Field(default=None, description="Tolerances for a verdict; no verdict without them.")
+    software: SoftwareInfo | None = Field(default=None, description="The software that produced the result.")
+
+
+class MeasurePublic(BaseModel):
+    model_config = ConfigDict(extra="allow")
+    value: str = Field(description="The measure, submission against reference (decimal string).")
+    uncertainty: str = Field(description="Standard uncertainty u of the value.")
+    expanded_uncertainty: str | None = Field(default=None, description="U = k·u, used by the verdict.")
+    bound: str = Field(description="Guaranteed bound: |exact measure − value| ≤ bound.")
+    unit: str = Field(description="Unit of value, uncertainty and bound (data units or rad).")
+    mpe: str | None = Field(description="The MPE the measure was judged against, if any.")
+    verdict: str | None = Field(description="'conformance', 'non-conformance', 'undecided', or null without an MPE.")
+
+
+class SubmissionPublic(BaseModel):
+    parameters: dict[str, Any] = Field(description="The parameters as received (numbers as decimal strings).")
+    convention: str = Field(description="The cone convention of the parameters.")
+    mpe: dict[str, Any] | None = Field(description="The MPEs as received.")
+
+
+class EvaluationPublic(BaseModel):
+    """The comparison report (as ``fitref compare --json`` prints it) with the stored evaluation's id."""
+
+    model_config = ConfigDict(extra="allow")
+    id: str = Field(description="Evaluation identifier.")
+    dataset_id: str = Field(description="The dataset scored on.")
+    feature: str = Field(description="The feature.")
+    criterion: str = Field(description="The fit criterion of the reference.")
+    measures: dict[str, MeasurePublic] = Field(description="Each comparison measure with uncertainty, bound and verdict.")
+    digits: dict[str, Any] = Field(description="Digits of agreement per canonical parameter (log relative error).")
+    objective_excess: str | None = Field(description="(E_T − E_R)/E_R: how much the submission's sum of squares exceeds the reference's.")
+    verdict: str | None = Field(description="Overall verdict, or null without MPEs.")
+    warnings: list[str] = Field(description="Things a metrologist should know about this score.")
+    created_at: str = Field(description="When the evaluation was stored (UTC, ISO 8601).")
+    points_sha256: str = Field(description="Hash of the dataset's points at scoring time.")
+    software: SoftwareInfo | None = Field(description="The software named by the submitter.")
+    test_run_id: str | None = Field(description="The test run this evaluation belongs to, if any.")
+    submission: SubmissionPublic = Field(description="What was submitted.")
+
+
+class EvaluationsPublic(BaseModel):
+    data: list[EvaluationPublic] = Field(description="This page of evaluations.")
+    count: int = Field(description="How many there are in all.")
+    limit: int = Field(description="Page size used.")
+    offset: int = Field(description="Offset of this page.")
+
+
+class TestRunCreate(BaseModel):
+    __test__ = False
+    features: list[str] = Field(min_length=1, max_length=12, description="Features to test, e.g. ['sphere', 'cylinder'].")
+    datasets_per_feature: int = Field(default=2, ge=1, le=10, description="Blind datasets per feature.")
+    difficulty: Literal["lower", "average", "higher"] = Field(default="average", description="Difficulty of the datasets.")
+    mpe: MPECreate | None = Field(default=None, description="The tolerances claimed for the software, fixed before it sees the data.")
+
+
+class TestRunDatasetPublic(BaseModel):
+    __test__ = False
+    id: str = Field(description="Blind dataset identifier.")
+    feature: str = Field(description="The feature to fit.")
+    criterion: str = Field(description="The fit criterion.")
+    units: str = Field(description="Units of the coordinates.")
+    n_points: int = Field(description="Number of points.")
+    points_sha256: str = Field(description="SHA-256 of the points as text.")
+    points: list[list[str]] = Field(description="The points, decimal strings.")
+
+
+class TestRunPublic(BaseModel):
+    __test__ = False
+    id: str = Field(description="Test run identifier.")
+    status: Literal["open", "completed"] = Field(description="'open' until the results are in, then 'completed'.")
+    created_at: datetime = Field(description="When the run was ordered.")
+    completed_at: datetime | None = Field(description="When the results were received.")
+    difficulty: str = Field(description="Difficulty of the datasets.")
+    mpe: dict[str, Any] | None = Field(description="The tolerances claimed when the run was ordered.")
+    datasets: list[TestRunDatasetPublic] = Field(description="The blind datasets (points only).")
+
+
+class ResultCreate(BaseModel):
+    dataset_id: str = Field(max_length=120, description="A blind dataset of this run.")
+    parameters: dict[str, ParameterValue] = Field(description="The fitted parameters, as for POST /v1/evaluations.")
+    convention: Literal["fitref", "tracim"] = Field(default="fitref", description="'tracim' for cones given toward the apex.")
+
+
+class TestRunResultsCreate(BaseModel):
+    __test__ = False
+    software: SoftwareInfo = Field(description="Name and version of the software that produced the results.")
+    results: list[ResultCreate] = Field(min_length=1, description="One result for every dataset of the run.")
+
+
+class TestRunReportPublic(BaseModel):
+    __test__ = False
+    model_config = ConfigDict(extra="allow")
+    test_run_id: str = Field(description="The test run.")
+    participant: str = Field(description="Who ordered the run.")
+    software: SoftwareInfo = Field(description="The software tested.")
+    created_at: str = Field(description="When the run was ordered.")
+    completed_at: str = Field(description="When the results were received.")
+    mpe: dict[str, Any] | None = Field(description="The tolerances claimed.")
+    verdict: str | None = Field(description="Overall verdict over every dataset, or null without MPEs.")
+    evaluations: list[EvaluationPublic] = Field(description="The evaluation of each result, with references now revealed.")
+    certificate_sha256: str = Field(description="SHA-256 of this report's canonical JSON without this field: quote it to verify a certificate.")

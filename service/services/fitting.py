@@ -1,0 +1,126 @@
+"""Reference fits of a user's own points, in worker processes of their own.
+
+A fit is CPU-bound for up to seconds and cannot be interrupted from Python,
+so it runs in a separate worker process (``python -m
+service.services.fit_worker``, talking JSON lines over its pipes): the event
+loop stays free, and a fit that exceeds the time limit is stopped by killing
+its worker, which is replaced on the next request.  Workers are plain
+subprocesses rather than forks of the (threaded) server.
+"""
+from __future__ import annotations
+
+import json
+import queue
+import subprocess
+import sys
+import threading
+
+from reference import errors as ref_errors
+
+from ..errors import LimitExceeded
+
+__all__ = ["FitPool", "run_fit"]
+
+
+class _Worker:
+    def __init__(self):
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "service.services.fit_worker"],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, bufsize=1,
+        )
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def kill(self) -> None:
+        if self.alive():
+            self.proc.kill()
+        self.proc.wait(5)
+        for f in (self.proc.stdin, self.proc.stdout):
+            try:
+                f.close()
+            except OSError:
+                pass
+
+    def call(self, request: dict, timeout_s: float) -> dict:
+        """Send one request and wait for its answer; raises TimeoutError (worker then killed)."""
+        self.proc.stdin.write(json.dumps(request) + "\n")
+        self.proc.stdin.flush()
+        box: list = []
+        reader = threading.Thread(target=lambda: box.append(self.proc.stdout.readline()), daemon=True)
+        reader.start()
+        reader.join(timeout_s)
+        if reader.is_alive() or not box:
+            self.kill()
+            reader.join(5)
+            raise TimeoutError
+        if not box[0]:
+            raise RuntimeError("the fit worker ended without an answer")
+        return json.loads(box[0])
+
+
+class FitPool:
+    """At most ``size`` workers, started on demand, killed on timeout or close."""
+
+    def __init__(self, size: int = 1):
+        self.size = max(1, size)
+        self._idle: queue.LifoQueue = queue.LifoQueue()
+        self._slots = threading.BoundedSemaphore(self.size)
+        self._all: set = set()
+        self._lock = threading.Lock()
+
+    def _take(self) -> _Worker:
+        while True:
+            try:
+                w = self._idle.get_nowait()
+            except queue.Empty:
+                w = _Worker()
+                with self._lock:
+                    self._all.add(w)
+                return w
+            if w.alive():
+                return w
+            self._forget(w)
+
+    def _forget(self, w: _Worker) -> None:
+        with self._lock:
+            self._all.discard(w)
+
+    def run(self, request: dict, timeout_s: float) -> dict:
+        with self._slots:
+            w = self._take()
+            try:
+                answer = w.call(request, timeout_s)
+            except BaseException:
+                w.kill()
+                self._forget(w)
+                raise
+            self._idle.put(w)
+            return answer
+
+    def close(self) -> None:
+        with self._lock:
+            workers = list(self._all)
+            self._all.clear()
+        for w in workers:
+            w.kill()
+
+
+def run_fit(*, pool: FitPool, feature: str, points: list, criterion: str, digits: int, sigma: float | None,
+            timeout_s: float) -> dict:
+    """``reference.fit.fit(...).to_dict()`` computed in a worker, or the error it raised."""
+    req = {"feature": feature, "points": points, "criterion": criterion, "digits": digits, "sigma": sigma}
+    try:
+        msg = pool.run(req, timeout_s)
+    except TimeoutError:
+        raise LimitExceeded(
+            f"the reference fit did not finish within the {timeout_s:g} s limit; send fewer points or ask for fewer digits"
+        ) from None
+    if msg["status"] == "ok":
+        return msg["result"]
+    if msg["status"] == "error":
+        cls = getattr(ref_errors, msg["kind"], None)
+        if not (isinstance(cls, type) and issubclass(cls, ref_errors.FitrefError)):
+            cls = ref_errors.InputError
+        raise cls(msg["message"])
+    raise RuntimeError(f"the fit worker failed: {msg.get('kind')}: {msg.get('message')}")

@@ -1,0 +1,54 @@
+"""Scoring submissions with the reference library's comparison, unchanged.
+
+The report is the document ``fitref compare --json`` prints
+(``reference.compare``), so a score is the same online and offline; the
+service adds its id, time, the dataset hash, software and the submission as
+received.
+"""
+from __future__ import annotations
+
+from datetime import datetime, timezone
+from decimal import Decimal
+
+from reference import compare as C
+
+from ..crud import new_id
+
+__all__ = ["measures_for", "score", "evaluation_document", "plain"]
+
+
+def measures_for(feature: str) -> list[str]:
+    """The comparison measures reported for a feature."""
+    return list(C.MEASURES.get(feature, ()))
+
+
+def plain(x):
+    """Decimals as strings (every digit kept), recursively: the stored form of a submission."""
+    if isinstance(x, Decimal):
+        return str(x)
+    if isinstance(x, dict):
+        return {k: plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [plain(v) for v in x]
+    return x
+
+
+def score(*, dataset: dict, parameters: dict, convention: str = "fitref", mpe: dict | None = None) -> dict:
+    """The comparison report of ``parameters`` against ``dataset``'s reference."""
+    submission = {"feature": dataset["feature"], "parameters": parameters, "convention": convention}
+    mpe = mpe or {}
+    comp = C.compare_dataset(dataset, submission, mpe_length=mpe.get("length"), mpe_angle=mpe.get("angle"))
+    return comp.to_dict(dataset.get("id"))
+
+
+def evaluation_document(*, dataset: dict, parameters: dict, convention: str = "fitref", mpe: dict | None = None,
+                        software: dict | None = None, test_run_id: str | None = None) -> dict:
+    """Score and wrap the report as the stored, served evaluation (not yet stored)."""
+    report = score(dataset=dataset, parameters=parameters, convention=convention, mpe=mpe)
+    doc = {"id": new_id("ev"), **report}
+    doc["created_at"] = datetime.now(timezone.utc).isoformat(timespec="microseconds")
+    doc["points_sha256"] = dataset["points_sha256"]
+    doc["software"] = software
+    doc["test_run_id"] = test_run_id
+    doc["submission"] = {"parameters": plain(parameters), "convention": convention, "mpe": plain(mpe) if mpe else None}
+    return doc

@@ -1,0 +1,187 @@
+"""Pictures rendered on the server with matplotlib (SVG): datasets and report charts.
+
+Only the object-oriented API is used (``Figure`` without pyplot), which keeps
+rendering free of global state; a lock serialises it anyway because parts of
+matplotlib (font cache, mathtext) are not thread-safe.
+"""
+from __future__ import annotations
+
+import io
+import math
+import threading
+
+import numpy as np
+
+__all__ = ["dataset_svg", "chart_svg"]
+
+_LOCK = threading.Lock()
+MAX_DRAWN = 5000  # points drawn; larger datasets are thinned evenly
+
+
+def Figure(*args, **kw):
+    # imported on first use: matplotlib writes its font cache and config under $HOME when loaded
+    from matplotlib.figure import Figure as _Figure
+
+    return _Figure(*args, **kw)
+
+
+def _svg(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="svg", bbox_inches="tight")
+    return buf.getvalue()
+
+
+def _vec(x) -> np.ndarray:
+    return np.array([float(v) for v in x], float)
+
+
+def _unit(v):
+    n = np.linalg.norm(v)
+    return v / n if n > 0 else v
+
+
+def _frame(n):
+    """Two unit vectors completing n to an orthonormal frame."""
+    n = _unit(n)
+    a = np.array([1.0, 0, 0]) if abs(n[0]) < 0.9 else np.array([0, 1.0, 0])
+    u = _unit(np.cross(n, a))
+    return u, np.cross(n, u)
+
+
+def _axial_range(P, a, n):
+    t = (P - a) @ _unit(n)
+    return float(t.min()), float(t.max())
+
+
+def _draw_feature(ax, feature, p, P):
+    """Draw the reference feature ``p`` (canonical, floats) over points P."""
+    s = np.linspace(0, 2 * np.pi, 80)
+    if feature == "circle2d":
+        c, r = _vec(p["center"]), float(p["radius"])
+        ax.plot(c[0] + r * np.cos(s), c[1] + r * np.sin(s), color="C3", lw=1.2, label="reference")
+    elif feature == "line2d":
+        a, n = _vec(p["point"]), _unit(_vec(p["direction"]))
+        t0, t1 = _axial_range(P, a, n)
+        seg = np.array([a + t0 * n, a + t1 * n])
+        ax.plot(seg[:, 0], seg[:, 1], color="C3", lw=1.2, label="reference")
+    elif feature == "sphere":
+        c, r = _vec(p["center"]), float(p["radius"])
+        u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 25), np.linspace(0, np.pi, 13))
+        ax.plot_wireframe(c[0] + r * np.cos(u) * np.sin(v), c[1] + r * np.sin(u) * np.sin(v), c[2] + r * np.cos(v),
+                          color="C3", lw=0.4, alpha=0.6)
+    elif feature in ("circle3d", "torus"):
+        c, n = _vec(p["center"]), _vec(p["normal"])
+        u, v = _frame(n)
+        r = float(p["radius"] if feature == "circle3d" else p["major_radius"])
+        ring = c + r * (np.outer(np.cos(s), u) + np.outer(np.sin(s), v))
+        ax.plot(ring[:, 0], ring[:, 1], ring[:, 2], color="C3", lw=1.2)
+        if feature == "torus":
+            rho = float(p["minor_radius"])
+            nn = _unit(n)
+            for phi in np.linspace(0, 2 * np.pi, 16, endpoint=False):
+                e = np.cos(phi) * u + np.sin(phi) * v
+                tube = c + r * e + rho * (np.outer(np.cos(s), e) + np.outer(np.sin(s), nn))
+                ax.plot(tube[:, 0], tube[:, 1], tube[:, 2], color="C3", lw=0.4, alpha=0.6)
+    elif feature == "line3d":
+        a, n = _vec(p["point"]), _unit(_vec(p["direction"]))
+        t0, t1 = _axial_range(P, a, n)
+        seg = np.array([a + t0 * n, a + t1 * n])
+        ax.plot(seg[:, 0], seg[:, 1], seg[:, 2], color="C3", lw=1.5)
+    elif feature == "plane":
+        a, n = _vec(p["point"]), _vec(p["normal"])
+        u, v = _frame(n)
+        du, dv = (P - a) @ u, (P - a) @ v
+        gu, gv = np.meshgrid(np.linspace(du.min(), du.max(), 8), np.linspace(dv.min(), dv.max(), 8))
+        X = a[0] + gu * u[0] + gv * v[0]
+        Y = a[1] + gu * u[1] + gv * v[1]
+        Z = a[2] + gu * u[2] + gv * v[2]
+        ax.plot_wireframe(X, Y, Z, color="C3", lw=0.5, alpha=0.7)
+    elif feature in ("cylinder", "cone"):
+        a, n = _vec(p["point"]), _unit(_vec(p["direction"]))
+        u, v = _frame(n)
+        t0, t1 = _axial_range(P, a, n)
+        r0 = float(p["radius"])
+        slope = math.tan(math.radians(float(p["apex_angle_deg"])) / 2) if feature == "cone" else 0.0
+        for t in np.linspace(t0, t1, 7):
+            r = max(r0 + slope * t, 0.0)
+            ring = a + t * n + r * (np.outer(np.cos(s), u) + np.outer(np.sin(s), v))
+            ax.plot(ring[:, 0], ring[:, 1], ring[:, 2], color="C3", lw=0.6, alpha=0.7)
+        for phi in np.linspace(0, 2 * np.pi, 12, endpoint=False):
+            e = np.cos(phi) * u + np.sin(phi) * v
+            ends = np.array([a + t * n + max(r0 + slope * t, 0.0) * e for t in (t0, t1)])
+            ax.plot(ends[:, 0], ends[:, 1], ends[:, 2], color="C3", lw=0.4, alpha=0.6)
+
+
+def dataset_svg(*, points, feature: str, reference: dict | None, title: str) -> bytes:
+    """The points, and the reference feature when it may be shown."""
+    P = np.array([[float(x) for x in row] for row in points], float)
+    if len(P) > MAX_DRAWN:
+        P = P[np.linspace(0, len(P) - 1, MAX_DRAWN).astype(int)]
+    with _LOCK:
+        fig = Figure(figsize=(6.4, 5.2))
+        if P.shape[1] == 2:
+            ax = fig.add_subplot()
+            ax.scatter(P[:, 0], P[:, 1], s=6, color="C0", label="points")
+            ax.set_aspect("equal", adjustable="datalim")
+            ax.set_xlabel("x")
+            ax.set_ylabel("y")
+        else:
+            ax = fig.add_subplot(projection="3d")
+            ax.scatter(P[:, 0], P[:, 1], P[:, 2], s=4, color="C0", depthshade=False)
+            ax.set_xlabel("x")
+            ax.set_ylabel("y")
+            ax.set_zlabel("z")
+        if reference:
+            try:
+                _draw_feature(ax, feature, reference, P)
+            except (KeyError, TypeError, ValueError):
+                pass  # a representation this picture does not know: show the points alone
+        if P.shape[1] == 3:
+            lo, hi = P.min(axis=0), P.max(axis=0)
+            mid, half = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 1e-12)
+            ax.set_xlim(mid[0] - half, mid[0] + half)
+            ax.set_ylim(mid[1] - half, mid[1] + half)
+            ax.set_zlim(mid[2] - half, mid[2] + half)
+        ax.set_title(title, fontsize=10)
+        return _svg(fig)
+
+
+def _f(x):
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
+
+
+def chart_svg(*, measures: dict, title: str) -> bytes:
+    """|deviation| of each measure with its guaranteed bound, against its MPE (log scale, one panel per unit)."""
+    groups: dict = {}
+    for name, m in measures.items():
+        groups.setdefault(m.get("unit") or "", []).append((name, m))
+    with _LOCK:
+        fig = Figure(figsize=(6.4, 1.0 + 0.55 * len(measures) + 0.6 * len(groups)))
+        axes = fig.subplots(len(groups), 1, squeeze=False)[:, 0]
+        for ax, (unit, items) in zip(axes, groups.items()):
+            ys = np.arange(len(items))
+            vals = [abs(_f(m.get("value")) or 0.0) for _, m in items]
+            bounds = [_f(m.get("bound")) or 0.0 for _, m in items]
+            mpes = [_f(m.get("mpe")) for _, m in items]
+            positive = [v for v in vals + [v + b for v, b in zip(vals, bounds)] + [m for m in mpes if m] if v > 0]
+            floor = min(positive) / 10 if positive else 1e-16
+            shown = [max(v, floor) for v in vals]
+            ax.barh(ys, shown, left=0, height=0.5, color="C0", alpha=0.8, label="|deviation|")
+            ax.errorbar([v + b / 2 for v, b in zip(shown, bounds)], ys, xerr=[b / 2 for b in bounds], fmt="none",
+                        ecolor="k", capsize=3, lw=1, label="guaranteed bound")
+            for y, mpe in zip(ys, mpes):
+                if mpe:
+                    ax.plot([mpe, mpe], [y - 0.4, y + 0.4], color="C3", lw=2,
+                            label="MPE" if y == next(i for i, m in enumerate(mpes) if m) else None)
+            ax.set_xscale("log")
+            ax.set_xlim(left=floor)
+            ax.set_yticks(ys, [n for n, _ in items])
+            ax.invert_yaxis()
+            ax.set_xlabel(f"|deviation| ({unit})" if unit else "|deviation|")
+            ax.legend(fontsize=7, loc="lower right")
+        axes[0].set_title(title, fontsize=10)
+        return _svg(fig)

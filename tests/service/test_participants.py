@@ -1,0 +1,33 @@
+import hashlib
+
+from sqlalchemy import text
+from typer.testing import CliRunner
+
+from service.cli import app as cli_app
+
+from .conftest import error_of
+
+
+def test_cli_adds_a_participant_and_prints_its_key_once(settings, monkeypatch, client):
+    monkeypatch.setenv("FITREF_DATA_DIR", str(settings.data_dir))
+    monkeypatch.setenv("FITREF_DATASETS_DIR", str(settings.datasets_dir))
+    if settings.database_url:
+        monkeypatch.setenv("FITREF_DATABASE_URL", settings.database_url)
+    res = CliRunner().invoke(cli_app, ["participants", "add", "ACME Metrology"])
+    assert res.exit_code == 0, res.output
+    key = res.stdout.strip().splitlines()[-1]
+    assert key.startswith("fr_") and len(key) > 40
+    with client.app.state.engine.connect() as c:
+        rows = c.execute(text("select name, key_hash from participants")).all()
+    assert rows == [("ACME Metrology", hashlib.sha256(key.encode()).hexdigest())]   # only the hash is kept
+    me = client.get("/v1/participants/me", headers={"X-API-Key": key}).json()
+    assert me["name"] == "ACME Metrology"
+    again = CliRunner().invoke(cli_app, ["participants", "add", "ACME Metrology"])
+    assert again.exit_code == 2 and "a participant named 'ACME Metrology' already exists" in again.output
+
+
+def test_me_needs_a_valid_key(client):
+    assert error_of(client.get("/v1/participants/me"), 401)["detail"] == (
+        "this request needs a participant's API key in the X-API-Key header")
+    assert error_of(client.get("/v1/participants/me", headers={"X-API-Key": "fr_x"}), 401)["detail"] == (
+        "the API key is not known to this service")

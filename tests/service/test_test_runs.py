@@ -1,0 +1,114 @@
+import io
+
+import pytest
+
+# blind datasets come from the null-space generator (issue 3); these tests run once it is in main
+pytest.importorskip("reference.suites")
+
+from .conftest import error_of
+
+
+def _order(client, key, **kw):
+    body = {"features": ["sphere"], "datasets_per_feature": 1, "difficulty": "lower", "mpe": {"length": "0.01"}, **kw}
+    return client.post("/v1/test-runs", json=body, headers={"X-API-Key": key})
+
+
+def _fit_of(points):
+    from reference.fit import fit
+
+    return fit("sphere", points).parameters
+
+
+@pytest.fixture
+def run(client, make_participant):
+    _, key = make_participant("maker")
+    r = _order(client, key)
+    assert r.status_code == 201, r.text
+    return key, r.json()
+
+
+def test_run_hands_out_points_only_and_withholds_the_answer(client, run):
+    key, view = run
+    assert view["status"] == "open" and len(view["datasets"]) == 1
+    d = view["datasets"][0]
+    assert set(d) == {"id", "feature", "criterion", "units", "n_points", "points_sha256", "points"}
+    doc = client.get(f"/v1/datasets/{d['id']}").json()
+    assert "reference" not in doc and "design" not in doc          # the design holds the seed
+    e = error_of(client.get(f"/v1/datasets/{d['id']}/reference"), 403)
+    assert e["error"] == "ReferenceWithheld"
+    assert d["id"] not in [x["id"] for x in client.get("/v1/datasets?limit=1000").json()["data"]]
+    r = client.post("/v1/evaluations", json={"dataset_id": d["id"], "parameters": {"center": [0, 0, 0], "radius": 1}})
+    assert error_of(r, 403)["error"] == "ReferenceWithheld"
+    assert client.get(f"/v1/test-runs/{view['id']}", headers={"X-API-Key": key}).json() == view
+
+
+def test_results_once_then_report_certificate_and_revealed_reference(client, run):
+    key, view = run
+    d = view["datasets"][0]
+    results = {"software": {"name": "MyFit", "version": "2.1"},
+               "results": [{"dataset_id": d["id"], "parameters": _fit_of(d["points"])}]}
+    url = f"/v1/test-runs/{view['id']}/results"
+    assert error_of(client.get(f"/v1/test-runs/{view['id']}/certificate"), 409)["error"] == "ResultsPending"
+    r = client.post(url, json=results, headers={"X-API-Key": key})
+    assert r.status_code == 201, r.text
+    rep = r.json()
+    assert rep["verdict"] == "conformance" and rep["software"] == {"name": "MyFit", "version": "2.1"}
+    assert rep["evaluations"][0]["points_sha256"] == d["points_sha256"]
+    again = client.post(url, json=results, headers={"X-API-Key": key})
+    assert error_of(again, 409)["error"] == "AlreadySubmitted"
+    assert client.get(f"/v1/test-runs/{view['id']}/report").json() == rep
+    assert client.get(f"/v1/datasets/{d['id']}/reference").status_code == 200
+    html = client.get(f"/v1/test-runs/{view['id']}/certificate").text
+    for s in (d["points_sha256"], "MyFit 2.1", "separation", "conformance", rep["certificate_sha256"]):
+        assert s in html
+    pdf = client.get(f"/v1/test-runs/{view['id']}/certificate?format=pdf")
+    assert pdf.headers["content-type"] == "application/pdf"
+    from pypdf import PdfReader
+
+    textpdf = "".join(p.extract_text() for p in PdfReader(io.BytesIO(pdf.content)).pages)
+    for s in (view["id"], "MyFit 2.1", "separation", "conformance", d["points_sha256"][:40]):
+        assert s in textpdf.replace("\n", "")
+    hist = client.get("/v1/participants/me/evaluations", headers={"X-API-Key": key}).json()
+    assert hist["count"] == 1 and hist["data"][0]["test_run_id"] == view["id"]
+
+
+def test_results_must_cover_the_run_exactly(client, run):
+    key, view = run
+    d = view["datasets"][0]
+    url = f"/v1/test-runs/{view['id']}/results"
+    sw = {"name": "X"}
+    p = {"center": ["0", "0", "0"], "radius": "1"}
+    e = error_of(client.post(url, json={"software": sw, "results": [{"dataset_id": "other", "parameters": p}]},
+                             headers={"X-API-Key": key}), 422)
+    assert e["detail"] == f"dataset 'other' is not part of test run '{view['id']}'"
+    two = [{"dataset_id": d["id"], "parameters": p}] * 2
+    e = error_of(client.post(url, json={"software": sw, "results": two}, headers={"X-API-Key": key}), 422)
+    assert e["detail"] == f"dataset '{d['id']}' has more than one result; give each dataset one"
+    # nothing was stored by the refusals: the run still takes its one submission
+    assert client.get(f"/v1/test-runs/{view['id']}", headers={"X-API-Key": key}).json()["status"] == "open"
+
+
+def test_runs_need_a_key_and_belong_to_their_participant(client, run, make_participant):
+    key, view = run
+    _, other = make_participant("intruder")
+    assert error_of(client.post("/v1/test-runs", json={"features": ["sphere"]}), 401)["error"] == "AuthenticationRequired"
+    assert error_of(client.get(f"/v1/test-runs/{view['id']}", headers={"X-API-Key": "fr_wrong"}), 401)["error"] == "InvalidAPIKey"
+    assert error_of(client.get(f"/v1/test-runs/{view['id']}", headers={"X-API-Key": other}), 403)["error"] == "NotYourTestRun"
+    assert error_of(client.get("/v1/test-runs/run_nope", headers={"X-API-Key": key}), 404)["error"] == "TestRunNotFound"
+
+
+def test_order_limits_and_unknown_features(client, make_participant, settings):
+    _, key = make_participant()
+    e = error_of(_order(client, key, features=["spear"]), 422)
+    assert e["error"] == "UnknownFeatureError" and e["detail"].startswith("unknown feature 'spear'")
+    n = settings.run_max_datasets // 2 + 1
+    e = error_of(_order(client, key, features=["sphere", "circle2d"], datasets_per_feature=n), 422)
+    assert e["detail"] == f"a test run holds at most {settings.run_max_datasets} datasets, asked for {2 * n}"
+
+
+def test_blind_seeds_depend_on_the_secret_and_the_run():
+    from service.services.test_runs import seed_for
+
+    assert seed_for("k", "run_1", "sphere", 1) == seed_for("k", "run_1", "sphere", 1)
+    assert len({seed_for("k", "run_1", "sphere", 1), seed_for("k2", "run_1", "sphere", 1),
+                seed_for("k", "run_2", "sphere", 1), seed_for("k", "run_1", "sphere", 2)}) == 4

@@ -16,6 +16,9 @@ from reference.errors import FitrefError
 from reference.geometry import CRITERIA, FEATURES, get_feature
 from reference.io import AXIS_NAMES, read_points, select_columns
 
+from .cli_generate import generate_command
+from .cli_service import register as _register_service
+
 app = typer.Typer(add_completion=False, no_args_is_help=True, help="Certified reference fits for geometric fitting software.")
 
 EXIT_NOT_CERTIFIED = 1
@@ -84,6 +87,8 @@ def fit_command(
     typer.echo(json.dumps(doc, indent=2))
     if result.status != "certified":
         raise typer.Exit(EXIT_NOT_CERTIFIED)
+
+
 # --- fitref compare ------------------------------------------------------------
 
 def _read_result(path: str, feature: str) -> dict:
@@ -156,9 +161,9 @@ def compare_command(
     if cmp.verdict not in (None, "conformance"):
         raise typer.Exit(1)
 
-from service.cli_generate import generate_command  # noqa: E402
 
 app.command("generate")(generate_command)
+_register_service(app)
 
 
 def main() -> None:

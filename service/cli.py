@@ -87,13 +87,17 @@ def fit_command(
 # --- fitref compare ------------------------------------------------------------
 
 def _read_result(path: str, feature: str) -> dict:
-    """A result document from JSON, its numbers kept as written."""
+    """A result document from JSON (numbers kept as written) or a NIST ``.fit`` file."""
     from decimal import Decimal
     from pathlib import Path
 
+    from reference.compare.submission import submission_from_nist
     from reference.errors import InputError, NotFoundError
+    from reference.io import read_fit
 
     p = Path(path)
+    if p.suffix.lower() == ".fit":
+        return submission_from_nist(feature, read_fit(path, feature))
     try:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -132,7 +136,7 @@ def _compare_table(doc: dict, ref: dict) -> str:
 @app.command("compare")
 def compare_command(
     dataset: str = typer.Argument(..., help="A dataset id from datasets/manifest.json, or a dataset file."),
-    result: str = typer.Argument(..., help="Your fit: JSON {\"feature\", \"parameters\"}."),
+    result: str = typer.Argument(..., help="Your fit: JSON {\"feature\", \"parameters\"} or a NIST .fit file."),
     mpe_length: str = typer.Option(None, "--mpe-length", help="MPE for separation and radii, in data units."),
     mpe_angle: str = typer.Option(None, "--mpe-angle", help="MPE for tilt and apex angle, in radians."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document instead of a table."),

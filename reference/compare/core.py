@@ -21,6 +21,8 @@ from .uncertainty import (CONFORMANCE, NON_CONFORMANCE, UNDECIDED, decide, enclo
 __all__ = ["Measure", "Comparison", "compare", "compare_dataset", "COVERAGE_FACTOR"]
 
 COVERAGE_FACTOR = 2
+# criteria other than orthogonal, and the feature each applies to
+_CRITERIA = {"projected": "circle3d", "directional": "sphere"}
 WORKING_DIGITS = 50
 UNITS = {M.LENGTH: None, M.ANGLE: "rad"}
 
@@ -130,7 +132,8 @@ def _mpe(x, what):
 
 
 def compare(feature: str, reference, submission, points, *, criterion: str = "orthogonal", units: str = "mm",
-            mpe_length=None, mpe_angle=None, coverage_factor: int = COVERAGE_FACTOR) -> Comparison:
+            coordinates: str = "cartesian", mpe_length=None, mpe_angle=None,
+            coverage_factor: int = COVERAGE_FACTOR) -> Comparison:
     """Score a submitted fit against the certified reference over the data points.
 
     Parameters
@@ -146,7 +149,12 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
     points : sequence of rows
         The data points as published (decimal strings; taken as exact).
     criterion : str
-        The dataset's fit criterion; it changes only the objective excess.
+        The dataset's fit criterion (``orthogonal``; ``projected`` for a 3D
+        circle; ``directional`` for a sphere from range data); it changes only
+        the objective excess.
+    coordinates : str
+        ``cartesian`` rows, or ``polar`` range rows (d, φ, θ) of a scanner at
+        the origin (sphere only).
     mpe_length, mpe_angle : number or decimal string, optional
         Maximum permissible errors for the length measures (data units) and the
         angle measures (radians).
@@ -186,14 +194,18 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
     if feature not in M.MEASURES:
         raise UnknownFeatureError(
             f"unknown feature {feature!r}; known features: {', '.join(sorted(M.MEASURES))}")
-    if criterion not in ("orthogonal", "projected") or (criterion == "projected" and feature != "circle3d"):
+    if criterion != "orthogonal" and _CRITERIA.get(criterion) != feature:
         raise UnknownFeatureError(f"the criterion {criterion!r} is not available for comparing a {feature}")
+    if coordinates not in ("cartesian", "polar") or (coordinates == "polar" and feature != "sphere"):
+        raise InputError(f"the coordinates {coordinates!r} are not available for comparing a {feature}")
     if not isinstance(coverage_factor, int) or isinstance(coverage_factor, bool) or coverage_factor < 1:
         raise InputError(f"the coverage factor must be a positive integer, got {coverage_factor!r}")
     mpes = {M.LENGTH: _mpe(mpe_length, "the length MPE"), M.ANGLE: _mpe(mpe_angle, "the angle MPE")}
     R = parse_reference(feature, reference)
     T = parse_submission(feature, submission)
     dec, c0, _, _ = prepare_points(points, FEATURE_SPECS[feature][0])
+    if coordinates == "polar":
+        c0 = [Decimal(0)] * 3       # range rows: the frame stays the scanner's
     if len(dec) < 2 and M._SEPARATION[feature] != "centre":
         raise InputError(f"comparing a {feature} needs at least 2 data points, got {len(dec)}")
 
@@ -201,14 +213,19 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
     try:
         mp.dps = WORKING_DIGITS
         iv.prec = mp.prec   # equal precisions: interval endpoints convert to mpf exactly
-        return _compare(feature, criterion, units, R, T, dec, c0, mpes, coverage_factor, reference.get("status"))
+        return _compare(feature, criterion, units, R, T, dec, c0, mpes, coverage_factor, reference.get("status"),
+                        coordinates)
     finally:
         mp.prec, iv.prec = saved
 
 
-def _compare(feature, criterion, units, R, T, dec, c0, mpes, k, status):
+def _compare(feature, criterion, units, R, T, dec, c0, mpes, k, status, coordinates):
     B, I = M.Arith(mp), M.Arith(iv)
-    pts, ipts = M.centred_points(dec, c0, B), M.centred_points(dec, c0, I)
+    if coordinates == "polar":
+        pts, ipts = M.polar_points(dec, B), M.polar_points(dec, I)
+    else:
+        pts, ipts = M.centred_points(dec, c0, B), M.centred_points(dec, c0, I)
+    origin = [-mp.mpf(str(c)) for c in c0]    # the data frame's origin (a scanner's position), centred
     Rm, Tm = M.geometry(R, B, c0, False), M.geometry(T, B, c0, False)
     Rbox, Tbox = M.geometry(R, I, c0, True), M.geometry(T, I, c0, True)
     Rpt, Tpt = M.geometry(R, I, c0, False), M.geometry(T, I, c0, False)
@@ -247,8 +264,8 @@ def _compare(feature, criterion, units, R, T, dec, c0, mpes, k, status):
                 f"with the guaranteed bound {_up(G)} it would be {by_bound!r}")
 
     # objective excess
-    ET = M.objective(feature, Tm, pts, B, criterion)
-    ER = M.objective(feature, Rm, pts, B, criterion)
+    ET = M.objective(feature, Tm, pts, B, criterion, origin)
+    ER = M.objective(feature, Rm, pts, B, criterion, origin)
     plane_excess = None
     if isinstance(ET, tuple):
         plane_excess = _excess(ET[0], ER[0])
@@ -343,4 +360,6 @@ def compare_dataset(dataset: dict, submission, *, mpe_length=None, mpe_angle=Non
             raise InputError(f"the dataset has no {key!r}")
     return compare(dataset["feature"], dataset["reference"], submission, dataset["points"],
                    criterion=dataset.get("criterion", "orthogonal"), units=dataset.get("units", "mm"),
+                   coordinates=dataset.get("coordinates", dataset["reference"].get("coordinates", "cartesian"))
+                   if isinstance(dataset["reference"], dict) else "cartesian",
                    mpe_length=mpe_length, mpe_angle=mpe_angle, coverage_factor=coverage_factor)

@@ -50,7 +50,8 @@ from mpmath import iv, mp
 from ..arith import iv_hi, iv_lo
 from ..errors import InputError
 
-__all__ = ["Arith", "MEASURES", "LENGTH", "ANGLE", "geometry", "measures", "distances", "objective"]
+__all__ = ["Arith", "MEASURES", "LENGTH", "ANGLE", "geometry", "measures", "distances", "objective", "polar_points",
+           "centred_points"]
 
 LENGTH = "length"
 ANGLE = "angle"
@@ -275,12 +276,52 @@ def measures(feature: str, R: dict, T: dict, pts, B: Arith) -> dict:
     return out
 
 
-def distances(feature: str, G: dict, pts, B: Arith, criterion: str = "orthogonal"):
-    """Signed (or unsigned) orthogonal distances from the points to the feature.
+def polar_points(dec, B: Arith):
+    """Cartesian points of range rows (d, φ, θ): d·(cos φ cos θ, sin φ cos θ, sin θ), θ from the x-y plane."""
+    out = []
+    for d, phi, theta in dec:
+        d, phi, theta = B.num(d), B.num(phi), B.num(theta)
+        ct = B.cos(theta)
+        out.append([d * B.cos(phi) * ct, d * B.sin(phi) * ct, d * B.sin(theta)])
+    return out
 
-    For ``criterion="projected"`` (3D circle, NIST's two-stage fit) the pair
-    (plane distances, in-plane circle residuals) is returned instead.
+
+def _directional(G, pts, B, origin):
+    """Errors along each point's scan ray from a scanner at ``origin`` (seed 000, eq. 3.1.3–3.1.4).
+
+    With A the unit ray toward the point, d its range, p = U·A, V = U − pA,
+    q = ‖V‖ for the centre U seen from the scanner: a ray that hits the sphere
+    (q < R) has the error p − √(R² − q²) − d; one that misses has the distance
+    √((p − d)² + (q − R)²) from the point to the sphere's nearest point to the ray.
     """
+    U = _sub(G["pos"], origin)
+    R = G["r"]
+    out = []
+    for x in pts:
+        w = _sub(x, origin)
+        d = B.norm(w)
+        A = [c / d for c in w]
+        p = B.dot(U, A)
+        q = B.norm([u - p * a for u, a in zip(U, A)])
+        if q < R:
+            out.append(p - B.sqrt(R**2 - q**2) - d)
+        else:
+            out.append(B.sqrt((p - d) ** 2 + (q - R) ** 2))
+    return out
+
+
+def distances(feature: str, G: dict, pts, B: Arith, criterion: str = "orthogonal", origin=None):
+    """Signed (or unsigned) distances from the points to the feature under ``criterion``.
+
+    Orthogonal distances by default; for ``criterion="projected"`` (3D circle,
+    NIST's two-stage fit) the pair (plane distances, in-plane circle
+    residuals); for ``"directional"`` (sphere, range data) the errors along the
+    scan rays from ``origin`` (the data frame's origin in centred coordinates).
+    Evaluated in floating point only (the branch test of the directional error
+    is not an interval operation).
+    """
+    if criterion == "directional":
+        return _directional(G, pts, B, origin)
     a, n = G["pos"], G["dir"]
     nh = B.unit(n) if n is not None else None
     out, out2 = [], []
@@ -313,9 +354,9 @@ def distances(feature: str, G: dict, pts, B: Arith, criterion: str = "orthogonal
     return out
 
 
-def objective(feature: str, G: dict, pts, B: Arith, criterion: str = "orthogonal"):
+def objective(feature: str, G: dict, pts, B: Arith, criterion: str = "orthogonal", origin=None):
     """Σ d² (a tuple of the two stages' sums for the projected 3D circle)."""
-    d = distances(feature, G, pts, B, criterion)
+    d = distances(feature, G, pts, B, criterion, origin)
     if isinstance(d, tuple):
         return tuple(sum(x**2 for x in part) for part in d)
     return sum(x**2 for x in d)

@@ -46,7 +46,8 @@ from decimal import Decimal
 from ..errors import InputError
 from ..numbers import to_decimal
 
-__all__ = ["FEATURE_SPECS", "CANONICAL", "Parsed", "half_ulp", "parse_parameters", "parse_submission", "parse_reference"]
+__all__ = ["FEATURE_SPECS", "CANONICAL", "Parsed", "half_ulp", "parse_parameters", "parse_submission", "parse_reference",
+           "submission_from_nist"]
 
 CONVENTIONS = ("fitref", "tracim")
 
@@ -200,3 +201,40 @@ def parse_reference(feature: str, ref) -> Parsed:
         raise InputError(
             f"the reference parameters of a {feature} must be exactly {', '.join(CANONICAL[feature])}")
     return parse_parameters(feature, params, who="the reference", halfwidths=ref.get("bounds") or {})
+
+
+def submission_from_nist(feature: str, lines) -> dict:
+    """A result document for the numbers of a NIST ``.fit`` file, kept as written.
+
+    The layout is NIST's (:data:`reference.nist.FIT_LAYOUTS`): diameters, and
+    for cones the orthogonal distance s from the axis point to the surface
+    (named ``distance`` here) and the full apex angle in degrees.  The numbers
+    stay the decimal strings of the file, so their printed digits set the
+    quantization, and the conversions (r = D/2, r = s / cos(θ/2)) happen in
+    :func:`reference.compare.measures.geometry`, enclosed with everything else.
+    A ``line2d`` result is in 3D with one direction component exactly 0 (the
+    data's constant coordinate); that coordinate is dropped.
+
+    References
+    ----------
+    shared/nist-reference-pairs/README.md, ".fit format".
+    """
+    from ..nist import FIT_LAYOUTS, n_lines
+
+    if feature not in FIT_LAYOUTS:
+        raise InputError(f"NIST .fit files are defined for {', '.join(FIT_LAYOUTS)}, not for {feature!r}")
+    if len(lines) != n_lines(feature):
+        raise InputError(f"a NIST {feature} .fit file has {n_lines(feature)} numbers, got {len(lines)}")
+    params, i = {}, 0
+    for name, m in FIT_LAYOUTS[feature]:
+        vals = [str(x).strip() for x in lines[i:i + m]]
+        i += m
+        params["distance" if name == "s" else name] = vals if m > 1 else vals[0]
+    if feature == "line2d":
+        zeros = [j for j, x in enumerate(params["direction"]) if Decimal(x) == 0]
+        if len(zeros) != 1:
+            raise InputError("a NIST line2d .fit file must have exactly one direction component equal to 0, "
+                             f"got {len(zeros)}")
+        keep = [j for j in range(3) if j != zeros[0]]
+        params = {k: [v[j] for j in keep] for k, v in params.items()}
+    return {"feature": feature, "parameters": params}

@@ -47,12 +47,31 @@ def _cone(t, z):
 CASES = [(f, c) for f in FEATURES for c in CRITERIA[f] if f in SHAPES]
 
 
+def _scan_cap(rng, n=30):
+    """Points on the side of a sphere (centre (60, 10, −5), radius 7) that faces a scanner at the origin."""
+    c = np.array([60.0, 10.0, -5.0])
+    toward = -c / np.linalg.norm(c)
+    out = []
+    while len(out) < n:
+        u = rng.standard_normal(3)
+        u /= np.linalg.norm(u)
+        if u @ toward > 0.8:
+            out.append(c + 7 * u)
+    return out
+
+
+def _points(feature, criterion, rng, n=30):
+    if criterion == "directional":
+        raw = _scan_cap(rng, n)
+    else:
+        raw = [SHAPES[feature](t, rng) for t in np.linspace(0, 2 * np.pi, n, endpoint=False)]
+    return [[f"{x + 0.002 * rng.standard_normal():.5f}" for x in row] for row in raw]
+
+
 @pytest.mark.parametrize("feature, criterion", CASES)
 def test_objective_matches_the_fitters_at_the_reference(feature, criterion):
     rng = np.random.default_rng(5)
-    n = 30
-    pts = [[f"{x + 0.002 * rng.standard_normal():.5f}" for x in SHAPES[feature](t, rng)]
-           for t in np.linspace(0, 2 * np.pi, n, endpoint=False)]
+    pts = _points(feature, criterion, rng)
     res = fit(feature, pts, criterion=criterion, digits=25)
     assert res.status == "certified"
     ref = res.to_dict()
@@ -61,7 +80,8 @@ def test_objective_matches_the_fitters_at_the_reference(feature, criterion):
     R = parse_reference(feature, ref)
     dec, c0, _, _ = prepare_points(pts, len(pts[0]))
     B = M.Arith(mp)
-    E = M.objective(feature, M.geometry(R, B, c0, False), M.centred_points(dec, c0, B), B, criterion)
+    origin = [-mp.mpf(str(c)) for c in c0]
+    E = M.objective(feature, M.geometry(R, B, c0, False), M.centred_points(dec, c0, B), B, criterion, origin)
     if criterion == "projected":
         E = E[0] + E[1]      # the fitter's objective for the projected circle is E₁ + E₂
     assert abs(E - E_fit) <= mp.mpf(10) ** -20 * E_fit
@@ -69,3 +89,24 @@ def test_objective_matches_the_fitters_at_the_reference(feature, criterion):
     same = compare(feature, ref, {"feature": feature, "parameters": ref["parameters"]}, pts, criterion=criterion)
     assert all(abs(m.value) <= m.bound for m in same.measures.values())
     assert same.objective_excess == 0
+
+
+@pytest.mark.parametrize("criterion", ["orthogonal", "directional"])
+def test_polar_range_rows_give_the_fitters_objective(criterion):
+    rng = np.random.default_rng(8)
+    rows = []
+    for x in _scan_cap(rng, 25):
+        d = np.linalg.norm(x) + 0.002 * rng.standard_normal()
+        rows.append([f"{d:.5f}", f"{np.arctan2(x[1], x[0]):.8f}", f"{np.arcsin(x[2] / np.linalg.norm(x)):.8f}"])
+    res = fit("sphere", rows, criterion=criterion, coordinates="polar", digits=25)
+    assert res.status == "certified"
+    ref = res.to_dict()
+    same = compare("sphere", ref, {"feature": "sphere", "parameters": ref["parameters"]}, rows,
+                   criterion=criterion, coordinates="polar")
+    mp.dps = 40
+    assert abs(same.objective_reference - mp.mpf(ref["objective"])) <= mp.mpf(10) ** -20 * same.objective_reference
+    moved = dict(ref["parameters"], radius=str(mp.mpf(ref["parameters"]["radius"]) + mp.mpf("0.001")))
+    worse = compare("sphere", ref, {"feature": "sphere", "parameters": moved}, rows, criterion=criterion,
+                    coordinates="polar")
+    assert worse.objective_excess > 0
+    assert abs(worse.measures["radius_difference"].value - mp.mpf("0.001")) < 1e-30

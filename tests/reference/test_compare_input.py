@@ -88,6 +88,9 @@ def test_bad_reference_is_rejected_with_one_sentence(reference, message):
     ({"mpe_angle": "-0.1"}, "the angle MPE must be positive, got -0.1"),
     ({"mpe_angle": "abc"}, "the angle MPE must be a number, got 'abc'"),
     ({"criterion": "projected"}, "the criterion 'projected' is not available for comparing a cone"),
+    ({"criterion": "directional"}, "the criterion 'directional' is not available for comparing a cone"),
+    ({"coordinates": "polar"}, "the coordinates 'polar' are not available for comparing a cone"),
+    ({"coordinates": "spherical"}, "the coordinates 'spherical' are not available for comparing a cone"),
     ({"coverage_factor": 0}, "the coverage factor must be a positive integer, got 0"),
 ])
 def test_bad_options_are_rejected_with_one_sentence(kwargs, message):
@@ -109,3 +112,20 @@ def test_a_reference_that_is_not_certified_is_flagged():
     assert "the reference's status is 'uncertified', not 'certified'; the comparison uses the bounds it carries" \
         in res.warnings
     assert not compare("cone", dict(REF, status="certified"), _sub(), PTS).warnings
+
+
+def test_nist_fit_lines_become_a_result_in_nist_conventions():
+    from reference.compare.submission import submission_from_nist
+
+    cone = submission_from_nist("cone", ["1", "2", "3", "0", "0", "1", "4.5", "30"])
+    assert cone == {"feature": "cone", "parameters": {"point": ["1", "2", "3"], "direction": ["0", "0", "1"],
+                                                       "distance": "4.5", "apex_angle_deg": "30"}}
+    line = submission_from_nist("line2d", ["1.5", "7", "2", "0.6", "0", "0.8"])
+    assert line["parameters"] == {"point": ["1.5", "2"], "direction": ["0.6", "0.8"]}
+    with pytest.raises(InputError, match=r"^a NIST sphere \.fit file has 4 numbers, got 3$"):
+        submission_from_nist("sphere", ["1", "2", "3"])
+    with pytest.raises(InputError, match=r"^a NIST line2d \.fit file must have exactly one direction component "
+                                         r"equal to 0, got 2$"):
+        submission_from_nist("line2d", ["1", "2", "3", "0", "0", "1"])
+    with pytest.raises(InputError, match=r"^NIST \.fit files are defined for .*, not for 'torus'$"):
+        submission_from_nist("torus", ["1"])

@@ -1,0 +1,52 @@
+"""``fitref compare`` with NIST ``.fit`` results: NIST's own reference fits scored against fitref's.
+
+One small public pair per NIST feature that fitref fits (``../shared/nist-reference-pairs``);
+skipped where the pairs are absent or the feature is not registered yet.  NIST prints about 20
+digits; the result must agree with fitref's reference within those digits.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from reference.dataset_file import points_sha256, write_document
+from reference.fit import fit
+from reference.geometry import CRITERIA
+from reference.io import read_points, select_columns
+from reference.nist import NIST_CRITERION
+from service.cli import app
+
+REPO = Path(__file__).resolve().parents[2]
+ROOT = next((p for p in (REPO.parent / "shared" / "nist-reference-pairs", Path("/work/shared/nist-reference-pairs"))
+             if p.is_dir()), None)
+pytestmark = pytest.mark.skipif(ROOT is None, reason="NIST reference pairs (../shared) not present")
+
+# the smallest pair of each kind
+PAIRS = [("Sphere", "sph20", "sphere"), ("Circle3d", "cir20", "circle3d"), ("Plane", "pla7", "plane"),
+         ("Line3d", "lin17", "line3d"), ("Line2d", "lin2d16", "line2d"), ("Cylinder", "cyl23", "cylinder"),
+         ("Cone", "con24", "cone")]
+
+
+@pytest.mark.parametrize("folder, stem, feature", PAIRS)
+def test_nist_fit_scores_as_conformant_against_fitref(tmp_path, folder, stem, feature):
+    criterion = NIST_CRITERION[feature]
+    if criterion not in CRITERIA.get(feature, ()):
+        pytest.skip(f"{feature} ({criterion}) is not registered")
+    dim = 2 if feature == "line2d" else 3
+    rows, _, _ = select_columns(read_points(ROOT / folder / f"{stem}.ds"), dim)
+    rows = [list(r) for r in rows]
+    res = fit(feature, rows, criterion=criterion, digits=30)
+    doc = {"id": f"nist-{stem}", "feature": feature, "criterion": criterion, "units": "mm", "points": rows,
+           "points_sha256": points_sha256(rows), "reference": res.to_dict()}
+    ds = tmp_path / f"{stem}.json"
+    write_document(doc, ds)
+    out = CliRunner().invoke(app, ["compare", str(ds), str(ROOT / folder / f"{stem}.fit"),
+                                   "--mpe-length", "1e-12", "--mpe-angle", "1e-12", "--json"])
+    assert out.exit_code == 0, out.output
+    report = json.loads(out.stdout)
+    assert report["verdict"] == "conformance"
+    for name, m in report["measures"].items():
+        assert float(m["bound"]) < 1e-14, name       # NIST's ~20 printed digits

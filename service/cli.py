@@ -16,6 +16,9 @@ from reference.errors import FitrefError
 from reference.geometry import CRITERIA, FEATURES, get_feature
 from reference.io import AXIS_NAMES, read_points, select_columns
 
+from .cli_generate import generate_command
+from .cli_service import register as _register_service
+
 app = typer.Typer(add_completion=False, no_args_is_help=True, help="Certified reference fits for geometric fitting software.")
 
 EXIT_NOT_CERTIFIED = 1
@@ -84,16 +87,22 @@ def fit_command(
     typer.echo(json.dumps(doc, indent=2))
     if result.status != "certified":
         raise typer.Exit(EXIT_NOT_CERTIFIED)
+
+
 # --- fitref compare ------------------------------------------------------------
 
 def _read_result(path: str, feature: str) -> dict:
-    """A result document from JSON, its numbers kept as written."""
+    """A result document from JSON (numbers kept as written) or a NIST ``.fit`` file."""
     from decimal import Decimal
     from pathlib import Path
 
+    from reference.compare.submission import submission_from_nist
     from reference.errors import InputError, NotFoundError
+    from reference.io import read_fit
 
     p = Path(path)
+    if p.suffix.lower() == ".fit":
+        return submission_from_nist(feature, read_fit(path, feature))
     try:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -132,7 +141,7 @@ def _compare_table(doc: dict, ref: dict) -> str:
 @app.command("compare")
 def compare_command(
     dataset: str = typer.Argument(..., help="A dataset id from datasets/manifest.json, or a dataset file."),
-    result: str = typer.Argument(..., help="Your fit: JSON {\"feature\", \"parameters\"}."),
+    result: str = typer.Argument(..., help="Your fit: JSON {\"feature\", \"parameters\"} or a NIST .fit file."),
     mpe_length: str = typer.Option(None, "--mpe-length", help="MPE for separation and radii, in data units."),
     mpe_angle: str = typer.Option(None, "--mpe-angle", help="MPE for tilt and apex angle, in radians."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document instead of a table."),
@@ -156,9 +165,9 @@ def compare_command(
     if cmp.verdict not in (None, "conformance"):
         raise typer.Exit(1)
 
-from service.cli_generate import generate_command  # noqa: E402
 
 app.command("generate")(generate_command)
+_register_service(app)
 
 
 def main() -> None:

@@ -100,9 +100,9 @@ UNROUNDED_DIGITS = 50
 ORIENTATIONS_3D = ("x", "y", "z", "xy45", "xz45", "yz45", "xyz", "random")
 ORIENTATIONS_2D = ("x", "y", "xy45", "random")
 
-# every (feature, criterion) whose errors are orthogonal distances; the
-# directional criterion of range data measures along scan rays and is not built here
-GENERATED_PAIRS = tuple((f, c) for f in FEATURES for c in CRITERIA[f] if c != "directional")
+# every registered (feature, criterion): orthogonal distances, the two-stage projected
+# circle, and directional range data (errors along the scan rays from the origin)
+GENERATED_PAIRS = tuple((f, c) for f in FEATURES for c in CRITERIA[f])
 
 _SURFACE_FEATURES = {"sphere", "cylinder", "cone", "plane", "torus"}
 
@@ -186,10 +186,6 @@ class Design:
             raise InputError(
                 f"the criterion {self.criterion!r} is not available for a {self.feature}; "
                 f"available: {', '.join(CRITERIA[self.feature])}"
-            )
-        if (self.feature, self.criterion) not in GENERATED_PAIRS:
-            raise InputError(
-                f"the null-space generator does not build {self.feature} data for the {self.criterion} criterion"
             )
         feat = get_feature(self.feature, self.criterion)
         if not self.size > 0:

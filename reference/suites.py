@@ -43,27 +43,48 @@ import numpy as np
 
 from .dataset_file import DATASETS_DIR, dump_document, points_sha256
 from .errors import InputError
-from .generate import GENERATED_PAIRS, GENERATOR_VERSION, ORIENTATIONS_2D, ORIENTATIONS_3D, Design, generate_document
+from .generate import (
+    GENERATED_PAIRS,
+    GENERATOR_VERSION,
+    ORIENTATIONS_2D,
+    ORIENTATIONS_3D,
+    Design,
+    GenerationError,
+    generate_document,
+)
 from .geometry import CRITERIA, FEATURES, get_feature
 
-__all__ = ["example_design", "LEVELS", "PER_LEVEL", "SUITES", "Entry", "suite_entries", "build_entry", "write_suite", "write_manifest"]
+__all__ = ["example_design", "NistPair", "nist_document", "NIST_DIR", "LEVELS", "PER_LEVEL", "SUITES", "Entry", "suite_entries", "build_entry", "write_suite", "write_manifest"]
 
 LEVELS = ("lower", "average", "higher")
 PER_LEVEL = 12
-SUITES = ("open", "stress", "scale")
+SUITES = ("open", "stress", "scale", "nist")
+#: NIST's public reference pairs, beside the repository (``../shared``), read by the ``nist`` suite
+NIST_DIR = DATASETS_DIR.parent.parent / "shared" / "nist-reference-pairs"
 STRESS_POSITIONS = (1e4, 1e5, 1e6)
 SCALE_POINTS = 10_000
 SCALE_LARGE = {("sphere", "orthogonal"): 100_000, ("plane", "orthogonal"): 100_000}
 
 
 @dataclass(frozen=True)
+class NistPair:
+    """A NIST reference pair: ``folder/stem.ds`` and ``folder/stem.fit`` under :data:`NIST_DIR`."""
+
+    folder: str
+    stem: str
+
+    def to_dict(self) -> dict:
+        return {"ds_file": f"{self.folder}/{self.stem}.ds", "fit_file": f"{self.folder}/{self.stem}.fit"}
+
+
+@dataclass(frozen=True)
 class Entry:
-    """One dataset of a suite: its id, where it goes, and its design."""
+    """One dataset of a suite: its id, where it goes, and its design (or NIST source)."""
 
     id: str
     suite: str
     difficulty: str
-    design: Design
+    design: "Design | NistPair"
 
     @property
     def file(self) -> str:
@@ -225,6 +246,18 @@ def suite_entries(name: str) -> list[Entry]:
                 d = _design(feature, criterion, "lower", i, _rng(id_))
                 d = Design(**{**d.__dict__, "n_points": n})
                 out.append(Entry(id_, "scale", "average", d))
+    elif name == "nist":
+        from .nist import FOLDERS
+
+        if not NIST_DIR.is_dir():
+            raise InputError(f"the nist suite needs NIST's reference pairs in {str(NIST_DIR)!r}, which is not there")
+        for folder in sorted(FOLDERS):
+            feature = FOLDERS[folder]
+            if feature not in FEATURES:
+                continue
+            for ds in sorted((NIST_DIR / folder).glob("*.ds"), key=lambda p: (len(p.stem), p.stem)):
+                if ds.with_suffix(".fit").exists():
+                    out.append(Entry(f"nist-{ds.stem.lower()}", "nist", "average", NistPair(folder, ds.stem)))
     else:
         raise InputError(f"unknown suite {name!r}; known suites: {', '.join(SUITES)}")
     return out
@@ -232,8 +265,88 @@ def suite_entries(name: str) -> list[Entry]:
 
 def build_entry(entry: Entry) -> str:
     """The document text of one entry (byte-identical for the same entry)."""
+    if isinstance(entry.design, NistPair):
+        return dump_document(nist_document(entry))
     doc = generate_document(entry.design, id=entry.id, suite=entry.suite, difficulty=entry.difficulty)
     return dump_document(doc)
+
+
+def nist_document(entry: Entry, *, digits: int = 30) -> dict:
+    """A NIST pair in the dataset schema: NIST's points as written, the reference re-certified by fitref.
+
+    NIST's own values are kept beside the reference, converted to canonical
+    parameters (diameters halved, the cone's line 7 divided by cos(θ/2)),
+    with the digits of agreement line by line (:func:`reference.nist.check_pair`).
+    A Line2d file's constant coordinate is dropped and recorded.
+    """
+    from .dataset_file import points_sha256 as _psha
+    from .io import AXIS_NAMES, read_fit, read_points
+    from .nist import FOLDERS, NIST_CRITERION, check_pair, fit_to_canonical
+
+    pair = entry.design
+    feature = FOLDERS[pair.folder]
+    criterion = NIST_CRITERION[feature]
+    ds_path = NIST_DIR / pair.folder / f"{pair.stem}.ds"
+    fit_path = ds_path.with_suffix(".fit")
+    pts = read_points(ds_path)
+    lines = read_fit(fit_path, feature)
+    result, agreement, fixed = check_pair(feature, pts, lines, digits=digits)
+    if result.status != "certified":
+        raise GenerationError(f"dataset {entry.id}: the reference fit is {result.status} ({result.message})")
+    feat = get_feature(feature, criterion)
+    from .io import select_columns
+
+    rows, _, _ = select_columns(pts, feat.dim)
+    rows = [list(r) for r in rows]
+    nist_params, _ = fit_to_canonical(feature, lines)
+    from mpmath import mp
+
+    with mp.workdps(60):
+        nist_strings = {
+            k: ([mp.nstr(x, 25, min_fixed=-mp.inf, max_fixed=mp.inf) for x in v] if isinstance(v, list)
+                else mp.nstr(v, 25, min_fixed=-mp.inf, max_fixed=mp.inf))
+            for k, v in nist_params.items()
+        }
+    ref = result.to_dict()
+    for k in ("feature", "criterion", "n_points"):
+        ref.pop(k, None)
+    ref["frame_origin"] = [str(c) for c in result.internal["c0"]]
+    decimals = max(len(x.split(".")[1]) if "." in x else 0 for r in rows for x in r)
+    design = {
+        "source": "NIST algorithm-testing least-squares reference pairs (shared/nist-reference-pairs/README.md)",
+        **pair.to_dict(),
+        "ds_sha256": hashlib.sha256(ds_path.read_bytes()).hexdigest(),
+        "fit_sha256": hashlib.sha256(fit_path.read_bytes()).hexdigest(),
+        "decimals": decimals,
+    }
+    if fixed[0] is not None:
+        design["dropped_column"] = {"axis": AXIS_NAMES[fixed[0]], "value": fixed[1]}
+    nist = {
+        "fit_lines": [x.strip() for x in lines],
+        "parameters": nist_strings,
+        "agreement": [
+            {"line": a.line, "name": a.name, "nist": a.nist, "ours": a.ours,
+             "digits": "inf" if a.digits == float("inf") else f"{a.digits:.2f}",
+             "last_digit_units": "inf" if a.ulps == float("inf") else f"{a.ulps:.3g}"}
+            for a in agreement
+        ],
+    }
+    return {
+        "id": entry.id,
+        "suite": "nist",
+        "feature": feature,
+        "criterion": criterion,
+        "units": "mm",
+        "difficulty": entry.difficulty,
+        "n_points": len(rows),
+        "description": f"NIST reference pair {pair.folder}/{pair.stem}: {len(rows)} points, "
+                       f"the reference re-certified by fitref ({criterion} criterion), NIST's values kept beside it.",
+        "points_sha256": _psha(rows),
+        "reference": ref,
+        "design": design,
+        "nist": nist,
+        "points": rows,
+    }
 
 
 def _manifest_row(entry_doc: dict, file: str, text: str) -> dict:

@@ -16,7 +16,7 @@ from reference.dataset_file import DATASETS_DIR, points_sha256, read_manifest
 from reference.fit import fit, prepare_points
 from reference.generate import Design, canonical_at, cartesian_sensitivities, internal_from_canonical
 from reference.geometry import CRITERIA, FEATURES, get_feature
-from reference.suites import SUITES, build_entry, suite_entries, write_suite
+from reference.suites import NIST_DIR, SUITES, build_entry, suite_entries, write_suite
 
 jsonschema = pytest.importorskip("jsonschema")
 
@@ -57,6 +57,9 @@ def _sample():
 
 
 SAMPLE = _sample()
+NIST_ROWS = [r for r in ROWS if r["suite"] == "nist"]
+if NIST_ROWS and NIST_DIR.is_dir():
+    SAMPLE.append(min(NIST_ROWS, key=lambda r: r["n_points"]))
 
 
 def test_every_file_matches_its_hashes_and_its_manifest_row():
@@ -107,19 +110,19 @@ def test_the_manifest_holds_exactly_what_the_suite_definitions_say():
     by_suite = defaultdict(list)
     for r in ROWS:
         by_suite[r["suite"]].append(r)
-    for name in SUITES:
-        if name not in by_suite:
-            continue
+    names = [n for n in SUITES if n in by_suite and (n != "nist" or NIST_DIR.is_dir())]
+    for name in names:
         entries = suite_entries(name)
         assert {e.id for e in entries} == {r["id"] for r in by_suite[name]}, name
-    # the design written in each file is the entry's design
-    entries = {e.id: e for name in by_suite if name in SUITES for e in suite_entries(name)}
+    # the design written in each file is the entry's design (or NIST source)
+    entries = {e.id: e for name in names for e in suite_entries(name)}
     for r in ROWS:
         if r["id"] in entries:
             design = _doc(r)["design"]
             mine = entries[r["id"]].design.to_dict()
             assert {k: design[k] for k in mine} == mine, r["id"]
-            assert Design.from_dict(design) == entries[r["id"]].design
+            if r["suite"] != "nist":
+                assert Design.from_dict(design) == entries[r["id"]].design
 
 
 @pytest.mark.parametrize("row", SAMPLE, ids=lambda r: r["id"])
@@ -213,3 +216,27 @@ def test_rounding_explains_how_far_each_reference_is_from_its_construction():
     for key, rs in ratios.items():
         # not far less either: the difference is the rounding's doing, of about its typical size
         assert 0.2 < np.median(rs) < 3, (key, np.median(rs))
+
+
+@pytest.mark.skipif(not NIST_ROWS, reason="no nist suite committed")
+def test_nist_datasets_keep_nist_values_and_agree_with_them():
+    """The nist suite: NIST's .fit lines kept, our re-certified reference agreeing to ≥ 15 digits on each line."""
+    from reference.nist import compare, fit_to_canonical
+
+    for row in NIST_ROWS:
+        doc = _doc(row)
+        nist = doc["nist"]
+        assert doc["reference"]["status"] == "certified"
+        fixed = doc["design"].get("dropped_column")
+        col = "xyz".index(fixed["axis"]) if fixed else None
+        agreement = compare(doc["feature"], doc["reference"]["parameters"], nist["fit_lines"],
+                            fixed_column=col, fixed_value=fixed["value"] if fixed else None)
+        assert len(agreement) == len(nist["agreement"]) == len(nist["fit_lines"])
+        for a, kept in zip(agreement, nist["agreement"]):
+            assert a.nist == kept["nist"]
+            assert a.digits >= 15, (row["id"], a.name, a.digits)
+        params, _ = fit_to_canonical(doc["feature"], nist["fit_lines"])
+        with mp.workdps(40):
+            for k, v in params.items():
+                for x, y in zip(_flat(v), _flat(nist["parameters"][k])):
+                    assert abs(x - mp.mpf(y)) <= mp.mpf("1e-20") * max(abs(x), 1), (row["id"], k)

@@ -667,7 +667,11 @@ def construct(design: Design, dps: int = CONSTRUCTION_DIGITS) -> Construction:
                 dist.append(mp.sqrt(mp.fsum(r[row] ** 2 for row, (ii, _) in enumerate(owners) if ii == i))
                             if m > 1 else r[i])
             got = _residual_rows(feat, q, chart, np.array(points_local, dtype=object))
-            worst = max(abs(a - b) for a, b in zip(got, dist))
+            if m > 1:
+                # distances to a space curve come from a square root: compare their squares
+                worst = max(abs(a**2 - b**2) for a, b in zip(got, dist)) / (size + 1)
+            else:
+                worst = max(abs(a - b) for a, b in zip(got, dist))
             if worst > mp.mpf(10) ** (-(dps - 20)) * (size + 1):
                 raise GenerationError(
                     f"a constructed point of the {design.feature} is not at its intended distance "

@@ -69,7 +69,9 @@ def _case(feature, criterion, kind, seed):
         kw["residual"] = float(f"{rng.uniform(0.01, 0.03):.2g}")
         kw["extent_deg"] = float(f"{rng.uniform(120, 360):.3g}")
     elif kind == "few":
-        kw["n_points"] = get_feature(feature, criterion).min_points + 1
+        # one or two points more than parameters: small residuals keep the truth the global minimum
+        kw["n_points"] = get_feature(feature, criterion).min_points + 2
+        kw["residual"] = float(f"{10 ** rng.uniform(-6, -4):.2g}")
     return example_design(feature, criterion, **kw)
 
 
@@ -120,6 +122,14 @@ def test_true_error_never_exceeds_the_bound(feature, criterion, kind):
         assert res.status == "certified", (design, res.message)
         minimiser, offset = _exact_minimiser(res, pts, con.truth)
         errs = truth_errors(res, minimiser)
+        far = max(max(_flat(e)) / max(abs(x) for x in _flat(minimiser[k]) + [mp.mpf(design.size)])
+                  for k, e in errs.items())
+        if far > 1e-20 and criterion == "orthogonal":
+            # another minimum than the construction's: only acceptable if it is a better one
+            e_ref = _objective(feature, criterion, res.parameters, pts)
+            e_true = _objective(feature, criterion, minimiser, pts)
+            assert e_ref < e_true, (design, "the certified reference is a worse minimum than the truth")
+            continue
         for k in errs:
             scale = mp.mpf(10) ** -res.certified_digits * max(abs(x) for x in _flat(minimiser[k]) + [mp.mpf(design.size)])
             for e, b, o in zip(_flat(errs[k]), _flat(res.bounds[k]), _flat(offset[k])):

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from decimal import Decimal
+from decimal import Decimal, Inexact, localcontext
 
 import numpy as np
 from mpmath import iv, mp
@@ -119,7 +119,11 @@ def prepare_points(points, dim: int):
             raise InputError(f"point {i} has {len(vals)} coordinates, expected {dim}")
         dec.append([to_decimal(v, f"coordinate {j + 1} of point {i}") for j, v in enumerate(vals)])
     c0 = centroid(dec)
-    centred = [[x - c for x, c in zip(p, c0)] for p in dec]
+    with localcontext() as ctx:
+        # the shift must be exact: enough digits, and a trap if it ever is not
+        ctx.prec = 10000
+        ctx.traps[Inexact] = True
+        centred = [[x - c for x, c in zip(p, c0)] for p in dec]
     X64 = np.array([[float(x) for x in p] for p in centred])
     return dec, c0, centred, X64
 
@@ -304,6 +308,7 @@ def _failure(feat, criterion, n, status, message, trace=()):
 def _publish(feat, criterion, n, q, chart, enc, c0, digits, dps, Xmp, E_mp, status, message):
     """Decimal values and verified bounds for the canonical parameters."""
     sig = digits + 6
+    extent = max(abs(x) for x in Xmp.flatten()) or mp.mpf(1)
     if enc is not None:
         canon_iv = feat.canonical(list(enc.box), chart, IV)
     else:
@@ -315,9 +320,14 @@ def _publish(feat, criterion, n, q, chart, enc, c0, digits, dps, Xmp, E_mp, stat
         if name in positions:
             vec = [x + iv.mpf(str(c)) for x, c in zip(vec, c0)]
         mids = [(iv_lo(x) + iv_hi(x)) / 2 for x in vec]
-        scale = max(abs(m) for m in mids)
-        if scale == 0:
+        # the magnitude that significant digits refer to: a position near the
+        # origin is judged against the data's extent, a unit vector against 1
+        if name in positions:
+            scale = max(max(abs(m) for m in mids), extent)
+        elif name == feat.direction_entry:
             scale = mp.mpf(1)
+        else:
+            scale = max(abs(m) for m in mids) or extent
         places = decimals_for(scale, sig)
         strs = [fixed(m, places) for m in mids]
         bs = []

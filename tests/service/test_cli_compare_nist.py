@@ -1,8 +1,8 @@
 """``fitref compare`` with NIST ``.fit`` results: NIST's own reference fits scored against fitref's.
 
 One small public pair per NIST feature that fitref fits (``../shared/nist-reference-pairs``);
-skipped where the pairs are absent or the feature is not registered yet.  NIST prints about 20
-digits; the result must agree with fitref's reference within those digits.
+skipped where the pairs are absent or the feature is not registered yet.  The result must agree
+with fitref's reference within the digits NIST printed.
 """
 from __future__ import annotations
 
@@ -44,9 +44,12 @@ def test_nist_fit_scores_as_conformant_against_fitref(tmp_path, folder, stem, fe
     ds = tmp_path / f"{stem}.json"
     write_document(doc, ds)
     out = CliRunner().invoke(app, ["compare", str(ds), str(ROOT / folder / f"{stem}.fit"),
-                                   "--mpe-length", "1e-12", "--mpe-angle", "1e-12", "--json"])
+                                   "--mpe-length", "1e-4", "--mpe-angle", "1e-12", "--json"])
     assert out.exit_code == 0, out.output
     report = json.loads(out.stdout)
     assert report["verdict"] == "conformance"
     for name, m in report["measures"].items():
-        assert float(m["bound"]) < 1e-14, name       # NIST's ~20 printed digits
+        # NIST's value agrees with fitref's within the digits NIST printed (≈20 for directions and
+        # radii; its line and plane points are the centroid, printed with as few as 6 decimals)
+        assert abs(float(m["value"])) <= float(m["bound"]), name
+        assert float(m["bound"]) < (1e-5 if name == "separation" else 1e-14), name

@@ -34,6 +34,10 @@ from .solver import polish, solve_float
 
 __all__ = ["FitResult", "fit", "prepare_points", "STATUS_MESSAGES"]
 
+# below this scaled condition number the polish holds Newton's matrix at its float64
+# value (each step then gains at least ~5 digits; see reference.solver.polish)
+SIMPLIFIED_NEWTON_CONDITION = 1e10
+
 STATUS_MESSAGES = {
     "certified": "the minimiser is enclosed and every parameter carries a verified bound",
     "uncertified": "a minimiser was found but its enclosure could not be verified to the requested digits",
@@ -234,24 +238,37 @@ def fit(feature: str, points, *, criterion: str = "orthogonal", digits: int = 30
     dps = digits + 15 + min(extra, 60)
     trace = list(best.trace)
     result = None
+    H64 = None
+    if cond < SIMPLIFIED_NEWTON_CONDITION:
+        H64 = np.asarray(feat.system(q64, chart, X, F64, 2)[2], dtype=float)
+        if not np.all(np.isfinite(H64)):
+            H64 = None
     saved_iv = iv.prec
     try:
         for attempt in range(3):
             with mp.workdps(dps):
                 iv.prec = mp.prec
                 Xmp = MP.array(centred)
-                q, ok, tr = polish(feat, Xmp, list(q64), chart, scales, tol_digits=dps - 6)
+                # well-conditioned: Newton's matrix (and Krawczyk's preconditioner) in
+                # float64, only E and F in extended precision; otherwise, and on any
+                # retry, the full extended-precision Hessian
+                simplified = attempt == 0 and H64 is not None
+                q, ok, tr, E_mp = polish(feat, Xmp, list(q64), chart, scales, tol_digits=dps - 6,
+                                         hessian=H64 if simplified else None, with_objective=True)
                 trace.extend(tr)
                 if not ok:
                     if attempt == 2:
                         return _failure(feat, criterion, n, "not-converged", "Newton's method did not converge in extended precision", trace)
                     dps += 20
                     continue
-                E_mp, _, H_mp = feat.system(q, chart, Xmp, MP, 2)
+                if simplified:
+                    J_approx = H64.tolist()
+                else:
+                    J_approx = feat.system(q, chart, Xmp, MP, 2)[2].tolist()
                 Xiv = IV.array(centred)
                 enc = krawczyk(
                     lambda qq, order: feat.system(qq, chart, Xiv, IV, order),
-                    q, scales, feat.pd_blocks(), J_approx=H_mp.tolist(),
+                    q, scales, feat.pd_blocks(), J_approx=J_approx,
                 )
                 if enc.success and not enc.positive_definite:
                     return _failure(feat, criterion, n, "not-a-minimum", enc.message, trace)

@@ -103,35 +103,73 @@ def solve_float(feature: Feature, X: np.ndarray, q0, chart: Chart, scales, max_i
     return FloatSolution(q, chart, float(E), converged, tuple(trace), H, g)
 
 
-def polish(feature: Feature, X_mp, q0, chart: Chart, scales, tol_digits: int, max_iter: int = 30):
+def polish(feature: Feature, X_mp, q0, chart: Chart, scales, tol_digits: int, max_iter: int = 30,
+           hessian=None, with_objective: bool = False):
     """Newton's method in the current mpmath precision; damped only if E rises.
 
-    Returns (q, converged, trace).  Convergence: the scaled Newton step is below
+    Returns (q, converged, trace), and the objective at q last when
+    ``with_objective``.  Convergence: the scaled Newton step is below
     10^-tol_digits.
+
+    With ``hessian`` (a float64 matrix at the float64 solution) the Newton
+    matrix is held fixed (simplified Newton): only E and the equations F are
+    evaluated in extended precision, and each step multiplies the error by
+    about ‖I − H₆₄⁻¹J‖ ≈ κ·10⁻¹⁵, so a well-conditioned fit gains 14 digits or
+    more per step at the price of one gradient instead of one Hessian.  The
+    caller decides when κ is small enough.
     """
     q = [mp.mpf(float(x)) if not isinstance(x, type(mp.mpf(0))) else x for x in q0]
     trace = []
     tol = mp.mpf(10) ** (-tol_digits)
-    E, g, H = feature.system(q, chart, X_mp, MP, 2)
+    order = 1 if hessian is not None else 2
+    if hessian is not None:
+        H64 = np.asarray(hessian, dtype=float)
+    E, g, H = feature.system(q, chart, X_mp, MP, order)
+
+    prev_step = mp.inf
+
+    def done(ok):
+        return (q, ok, tuple(trace), E) if with_objective else (q, ok, tuple(trace))
+
     for it in range(max_iter):
-        try:
-            s = mp.lu_solve(mp.matrix(H.tolist()), -mp.matrix(list(g)))
-        except ZeroDivisionError:
-            return q, False, tuple(trace)
-        s = [s[i] for i in range(len(q))]
+        if hessian is not None:
+            try:
+                s64 = np.linalg.solve(H64, -np.array([float(x) for x in g]))
+            except np.linalg.LinAlgError:
+                return done(False)
+            if not np.all(np.isfinite(s64)):
+                return done(False)
+            s = [mp.mpf(float(x)) for x in s64]
+        else:
+            try:
+                s = mp.lu_solve(mp.matrix(H.tolist()), -mp.matrix(list(g)))
+            except ZeroDivisionError:
+                return done(False)
+            s = [s[i] for i in range(len(q))]
         lam = mp.mpf(1)
         for _ in range(40):
             q_try = [qi + lam * si for qi, si in zip(q, s)]
-            E_try, _, _ = feature.system(q_try, chart, X_mp, MP, 0)
+            # simplified Newton needs F at the new point anyway: get it with E
+            E_try, g_try, _ = feature.system(q_try, chart, X_mp, MP, 1 if hessian is not None else 0)
             if feature.accepts(E_try, E):
                 break
             lam /= 2
         else:
-            return q, False, tuple(trace)
+            return done(False)
         q = q_try
         step = max(abs(lam * si) / (abs(qi) + sc) for si, qi, sc in zip(s, q, scales))
         trace.append(Step("newton", it, float(E_try), float(step), chart.mode))
+        E = E_try
         if step < tol:
-            return q, True, tuple(trace)
-        E, g, H = feature.system(q, chart, X_mp, MP, 2)
-    return q, False, tuple(trace)
+            return done(True)
+        if hessian is not None:
+            # a linearly converging step that no longer shrinks has reached the
+            # rounding noise of F at this precision; the certificate, not this
+            # test, decides how many digits that point is worth
+            if it > 0 and step >= prev_step / 2 and prev_step < mp.sqrt(tol):
+                return done(True)
+            prev_step = step
+            g = g_try
+        else:
+            E, g, H = feature.system(q, chart, X_mp, MP, 2)
+    return done(False)

@@ -85,16 +85,11 @@ def fit_command(
     if result.status != "certified":
         raise typer.Exit(EXIT_NOT_CERTIFIED)
 
+
 # --- fitref compare ------------------------------------------------------------
-
-def _compare_fail(message: str):
-    typer.echo(f"fitref: {message}", err=True)
-    raise typer.Exit(2)
-
 
 def _read_result(path: str, feature: str) -> dict:
     """A result document from JSON, its numbers kept as written."""
-    import json
     from decimal import Decimal
     from pathlib import Path
 
@@ -149,22 +144,23 @@ def compare_command(
     Exit status 0 when every verdict is conformance or no MPE was given, 1 on
     any non-conformance or undecided verdict, 2 on bad input.
     """
-    import json
-
     from reference.compare import compare_dataset
     from reference.dataset_file import load_dataset
-    from reference.errors import FitrefError
 
     try:
         ds = load_dataset(dataset)
         sub = _read_result(result, ds.get("feature"))
         cmp = compare_dataset(ds, sub, mpe_length=mpe_length, mpe_angle=mpe_angle)
     except FitrefError as exc:
-        _compare_fail(str(exc))
+        _fail(str(exc))
     doc = cmp.to_dict(ds.get("id"))
     typer.echo(json.dumps(doc, indent=2) if as_json else _compare_table(doc, ds["reference"]))
     if cmp.verdict not in (None, "conformance"):
         raise typer.Exit(1)
+
+from service.cli_generate import generate_command  # noqa: E402
+
+app.command("generate")(generate_command)
 
 
 def main() -> None:

@@ -37,6 +37,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..arith import F64
+from ..errors import InputError
 
 __all__ = ["Partials", "Feature", "Chart", "CHUNK"]
 
@@ -92,6 +93,11 @@ class Feature:
     # surfaces and plane curves, 2 for space curves (line3d, circle3d), whose
     # squared distance gathers two noise components per point
     codimension: ClassVar[int] = 1
+    # False when the data's own frame carries meaning (a scanner at the origin),
+    # so that the fit must not shift the points to their centroid
+    centred: ClassVar[bool] = True
+    # indices of the data coordinates that carry the stated noise (None: all)
+    noise_coordinates: ClassVar[tuple[int, ...] | None] = None
 
     # -- to be provided by each feature -------------------------------------
     def F(self, h, P, ext, B, order: int) -> Partials:
@@ -125,6 +131,27 @@ class Feature:
 
     def size_scale(self, params: dict, X: np.ndarray) -> float:
         return float(np.max(np.abs(X))) if X.size else 1.0
+
+    def with_known(self, **known) -> "Feature":
+        """The same fit with some canonical parameters held at known values."""
+        name = sorted(known)[0]
+        raise InputError(f"a known {name} is not supported for this {self.name} fit")
+
+    def explain_failure(self, q, chart: Chart, X) -> str | None:
+        """A sentence on why a fit near float64 ``q`` could not be certified, if the feature knows one."""
+        return None
+
+    def known_parameters(self) -> dict:
+        """Canonical entries held at known values, as decimal strings (none by default)."""
+        return {}
+
+    def residual_sigma(self, q, chart: Chart, X) -> float:
+        """Noise standard deviation estimated from the residuals, √(E/(k n − p)), k the codimension."""
+        dof = self.codimension * X.shape[0] - self.n_params
+        if dof <= 0:
+            return float("nan")
+        E, _, _ = self.system(np.asarray(q, float), chart, X, F64, 0)
+        return float(np.sqrt(E / dof))
 
     # -- generic machinery -----------------------------------------------------
     def canonical_f64(self, q, chart: Chart) -> dict:

@@ -43,7 +43,7 @@ import numpy as np
 
 from .dataset_file import DATASETS_DIR, dump_document, points_sha256
 from .errors import InputError
-from .generate import GENERATOR_VERSION, ORIENTATIONS_2D, ORIENTATIONS_3D, Design, generate_document
+from .generate import GENERATED_PAIRS, GENERATOR_VERSION, ORIENTATIONS_2D, ORIENTATIONS_3D, Design, generate_document
 from .geometry import CRITERIA, FEATURES, get_feature
 
 __all__ = ["example_design", "LEVELS", "PER_LEVEL", "SUITES", "Entry", "suite_entries", "build_entry", "write_suite", "write_manifest"]
@@ -101,7 +101,7 @@ def example_design(feature: str, criterion: str = "orthogonal", **overrides) -> 
 
 
 def _pairs():
-    return [(f, c) for f in FEATURES for c in CRITERIA[f]]
+    return list(GENERATED_PAIRS)
 
 
 def _stem(feature, criterion):

@@ -32,11 +32,13 @@ from reference.generate import (
     point_strings,
     truth_errors,
 )
+from reference.generate import GENERATED_PAIRS
 from reference.geometry import CRITERIA, FEATURES, get_feature
 from reference.numbers import decimals_for, fixed
 from reference.suites import example_design
 
-PAIRS = [(f, c) for f in FEATURES for c in CRITERIA[f]]
+# the directional criterion's certification is checked in test_sphere_directional.py
+PAIRS = list(GENERATED_PAIRS)
 KINDS = ("near", "far", "partial", "noisy", "few", "farther")
 CURVED = {"sphere", "circle2d", "circle3d", "cylinder", "cone", "torus"}
 

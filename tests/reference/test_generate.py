@@ -16,10 +16,11 @@ from reference.generate import (
     rounding_budget,
     truth_errors,
 )
+from reference.generate import GENERATED_PAIRS
 from reference.geometry import CRITERIA, FEATURES, get_feature
 from reference.suites import example_design
 
-PAIRS = [(f, c) for f in FEATURES for c in CRITERIA[f]]
+PAIRS = list(GENERATED_PAIRS)
 
 
 def _flat(x):

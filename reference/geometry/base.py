@@ -129,8 +129,6 @@ class Feature:
     def check_points(self, X: np.ndarray) -> None:
         """Raise DegenerateDataError if the points cannot determine the feature."""
 
-    def size_scale(self, params: dict, X: np.ndarray) -> float:
-        return float(np.max(np.abs(X))) if X.size else 1.0
 
     def with_known(self, **known) -> "Feature":
         """The same fit with some canonical parameters held at known values."""

@@ -138,8 +138,6 @@ class Circle3d(CenterNormalFeature):
         out.append({"center": m, "normal": n, "radius": float(np.mean(rho))})
         return out
 
-    def size_scale(self, params, X):
-        return abs(float(params["radius"]))
 
 
 # -- the two stages of the projected fit, as plain least-squares terms ---------

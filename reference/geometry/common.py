@@ -118,3 +118,46 @@ class CenterNormalFeature(Feature):
             new = Chart(hopp.other(chart.mode))
             return self.from_canonical(self.canonical_f64(q, chart), new), new
         return q, chart
+
+
+class RadialFeature(Feature):
+    """Centre and radius in ``dim`` dimensions: the sphere and the 2D circle.
+
+    The distance is ‖x − c‖ − r; q = (c, r) is already minimal, so the chart is
+    the identity.  References: seed 000 §4 (eq. 4.1.1–4.1.5); seed 002 §5.1–5.2.
+    """
+
+    n_extras = 1
+    canonical_shape: dict
+    degenerate_sentence: str = ""
+
+    def F(self, h, P, ext, B, order):
+        return radial_partials(P, ext[0], B, order)
+
+    def signed_distance(self, h, P, ext, B):
+        return B.sqrt(P) - ext[0]
+
+    def naive(self, q, chart, B, order):
+        from .charts import identity_chart
+
+        return identity_chart(q, B, order)
+
+    def canonical(self, q, chart, B):
+        return {"center": list(q[: self.dim]), "radius": q[self.dim]}
+
+    def from_canonical(self, params, chart):
+        return np.array(list(np.asarray(params["center"], float)) + [float(params["radius"])])
+
+    def check_points(self, X):
+        require_points(X, self.name, self.min_points)
+        check_rank(X, self.dim, self.degenerate_sentence)
+
+    def initial_estimates(self, X):
+        """The algebraic fit (seed 002 §5.2) and the centroid with the mean distance."""
+        out = []
+        alg = algebraic_sphere(X)
+        if alg is not None:
+            out.append({"center": alg[0], "radius": alg[1]})
+        c = X.mean(axis=0)
+        out.append({"center": c, "radius": float(np.mean(np.linalg.norm(X - c, axis=1)))})
+        return out

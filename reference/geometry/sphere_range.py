@@ -332,8 +332,6 @@ class RangeSphere(Feature):
     def scales(self, q, size):
         return [self._scale(q)] * self.n_params
 
-    def size_scale(self, params, X):
-        return abs(float(params["radius"]))
 
     def perturb(self, params, rng, size):
         R = abs(float(params["radius"]))

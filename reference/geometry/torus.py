@@ -133,8 +133,6 @@ class Torus(CenterNormalFeature):
                     out.append({"center": c, "normal": n, "major_radius": R, "minor_radius": r})
         return out
 
-    def size_scale(self, params, X):
-        return abs(float(params["major_radius"])) + abs(float(params["minor_radius"]))
 
 
 FEATURE = Torus()

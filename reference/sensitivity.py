@@ -73,7 +73,8 @@ def canonical_covariance(feat, q, chart, X, sigma, q_mp):
     n, p = X.shape[0], feat.n_params
     if sigma is None:
         E, _, _ = feat.system(np.asarray(q, float), chart, X, F64, 0)
-        sigma = math.sqrt(E / (n - p)) if n > p else math.nan
+        # E is a float64 sum that may round below zero on data lying exactly on the feature
+        sigma = math.sqrt(max(E, 0.0) / (n - p)) if n > p else math.nan
         source = "residuals"
     else:
         source = "stated"

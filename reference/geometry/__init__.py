@@ -4,6 +4,9 @@ from __future__ import annotations
 from ..errors import UnknownFeatureError
 from .base import Chart, Feature
 from .circle2d import FEATURE as _circle2d
+from .line2d import FEATURE as _line2d
+from .line3d import FEATURE as _line3d
+from .plane import FEATURE as _plane
 from .sphere import FEATURE as _sphere
 
 __all__ = ["Chart", "Feature", "FEATURES", "CRITERIA", "get_feature"]
@@ -11,6 +14,9 @@ __all__ = ["Chart", "Feature", "FEATURES", "CRITERIA", "get_feature"]
 _REGISTRY = {
     ("sphere", "orthogonal"): _sphere,
     ("circle2d", "orthogonal"): _circle2d,
+    ("line2d", "orthogonal"): _line2d,
+    ("line3d", "orthogonal"): _line3d,
+    ("plane", "orthogonal"): _plane,
 }
 
 FEATURES = tuple(sorted({name for name, _ in _REGISTRY}))

@@ -4,6 +4,8 @@ from __future__ import annotations
 from ..errors import UnknownFeatureError
 from .base import Chart, Feature
 from .circle2d import FEATURE as _circle2d
+from .cone import FEATURE as _cone
+from .cylinder import FEATURE as _cylinder
 from .line2d import FEATURE as _line2d
 from .line3d import FEATURE as _line3d
 from .plane import FEATURE as _plane
@@ -17,6 +19,8 @@ _REGISTRY = {
     ("line2d", "orthogonal"): _line2d,
     ("line3d", "orthogonal"): _line3d,
     ("plane", "orthogonal"): _plane,
+    ("cylinder", "orthogonal"): _cylinder,
+    ("cone", "orthogonal"): _cone,
 }
 
 FEATURES = tuple(sorted({name for name, _ in _REGISTRY}))

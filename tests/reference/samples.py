@@ -13,7 +13,8 @@ SAMPLES = {
     "line3d": {"point": [0.1, 0.2, -0.1], "direction": [0.2, 0.3, 0.9]},
     "plane": {"point": [0.1, 0.2, -0.1], "normal": [0.2, 0.3, 0.9]},
     "cylinder": {"point": [0.1, 0.2, -0.1], "direction": [0.2, 0.3, 0.9], "radius": 1.5},
-    "cone": {"point": [0.1, 0.2, -0.1], "direction": [0.2, 0.3, 0.9], "radius": 1.5, "apex_angle_deg": 40.0},
+    # the cone's point is its axis point nearest the origin, so that its radius round-trips unchanged
+    "cone": {"point": [0.3, 0.1, -0.1], "direction": [0.2, 0.3, 0.9], "radius": 1.5, "apex_angle_deg": 40.0},
     "circle3d": {"center": [0.1, 0.2, -0.1], "normal": [0.2, 0.3, 0.9], "radius": 1.5},
     "torus": {"center": [0.1, 0.2, -0.1], "normal": [0.2, 0.3, 0.9], "major_radius": 3.0, "minor_radius": 0.7},
 }

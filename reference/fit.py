@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from decimal import Decimal
+from decimal import Decimal, Inexact, localcontext
 
 import numpy as np
 from mpmath import iv, mp
@@ -33,6 +33,10 @@ from .numbers import bound_string, centroid, decimals_for, fixed, to_decimal
 from .solver import polish, solve_float
 
 __all__ = ["FitResult", "fit", "prepare_points", "STATUS_MESSAGES"]
+
+# below this scaled condition number the polish holds Newton's matrix at its float64
+# value (each step then gains at least ~5 digits; see reference.solver.polish)
+SIMPLIFIED_NEWTON_CONDITION = 1e10
 
 STATUS_MESSAGES = {
     "certified": "the minimiser is enclosed and every parameter carries a verified bound",
@@ -67,6 +71,9 @@ class FitResult:
     mode: str | None
     ill_conditioned: bool
     warnings: tuple = ()
+    coordinates: str = "cartesian"  # or "polar": rows d, φ, θ from a scanner at the origin
+    known: dict = field(default_factory=dict)  # canonical entries held at given values
+    noise_in: tuple = ()            # data coordinates σ applies to (empty: all)
     trace: tuple = field(default=(), repr=False)
     # for reuse by sensitivities, datasets and comparison (not serialised)
     internal: dict = field(default_factory=dict, repr=False, compare=False)
@@ -96,13 +103,22 @@ class FitResult:
             "ill_conditioned": self.ill_conditioned,
             "warnings": list(self.warnings),
         }
+        if self.coordinates != "cartesian":
+            out["coordinates"] = self.coordinates
+        if self.known:
+            out["known"] = dict(self.known)
+        if self.noise_in:
+            out["covariance"]["noise_in"] = list(self.noise_in)
         if include_trace:
             out["trace"] = [s.__dict__ for s in self.trace]
         return out
 
 
-def prepare_points(points, dim: int):
-    """Exact decimals, their exact origin c0, the centred decimals and float64 copies."""
+def prepare_points(points, dim: int, centre: bool = True):
+    """Exact decimals, their exact origin c0, the centred decimals and float64 copies.
+
+    With ``centre=False`` the origin is 0: the data's own frame is kept.
+    """
     try:
         rows = list(points)
     except TypeError:
@@ -118,8 +134,12 @@ def prepare_points(points, dim: int):
         if len(vals) != dim:
             raise InputError(f"point {i} has {len(vals)} coordinates, expected {dim}")
         dec.append([to_decimal(v, f"coordinate {j + 1} of point {i}") for j, v in enumerate(vals)])
-    c0 = centroid(dec)
-    centred = [[x - c for x, c in zip(p, c0)] for p in dec]
+    c0 = centroid(dec) if centre else [Decimal(0)] * dim
+    with localcontext() as ctx:
+        # the shift must be exact: enough digits, and a trap if it ever is not
+        ctx.prec = 10000
+        ctx.traps[Inexact] = True
+        centred = [[x - c for x, c in zip(p, c0)] for p in dec]
     X64 = np.array([[float(x) for x in p] for p in centred])
     return dec, c0, centred, X64
 
@@ -152,7 +172,17 @@ def _scaled_condition(H) -> float:
     return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
 
 
-def fit(feature: str, points, *, criterion: str = "orthogonal", digits: int = 30, sigma=None, seed: int = 0) -> FitResult:
+def fit(
+    feature: str,
+    points,
+    *,
+    criterion: str = "orthogonal",
+    coordinates: str = "cartesian",
+    radius=None,
+    digits: int = 30,
+    sigma=None,
+    seed: int = 0,
+) -> FitResult:
     """Certified least-squares fit of ``feature`` to ``points``.
 
     Parameters
@@ -163,24 +193,35 @@ def fit(feature: str, points, *, criterion: str = "orthogonal", digits: int = 30
         Coordinates as decimal strings, ints or floats (a float is taken at its
         shortest repr).  Taken as exact.
     criterion : str
-        ``"orthogonal"`` (default) or, for ``circle3d``, ``"projected"``.
+        ``"orthogonal"`` (default); ``"directional"`` for spheres scanned from
+        the origin (seed 000 §3); for ``circle3d``, ``"projected"``.
+    coordinates : str
+        ``"cartesian"`` (default) or ``"polar"``: rows ``d φ θ`` (range, azimuth,
+        elevation from the x-y plane, radians) from a scanner at the origin
+        (seed 000 eq. 3.1.1).  Range data are fitted in the scanner's frame and
+        their covariance propagates range noise only (seed 000 §2.3).
+    radius : decimal string or number, optional
+        A known radius, held fixed (range-data spheres: seed 000's case); the
+        result still gives the canonical ``radius``, and ``known`` records it.
     digits : int
         Significant digits to certify (default 30).
     sigma : float, optional
-        Coordinate standard uncertainty for the covariance; estimated from the
-        residuals when omitted.
+        Coordinate standard uncertainty for the covariance (the range's, for
+        range data); estimated from the residuals when omitted.
     seed : int
         Seed of the extra starts on ill-conditioned data (reproducibility).
     """
     if feature not in FEATURES:
         raise UnknownFeatureError(f"unknown feature {feature!r}; known features: {', '.join(sorted(FEATURES))}")
-    feat = get_feature(feature, criterion)
+    feat = get_feature(feature, criterion, coordinates)
+    if radius is not None:
+        feat = feat.with_known(radius=radius)
     if not isinstance(digits, int) or isinstance(digits, bool) or not 1 <= digits <= 200:
         raise InputError(f"digits must be an integer from 1 to 200, got {digits!r}")
     if sigma is not None:
         if not (isinstance(sigma, (int, float)) and math.isfinite(sigma) and sigma > 0):
             raise InputError(f"sigma must be a positive number, got {sigma!r}")
-    dec, c0, centred, X = prepare_points(points, feat.dim)
+    dec, c0, centred, X = prepare_points(points, feat.dim, centre=feat.centred)
     feat.check_points(X)
     n = X.shape[0]
     size = max(float(np.max(np.abs(X))), 1e-300)
@@ -195,7 +236,7 @@ def fit(feature: str, points, *, criterion: str = "orthogonal", digits: int = 30
         sols.append(feat.solve_float(X, q0, chart, scales))
     good = [s for s in sols if np.isfinite(s.objective)]
     if not good:
-        return _failure(feat, criterion, n, "not-converged", "no starting value led to a finite objective")
+        return _failure(feat, criterion, n, "not-converged", "no starting value led to a finite objective", (), coordinates)
     best = min(good, key=lambda s: s.objective)
     cond = _scaled_condition(best.hessian)
     ill = not (cond < 1e8)
@@ -230,30 +271,47 @@ def fit(feature: str, points, *, criterion: str = "orthogonal", digits: int = 30
     dps = digits + 15 + min(extra, 60)
     trace = list(best.trace)
     result = None
+    H64 = None
+    if cond < SIMPLIFIED_NEWTON_CONDITION:
+        H64 = np.asarray(feat.system(q64, chart, X, F64, 2)[2], dtype=float)
+        if not np.all(np.isfinite(H64)):
+            H64 = None
     saved_iv = iv.prec
     try:
         for attempt in range(3):
             with mp.workdps(dps):
                 iv.prec = mp.prec
                 Xmp = MP.array(centred)
-                q, ok, tr = polish(feat, Xmp, list(q64), chart, scales, tol_digits=dps - 6)
+                # well-conditioned: Newton's matrix (and Krawczyk's preconditioner) in
+                # float64, only E and F in extended precision; otherwise, and on any
+                # retry, the full extended-precision Hessian
+                simplified = attempt == 0 and H64 is not None
+                q, ok, tr, E_mp = polish(feat, Xmp, list(q64), chart, scales, tol_digits=dps - 6,
+                                         hessian=H64 if simplified else None, with_objective=True)
                 trace.extend(tr)
                 if not ok:
                     if attempt == 2:
-                        return _failure(feat, criterion, n, "not-converged", "Newton's method did not converge in extended precision", trace)
+                        why = "Newton's method did not converge in extended precision"
+                        hint = feat.explain_failure(q64, chart, X)
+                        return _failure(feat, criterion, n, "not-converged", f"{why}; {hint}" if hint else why, trace, coordinates)
                     dps += 20
                     continue
-                E_mp, _, H_mp = feat.system(q, chart, Xmp, MP, 2)
+                if simplified:
+                    J_approx = H64.tolist()
+                else:
+                    J_approx = feat.system(q, chart, Xmp, MP, 2)[2].tolist()
                 Xiv = IV.array(centred)
                 enc = krawczyk(
                     lambda qq, order: feat.system(qq, chart, Xiv, IV, order),
-                    q, scales, feat.pd_blocks(), J_approx=H_mp.tolist(),
+                    q, scales, feat.pd_blocks(), J_approx=J_approx,
                 )
                 if enc.success and not enc.positive_definite:
-                    return _failure(feat, criterion, n, "not-a-minimum", enc.message, trace)
+                    return _failure(feat, criterion, n, "not-a-minimum", enc.message, trace, coordinates)
                 if not enc.success:
                     if attempt == 2:
-                        result = _publish(feat, criterion, n, q, chart, None, c0, digits, dps, Xmp, E_mp, "uncertified", enc.message)
+                        hint = feat.explain_failure(q64, chart, X)
+                        why = f"{enc.message}; {hint}" if hint else enc.message
+                        result = _publish(feat, criterion, n, q, chart, None, c0, digits, dps, Xmp, E_mp, "uncertified", why)
                         break
                     dps += 20
                     continue
@@ -273,6 +331,7 @@ def fit(feature: str, points, *, criterion: str = "orthogonal", digits: int = 30
         feature=feature,
         criterion=criterion,
         n_points=n,
+        **_data_record(feat, coordinates),
         condition=cond,
         status=status,
         message=message,
@@ -291,8 +350,20 @@ def fit(feature: str, points, *, criterion: str = "orthogonal", digits: int = 30
     )
 
 
-def _failure(feat, criterion, n, status, message, trace=()):
+def _data_record(feat, coordinates) -> dict:
+    """What the result says about its data: kind of rows, known values, noisy coordinates."""
+    noisy = feat.noise_coordinates
+    names = getattr(feat, "data_coordinates", None)
+    return {
+        "coordinates": coordinates,
+        "known": feat.known_parameters(),
+        "noise_in": () if noisy is None or names is None else tuple(names[i] for i in noisy),
+    }
+
+
+def _failure(feat, criterion, n, status, message, trace=(), coordinates="cartesian"):
     return FitResult(
+        **_data_record(feat, coordinates),
         feature=feat.name, criterion=criterion, n_points=n, parameters={}, bounds={}, certified_digits=0,
         rms_residual="", objective="", condition=math.inf, status=status,
         message=f"{STATUS_MESSAGES[status]}: {message}", covariance=[], covariance_parameters=(),
@@ -304,6 +375,7 @@ def _failure(feat, criterion, n, status, message, trace=()):
 def _publish(feat, criterion, n, q, chart, enc, c0, digits, dps, Xmp, E_mp, status, message):
     """Decimal values and verified bounds for the canonical parameters."""
     sig = digits + 6
+    extent = max(abs(x) for x in Xmp.flatten()) or mp.mpf(1)
     if enc is not None:
         canon_iv = feat.canonical(list(enc.box), chart, IV)
     else:
@@ -315,9 +387,14 @@ def _publish(feat, criterion, n, q, chart, enc, c0, digits, dps, Xmp, E_mp, stat
         if name in positions:
             vec = [x + iv.mpf(str(c)) for x, c in zip(vec, c0)]
         mids = [(iv_lo(x) + iv_hi(x)) / 2 for x in vec]
-        scale = max(abs(m) for m in mids)
-        if scale == 0:
+        # the magnitude that significant digits refer to: a position near the
+        # origin is judged against the data's extent, a unit vector against 1
+        if name in positions:
+            scale = max(max(abs(m) for m in mids), extent)
+        elif name == feat.direction_entry:
             scale = mp.mpf(1)
+        else:
+            scale = max(abs(m) for m in mids) or extent
         places = decimals_for(scale, sig)
         strs = [fixed(m, places) for m in mids]
         bs = []

@@ -1,9 +1,28 @@
-"""The ``fitref`` command line."""
+"""The ``fitref`` command line.
+
+Exit status: 0 when the fit is certified, 1 when a result was printed but is
+not certified (its ``status`` says why), 2 for bad input (one sentence on
+stderr, nothing on stdout).
+"""
 from __future__ import annotations
+
+import json
+from dataclasses import replace
+from typing import Annotated, Optional
 
 import typer
 
+from reference.errors import FitrefError
+from reference.geometry import CRITERIA, FEATURES, get_feature
+from reference.io import AXIS_NAMES, read_points, select_columns
+
+from .cli_generate import generate_command
+from .cli_service import register as _register_service
+
 app = typer.Typer(add_completion=False, no_args_is_help=True, help="Certified reference fits for geometric fitting software.")
+
+EXIT_NOT_CERTIFIED = 1
+EXIT_BAD_INPUT = 2
 
 
 @app.callback()
@@ -11,5 +30,149 @@ def _root() -> None:
     """fitref: certified reference fits, datasets and scoring."""
 
 
+def _fail(message: str) -> None:
+    typer.echo(f"fitref: {message}", err=True)
+    raise typer.Exit(EXIT_BAD_INPUT)
+
+
+@app.command("fit")
+def fit_command(
+    feature: Annotated[str, typer.Argument(help=f"Feature to fit: {', '.join(FEATURES)}.", show_default=False)],
+    points_file: Annotated[
+        str,
+        typer.Argument(
+            help="Points: one 'x y' or 'x y z' per line (whitespace or commas; '#' comments), or a NIST .ds file.",
+            show_default=False,
+        ),
+    ],
+    digits: Annotated[int, typer.Option(help="Significant digits to certify.")] = 30,
+    criterion: Annotated[str, typer.Option(help="Fit criterion, e.g. orthogonal, or projected for circle3d.")] = "orthogonal",
+    sigma: Annotated[
+        Optional[float],
+        typer.Option(help="Coordinate standard uncertainty for the covariance (default: from the residuals)."),
+    ] = None,
+    columns: Annotated[
+        Optional[str],
+        typer.Option(help="Coordinates to use, e.g. 'x,z' or '1,3' (a 2D feature on 3-column points)."),
+    ] = None,
+    trace: Annotated[bool, typer.Option(help="Include the iteration trace in the JSON.")] = False,
+) -> None:
+    """Certified least-squares fit of FEATURE to the points in POINTS_FILE, printed as JSON."""
+    from reference.fit import fit
+
+    try:
+        # check names before reading a possibly large file
+        feat = get_feature(feature, criterion)
+        pts = read_points(points_file)
+        rows, used, dropped = select_columns(pts, feat.dim, columns)
+        result = fit(feature, rows, criterion=criterion, digits=digits, sigma=sigma)
+    except FitrefError as exc:
+        _fail(str(exc))
+    notes = []
+    for j, value in dropped.items():
+        kept = " and ".join(AXIS_NAMES[i] for i in used)
+        notes.append(
+            f"the points have 3 columns and {AXIS_NAMES[j]} is {value} on every line, "
+            f"so the {feature} is fitted in the {kept} coordinates"
+        )
+    if notes:
+        result = replace(result, warnings=tuple(notes) + tuple(result.warnings))
+    doc = result.to_dict(include_trace=trace)
+    doc["input"] = {
+        "file": points_file,
+        "format": "nist-ds" if pts.format == "ds" else "table",
+        "columns": [AXIS_NAMES[i] for i in used],
+        "fixed": {AXIS_NAMES[j]: v for j, v in dropped.items()},
+    }
+    typer.echo(json.dumps(doc, indent=2))
+    if result.status != "certified":
+        raise typer.Exit(EXIT_NOT_CERTIFIED)
+
+
+# --- fitref compare ------------------------------------------------------------
+
+def _read_result(path: str, feature: str) -> dict:
+    """A result document from JSON (numbers kept as written) or a NIST ``.fit`` file."""
+    from decimal import Decimal
+    from pathlib import Path
+
+    from reference.compare.submission import submission_from_nist
+    from reference.errors import InputError, NotFoundError
+    from reference.io import read_fit
+
+    p = Path(path)
+    if p.suffix.lower() == ".fit":
+        return submission_from_nist(feature, read_fit(path, feature))
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise NotFoundError(f"no result file at {path!r}") from None
+    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
+        raise InputError(f"the result file {path!r} cannot be read ({exc.__class__.__name__})") from None
+    try:
+        # Decimal keeps the digits as written: they set the quantization
+        return json.loads(text, parse_float=Decimal, parse_int=Decimal)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"the result file {path!r} is not valid JSON (line {exc.lineno})") from None
+
+
+def _compare_table(doc: dict, ref: dict) -> str:
+    head = (f"dataset {doc['dataset_id']}: {doc['feature']}, {doc['criterion']} criterion; "
+            f"reference certified to {ref.get('certified_digits', '?')} digits")
+    rows = [("measure", "value", "unit", "u", f"U (k={doc['coverage_factor']})", "bound", "MPE", "verdict")]
+    for name, m in doc["measures"].items():
+        rows.append((name, m["value"], m["unit"], m["uncertainty"], m["expanded_uncertainty"], m["bound"],
+                     m["mpe"] or "-", m["verdict"] or "-"))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    lines = [head, ""]
+    lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows]
+    lines.append("")
+    digits = "; ".join(f"{k} {' '.join(v) if isinstance(v, list) else v}" for k, v in doc["digits"].items())
+    lines.append(f"digits of agreement: {digits}")
+    lines.append(f"objective excess (Σd² relative to the reference's): {doc['objective_excess']}")
+    if "objective_excess_plane" in doc:
+        lines.append(f"objective excess of the plane stage: {doc['objective_excess_plane']}")
+    lines.append("uncertainty: " + doc["uncertainty_sources"])
+    lines.append(f"verdict: {doc['verdict'] or 'not assessed (no MPE given)'}")
+    lines += [f"warning: {w}" for w in doc["warnings"]]
+    return "\n".join(lines)
+
+
+@app.command("compare")
+def compare_command(
+    dataset: str = typer.Argument(..., help="A dataset id from datasets/manifest.json, or a dataset file."),
+    result: str = typer.Argument(..., help="Your fit: JSON {\"feature\", \"parameters\"} or a NIST .fit file."),
+    mpe_length: str = typer.Option(None, "--mpe-length", help="MPE for separation and radii, in data units."),
+    mpe_angle: str = typer.Option(None, "--mpe-angle", help="MPE for tilt and apex angle, in radians."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON document instead of a table."),
+) -> None:
+    """Score RESULT against the certified reference of DATASET.
+
+    Exit status 0 when every verdict is conformance or no MPE was given, 1 on
+    any non-conformance or undecided verdict, 2 on bad input.
+    """
+    from reference.compare import compare_dataset
+    from reference.dataset_file import load_dataset
+
+    try:
+        ds = load_dataset(dataset)
+        sub = _read_result(result, ds.get("feature"))
+        cmp = compare_dataset(ds, sub, mpe_length=mpe_length, mpe_angle=mpe_angle)
+    except FitrefError as exc:
+        _fail(str(exc))
+    doc = cmp.to_dict(ds.get("id"))
+    typer.echo(json.dumps(doc, indent=2) if as_json else _compare_table(doc, ds["reference"]))
+    if cmp.verdict not in (None, "conformance"):
+        raise typer.Exit(1)
+
+
+app.command("generate")(generate_command)
+_register_service(app)
+
+
 def main() -> None:
     app()
+
+
+if __name__ == "__main__":
+    main()

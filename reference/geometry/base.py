@@ -151,7 +151,8 @@ class Feature:
         if dof <= 0:
             return float("nan")
         E, _, _ = self.system(np.asarray(q, float), chart, X, F64, 0)
-        return float(np.sqrt(E / dof))
+        # a float64 sum that cancels (line3d's P = |x−a|² − h²) can round below 0 on exact data
+        return float(np.sqrt(max(float(E), 0.0) / dof))
 
     # -- generic machinery -----------------------------------------------------
     def canonical_f64(self, q, chart: Chart) -> dict:

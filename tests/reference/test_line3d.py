@@ -76,3 +76,14 @@ def test_too_few_points_is_rejected():
 def test_coincident_points_are_rejected():
     with pytest.raises(DegenerateDataError, match=r"^all points coincide, so no line is defined$"):
         fit("line3d", [[1, 2, 3]] * 5)
+
+
+def test_points_exactly_on_a_line_give_a_zero_residual_sigma():
+    # float64 sums of P = |x − a|² − h² cancel and can round below zero on such data
+    rng = np.random.default_rng(5)
+    d = rng.standard_normal(3)
+    t = rng.uniform(-10, 10, 20)
+    r = fit("line3d", (np.array([100.0, -40.0, 7.0]) + t[:, None] * d / np.linalg.norm(d)).tolist())
+    assert r.sigma_source == "residuals"
+    assert 0 <= r.sigma < 1e-12
+

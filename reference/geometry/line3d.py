@@ -10,7 +10,8 @@ squared orthogonal distance is P itself,
 
 and every second partial of F vanishes: the curvature of the objective comes
 entirely from the building block P and from the chart.  The signed distance
-is √P (a line has no inside).
+is √P (a line has no inside).  For the residual estimate of the noise, each
+P_i gathers two noise components, so σ̂² = E/(2n − 4).
 
 References
 ----------
@@ -37,6 +38,7 @@ class Line3d(AxisFeature):
     param_names = ("t1", "t2", "e", "f")
     param_kinds = ("angle", "angle", "length", "length")
     direction_entry = "direction"
+    codimension = 2          # a point leaves a line in two independent directions
 
     def F(self, h, P, ext, B, order):
         if order == 0:

@@ -87,3 +87,13 @@ def test_points_exactly_on_a_line_give_a_zero_residual_sigma():
     assert r.sigma_source == "residuals"
     assert 0 <= r.sigma < 1e-12
 
+
+def test_residual_sigma_counts_two_noise_components_per_point():
+    # isotropic noise of σ per coordinate: E[Σ P_i] ≈ (2n − 4) σ² at the fitted line
+    rng = np.random.default_rng(11)
+    n, sigma = 400, 0.01
+    t = rng.uniform(-10, 10, n)
+    pts = np.array([1.0, 2.0, 3.0]) + t[:, None] * np.array([0.6, 0.0, 0.8]) + sigma * rng.standard_normal((n, 3))
+    r = fit("line3d", pts.tolist(), digits=16)
+    # the mean of 798 squared normals has a relative standard deviation of 5 %
+    assert r.sigma == pytest.approx(sigma, rel=0.1)

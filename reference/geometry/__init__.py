@@ -6,6 +6,11 @@ from .base import Chart, Feature
 from .circle2d import FEATURE as _circle2d
 from .circle3d import FEATURE as _circle3d
 from .circle3d import PROJECTED as _circle3d_projected
+from .cone import FEATURE as _cone
+from .cylinder import FEATURE as _cylinder
+from .line2d import FEATURE as _line2d
+from .line3d import FEATURE as _line3d
+from .plane import FEATURE as _plane
 from .sphere import FEATURE as _sphere
 from .torus import FEATURE as _torus
 from .sphere_directional import FEATURE as _sphere_directional
@@ -20,6 +25,11 @@ _REGISTRY = {
     ("circle2d", "orthogonal"): _circle2d,
     ("circle3d", "orthogonal"): _circle3d,
     ("circle3d", "projected"): _circle3d_projected,
+    ("line2d", "orthogonal"): _line2d,
+    ("line3d", "orthogonal"): _line3d,
+    ("plane", "orthogonal"): _plane,
+    ("cylinder", "orthogonal"): _cylinder,
+    ("cone", "orthogonal"): _cone,
     ("torus", "orthogonal"): _torus,
 }
 

@@ -129,8 +129,6 @@ class Feature:
     def check_points(self, X: np.ndarray) -> None:
         """Raise DegenerateDataError if the points cannot determine the feature."""
 
-    def size_scale(self, params: dict, X: np.ndarray) -> float:
-        return float(np.max(np.abs(X))) if X.size else 1.0
 
     def with_known(self, **known) -> "Feature":
         """The same fit with some canonical parameters held at known values."""
@@ -151,7 +149,8 @@ class Feature:
         if dof <= 0:
             return float("nan")
         E, _, _ = self.system(np.asarray(q, float), chart, X, F64, 0)
-        return float(np.sqrt(E / dof))
+        # a float64 sum that cancels (line3d's P = |x−a|² − h²) can round below 0 on exact data
+        return float(np.sqrt(max(float(E), 0.0) / dof))
 
     # -- generic machinery -----------------------------------------------------
     def canonical_f64(self, q, chart: Chart) -> dict:

@@ -121,14 +121,25 @@ class Cone(AxisFeature):
         }
 
     def orient(self, params):
-        """Direction toward increasing radius; a flat apex angle falls back to the sign rule."""
+        """Direction toward increasing radius, apex angle in [0°, 180°]; a flat angle falls back to the sign rule.
+
+        (n, α, s) and (−n, −α, s) are the same cone, and so are (n, α, s) and
+        (−n, π − α, −s) with the same radius s/cos α: a half angle that a
+        solve carried past ±90° is brought back by these identities (d is
+        2π-periodic in α).
+        """
         angle = float(params["apex_angle_deg"])
-        if angle < 0:
+        a = (angle + 360.0) % 720.0 - 360.0          # α reduced mod 2π: apex angle in [−360°, 360°)
+        n = np.asarray(params["direction"], dtype=float)
+        if a < 0:
+            n, a = -n, -a
+        if a > 180:
+            n, a = -n, 360.0 - a
+        if a != angle:
             params = dict(params)
-            params["direction"] = -np.asarray(params["direction"], dtype=float)
-            params["apex_angle_deg"] = -angle
-            return params
-        if angle == 0:
+            params["direction"] = n
+            params["apex_angle_deg"] = a
+        if a == 0:
             return super().orient(params)
         return params
 

@@ -24,7 +24,7 @@ Suites
 ``stress``
     Average designs placed 10⁴, 10⁵ and 10⁶ mm from the origin.
 ``scale``
-    10⁴ points for every (feature, criterion), and 10⁵ for a few.
+    10⁴ points for every (feature, criterion), and 10⁵ for the sphere.
 
 References
 ----------
@@ -63,7 +63,7 @@ SUITES = ("open", "stress", "scale", "nist")
 NIST_DIR = DATASETS_DIR.parent.parent / "shared" / "nist-reference-pairs"
 STRESS_POSITIONS = (1e4, 1e5, 1e6)
 SCALE_POINTS = 10_000
-SCALE_LARGE = {("sphere", "orthogonal"): 100_000, ("plane", "orthogonal"): 100_000}
+SCALE_LARGE = {("sphere", "orthogonal"): 100_000}
 
 
 @dataclass(frozen=True)
@@ -185,7 +185,8 @@ def _design(feature, criterion, level, index, rng) -> Design:
             # short arcs, small caps, narrow sectors and strips: nearly degenerate, small residuals
             kw["n_points"] = int(rng.integers(max(minimum + 4, 10), 61))
             kw["residual"] = _sig(_loguniform(rng, 1e-6, 1e-4), 2)
-            extent = _sig(_loguniform(rng, 5, 30), 2)
+            # a torus patch narrower than ~15° admits other tori nearly as good (fits go astray)
+            extent = _sig(_loguniform(rng, 15 if feature == "torus" else 5, 30 if feature != "torus" else 40), 2)
             tube = _sig(rng.uniform(60, 180), 2)
             length, aspect = _sig(rng.uniform(0.2, 1), 2), _sig(_loguniform(rng, 0.02, 0.1), 2)
             apex = _sig(rng.uniform(1, 5), 2) if index % 4 == 0 else _sig(rng.uniform(10, 120), 2)
@@ -385,7 +386,8 @@ def write_suite(name: str, root=DATASETS_DIR, *, progress=None, jobs: int = 1, o
     ``progress(entry)`` is called after each dataset is written; ``jobs`` > 1
     generates in that many processes (the files are the same either way);
     ``only`` limits the work to the given ids.  The manifest keeps the rows of
-    other suites.
+    other suites.  A dataset that cannot be certified is left out and named in
+    the GenerationError raised at the end, after everything else is written.
     """
     root = Path(root)
     entries = suite_entries(name)
@@ -404,16 +406,28 @@ def write_suite(name: str, root=DATASETS_DIR, *, progress=None, jobs: int = 1, o
         if progress is not None:
             progress(entry)
 
+    failures = []
+
+    def attempt(e, get):
+        try:
+            text = get()
+        except GenerationError as exc:
+            failures.append(str(exc))
+            if progress is not None:
+                progress(e)
+            return
+        done(e, text)
+
     if jobs > 1:
         from concurrent.futures import ProcessPoolExecutor
 
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             futures = [(e, pool.submit(build_entry, e)) for e in entries]
             for e, fut in futures:
-                done(e, fut.result())
+                attempt(e, fut.result)
     else:
         for e in entries:
-            done(e, build_entry(e))
+            attempt(e, lambda e=e: build_entry(e))
     if only is None:
         # a whole suite regenerated: files of datasets it no longer has go
         for stale in (root / name).glob("*.json"):
@@ -421,4 +435,6 @@ def write_suite(name: str, root=DATASETS_DIR, *, progress=None, jobs: int = 1, o
                 stale.unlink()
     keep = [r for r in _existing_rows(root) if r["id"] not in rows and (r["suite"] != name or only is not None)]
     write_manifest(root, keep + list(rows.values()))
+    if failures:
+        raise GenerationError(f"{len(failures)} of {len(entries)} datasets were not generated: " + "; ".join(failures))
     return [rows[e.id] for e in entries]

@@ -163,3 +163,27 @@ def test_design_round_trips_through_its_json_form():
     d = example_design("cylinder", extent_deg=45.0, decimals=None)
     assert Design.from_dict(d.to_dict()) == d
     assert d.to_dict()["size"] == "10" and d.to_dict()["residual"] == "0.001"
+
+
+@pytest.mark.skipif("cone" not in FEATURES, reason="cone not registered")
+def test_a_cone_whose_solve_passes_a_right_half_angle_is_published_with_its_own_apex_angle():
+    """Open dataset cone-average-005: the float64 solve ends at α = 169°, the same cone as (−n, 11°)."""
+    from reference.suites import suite_entries
+
+    entry = next(e for e in suite_entries("open") if e.id == "cone-average-005")
+    con = construct(entry.design)
+    res = fit("cone", point_strings(con))
+    assert res.status == "certified"
+    assert 0 < float(res.parameters["apex_angle_deg"]) < 180
+    errs = truth_errors(res, con.truth)
+    assert max(errs["direction"]) < 1e-4 and errs["apex_angle_deg"] < 1e-3
+
+
+def test_cone_orientation_identities():
+    feat = get_feature("cone")
+    base = {"point": np.zeros(3), "direction": np.array([0.0, 0.6, 0.8]), "radius": 2.0}
+    flipped = feat.orient({**base, "apex_angle_deg": 338.0})
+    assert flipped["apex_angle_deg"] == 22.0 and np.allclose(flipped["direction"], [0, -0.6, -0.8])
+    negative = feat.orient({**base, "apex_angle_deg": -30.0})
+    assert negative["apex_angle_deg"] == 30.0 and np.allclose(negative["direction"], [0, -0.6, -0.8])
+    assert feat.orient({**base, "apex_angle_deg": 40.0})["apex_angle_deg"] == 40.0

@@ -48,6 +48,7 @@ def generate_command(
     root.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     total = 0
+    failed = []
     with Progress(
         TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
         TextColumn("{task.fields[last]}"), transient=False,
@@ -59,8 +60,12 @@ def generate_command(
                     name, root, jobs=jobs, only=only,
                     progress=lambda e, task=task: bar.update(task, advance=1, last=e.id),
                 )
+                total += len(rows)
             except FitrefError as exc:
-                typer.echo(f"fitref: {exc}", err=True)
-                raise typer.Exit(1)
-            total += len(rows)
+                # the other suites are still generated; the exit status says that one was not whole
+                failed.append(str(exc))
     typer.echo(f"{total} datasets written to {root} in {time.perf_counter() - t0:.1f} s")
+    for message in failed:
+        typer.echo(f"fitref: {message}", err=True)
+    if failed:
+        raise typer.Exit(1)

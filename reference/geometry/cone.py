@@ -121,8 +121,20 @@ class Cone(AxisFeature):
         }
 
     def orient(self, params):
-        """Direction toward increasing radius; a flat apex angle falls back to the sign rule."""
+        """Direction toward increasing radius; a flat apex angle falls back to the sign rule.
+
+        The internal half-angle is not confined: (α, s) and (α ± π, −s) give the
+        same distances up to sign, so an apex angle outside (−180°, 180°] is first
+        brought back by a multiple of 360° (the radius s / cos α is unchanged).
+        """
         angle = float(params["apex_angle_deg"])
+        wrapped = math.remainder(angle, 360.0)
+        if wrapped == -180.0:
+            wrapped = 180.0
+        if wrapped != angle:
+            params = dict(params)
+            params["apex_angle_deg"] = wrapped
+            angle = wrapped
         if angle < 0:
             params = dict(params)
             params["direction"] = -np.asarray(params["direction"], dtype=float)
@@ -156,8 +168,6 @@ class Cone(AxisFeature):
                 out.append(start)
         return out
 
-    def size_scale(self, params, X):
-        return abs(float(params["radius"])) or float(np.max(np.abs(X)))
 
 
 def _cone_on_axis(X, point, direction):

@@ -249,8 +249,6 @@ class Cylinder(AxisFeature):
     def initial_estimates(self, X):
         return cylinder_starts(X)
 
-    def size_scale(self, params, X):
-        return abs(float(params["radius"]))
 
 
 def cylinder_starts(X: np.ndarray, n_search: int = 3) -> list[dict]:

@@ -187,3 +187,17 @@ def test_collinear_points_are_rejected():
 def test_coplanar_points_are_rejected():
     with pytest.raises(DegenerateDataError, match=r"^the points are coplanar, so no cone is defined$"):
         fit("cone", [[math.cos(t), 2.5, math.sin(t)] for t in np.linspace(0, 6, 9)])
+
+
+def test_an_apex_angle_past_180_degrees_is_wrapped_to_the_same_cone():
+    # (α, s) and (α − π, −s) give the same distances: 300° is the 60° cone opening the other way
+    import numpy as np
+
+    from reference.geometry import get_feature
+
+    cone = get_feature("cone")
+    d = np.array([0.6, 0.0, 0.8])
+    p = cone.orient({"point": np.zeros(3), "direction": d, "radius": 2.0, "apex_angle_deg": 300.0})
+    assert p["apex_angle_deg"] == 60.0
+    np.testing.assert_array_equal(p["direction"], -d)
+    assert p["radius"] == 2.0

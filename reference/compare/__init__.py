@@ -6,12 +6,18 @@
   differences and the objective, written once for mpmath and ``mpmath.iv``;
 * :mod:`.uncertainty` — guaranteed bounds, standard uncertainty, ISO 14253-1
   verdicts;
-* :mod:`.core` — :func:`compare` and :func:`compare_dataset`.
+* :mod:`.core` — :func:`compare` and :func:`compare_dataset`;
+* :mod:`.points` — :func:`prepare`: a dataset's points read once for many
+  comparisons;
+* :mod:`.screen` and :mod:`.fast` — the float64 screen of the points for the
+  separations' maxima and the double-double objective, both with rigorous
+  error bounds.
 """
 from .core import COVERAGE_FACTOR, Comparison, Measure, compare, compare_dataset
 from .measures import MEASURES
+from .points import PreparedPoints, prepare
 from .submission import parse_submission
 from .uncertainty import CONFORMANCE, NON_CONFORMANCE, UNDECIDED
 
 __all__ = ["compare", "compare_dataset", "Comparison", "Measure", "MEASURES", "COVERAGE_FACTOR",
-           "parse_submission", "CONFORMANCE", "NON_CONFORMANCE", "UNDECIDED"]
+           "parse_submission", "prepare", "PreparedPoints", "CONFORMANCE", "NON_CONFORMANCE", "UNDECIDED"]

@@ -10,10 +10,16 @@ from decimal import Decimal
 
 from mpmath import iv, mp
 
+import mpmath
+import numpy as np
+
+from ..arith import iv_hi, iv_lo
 from ..errors import InputError, UnknownFeatureError
-from ..fit import prepare_points
 from ..numbers import bound_string, to_decimal
+from . import fast as F
 from . import measures as M
+from . import screen as S
+from .points import PreparedPoints, prepare
 from .submission import CANONICAL, FEATURE_SPECS, parse_reference, parse_submission
 from .uncertainty import (CONFORMANCE, NON_CONFORMANCE, UNDECIDED, decide, enclosure_bound, overall,
                           standard_uncertainty)
@@ -133,7 +139,7 @@ def _mpe(x, what):
 
 def compare(feature: str, reference, submission, points, *, criterion: str = "orthogonal", units: str = "mm",
             coordinates: str = "cartesian", mpe_length=None, mpe_angle=None,
-            coverage_factor: int = COVERAGE_FACTOR) -> Comparison:
+            coverage_factor: int = COVERAGE_FACTOR, exhaustive: bool = False) -> Comparison:
     """Score a submitted fit against the certified reference over the data points.
 
     Parameters
@@ -146,8 +152,10 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
     submission : dict
         ``{"feature", "parameters", "convention"}`` in any representation of
         :mod:`reference.compare.submission`.
-    points : sequence of rows
-        The data points as published (decimal strings; taken as exact).
+    points : sequence of rows, or PreparedPoints
+        The data points as published (decimal strings; taken as exact), or
+        the same read once by :func:`reference.compare.prepare` (for many
+        comparisons on one dataset).
     criterion : str
         The dataset's fit criterion (``orthogonal``; ``projected`` for a 3D
         circle; ``directional`` for a sphere from range data); it changes only
@@ -160,6 +168,9 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
         angle measures (radians).
     coverage_factor : int
         k in U = k·u (2, ISO 14253-1 practice).
+    exhaustive : bool
+        Evaluate every data point in mpmath and ``mpmath.iv`` (the direct
+        path, slow; kept as the oracle the fast path is tested against).
 
     Returns
     -------
@@ -181,10 +192,24 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
     that component and floored at 0.
 
     The objective excess is :math:`(E_T - E_R)/E_R` with
-    :math:`E = \\sum_i d_i^2` over the data in mpmath.  It is ≥ 0 up to the
+    :math:`E = \\sum_i d_i^2` over the data.  It is ≥ 0 up to the
     reference's rounding when R is the minimiser; for the two-stage
     ``projected`` 3D circle it is given per stage (plane: Σh², circle:
-    Σ(ρ − r)² about each fit's own axis).
+    Σ(ρ − r)² about each fit's own axis).  The difference is summed directly,
+    :math:`E_T - E_R = \\sum_i (d_{T,i} - d_{R,i})(d_{T,i} + d_{R,i})`, in
+    double-double arithmetic with a running error bound
+    (:mod:`reference.compare.fast`); that result is used when its bounds
+    show E_T and E_R to 20 significant digits, the excess to 1e-20 and
+    all the digits the report prints; otherwise (e.g. E_R = 0, or T equal to
+    R to more digits than double-double resolves) every distance is
+    evaluated in mpmath at 50 digits.  Identical parameters give an excess of
+    exactly 0.
+
+    Performance.  The separations' maxima over the data are found by a
+    float64 screen of every point with a rigorous error bound
+    (:mod:`reference.compare.screen`); only the points that can attain them
+    are evaluated in ``mpmath.iv``.  The bounds are enclosures exactly as in
+    the exhaustive path.
 
     References
     ----------
@@ -203,36 +228,47 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
     mpes = {M.LENGTH: _mpe(mpe_length, "the length MPE"), M.ANGLE: _mpe(mpe_angle, "the angle MPE")}
     R = parse_reference(feature, reference)
     T = parse_submission(feature, submission)
-    dec, c0, _, _ = prepare_points(points, FEATURE_SPECS[feature][0])
-    if coordinates == "polar":
-        c0 = [Decimal(0)] * 3       # range rows: the frame stays the scanner's
-    if len(dec) < 2 and M._SEPARATION[feature] != "centre":
-        raise InputError(f"comparing a {feature} needs at least 2 data points, got {len(dec)}")
+    if isinstance(points, PreparedPoints):
+        P = points
+        if P.dim != FEATURE_SPECS[feature][0] or P.coordinates != coordinates:
+            raise InputError(f"the prepared points are {P.coordinates} rows of {P.dim} coordinates, not "
+                             f"{coordinates} rows for comparing a {feature}")
+    else:
+        P = prepare(feature, points, coordinates=coordinates)
+    if P.n < 2 and M._SEPARATION[feature] != "centre":
+        raise InputError(f"comparing a {feature} needs at least 2 data points, got {P.n}")
 
     saved = (mp.prec, iv.prec)
     try:
         mp.dps = WORKING_DIGITS
         iv.prec = mp.prec   # equal precisions: interval endpoints convert to mpf exactly
-        return _compare(feature, criterion, units, R, T, dec, c0, mpes, coverage_factor, reference.get("status"),
-                        coordinates)
+        return _compare(feature, criterion, units, R, T, P, mpes, coverage_factor, reference.get("status"),
+                        exhaustive)
     finally:
         mp.prec, iv.prec = saved
 
 
-def _compare(feature, criterion, units, R, T, dec, c0, mpes, k, status, coordinates):
+def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive):
     B, I = M.Arith(mp), M.Arith(iv)
-    if coordinates == "polar":
-        pts, ipts = M.polar_points(dec, B), M.polar_points(dec, I)
-    else:
-        pts, ipts = M.centred_points(dec, c0, B), M.centred_points(dec, c0, I)
+    c0 = P.c0
     origin = [-mp.mpf(str(c)) for c in c0]    # the data frame's origin (a scanner's position), centred
     Rm, Tm = M.geometry(R, B, c0, False), M.geometry(T, B, c0, False)
     Rbox, Tbox = M.geometry(R, I, c0, True), M.geometry(T, I, c0, True)
     Rpt, Tpt = M.geometry(R, I, c0, False), M.geometry(T, I, c0, False)
-    values = M.measures(feature, Rm, Tm, pts, B)
-    joint = M.measures(feature, Rbox, Tbox, ipts, I)
-    ref_only = M.measures(feature, Rbox, Tpt, ipts, I)
-    sub_only = M.measures(feature, Rpt, Tbox, ipts, I)
+    if exhaustive:
+        pts, ipts = P.mp_points(), (P.iv_points(range(P.n)) if P.coordinates == "cartesian" else [])
+        values = M.measures(feature, Rm, Tm, pts, B)
+        joint = M.measures(feature, Rbox, Tbox, ipts, I)
+        ref_only = M.measures(feature, Rbox, Tpt, ipts, I)
+        sub_only = M.measures(feature, Rpt, Tbox, ipts, I)
+    else:
+        screens = {}
+        joint = _screened_measures(feature, P, Rbox, Tbox, I, Rbox, Tbox, screens)
+        ref_only = _screened_measures(feature, P, Rbox, Tpt, I, Rbox, Tpt, screens)
+        sub_only = _screened_measures(feature, P, Rpt, Tbox, I, Rpt, Tbox, screens)
+        # the reported separation need only be good to far below its bound
+        width = iv_hi(joint["separation"]) - iv_lo(joint["separation"])
+        values = _screened_measures(feature, P, Rm, Tm, B, Rpt, Tpt, screens, tol=width * mp.mpf(10) ** -6)
 
     warnings = []
     if status not in (None, "certified"):
@@ -264,18 +300,21 @@ def _compare(feature, criterion, units, R, T, dec, c0, mpes, k, status, coordina
                 f"with the guaranteed bound {_up(G)} it would be {by_bound!r}")
 
     # objective excess
-    ET = M.objective(feature, Tm, pts, B, criterion, origin)
-    ER = M.objective(feature, Rm, pts, B, criterion, origin)
-    plane_excess = None
-    if isinstance(ET, tuple):
-        plane_excess = _excess(ET[0], ER[0])
-        ET, ER = ET[1], ER[1]
-    excess = _excess(ET, ER)
-    if plane_excess is None and excess < -mp.mpf(10) ** -20:
+    stages = None if exhaustive else _objectives_fast(feature, criterion, P, R, T, Rm, Tm)
+    if stages is None:
+        pts = P.mp_points()
+        ET = M.objective(feature, Tm, pts, B, criterion, origin)
+        ER = M.objective(feature, Rm, pts, B, criterion, origin)
+        if not isinstance(ET, tuple):
+            ET, ER = (ET,), (ER,)
+        stages = [(t, r, _excess(t, r)) for t, r in zip(ET, ER)]
+    plane_excess = stages[0][2] if len(stages) == 2 else None
+    ET, ER, excess = stages[-1]
+    if plane_excess is None and excess < -_WARN_EXCESS:
         warnings.append("the result's sum of squared distances is smaller than the reference's: "
                         "check that the result was fitted with the dataset's criterion")
     if feature == "cone":
-        g = [sum(c) / len(pts) for c in zip(*pts)]
+        g = P.centroid(B)
         n = B.unit(Tm["dir"])
         r_g = Tm["r"] + B.dot([a - b for a, b in zip(g, Tm["pos"])], n) * mp.tan(Tm["half"])
         if r_g < 0:
@@ -290,6 +329,148 @@ def _compare(feature, criterion, units, R, T, dec, c0, mpes, k, status, coordina
         objective_excess_plane=plane_excess, coverage_factor=k,
         verdict=overall(m.verdict for m in out.values()), warnings=tuple(warnings), normalised=normalised,
     )
+
+
+_WARN_EXCESS = mp.mpf(10) ** -20
+# the float64 ends of unevaluated candidates may widen an enclosure by at most this fraction of its width
+_CAP_WIDENING = mp.mpf(10) ** -6
+# the fast objective is used when E_T and E_R are known to this relative accuracy and the excess to this absolute one
+_OBJECTIVE_REL = mp.mpf(10) ** -20
+_EXCESS_ABS = mp.mpf(10) ** -20
+
+
+def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None):
+    """:func:`measures.measures` over the points that can attain the maxima over the data.
+
+    ``Rs``, ``Ts`` are ``mpmath.iv`` geometries (boxes) that contain ``Rg``,
+    ``Tg``; the float64 screen over them (:mod:`.screen`) keeps every point
+    that can be the maximiser anywhere in the boxes, so the maxima over the
+    kept points are the maxima over all of them.  Of more than
+    :data:`.screen.MAX_EXACT` candidates only that many are evaluated: in
+    intervals the others enter the enclosure by their float64 ends when that
+    widens it by at most a millionth of its width; for the reported value
+    (mpmath, ``tol`` given) the others may change the maximum by at most the
+    gap to their float64 upper ends, and when that gap exceeds ``tol``.  Else
+    all candidates are evaluated.
+    """
+    kind = M._SEPARATION[feature]
+    g = P.centroid(B) if feature == "cone" else None
+    if kind == "centre":
+        return M.measures(feature, Rg, Tg, [], B)
+    pts_of = P.iv_points if B.interval else P.mp_points
+    I_ = M.Arith(iv)
+    cap = S.MAX_EXACT
+    if kind == "axis":
+        key = ("axis", id(Rs))
+        if key not in screens:
+            screens[key] = S.axial(P, Rs)
+        sc = screens[key]
+        top, bottom = sc.max_candidates(), sc.min_candidates()
+        for attempt in (cap, None):
+            ktop, kbot = top[:attempt], bottom[:attempt]
+            idx = np.union1d(ktop, kbot)
+            pos = dict(zip(idx.tolist(), M.axial_positions(Rg, pts_of(idx), B)))
+            tmax = B.max([pos[i] for i in ktop.tolist()])
+            tmin = B.min([pos[i] for i in kbot.tolist()])
+            rest_hi = mp.mpf(float(np.max(sc.hi[top[cap:]]))) if len(top) > cap and attempt else None
+            rest_lo = mp.mpf(float(np.min(sc.lo[bottom[cap:]]))) if len(bottom) > cap and attempt else None
+            if attempt is None or (rest_hi is None and rest_lo is None):
+                break
+            if B.interval:
+                # the rest by their float64 ends (rigorous, see screen), unless that widens the ends noticeably
+                hi_end, lo_end = iv_hi(tmax), iv_lo(tmin)
+                gap = max(rest_hi - hi_end if rest_hi is not None else 0, lo_end - rest_lo if rest_lo is not None else 0)
+                if gap <= _CAP_WIDENING * min(hi_end - iv_lo(tmax), iv_hi(tmin) - lo_end):
+                    if rest_hi is not None:
+                        tmax = iv.mpf([iv_lo(tmax), max(hi_end, rest_hi)])
+                    if rest_lo is not None:
+                        tmin = iv.mpf([min(lo_end, rest_lo), iv_hi(tmin)])
+                    break
+                continue
+            # |d sep/dt| ≤ ‖n̂_R × n̂_T‖ ≤ 1: the separation moves no more than the extent's ends
+            gap = max(rest_hi - tmax if rest_hi is not None else 0, tmin - rest_lo if rest_lo is not None else 0)
+            if gap <= tol:
+                break
+        sep = M.axis_separation(Rg, Tg, tmin, tmax, B)
+        return M.measures(feature, Rg, Tg, [], B, centroid=g, separation=sep)
+    key = ("plane", id(Rs), id(Ts))
+    if key not in screens:
+        screens[key] = S.plane(P, Rs, Ts)
+    sc, w, k, den = screens[key]
+    top = sc.max_candidates()
+    dlo = min(abs(iv_lo(den)), abs(iv_hi(den))) if not (iv_lo(den) <= 0 <= iv_hi(den)) else mp.zero
+    for attempt in (cap, None):
+        if B.interval:
+            # the screen's affine form num_i = p_i·w + k, enclosed over the same boxes (see screen.plane)
+            seps = [abs(I_.dot(p, w) + k) / abs(den) for p in pts_of(top[:attempt])]
+        else:
+            seps = M.plane_separations(Rg, Tg, pts_of(top[:attempt]), B)
+        if seps is None:
+            sep = B.ctx.inf
+            break
+        sep = B.max(seps)
+        if len(top) <= cap or attempt is None:
+            break
+        rest = mp.mpf(float(np.max(sc.hi[top[cap:]])))
+        up = mpmath.fdiv(rest, dlo, rounding="u") if dlo > 0 else mp.inf
+        if B.interval:
+            if up - iv_hi(sep) <= _CAP_WIDENING * (iv_hi(sep) - iv_lo(sep)):
+                sep = iv.mpf([iv_lo(sep), max(iv_hi(sep), up)])
+                break
+        elif up - sep <= tol:
+            break
+    return M.measures(feature, Rg, Tg, [], B, centroid=g, separation=sep)
+
+
+def _digits_known(v, e) -> bool:
+    """Whether every number within ±e of v prints as v does in the report (six significant digits)."""
+    return _num(v - e) == _num(v) == _num(v + e)
+
+
+def _objectives_fast(feature, criterion, P, R, T, Rm, Tm):
+    """[(E_T, E_R, excess)] per stage from double-double sums with error bounds, or None when not resolved."""
+    if criterion == "directional":
+        return None      # a branch per point on the ray's hit or miss: left to mpmath
+    same = R.names == T.names and R.values == T.values and T.convention == "fitref"
+    key = ("objective", feature, criterion, repr(R.names), repr(R.values))
+    ref = P._memoised(key, lambda: [(d, (d * d).sum()) for d in _dd_objective(feature, criterion, P, Rm)])
+    out = []
+    tiny = mp.mpf(2) ** (8 - mp.prec)
+    test = None if same else _dd_objective(feature, criterion, P, Tm)
+    for j, (dR, ER) in enumerate(ref):
+        er, er_e = F.mp_value(ER)
+        er_e += tiny * abs(er)
+        if not er_e <= _OBJECTIVE_REL * er or not _digits_known(er, er_e):
+            return None
+        if same:
+            out.append((er, er, mp.zero))
+            continue
+        dT = test[j]
+        dv, dv_e = F.mp_value(((dT - dR) * (dT + dR)).sum())
+        et, et_e = er + dv, er_e + dv_e + tiny * (abs(er) + abs(dv))
+        x = dv / er
+        x_e = (dv_e + abs(x) * er_e) / (er - er_e) + tiny * abs(x)
+        if not (et_e <= _OBJECTIVE_REL * abs(et) and _digits_known(et, et_e) and x_e <= _EXCESS_ABS
+                and _digits_known(x, x_e) and (x - x_e < -_WARN_EXCESS) == (x + x_e < -_WARN_EXCESS)):
+            return None
+        out.append((et, er, x))
+    return out
+
+
+def _dd_objective(feature, criterion, P, G):
+    """The distances d per stage, in double-double over every point, for the mpmath geometry G."""
+    B = F.DDArith(rel_err=float(mp.mpf(2) ** (12 - mp.prec)))
+
+    def dd(x):
+        if x is None:
+            return None
+        if isinstance(x, list):
+            return [F.DD.from_mpf(v, B.rel_err) for v in x]
+        return F.DD.from_mpf(x, B.rel_err)
+
+    Gd = {k: dd(v) for k, v in G.items()}
+    d = M.distances(feature, Gd, [P.columns()], B, criterion)
+    return [x[0] for x in d] if isinstance(d, tuple) else [d[0]]
 
 
 def _excess(ET, ER):
@@ -351,14 +532,20 @@ def _digits(R, normalised) -> dict:
 
 
 def compare_dataset(dataset: dict, submission, *, mpe_length=None, mpe_angle=None,
-                    coverage_factor: int = COVERAGE_FACTOR) -> Comparison:
-    """:func:`compare` with the feature, criterion, units, points and reference taken from a dataset document."""
+                    coverage_factor: int = COVERAGE_FACTOR, points=None) -> Comparison:
+    """:func:`compare` with the feature, criterion, units, points and reference taken from a dataset document.
+
+    ``points`` may hand over the dataset's points already read by
+    :func:`reference.compare.prepare` (a cache of them saves re-reading the
+    decimal strings on every comparison); by default ``dataset["points"]``.
+    """
     if not isinstance(dataset, dict):
         raise InputError("the dataset must be an object with 'feature', 'points' and 'reference'")
     for key in ("feature", "points", "reference"):
         if key not in dataset:
             raise InputError(f"the dataset has no {key!r}")
-    return compare(dataset["feature"], dataset["reference"], submission, dataset["points"],
+    return compare(dataset["feature"], dataset["reference"], submission,
+                   dataset["points"] if points is None else points,
                    criterion=dataset.get("criterion", "orthogonal"), units=dataset.get("units", "mm"),
                    coordinates=dataset.get("coordinates", dataset["reference"].get("coordinates", "cartesian"))
                    if isinstance(dataset["reference"], dict) else "cartesian",

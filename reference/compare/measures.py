@@ -51,7 +51,7 @@ from ..arith import iv_hi, iv_lo
 from ..errors import InputError
 
 __all__ = ["Arith", "MEASURES", "LENGTH", "ANGLE", "geometry", "measures", "distances", "objective", "polar_points",
-           "centred_points"]
+           "centred_points", "axial_positions", "axis_separation", "plane_separations"]
 
 LENGTH = "length"
 ANGLE = "angle"
@@ -226,42 +226,67 @@ def _centroid(pts, B):
     return [a / n for a in s]
 
 
-def measures(feature: str, R: dict, T: dict, pts, B: Arith) -> dict:
-    """Every measure of ``feature`` for reference R and test T over points ``pts``."""
+def axial_positions(R: dict, pts, B: Arith) -> list:
+    """t_i = (p_i − a_R)·n̂_R, the positions of the points along axis R."""
+    nR = B.unit(R["dir"])
+    return [B.dot(_sub(p, R["pos"]), nR) for p in pts]
+
+
+def axis_separation(R: dict, T: dict, tmin, tmax, B: Arith):
+    """max over t ∈ {tmin, tmax} of ‖(a_R + t n̂_R − a_T) × n̂_T‖ (convex in t: the ends of the extent suffice)."""
+    nR, nT = B.unit(R["dir"]), B.unit(T["dir"])
+
+    def dist(t):
+        w = [a + t * n - b for a, n, b in zip(R["pos"], nR, T["pos"])]
+        return B.cross_norm(w, nT)
+
+    return B.max([dist(tmin), dist(tmax)])
+
+
+def plane_separations(R: dict, T: dict, pts, B: Arith):
+    """|(f_i − a_T)·n_T / (n̂_R·n_T)| at the feet f_i of the points on R; None when the denominator is 0 (mp)."""
+    nR = B.unit(R["dir"])
+    den = B.dot(nR, T["dir"])
+    if not B.interval and den == 0:
+        return None
+    seps = []
+    for p in pts:
+        u = _sub(p, R["pos"])
+        h = B.dot(u, nR)
+        f = [x - h * n for x, n in zip(p, nR)]
+        seps.append(abs(B.dot(_sub(f, T["pos"]), T["dir"]) / den))
+    return seps
+
+
+def measures(feature: str, R: dict, T: dict, pts, B: Arith, *, centroid=None, separation=None) -> dict:
+    """Every measure of ``feature`` for reference R and test T over points ``pts``.
+
+    ``pts`` need only hold the points that can attain the maxima over the data
+    (:mod:`reference.compare.screen`) when the cone's ``centroid`` (of all the
+    points) is given; a ``separation`` computed elsewhere is taken as it is.
+    """
     out = {}
     kind = _SEPARATION[feature]
-    if kind == "centre":
+    if separation is not None:
+        out["separation"] = separation
+    elif kind == "centre":
         out["separation"] = B.norm(_sub(T["pos"], R["pos"]))
     elif kind == "axis":
-        nR, nT = B.unit(R["dir"]), B.unit(T["dir"])
-        ts = [B.dot(_sub(p, R["pos"]), nR) for p in pts]
-
-        def dist(t):
-            w = [a + t * n - b for a, n, b in zip(R["pos"], nR, T["pos"])]
-            return B.cross_norm(w, nT)
-
-        out["separation"] = B.max([dist(B.min(ts)), dist(B.max(ts))])
+        ts = axial_positions(R, pts, B)
+        out["separation"] = axis_separation(R, T, B.min(ts), B.max(ts), B)
     else:
-        nR = B.unit(R["dir"])
-        den = B.dot(nR, T["dir"])
-        if not B.interval and den == 0:
+        seps = plane_separations(R, T, pts, B)
+        if seps is None:
             # T's normal is perpendicular to R's: along R's normal T is never reached
             out["separation"] = B.ctx.inf
-            den = None
-        seps = []
-        for p in pts if den is not None else ():
-            u = _sub(p, R["pos"])
-            h = B.dot(u, nR)
-            f = [x - h * n for x, n in zip(p, nR)]
-            seps.append(abs(B.dot(_sub(f, T["pos"]), T["dir"]) / den))
-        if seps:
+        elif seps:
             out["separation"] = B.max(seps)
     if R["dir"] is not None:
         s = B.cross_norm(R["dir"], T["dir"])
         c = B.dot(R["dir"], T["dir"])
         out["tilt"] = B.atan2(s, c if feature == "cone" else abs(c))
     if feature == "cone":
-        g = _centroid(pts, B)
+        g = centroid if centroid is not None else _centroid(pts, B)
 
         def r_at(G):
             n = B.unit(G["dir"])

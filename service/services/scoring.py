@@ -7,6 +7,8 @@ received.
 """
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from datetime import datetime, timezone
 from decimal import Decimal
 
@@ -14,7 +16,43 @@ from reference import compare as C
 
 from ..crud import new_id
 
-__all__ = ["measures_for", "score", "evaluation_document", "plain"]
+__all__ = ["measures_for", "score", "evaluation_document", "plain", "PreparedCache", "PREPARED"]
+
+
+class PreparedCache:
+    """A dataset's points read once (``reference.compare.prepare``), kept by points hash, feature and coordinates.
+
+    Reading and centring 10 000 decimal points costs a few hundred ms, far more
+    than a comparison on them; the prepared points are immutable and are
+    shared by concurrent requests.
+    """
+
+    def __init__(self, size: int = 8):
+        self.size = size
+        self._d: OrderedDict = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, dataset: dict):
+        """The prepared points of ``dataset``, or None when it carries no points hash."""
+        sha = dataset.get("points_sha256")
+        if not sha or not isinstance(dataset.get("reference"), dict):
+            return None
+        coords = dataset.get("coordinates", dataset["reference"].get("coordinates", "cartesian"))
+        key = (sha, dataset.get("feature"), coords)
+        with self._lock:
+            hit = self._d.get(key)
+            if hit is not None:
+                self._d.move_to_end(key)
+                return hit
+        prepared = C.prepare(dataset["feature"], dataset["points"], coordinates=coords)
+        with self._lock:
+            self._d[key] = prepared
+            while len(self._d) > self.size:
+                self._d.popitem(last=False)
+        return prepared
+
+
+PREPARED = PreparedCache()
 
 
 def measures_for(feature: str) -> list[str]:
@@ -37,7 +75,8 @@ def score(*, dataset: dict, parameters: dict, convention: str = "fitref", mpe: d
     """The comparison report of ``parameters`` against ``dataset``'s reference."""
     submission = {"feature": dataset["feature"], "parameters": parameters, "convention": convention}
     mpe = mpe or {}
-    comp = C.compare_dataset(dataset, submission, mpe_length=mpe.get("length"), mpe_angle=mpe.get("angle"))
+    comp = C.compare_dataset(dataset, submission, mpe_length=mpe.get("length"), mpe_angle=mpe.get("angle"),
+                             points=PREPARED.get(dataset))
     return comp.to_dict(dataset.get("id"))
 
 

@@ -6,7 +6,10 @@ each phase runs ``--clients`` concurrent keep-alive HTTP/1.1 clients for at most
 ``--duration`` seconds and ``--max-requests`` requests:
 
 * ``GET /v1/health`` (the framework's own cost), and
-* ``POST /v1/evaluations`` of the reference's own parameters on that dataset.
+* ``POST /v1/evaluations`` of a float64-quality submission on that dataset: the
+  reference's parameters rounded to doubles and written at their shortest repr,
+  as a float64 fitter would report them (the reference's own decimal strings
+  would take the comparison's identical-parameters shortcut and under-measure it).
 
 Prints throughput, latency percentiles and the ratio.  Only 127.0.0.1 is
 contacted; every loop is bounded in count and time; the server is stopped at
@@ -114,7 +117,9 @@ def main() -> int:
                 break
             except OSError:
                 time.sleep(0.1)
-        body = json.dumps({"dataset_id": doc["id"], "parameters": doc["reference"]["parameters"]}).encode()
+        as_double = lambda v: [float(x) for x in v] if isinstance(v, list) else float(v)  # noqa: E731
+        params = {k: as_double(v) for k, v in doc["reference"]["parameters"].items()}
+        body = json.dumps({"dataset_id": doc["id"], "parameters": params}).encode()
         # warm the dataset cache once
         req = urllib.request.Request(f"http://127.0.0.1:{port}/v1/evaluations", data=body,
                                      headers={"content-type": "application/json"})

@@ -6,7 +6,19 @@ backend ``B``.  The same code then runs
 * in float64 (``F64``), vectorised, for starting values and the coarse solve;
 * in mpmath multiprecision (``MP``), on object arrays, to polish the minimiser;
 * in mpmath interval arithmetic (``IV``), on object arrays, to enclose the
-  gradient and Hessian rigorously for the certificate.
+  gradient and Hessian rigorously for the certificate;
+* in Arb ball arithmetic (``ARB``, python-flint's ``arb``, object arrays), a
+  rigorous enclosure like ``IV`` at a few per cent of its cost, for the
+  high-precision F(c) of the certificate;
+* in MPFR (``GM``, gmpy2's ``mpfr``, object arrays), the same round-to-nearest
+  floating point at the working precision as ``MP`` at a tenth of its cost, for
+  the Newton polish.
+
+:mod:`reference.fastiv` adds float64 interval arrays for the Hessian
+enclosure J(X).  ``ARB`` and ``GM`` take their precision from a scope
+(:func:`arb_precision`, :func:`gm_precision`); :func:`to_mp` and
+:func:`arb_to_iv` bring their results back as mpmath numbers and intervals
+exactly (``arb_to_iv`` rounds outward).
 
 Decimal input is converted by :meth:`Backend.number`; in ``IV`` a decimal
 string becomes the tightest interval that contains it, so data that have no
@@ -18,11 +30,16 @@ from dataclasses import dataclass
 from decimal import Decimal
 from typing import Any, Callable
 
+import contextlib
+
+import flint
+import gmpy2
 import mpmath
 import numpy as np
-from mpmath import iv, mp
+from mpmath import iv, libmp, mp
 
-__all__ = ["Backend", "F64", "MP", "IV", "iv_lo", "iv_hi", "iv_mid", "iv_rad", "iv_abs_hi"]
+__all__ = ["Backend", "F64", "MP", "IV", "ARB", "GM", "iv_lo", "iv_hi", "iv_mid", "iv_rad", "iv_abs_hi",
+           "arb_precision", "gm_precision", "to_mp", "arb_to_iv", "from_mp"]
 
 
 @dataclass(frozen=True)
@@ -96,6 +113,91 @@ IV = Backend(
     np.frompyfunc(lambda x: iv.cos(x), 1, 1),
     object,
 )
+
+
+def _arb_number(x):
+    # arb parses a decimal string into a ball that contains it exactly
+    if isinstance(x, (Decimal, str)):
+        return flint.arb(str(x))
+    if isinstance(x, mpmath.mpf):
+        if not mpmath.isfinite(x):
+            raise ValueError(f"{x} is not a finite number")
+        sign, man, exp, _ = x._mpf_
+        return flint.arb((-int(man) if sign else int(man), int(exp)))   # ±man·2^exp, exact
+    if isinstance(x, (int, float)):
+        return flint.arb(x)
+    raise TypeError(f"cannot convert {type(x).__name__} to an arb ball")
+
+
+def _gm_number(x):
+    if isinstance(x, Decimal):
+        return gmpy2.mpfr(str(x))
+    if isinstance(x, mpmath.mpf):
+        if not mpmath.isfinite(x):
+            return gmpy2.mpfr(str(x))
+        sign, man, exp, _ = x._mpf_
+        return gmpy2.mul_2exp(gmpy2.mpfr(-int(man) if sign else int(man)), int(exp))
+    return gmpy2.mpfr(x)
+
+
+ARB = Backend(
+    "arb",
+    _arb_number,
+    np.frompyfunc(lambda x: x.sqrt(), 1, 1),
+    np.frompyfunc(lambda x: x.sin(), 1, 1),
+    np.frompyfunc(lambda x: x.cos(), 1, 1),
+    object,
+)
+GM = Backend("gm", _gm_number, np.frompyfunc(gmpy2.sqrt, 1, 1), np.frompyfunc(gmpy2.sin, 1, 1),
+             np.frompyfunc(gmpy2.cos, 1, 1), object)
+
+
+@contextlib.contextmanager
+def arb_precision(bits: int):
+    """Arb's working precision (python-flint's global ``ctx.prec``) within a scope."""
+    saved = flint.ctx.prec
+    flint.ctx.prec = int(bits)
+    try:
+        yield
+    finally:
+        flint.ctx.prec = saved
+
+
+def gm_precision(bits: int):
+    """A gmpy2 context with MPFR precision ``bits`` and rounding to nearest (a ``with`` scope)."""
+    return gmpy2.context(precision=int(bits), round=gmpy2.RoundToNearest)
+
+
+def from_mp(x, B):
+    """An mpf (or number) in backend B; exact for mpf when B's precision is at least the mpf's."""
+    return B.number(x)
+
+
+def to_mp(x):
+    """An mpfr (GM) value as an mpf, exactly at a precision at least the mpfr's."""
+    if isinstance(x, mpmath.mpf):
+        return x
+    if isinstance(x, type(gmpy2.mpfr(0))):
+        if gmpy2.is_finite(x):
+            m, e = x.as_mantissa_exp()
+            return mp.mpf((int(m), int(e)))
+        return mp.mpf(str(x))
+    return mp.mpf(x)
+
+
+def arb_to_iv(x):
+    """An arb ball as the mpmath interval [mid − rad, mid + rad], rounded outward to ``iv.prec``."""
+    if not isinstance(x, flint.arb):
+        x = flint.arb(x)
+    if not x.is_finite():
+        return iv.mpf([-mpmath.inf, mpmath.inf])
+    mm, me = x.mid().man_exp()
+    rm, re_ = x.rad().man_exp()
+    m = libmp.from_man_exp(int(mm), int(me))
+    r = libmp.from_man_exp(int(rm), int(re_))
+    lo = libmp.mpf_sub(m, r, iv.prec, libmp.round_floor)
+    hi = libmp.mpf_add(m, r, iv.prec, libmp.round_ceiling)
+    return iv.make_mpf((lo, hi))
 
 
 def _as_iv(x):

@@ -16,17 +16,41 @@ addition, the interval Cholesky factorisation of J(X) succeeds with positive
 pivots, every symmetric matrix in J(X) is positive definite, so that zero is a
 strict local minimiser.  Nothing here can rule out a lower minimum elsewhere:
 that is what the solver's several starts are for.
+
+**Fast evaluation.**  Only F(c) has to be enclosed to the working precision;
+J(X) only has to be an enclosure, and one of float64 width is plenty, since it
+enters through I − Y J(X), whose norm is then about κ·10⁻¹⁶ ≪ 1.  With
+``fast`` (:class:`FastEvaluators`) the test takes F(c) in Arb ball arithmetic
+(:data:`reference.arith.ARB`, at the working precision) and J(X) in float64
+interval arrays (:mod:`reference.fastiv`), with a float64 preconditioner Y
+used exactly in both terms, and proves positive definiteness by the interval
+Cholesky factorisation of that float64 J(X).  Every step is an enclosure, so
+the theorem applies unchanged.  When the fast route cannot decide — a formula
+it cannot evaluate, an enclosure too wide for the test, a failed Cholesky
+pivot — the test is run again entirely in ``mpmath.iv`` as before (reusing
+F(c) when that was enclosed), so the fast route can only save time, never
+change a verdict into a weaker one.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
+import mpmath
 import numpy as np
 from mpmath import iv, mp
 
+from . import fastiv
 from .arith import IV, iv_hi, iv_lo
+from .fastiv import FIV
 
-__all__ = ["Enclosure", "krawczyk", "interval_cholesky_pd"]
+__all__ = ["Enclosure", "FastEvaluators", "krawczyk", "interval_cholesky_pd"]
+
+# errors by which the fast route says it cannot evaluate a formula or a box
+_CANNOT = (TypeError, ValueError, ArithmeticError)
+# the float64 J(X) must agree with the approximate Hessian to this scaled
+# tolerance: a guard against a formula that runs in FIV but means something else
+_SANITY = 1e-3
 
 
 @dataclass(frozen=True)
@@ -37,6 +61,20 @@ class Enclosure:
     positive_definite: bool
     message: str
     box: tuple          # the final box as iv intervals (for mapping to canonical)
+    method: str = "iv"  # "fast" (Arb F(c), float64 J(X)) or "iv" (mpmath.iv throughout)
+
+
+@dataclass(frozen=True)
+class FastEvaluators:
+    """The fast enclosures of the fit's equations (see the module docstring).
+
+    ``gradient(c)`` encloses F at the mpf point c, as a list of iv intervals;
+    ``jacobian(X)`` encloses J over the box X (a list of iv intervals) as a
+    p×p :class:`~reference.fastiv.FIV`.
+    """
+
+    gradient: Callable
+    jacobian: Callable
 
 
 def _subset_interior(k, x) -> bool:
@@ -67,17 +105,96 @@ def interval_cholesky_pd(A) -> bool:
     return True
 
 
-def krawczyk(system, c, scales, pd_blocks, J_approx=None, tries: int = 8) -> Enclosure:
+def _finite_iv(xs) -> bool:
+    return all(mpmath.isfinite(iv_lo(x)) and mpmath.isfinite(iv_hi(x)) for x in xs)
+
+
+def krawczyk(system, c, scales, pd_blocks, J_approx=None, tries: int = 8, fast: FastEvaluators | None = None) -> Enclosure:
     """Verify a zero of ``system`` near the mpf vector ``c``.
 
     ``system(q_iv, order)`` returns (E, F, J) as interval objects for interval
     parameters ``q_iv``; ``J_approx`` (p×p mpf, optional) is an approximate
     Jacobian at c for the preconditioner; ``scales`` give each parameter's magnitude, used only
-    for the smallest box tried.
+    for the smallest box tried.  With ``fast``, the fast route is tried
+    first and ``system`` is used only if it cannot decide.
+    """
+    Fc = None
+    if fast is not None and J_approx is not None:
+        try:
+            Fc = list(fast.gradient(c))
+            if not _finite_iv(Fc):
+                Fc = None
+            else:
+                enc = _krawczyk_fast(fast.jacobian, Fc, c, scales, pd_blocks, J_approx, tries)
+                if enc is not None:
+                    return enc
+        except _CANNOT:
+            pass
+    return _krawczyk_iv(system, Fc, c, scales, pd_blocks, J_approx, tries)
+
+
+def _radii(delta, c, scales):
+    floor = mp.mpf(2) ** (-iv.prec + 16)
+    return [4 * abs(delta[j]) + floor * (abs(c[j]) + scales[j]) for j in range(len(c))]
+
+
+def _inflate(r, K, c):
+    """Epsilon-inflation (Rump): grow the box around what K produced."""
+    return [max(2 * r[j], 2 * max(abs(iv_lo(K[j]) - c[j]), abs(iv_hi(K[j]) - c[j]))) for j in range(len(c))]
+
+
+def _krawczyk_fast(jacobian, Fc, c, scales, pd_blocks, J_approx, tries):
+    """The test with F(c) given as iv intervals and J(X) from ``jacobian`` (FIV); None if undecided.
+
+    Y is a float64 matrix, taken as exact in both c − Y F(c) (in iv at the
+    working precision) and I − Y J(X) (in float64 intervals).
     """
     p = len(c)
+    A = np.array([[float(J_approx[i][j]) for j in range(p)] for i in range(p)])
+    if not np.all(np.isfinite(A)):
+        return None
+    try:
+        Y = np.linalg.inv(A)
+    except np.linalg.LinAlgError:
+        return None
+    if not np.all(np.isfinite(Y)):
+        return None
     c_iv = [iv.mpf(ci) for ci in c]
-    _, Fc, _ = system(c_iv, 1)
+    Yiv = [[iv.mpf(float(Y[i, j])) for j in range(p)] for i in range(p)]
+    YF = [sum((Yiv[i][j] * Fc[j] for j in range(p)), iv.mpf(0)) for i in range(p)]
+    centre = [c_iv[i] - YF[i] for i in range(p)]
+    r = _radii([(iv_lo(y) + iv_hi(y)) / 2 for y in YF], c, scales)
+    Yf = FIV(Y)
+    I = FIV(np.eye(p))
+    d = np.sqrt(np.maximum(np.abs(np.diag(A)), 1e-300))
+    for _ in range(tries):
+        X = [iv.mpf([c[j] - r[j], c[j] + r[j]]) for j in range(p)]
+        JX = jacobian(X)
+        if JX.shape != (p, p) or not (np.all(np.isfinite(JX.lo)) and np.all(np.isfinite(JX.hi))):
+            return None
+        # a wrong formula would show as a Hessian far from the approximate one
+        if np.any(np.abs(JX.mid() - A) > _SANITY * np.outer(d, d)):
+            return None
+        M = I - Yf @ JX
+        D = fastiv.fiv(np.array([X[j] - c_iv[j] for j in range(p)], dtype=object))
+        t = M @ D
+        K = [centre[j] + fastiv.to_iv(t[j]) for j in range(p)]
+        if all(_subset_interior(K[j], X[j]) for j in range(p)):
+            box = [iv.mpf([max(iv_lo(K[j]), iv_lo(X[j])), min(iv_hi(K[j]), iv_hi(X[j]))]) for j in range(p)]
+            if not all(fastiv.interval_cholesky_pd(JX[np.ix_(blk, blk)]) for blk in pd_blocks):
+                return None  # maybe only too wide in float64: let mpmath.iv decide
+            return Enclosure(True, tuple(iv_lo(b) for b in box), tuple(iv_hi(b) for b in box), True,
+                             "Krawczyk test passed", tuple(box), "fast")
+        r = _inflate(r, K, c)
+    return None
+
+
+def _krawczyk_iv(system, Fc, c, scales, pd_blocks, J_approx, tries) -> Enclosure:
+    """The test entirely in ``mpmath.iv`` (F(c) reused when given)."""
+    p = len(c)
+    c_iv = [iv.mpf(ci) for ci in c]
+    if Fc is None:
+        _, Fc, _ = system(c_iv, 1)
     if J_approx is None:
         _, _, J0 = system(c_iv, 2)
         J_approx = [[(iv_lo(J0[i, j]) + iv_hi(J0[i, j])) / 2 for j in range(p)] for i in range(p)]
@@ -88,8 +205,7 @@ def krawczyk(system, c, scales, pd_blocks, J_approx=None, tries: int = 8) -> Enc
         return Enclosure(False, (), (), False, "the Hessian is singular at the solution", ())
     Fmid = mp.matrix([(iv_lo(f) + iv_hi(f)) / 2 for f in Fc])
     delta = Y * Fmid
-    floor = mp.mpf(2) ** (-iv.prec + 16)
-    r = [4 * abs(delta[j]) + floor * (abs(c[j]) + scales[j]) for j in range(p)]
+    r = _radii([delta[j] for j in range(p)], c, scales)
     Yiv = [[iv.mpf(Y[i, j]) for j in range(p)] for i in range(p)]
     for _ in range(tries):
         X = [iv.mpf([c[j] - r[j], c[j] + r[j]]) for j in range(p)]
@@ -110,6 +226,5 @@ def krawczyk(system, c, scales, pd_blocks, J_approx=None, tries: int = 8) -> Enc
             )
             msg = "Krawczyk test passed" if pd else "the Hessian is not positive definite at the solution"
             return Enclosure(True, tuple(iv_lo(b) for b in box), tuple(iv_hi(b) for b in box), pd, msg, tuple(box))
-        # epsilon-inflation (Rump): grow the box around what K produced
-        r = [max(2 * r[j], 2 * max(abs(iv_lo(K[j]) - c[j]), abs(iv_hi(K[j]) - c[j]))) for j in range(p)]
+        r = _inflate(r, K, c)
     return Enclosure(False, (), (), False, "the Krawczyk test did not verify a unique solution", ())

@@ -25,12 +25,13 @@ import numpy as np
 from mpmath import iv, mp
 
 from . import sensitivity
-from .arith import F64, IV, MP, iv_hi, iv_lo
-from .certify import krawczyk
+from . import fastiv
+from .arith import ARB, F64, GM, IV, MP, arb_precision, arb_to_iv, gm_precision, iv_hi, iv_lo, to_mp
+from .certify import FastEvaluators, krawczyk
 from .errors import InputError, UnknownFeatureError
 from .geometry import FEATURES, get_feature
 from .numbers import bound_string, centroid, decimals_for, fixed, to_decimal
-from .solver import polish, solve_float
+from .solver import _evaluate, polish, solve_float
 
 __all__ = ["FitResult", "fit", "prepare_points", "STATUS_MESSAGES"]
 
@@ -142,6 +143,55 @@ def prepare_points(points, dim: int, centre: bool = True):
         centred = [[x - c for x, c in zip(p, c0)] for p in dec]
     X64 = np.array([[float(x) for x in p] for p in centred])
     return dec, c0, centred, X64
+
+
+class _Data:
+    """The centred decimal points in each arithmetic, converted once per precision."""
+
+    def __init__(self, centred):
+        self.centred = centred
+        self._cache = {}
+
+    def _get(self, key, make):
+        if key not in self._cache:
+            self._cache[key] = make()
+        return self._cache[key]
+
+    def mp(self):
+        return self._get(("mp", mp.prec), lambda: MP.array(self.centred))
+
+    def gm(self):
+        def make():
+            with gm_precision(mp.prec):
+                return GM.array(self.centred)
+        return self._get(("gm", mp.prec), make)
+
+    def iv(self):
+        return self._get(("iv", iv.prec), lambda: IV.array(self.centred))
+
+    def arb(self):
+        def make():
+            with arb_precision(iv.prec):
+                return ARB.array(self.centred)
+        return self._get(("arb", iv.prec), make)
+
+    def fiv(self):
+        return self._get(("fiv",), lambda: fastiv.from_decimals(self.centred))
+
+
+def _fast_evaluators(feat, chart, data: _Data) -> FastEvaluators:
+    """F(c) in Arb at the working precision, J(X) in float64 intervals (see reference.certify)."""
+
+    def gradient(c):
+        with arb_precision(iv.prec):
+            _, F, _ = feat.system([ARB.number(x) for x in c], chart, data.arb(), ARB, 1)
+            return [arb_to_iv(f) for f in F]
+
+    def jacobian(box):
+        _, _, J = feat.system([fastiv.fiv(b) for b in box], chart, data.fiv(), fastiv.FIVB, 2)
+        return fastiv.fiv(J)
+
+    return FastEvaluators(gradient, jacobian)
 
 
 def _sign_canonical(feature, params):
@@ -277,17 +327,22 @@ def fit(
         if not np.all(np.isfinite(H64)):
             H64 = None
     saved_iv = iv.prec
+    data = _Data(centred)
+    # formulas written in the backend's arithmetic alone run in the fast backends:
+    # MPFR for the polish, Arb and float64 intervals for the certificate
+    fast = feat.fast_intervals
+    Bp = GM if fast else MP
     try:
         for attempt in range(3):
             with mp.workdps(dps):
                 iv.prec = mp.prec
-                Xmp = MP.array(centred)
+                Xp = data.gm() if fast else data.mp()
                 # well-conditioned: Newton's matrix (and Krawczyk's preconditioner) in
                 # float64, only E and F in extended precision; otherwise, and on any
                 # retry, the full extended-precision Hessian
                 simplified = attempt == 0 and H64 is not None
-                q, ok, tr, E_mp = polish(feat, Xmp, list(q64), chart, scales, tol_digits=dps - 6,
-                                         hessian=H64 if simplified else None, with_objective=True)
+                q, ok, tr, E_mp = polish(feat, Xp, list(q64), chart, scales, tol_digits=dps - 6,
+                                         hessian=H64 if simplified else None, with_objective=True, backend=Bp)
                 trace.extend(tr)
                 if not ok:
                     if attempt == 2:
@@ -299,11 +354,11 @@ def fit(
                 if simplified:
                     J_approx = H64.tolist()
                 else:
-                    J_approx = feat.system(q, chart, Xmp, MP, 2)[2].tolist()
-                Xiv = IV.array(centred)
+                    J_approx = _evaluate(feat, q, chart, Xp, Bp, 2)[2].tolist()
                 enc = krawczyk(
-                    lambda qq, order: feat.system(qq, chart, Xiv, IV, order),
+                    lambda qq, order: feat.system(qq, chart, data.iv(), IV, order),
                     q, scales, feat.pd_blocks(), J_approx=J_approx,
+                    fast=_fast_evaluators(feat, chart, data) if fast else None,
                 )
                 if enc.success and not enc.positive_definite:
                     return _failure(feat, criterion, n, "not-a-minimum", enc.message, trace, coordinates)
@@ -311,11 +366,11 @@ def fit(
                     if attempt == 2:
                         hint = feat.explain_failure(q64, chart, X)
                         why = f"{enc.message}; {hint}" if hint else enc.message
-                        result = _publish(feat, criterion, n, q, chart, None, c0, digits, dps, Xmp, E_mp, "uncertified", why)
+                        result = _publish(feat, criterion, n, q, chart, None, c0, digits, dps, Xp, Bp, E_mp, "uncertified", why)
                         break
                     dps += 20
                     continue
-                result = _publish(feat, criterion, n, q, chart, enc, c0, digits, dps, Xmp, E_mp, None, None)
+                result = _publish(feat, criterion, n, q, chart, enc, c0, digits, dps, Xp, Bp, E_mp, None, None)
                 if result["certified_digits"] >= digits or attempt == 2:
                     break
                 dps += 20
@@ -324,6 +379,7 @@ def fit(
     status = result.pop("status")
     message = result.pop("message")
     q_final = result.pop("q")
+    certificate = result.pop("certificate")
     # --- sensitivities and covariance ---------------------------------------
     q_f = np.array([float(x) for x in q_final])
     cov, names, sig, src = sensitivity.canonical_covariance(feat, q_f, chart, X, sigma, q_final)
@@ -345,7 +401,8 @@ def fit(
         ill_conditioned=ill,
         warnings=tuple(warnings),
         trace=tuple(trace),
-        internal={"q": tuple(q_final), "chart": chart, "c0": tuple(c0), "feature": feat},
+        internal={"q": tuple(q_final), "chart": chart, "c0": tuple(c0), "feature": feat,
+                  "certificate": certificate},
         **result,
     )
 
@@ -372,10 +429,19 @@ def _failure(feat, criterion, n, status, message, trace=(), coordinates="cartesi
     )
 
 
-def _publish(feat, criterion, n, q, chart, enc, c0, digits, dps, Xmp, E_mp, status, message):
-    """Decimal values and verified bounds for the canonical parameters."""
+def _residual_square_sum(feat, q, chart, Xp, Bp):
+    """Σ r_i² of the signed residuals at the mpf point q, evaluated in Bp (MP or GM), as an mpf."""
+    if Bp is MP:
+        return sum(r**2 for r in feat.residuals(q, chart, Xp, MP))
+    with gm_precision(mp.prec):
+        res = feat.residuals([GM.number(x) for x in q], chart, Xp, GM)
+        return to_mp(sum(r**2 for r in res))
+
+
+def _publish(feat, criterion, n, q, chart, enc, c0, digits, dps, Xp, Bp, E_mp, status, message):
+    """Decimal values and verified bounds for the canonical parameters (Xp: the points in Bp)."""
     sig = digits + 6
-    extent = max(abs(x) for x in Xmp.flatten()) or mp.mpf(1)
+    extent = to_mp(max(abs(x) for x in Xp.flatten())) or mp.mpf(1)
     if enc is not None:
         canon_iv = feat.canonical(list(enc.box), chart, IV)
     else:
@@ -406,8 +472,7 @@ def _publish(feat, criterion, n, q, chart, enc, c0, digits, dps, Xmp, E_mp, stat
         bstr = [bound_string(b) for b in bs]
         values[name] = strs if isinstance(val, list) else strs[0]
         bounds[name] = bstr if isinstance(val, list) else bstr[0]
-    res = feat.residuals(q, chart, Xmp, MP)
-    rms = mp.sqrt(sum(r**2 for r in res) / n)
+    rms = mp.sqrt(_residual_square_sum(feat, q, chart, Xp, Bp) / n)
     certified = min(digs) if enc is not None else 0
     if status is None:
         status = "certified" if certified >= digits else "uncertified"
@@ -428,4 +493,5 @@ def _publish(feat, criterion, n, q, chart, enc, c0, digits, dps, Xmp, E_mp, stat
         "status": status,
         "message": message,
         "q": q,
+        "certificate": enc.method if enc is not None else None,
     }

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from mpmath import mp
 
-from .arith import F64, MP
+from .arith import F64, GM, MP, gm_precision, to_mp
 from .geometry.base import Chart, Feature
 
 __all__ = ["Step", "FloatSolution", "solve_float", "polish"]
@@ -103,8 +103,27 @@ def solve_float(feature: Feature, X: np.ndarray, q0, chart: Chart, scales, max_i
     return FloatSolution(q, chart, float(E), converged, tuple(trace), H, g)
 
 
+def _evaluate(feature: Feature, q, chart: Chart, X, B, order: int):
+    """(E, F, J) at the mpf point q in backend B (MP or GM), returned as mpf values.
+
+    GM evaluates the same formulas in MPFR at ``mp.prec`` bits with rounding
+    to nearest, which is the arithmetic of MP (mpmath rounds each operation to
+    nearest at ``mp.prec`` too), at about a tenth of the cost; q goes in and
+    the results come out exactly.
+    """
+    if B is MP:
+        return feature.system(q, chart, X, MP, order)
+    with gm_precision(mp.prec):
+        E, g, H = feature.system([GM.number(x) for x in q], chart, X, GM, order)
+    E = to_mp(E)
+    g = None if g is None else np.array([to_mp(x) for x in g], dtype=object)
+    if H is not None:
+        H = np.array([[to_mp(x) for x in row] for row in H], dtype=object)
+    return E, g, H
+
+
 def polish(feature: Feature, X_mp, q0, chart: Chart, scales, tol_digits: int, max_iter: int = 30,
-           hessian=None, with_objective: bool = False):
+           hessian=None, with_objective: bool = False, backend=MP):
     """Newton's method in the current mpmath precision; damped only if E rises.
 
     Returns (q, converged, trace), and the objective at q last when
@@ -120,6 +139,9 @@ def polish(feature: Feature, X_mp, q0, chart: Chart, scales, tol_digits: int, ma
     about ‖I − H₆₄⁻¹J‖ ≈ κ·10⁻¹⁵, so a well-conditioned fit gains 14 digits or
     more per step at the price of one gradient instead of one Hessian.  The
     caller decides when κ is small enough.
+
+    ``backend`` is MP (``X_mp`` of mpf) or GM (``X_mp`` of mpfr at ``mp.prec``
+    bits); q, E and F are mpf either way.
     """
     q = [mp.mpf(float(x)) if not isinstance(x, type(mp.mpf(0))) else x for x in q0]
     trace = []
@@ -128,7 +150,7 @@ def polish(feature: Feature, X_mp, q0, chart: Chart, scales, tol_digits: int, ma
     simplified = hessian is not None
     if simplified:
         H64 = np.asarray(hessian, dtype=float)
-    E, g, H = feature.system(q, chart, X_mp, MP, 1 if simplified else 2)
+    E, g, H = _evaluate(feature, q, chart, X_mp, backend, 1 if simplified else 2)
     prev_full = mp.inf
 
     def done(ok):
@@ -154,7 +176,7 @@ def polish(feature: Feature, X_mp, q0, chart: Chart, scales, tol_digits: int, ma
         for _ in range(40):
             q_try = [qi + lam * si for qi, si in zip(q, s)]
             # simplified Newton needs F at the new point anyway: get it with E
-            E_try, g_try, _ = feature.system(q_try, chart, X_mp, MP, 1 if simplified else 0)
+            E_try, g_try, _ = _evaluate(feature, q_try, chart, X_mp, backend, 1 if simplified else 0)
             if full < quadratic or feature.accepts(E_try, E):
                 break
             lam /= 2
@@ -175,5 +197,5 @@ def polish(feature: Feature, X_mp, q0, chart: Chart, scales, tol_digits: int, ma
             prev_full = full
             g = g_try
         else:
-            E, g, H = feature.system(q, chart, X_mp, MP, 2)
+            E, g, H = _evaluate(feature, q, chart, X_mp, backend, 2)
     return done(False)

@@ -98,6 +98,11 @@ class Feature:
     centred: ClassVar[bool] = True
     # indices of the data coordinates that carry the stated noise (None: all)
     noise_coordinates: ClassVar[tuple[int, ...] | None] = None
+    # True when the feature's formulas use only the backend's arithmetic (no
+    # comparisons of backend values, no direct mpmath calls), so that the fit
+    # may polish in MPFR and certify in Arb and float64 interval arrays
+    # (reference.certify); False keeps mpmath throughout
+    fast_intervals: ClassVar[bool] = True
 
     # -- to be provided by each feature -------------------------------------
     def F(self, h, P, ext, B, order: int) -> Partials:
@@ -319,22 +324,22 @@ class Feature:
             P = (u**2).sum(axis=1)
         ext = list(v[off:])
         pt = self.F(h, P, ext, B, order)
-        E = pt.value.sum() if isinstance(pt.value, np.ndarray) else pt.value * n_pts
+        E = pt.value.sum() if _is_array(pt.value) else pt.value * n_pts
         if order == 0:
             return E, None, None
 
         def wsum(w):
-            return w.sum() if isinstance(w, np.ndarray) else w * n_pts
+            return w.sum() if _is_array(w) else w * n_pts
 
         def wcol(w):
-            return w[:, None] if isinstance(w, np.ndarray) else w
+            return w[:, None] if _is_array(w) else w
 
         # nonzero columns (the first `off`) of the building blocks' gradients
         if self.has_direction:
-            Gh = np.empty((n_pts, off), dtype=B.dtype)
+            Gh = B.zeros((n_pts, off))
             Gh[:, :d] = -nv
             Gh[:, d:] = u
-            GP = np.empty((n_pts, off), dtype=B.dtype)
+            GP = B.zeros((n_pts, off))
             GP[:, :d] = -2 * (u - h[:, None] * nv)
             GP[:, d:] = -2 * h[:, None] * u
         else:
@@ -382,7 +387,7 @@ class Feature:
                 aa = 2 * sP * (I - np.outer(nv, nv))
                 wu = wcol(pt.P) * u
                 su = wu.sum(axis=0)                 # Σ φ_P u
-                sPh = np.dot(wcol(pt.P)[:, 0], h) if isinstance(pt.P, np.ndarray) else pt.P * h.sum()
+                sPh = np.dot(wcol(pt.P)[:, 0], h) if _is_array(pt.P) else pt.P * h.sum()
                 an = 2 * np.outer(nv, su) + 2 * sPh * I
                 for r in range(d):
                     for c in range(r, d):
@@ -488,17 +493,24 @@ class Feature:
         raise NotImplementedError
 
 
+def _is_array(w) -> bool:
+    """Whether a partial is per point (an array) rather than one constant.
+
+    Asked by ``ndim`` rather than ``isinstance(w, np.ndarray)``, so that the
+    interval arrays of :mod:`reference.fastiv` count as arrays too.
+    """
+    return getattr(w, "ndim", 0) > 0
+
+
 def _dot_cols(w, A, B):
     """Σ_i w_i A_i (a k-vector) for per-point weights or a constant weight."""
-    if isinstance(w, np.ndarray):
+    if _is_array(w):
         return w @ A
     return w * A.sum(axis=0)
 
 
 def _col(w, n_pts, B):
     """A weight as an (n, 1) column, broadcasting constants."""
-    if isinstance(w, np.ndarray) and w.ndim == 1:
+    if _is_array(w) and w.ndim == 1:
         return w[:, None]
-    arr = np.empty((n_pts, 1), dtype=B.dtype)
-    arr.fill(w)
-    return arr
+    return B.zeros((n_pts, 1)) + w

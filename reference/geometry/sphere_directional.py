@@ -131,6 +131,8 @@ class SphereDirectional(RangeSphere):
     """Sphere fitted by directional errors along the scan rays (seed 000, §3)."""
 
     criteria = ("directional",)
+    # the branch of each point is decided on mpmath intervals (see the module text)
+    fast_intervals = False
 
     def branches(self, Q, R, B):
         """Boolean (hit, miss) masks; in IV, points that are neither straddle the boundary."""

@@ -62,3 +62,53 @@ def test_interval_cholesky_decides_positive_definiteness():
         # straddling singularity cannot be proved definite
         C = [[iv.mpf([-0.1, 1]), iv.mpf(0)], [iv.mpf(0), iv.mpf(1)]]
         assert not interval_cholesky_pd(C)
+
+
+def _fast_from(f, jac, wrong=None):
+    """Fast evaluators for a toy system: F(c) in iv, J(X) as float64 intervals (or a wrong J)."""
+    from reference.certify import FastEvaluators
+    from reference.fastiv import fiv
+
+    def gradient(c):
+        return list(f([iv.mpf(x) for x in c]))
+
+    def jacobian(box):
+        J = np.array(jac([fiv(b) for b in box]), dtype=object) if wrong is None else np.array(wrong, dtype=float)
+        return fiv(J)
+
+    return FastEvaluators(gradient, jacobian)
+
+
+def test_the_fast_route_encloses_the_same_zero():
+    f = lambda q: [q[0] * (q[0] ** 2 - 2) - (q[1] - q[0]), q[1] - q[0]]
+    jac = lambda q: [[3 * q[0] ** 2 - 2 + 1, -1], [-1, 1]]
+    with mp.workdps(40):
+        iv.prec = mp.prec
+        c = [mp.sqrt(2) + mp.mpf(10) ** -30, mp.sqrt(2) - mp.mpf(10) ** -31]
+        J0 = [[mp.mpf(5), -1], [-1, 1]]
+        enc = krawczyk(_system_from(f, jac), c, [1, 1], [[0, 1]], J_approx=J0, fast=_fast_from(f, jac))
+        assert enc.success and enc.positive_definite and enc.method == "fast"
+        for lo, hi in zip(enc.lo, enc.hi):
+            assert lo <= mp.sqrt(2) <= hi
+            assert hi - lo < mp.mpf(10) ** -28
+
+
+def test_a_fast_jacobian_that_disagrees_with_the_hessian_is_not_trusted():
+    # a J(X) far from the approximate Hessian would "verify" a wrong box: mpmath.iv decides instead
+    f = lambda q: [q[0] ** 2 + 1]
+    jac = lambda q: [[2 * q[0]]]
+    with mp.workdps(30):
+        iv.prec = mp.prec
+        enc = krawczyk(_system_from(f, jac), [mp.mpf("0.001")], [1], [[0]], J_approx=[[mp.mpf("0.002")]],
+                       fast=_fast_from(f, jac, wrong=[[1e6]]))
+        assert not enc.success and enc.method == "iv"
+
+
+def test_the_fast_route_never_declares_a_saddle_a_minimum():
+    f = lambda q: [q[0], -q[1]]
+    jac = lambda q: [[1, 0], [0, -1]]
+    with mp.workdps(30):
+        iv.prec = mp.prec
+        enc = krawczyk(_system_from(f, jac), [mp.mpf(10) ** -20, mp.mpf(0)], [1, 1], [[0, 1]],
+                       J_approx=[[mp.mpf(1), 0], [0, mp.mpf(-1)]], fast=_fast_from(f, jac))
+        assert enc.success and not enc.positive_definite and enc.method == "iv"

@@ -112,12 +112,20 @@ def _exact_minimiser(result, points, truth):
 def test_true_error_never_exceeds_the_bound(feature, criterion, kind):
     if kind == "partial" and feature in ("line2d", "line3d"):
         kind = "far"     # a line has no arc; its hard case is a short segment far away
-    for seed in (101, 202):
+    checked = 0
+    for seed in (101, 202, 303, 404, 505, 606):
+        if checked == 2:
+            break
         design = _case(feature, criterion, kind, seed + 17 * KINDS.index(kind))
         con = construct(design)
         pts = point_strings(con)
         res = fit(feature, pts, criterion=criterion)
         assert res.status == "certified", (design, res.message)
+        if kind == "few" and mp.mpf(res.objective) < _objective(feature, criterion, con.truth, pts) * (1 - mp.mpf("1e-9")):
+            # with min_points + 1 points the constructed stationary point need not be the lowest
+            # minimum; a fit that finds a lower one is right, and the truth says nothing of its bound
+            continue
+        checked += 1
         minimiser, offset = _exact_minimiser(res, pts, con.truth)
         errs = truth_errors(res, minimiser)
         for k in errs:
@@ -127,6 +135,7 @@ def test_true_error_never_exceeds_the_bound(feature, criterion, kind):
                 assert o < mp.mpf("1e-3") * scale, (k, o, scale, design)
                 # ... and the true error of every published value is within its bound
                 assert e <= mp.mpf(b), (k, mp.nstr(e, 5), b, design)
+    assert checked == 2, "too few designs whose constructed truth is the lowest minimum"
 
 
 def _rotation(quat):

@@ -116,9 +116,13 @@ IV = Backend(
 
 
 def _arb_number(x):
-    # arb parses a decimal string into a ball that contains it exactly
-    if isinstance(x, (Decimal, str)):
-        return flint.arb(str(x))
+    # a decimal is the exact fraction N/10^k; arb rounds it into a ball that contains it
+    if isinstance(x, Decimal):
+        if not x.is_finite():
+            raise ValueError(f"{x} is not a finite number")
+        return flint.arb(flint.fmpq(*x.as_integer_ratio()))
+    if isinstance(x, str):
+        return flint.arb(x)
     if isinstance(x, mpmath.mpf):
         if not mpmath.isfinite(x):
             raise ValueError(f"{x} is not a finite number")

@@ -175,8 +175,10 @@ def polish(feature: Feature, X_mp, q0, chart: Chart, scales, tol_digits: int, ma
         lam = mp.mpf(1)
         for _ in range(40):
             q_try = [qi + lam * si for qi, si in zip(q, s)]
-            # simplified Newton needs F at the new point anyway: get it with E
-            E_try, g_try, _ = _evaluate(feature, q_try, chart, X_mp, backend, 1 if simplified else 0)
+            # simplified Newton needs F at the new point anyway: get it with E, except
+            # after the last step (full < tol returns below), where only E is used
+            order = 1 if simplified and not full < tol else 0
+            E_try, g_try, _ = _evaluate(feature, q_try, chart, X_mp, backend, order)
             if full < quadratic or feature.accepts(E_try, E):
                 break
             lam /= 2

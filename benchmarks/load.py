@@ -6,10 +6,10 @@ each phase runs ``--clients`` concurrent keep-alive HTTP/1.1 clients for at most
 ``--duration`` seconds and ``--max-requests`` requests:
 
 * ``GET /v1/health`` (the framework's own cost), and
-* ``POST /v1/evaluations`` of a float64-quality submission on that dataset: the
-  reference's parameters rounded to doubles and written at their shortest repr,
-  as a float64 fitter would report them (the reference's own decimal strings
-  would take the comparison's identical-parameters shortcut and under-measure it).
+* ``POST /v1/evaluations`` of a real float64 submission on that dataset:
+  ``scipy.optimize.least_squares`` fits the sphere and its doubles are posted as
+  JSON numbers (the reference's own decimal strings would take the comparison's
+  identical-parameters shortcut and under-measure it).
 
 Prints throughput, latency percentiles and the ratio.  Only 127.0.0.1 is
 contacted; every loop is bounded in count and time; the server is stopped at
@@ -93,6 +93,28 @@ async def phase(port, method, path, body, clients, duration, max_requests):
             "p50_ms": pct(0.50), "p90_ms": pct(0.90), "p99_ms": pct(0.99), "max_ms": ok[-1] * 1000}
 
 
+def _float64_fit(points) -> dict:
+    """A float64 sphere fit as a typical submitter makes it (centred data, analytic Jacobian)."""
+    import numpy as np
+    from scipy.optimize import least_squares
+
+    X = np.array(points, dtype=float)
+    c0 = X.mean(axis=0)
+    Y = X - c0
+    r0 = float(np.mean(np.linalg.norm(Y, axis=1)))
+
+    def res(p):
+        return np.linalg.norm(Y - p[:3], axis=1) - p[3]
+
+    def jac(p):
+        d = Y - p[:3]
+        n = np.linalg.norm(d, axis=1)[:, None]
+        return np.hstack([-d / n, -np.ones((len(Y), 1))])
+
+    sol = least_squares(res, np.r_[0, 0, 0, r0], jac=jac, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    return {"center": [float(x) for x in sol.x[:3] + c0], "radius": float(sol.x[3])}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--points", type=int, default=10_000)
@@ -117,8 +139,7 @@ def main() -> int:
                 break
             except OSError:
                 time.sleep(0.1)
-        as_double = lambda v: [float(x) for x in v] if isinstance(v, list) else float(v)  # noqa: E731
-        params = {k: as_double(v) for k, v in doc["reference"]["parameters"].items()}
+        params = _float64_fit(doc["points"])
         body = json.dumps({"dataset_id": doc["id"], "parameters": params}).encode()
         # warm the dataset cache once
         req = urllib.request.Request(f"http://127.0.0.1:{port}/v1/evaluations", data=body,

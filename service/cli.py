@@ -12,7 +12,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from reference.errors import FitrefError
+from reference.errors import FitrefError, InputError
 from reference.geometry import CRITERIA, FEATURES, get_feature
 from reference.io import AXIS_NAMES, read_points, select_columns
 
@@ -23,6 +23,8 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, help="Certified re
 
 EXIT_NOT_CERTIFIED = 1
 EXIT_BAD_INPUT = 2
+# the columns of range data: range, azimuth, elevation (seed 000, eq. 3.1.1)
+POLAR_NAMES = ("d", "phi", "theta")
 
 
 @app.callback()
@@ -56,16 +58,32 @@ def fit_command(
         typer.Option(help="Coordinates to use, e.g. 'x,z' or '1,3' (a 2D feature on 3-column points)."),
     ] = None,
     trace: Annotated[bool, typer.Option(help="Include the iteration trace in the JSON.")] = False,
+    polar: Annotated[
+        bool,
+        typer.Option(help="Rows are range data 'd φ θ' (radians; θ from the x-y plane) from a scanner at the origin."),
+    ] = False,
+    radius: Annotated[
+        Optional[str],
+        typer.Option(help="A known sphere radius, held fixed (range data: seed 000's case).", show_default=False),
+    ] = None,
 ) -> None:
     """Certified least-squares fit of FEATURE to the points in POINTS_FILE, printed as JSON."""
     from reference.fit import fit
 
+    coordinates = "polar" if polar else "cartesian"
     try:
         # check names before reading a possibly large file
-        feat = get_feature(feature, criterion)
+        feat = get_feature(feature, criterion, coordinates)
+        if radius is not None:
+            feat = feat.with_known(radius=radius)
+        if polar and columns is not None:
+            raise InputError("--columns does not apply to polar range data, whose rows are always d φ θ")
         pts = read_points(points_file)
+        if polar and pts.n_columns != 3:
+            raise InputError(f"polar range data need 3 values per line (d φ θ), but {points_file} has {pts.n_columns}")
         rows, used, dropped = select_columns(pts, feat.dim, columns)
-        result = fit(feature, rows, criterion=criterion, digits=digits, sigma=sigma)
+        result = fit(feature, rows, criterion=criterion, coordinates=coordinates, radius=radius, digits=digits,
+                     sigma=sigma)
     except FitrefError as exc:
         _fail(str(exc))
     notes = []
@@ -81,7 +99,7 @@ def fit_command(
     doc["input"] = {
         "file": points_file,
         "format": "nist-ds" if pts.format == "ds" else "table",
-        "columns": [AXIS_NAMES[i] for i in used],
+        "columns": list(POLAR_NAMES) if polar else [AXIS_NAMES[i] for i in used],
         "fixed": {AXIS_NAMES[j]: v for j, v in dropped.items()},
     }
     typer.echo(json.dumps(doc, indent=2))

@@ -137,10 +137,13 @@ def _read_result(path: str, feature: str) -> dict:
 def _compare_table(doc: dict, ref: dict) -> str:
     head = (f"dataset {doc['dataset_id']}: {doc['feature']}, {doc['criterion']} criterion; "
             f"reference certified to {ref.get('certified_digits', '?')} digits")
-    rows = [("measure", "value", "unit", "u", f"U (k={doc['coverage_factor']})", "bound", "MPE", "verdict")]
+    noise = doc.get("measurement_noise")
+    rows = [("measure", "value", "unit", "u", f"U (k={doc['coverage_factor']})", "bound", "MPE", "verdict")
+            + (("u noise", "|value|/u noise") if noise else ())]
     for name, m in doc["measures"].items():
         rows.append((name, m["value"], m["unit"], m["uncertainty"], m["expanded_uncertainty"], m["bound"],
-                     m["mpe"] or "-", m["verdict"] or "-"))
+                     m["mpe"] or "-", m["verdict"] or "-")
+                    + ((m["noise_uncertainty"] or "-", m["deviation_to_noise"] or "-") if noise else ()))
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     lines = [head, ""]
     lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows]
@@ -151,6 +154,8 @@ def _compare_table(doc: dict, ref: dict) -> str:
     if "objective_excess_plane" in doc:
         lines.append(f"objective excess of the plane stage: {doc['objective_excess_plane']}")
     lines.append("uncertainty: " + doc["uncertainty_sources"])
+    if noise:
+        lines.append(f"beside the {noise['noise']}: {noise['assessment']}")
     lines.append(f"verdict: {doc['verdict'] or 'not assessed (no MPE given)'}")
     lines += [f"warning: {w}" for w in doc["warnings"]]
     return "\n".join(lines)

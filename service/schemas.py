@@ -167,6 +167,21 @@ class MeasurePublic(BaseModel):
     unit: str = Field(description="Unit of value, uncertainty and bound (data units or rad).")
     mpe: str | None = Field(description="The MPE the measure was judged against, if any.")
     verdict: str | None = Field(description="'conformance', 'non-conformance', 'undecided', or null without an MPE.")
+    noise_uncertainty: str | None = Field(
+        default=None, description="Standard uncertainty of the measure propagated from the data's noise (for range "
+                                  "data, the range noise) through the reference's covariance; null when not propagated "
+                                  "for this measure (or the parameter is known). Absent without a reference covariance.")
+    deviation_to_noise: str | None = Field(
+        default=None, description="|value| / noise_uncertainty: the software's numerical error against the "
+                                  "measurement's own.")
+
+
+class MeasurementNoisePublic(BaseModel):
+    noise: str = Field(description="What the propagated noise is: 'range noise' for scanner data, else 'coordinate noise'.")
+    sigma: str | None = Field(description="The noise standard deviation σ of the reference covariance.")
+    sigma_source: str | None = Field(description="'stated' or 'residuals' (estimated from the fit's residuals).")
+    largest_ratio: str | None = Field(description="The largest deviation_to_noise over the measures.")
+    assessment: str = Field(description="One sentence: whether the software's numerical error matters beside the measurement's own.")
 
 
 class SubmissionPublic(BaseModel):
@@ -188,6 +203,9 @@ class EvaluationPublic(BaseModel):
     objective_excess: str | None = Field(description="(E_T − E_R)/E_R: how much the submission's sum of squares exceeds the reference's.")
     verdict: str | None = Field(description="Overall verdict, or null without MPEs.")
     warnings: list[str] = Field(description="Things a metrologist should know about this score.")
+    measurement_noise: MeasurementNoisePublic | None = Field(
+        default=None, description="The deviations set against the uncertainty propagated from the data's noise "
+                                  "(present when the reference carries a covariance).")
     created_at: str = Field(description="When the evaluation was stored (UTC, ISO 8601).")
     points_sha256: str = Field(description="Hash of the dataset's points at scoring time.")
     software: SoftwareInfo | None = Field(description="The software named by the submitter.")

@@ -14,6 +14,7 @@ from ..errors import InputError, UnknownFeatureError
 from ..fit import prepare_points
 from ..numbers import bound_string, to_decimal
 from . import measures as M
+from .noise import noise_comparison
 from .submission import CANONICAL, FEATURE_SPECS, parse_reference, parse_submission
 from .uncertainty import (CONFORMANCE, NON_CONFORMANCE, UNDECIDED, decide, enclosure_bound, overall,
                           standard_uncertainty)
@@ -74,6 +75,7 @@ class Comparison:
     verdict: str | None
     warnings: tuple = ()
     normalised: dict = field(default_factory=dict)   # the submission in the reference's representation
+    noise: dict | None = None     # the deviations beside the uncertainty from the data's noise (.noise)
 
     def to_dict(self, dataset_id: str | None = None) -> dict:
         unit = {M.LENGTH: self.units, M.ANGLE: "rad"}
@@ -81,7 +83,7 @@ class Comparison:
             "dataset_id": dataset_id,
             "feature": self.feature,
             "criterion": self.criterion,
-            "measures": {k: m.to_dict(unit[m.kind]) for k, m in self.measures.items()},
+            "measures": {k: self._measure_dict(k, m, unit[m.kind]) for k, m in self.measures.items()},
             "digits": self.digits,
             "objective_excess": _num(self.objective_excess),
             "objective": {"submission": _num(self.objective_submission),
@@ -94,7 +96,24 @@ class Comparison:
         }
         if self.objective_excess_plane is not None:
             out["objective_excess_plane"] = _num(self.objective_excess_plane)
+        if self.noise is not None:
+            n = self.noise
+            out["measurement_noise"] = {
+                "noise": n["noise"],
+                "sigma": _num(n["sigma"]),
+                "sigma_source": n["sigma_source"],
+                "largest_ratio": _num(n["largest_ratio"], 3),
+                "assessment": n["assessment"],
+            }
         return out
+
+    def _measure_dict(self, name, m, unit) -> dict:
+        d = m.to_dict(unit)
+        if self.noise is not None:
+            u, ratio = self.noise["per_measure"].get(name, (None, None))
+            d["noise_uncertainty"] = None if u is None else _num(u, 3)
+            d["deviation_to_noise"] = None if ratio is None else _num(ratio, 3)
+        return d
 
 
 def _up(x) -> str:
@@ -214,12 +233,12 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
         mp.dps = WORKING_DIGITS
         iv.prec = mp.prec   # equal precisions: interval endpoints convert to mpf exactly
         return _compare(feature, criterion, units, R, T, dec, c0, mpes, coverage_factor, reference.get("status"),
-                        coordinates)
+                        coordinates, reference)
     finally:
         mp.prec, iv.prec = saved
 
 
-def _compare(feature, criterion, units, R, T, dec, c0, mpes, k, status, coordinates):
+def _compare(feature, criterion, units, R, T, dec, c0, mpes, k, status, coordinates, reference):
     B, I = M.Arith(mp), M.Arith(iv)
     if coordinates == "polar":
         pts, ipts = M.polar_points(dec, B), M.polar_points(dec, I)
@@ -289,6 +308,7 @@ def _compare(feature, criterion, units, R, T, dec, c0, mpes, k, status, coordina
         objective_submission=ET, objective_reference=ER, objective_excess=excess,
         objective_excess_plane=plane_excess, coverage_factor=k,
         verdict=overall(m.verdict for m in out.values()), warnings=tuple(warnings), normalised=normalised,
+        noise=noise_comparison(feature, reference, Rm, Tm, values),
     )
 
 

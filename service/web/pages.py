@@ -11,7 +11,7 @@ from pydantic import ValidationError
 from sqlalchemy import func, select
 
 from reference.errors import FitrefError
-from reference.geometry import FEATURES
+from reference.geometry import CRITERIA, FEATURES
 
 from .. import crud
 from ..api.decimal_json import loads
@@ -40,11 +40,13 @@ def home(request: Request, session: SessionDep):
 def catalogue(
     request: Request, session: SessionDep,
     feature: Annotated[str | None, Query(max_length=40)] = None,
+    criterion: Annotated[str | None, Query(max_length=40)] = None,
     difficulty: Annotated[str | None, Query(max_length=40)] = None,
     suite: Annotated[str | None, Query(max_length=60)] = None,
     offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
 ):
-    filters = {"feature": feature or None, "difficulty": difficulty or None, "suite": suite or None}
+    filters = {"feature": feature or None, "criterion": criterion or None, "difficulty": difficulty or None,
+               "suite": suite or None}
     limit = 100
     rows, count = crud.list_datasets(session=session, limit=limit, offset=offset, **filters)
     base = {k: v for k, v in filters.items() if v}
@@ -54,6 +56,7 @@ def catalogue(
 
     return templates.TemplateResponse(request, "catalogue.html", {
         "rows": rows, "count": count, "offset": offset, "filters": filters, "features": FEATURES,
+        "criteria": sorted({c for cs in CRITERIA.values() for c in cs}),
         "prev_url": page(max(0, offset - limit)) if offset > 0 else None,
         "next_url": page(offset + limit) if offset + limit < count else None,
     })

@@ -65,3 +65,23 @@ def write_suite(root: Path, docs: list[dict]) -> Path:
 def exact_parameters(doc: dict) -> dict:
     """The reference's own parameters, as a submission."""
     return dict(doc["reference"]["parameters"])
+
+
+@lru_cache
+def _directional_document(dataset_id: str, sigma: float, seed: int) -> str:
+    # a sphere target scanned from the origin, as the scanned-sphere suite lays it out: Cartesian points
+    # in the scanner's frame, the directional reference, its covariance from range noise
+    from tests.reference.test_sphere_directional import cartesian_rows, scan
+
+    pts = cartesian_rows(scan(sigma=sigma, step=0.006, seed=seed))
+    ref = fit("sphere", pts, criterion="directional").to_dict()
+    return json.dumps({
+        "id": dataset_id, "suite": "open", "feature": "sphere", "criterion": "directional", "units": "mm",
+        "difficulty": "average", "n_points": len(pts), "points_sha256": points_sha256(pts),
+        "reference": ref, "design": {"made_by": "tests.service.factories"}, "points": pts,
+    })
+
+
+def directional_document(dataset_id="sphere-directional-test-001", sigma=5e-4, seed=3) -> dict:
+    """A certified directional sphere dataset: a 100 mm target 5 m from the scanner, range noise ``sigma``."""
+    return json.loads(_directional_document(dataset_id, sigma, seed))

@@ -225,6 +225,11 @@ class TestRunCreate(BaseModel):
     features: list[str] = Field(min_length=1, max_length=12, description="Features to test, e.g. ['sphere', 'cylinder'].")
     datasets_per_feature: int = Field(default=2, ge=1, le=10, description="Blind datasets per feature.")
     difficulty: Literal["lower", "average", "higher"] = Field(default="average", description="Difficulty of the datasets.")
+    criteria: dict[str, str] = Field(
+        default_factory=dict,
+        description="The fit criterion per feature, e.g. {'sphere': 'directional'}; a feature not named here is "
+        "tested with its default criterion (orthogonal).",
+    )
     mpe: MPECreate | None = Field(default=None, description="The tolerances claimed for the software, fixed before it sees the data.")
 
 

@@ -16,6 +16,7 @@ from sqlalchemy.orm import Session
 
 from reference.compare.uncertainty import overall
 from reference.errors import FitrefError, UnknownFeatureError
+from reference.generate import GENERATED_PAIRS
 from reference.geometry import CRITERIA, FEATURES
 
 from .. import crud
@@ -47,6 +48,7 @@ def order_run(*, session: Session, participant: Participant, order: TestRunCreat
     for f in features:
         if f not in FEATURES:
             raise UnknownFeatureError(f"unknown feature {f!r}; known features: {', '.join(FEATURES)}")
+    criteria = _criteria(features, order.criteria)
     total = len(features) * order.datasets_per_feature
     if total > max_datasets:
         raise LimitExceeded(f"a test run holds at most {max_datasets} datasets, asked for {total}")
@@ -55,14 +57,15 @@ def order_run(*, session: Session, participant: Participant, order: TestRunCreat
     for f in features:
         for j in range(1, order.datasets_per_feature + 1):
             docs.append(blind_dataset(
-                feature=f, criterion=CRITERIA[f][0], difficulty=order.difficulty,
+                feature=f, criterion=criteria[f], difficulty=order.difficulty,
                 seed=seed_for(secret, run_id, f, j), dataset_id=f"{run_id}-{f}-{j:02d}", max_points=max_points,
             ))
     session.rollback()
     with session.begin():
         run = TestRun(
             id=run_id, participant_id=participant.id, status="open",
-            order=json.dumps({"features": features, "datasets_per_feature": order.datasets_per_feature,
+            order=json.dumps({"features": features, "criteria": criteria,
+                              "datasets_per_feature": order.datasets_per_feature,
                               "difficulty": order.difficulty,
                               "mpe": order.mpe.model_dump(mode="json", exclude_none=True) if order.mpe else None}),
         )
@@ -71,6 +74,24 @@ def order_run(*, session: Session, participant: Participant, order: TestRunCreat
         for d in docs:
             session.add(dataset_row(d, blind=True, test_run_id=run_id))
     return run
+
+
+def _criteria(features: list[str], asked: dict[str, str]) -> dict[str, str]:
+    """The criterion of each feature of a run: as asked, else the feature's default; checked."""
+    for f in asked:
+        if f not in features:
+            raise SubmissionRejected(f"a criterion is given for {f!r}, which is not among the run's features")
+    out = {}
+    for f in features:
+        c = asked.get(f, CRITERIA[f][0])
+        if c not in CRITERIA[f]:
+            raise UnknownFeatureError(
+                f"the criterion {c!r} is not available for a {f}; available: {', '.join(CRITERIA[f])}"
+            )
+        if (f, c) not in GENERATED_PAIRS:
+            raise UnknownFeatureError(f"blind {f} datasets for the {c} criterion cannot be generated yet")
+        out[f] = c
+    return out
 
 
 def owned_run(*, session: Session, run_id: str, participant: Participant) -> TestRun:

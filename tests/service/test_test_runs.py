@@ -112,3 +112,14 @@ def test_blind_seeds_depend_on_the_secret_and_the_run():
     assert seed_for("k", "run_1", "sphere", 1) == seed_for("k", "run_1", "sphere", 1)
     assert len({seed_for("k", "run_1", "sphere", 1), seed_for("k2", "run_1", "sphere", 1),
                 seed_for("k", "run_2", "sphere", 1), seed_for("k", "run_1", "sphere", 2)}) == 4
+
+
+def test_a_run_can_ask_for_a_criterion_per_feature(client, make_participant):
+    _, key = make_participant()
+    r = _order(client, key, features=["circle3d"], criteria={"circle3d": "projected"})
+    assert r.status_code == 201, r.text
+    assert [d["criterion"] for d in r.json()["datasets"]] == ["projected"]
+    e = error_of(_order(client, key, criteria={"circle3d": "projected"}), 422)
+    assert e["detail"] == "a criterion is given for 'circle3d', which is not among the run's features"
+    e = error_of(_order(client, key, criteria={"sphere": "chebyshev"}), 422)
+    assert e["detail"] == "the criterion 'chebyshev' is not available for a sphere; available: orthogonal, directional"

@@ -207,22 +207,28 @@ class Feature:
     def k(self) -> int:
         return self.dim * (2 if self.has_direction else 1) + self.n_extras
 
-    def point_terms(self, v, X, B, order: int = 2):
-        """Per-point φ_i, ∇_v φ_i (n×k) and ∇²_v φ_i (n×k×k) for rows X."""
+    def blocks(self, v, X, B):
+        """The building blocks at naive v: n, u = x − a, h = u·n, P, and the extras.
+
+        Without a direction, h is None and P = ‖u‖².
+        """
         d = self.dim
-        k = self.k
-        n_pts = X.shape[0]
-        a = np.array(v[:d], dtype=B.dtype)
-        u = X - a
+        u = X - np.array(v[:d], dtype=B.dtype)
         if self.has_direction:
             nv = np.array(v[d : 2 * d], dtype=B.dtype)
             h = u @ nv
             P = (u**2).sum(axis=1) - h**2
         else:
-            nv = None
-            h = None
+            nv = h = None
             P = (u**2).sum(axis=1)
-        ext = list(v[k - self.n_extras :])
+        return nv, u, h, P, list(v[self.k - self.n_extras :])
+
+    def point_terms(self, v, X, B, order: int = 2):
+        """Per-point φ_i, ∇_v φ_i (n×k) and ∇²_v φ_i (n×k×k) for rows X."""
+        d = self.dim
+        k = self.k
+        n_pts = X.shape[0]
+        nv, u, h, P, ext = self.blocks(v, X, B)
         pt = self.F(h, P, ext, B, order)
         if order == 0:
             return pt.value, None, None
@@ -312,16 +318,7 @@ class Feature:
         k = self.k
         off = k - self.n_extras
         n_pts = X.shape[0]
-        a = np.array(v[:d], dtype=B.dtype)
-        u = X - a
-        if self.has_direction:
-            nv = np.array(v[d : 2 * d], dtype=B.dtype)
-            h = u @ nv
-            P = (u**2).sum(axis=1) - h**2
-        else:
-            nv = h = None
-            P = (u**2).sum(axis=1)
-        ext = list(v[off:])
+        nv, u, h, P, ext = self.blocks(v, X, B)
         pt = self.F(h, P, ext, B, order)
         E = pt.value.sum() if _is_array(pt.value) else pt.value * n_pts
         if order == 0:
@@ -476,17 +473,8 @@ class Feature:
     def residuals(self, q, chart: Chart, X, B):
         """Signed orthogonal distances (the feature's own sign convention)."""
         v, _, _ = self.naive(q, chart, B, 0)
-        d = self.dim
-        a = np.array(v[:d], dtype=B.dtype)
-        u = X - a
-        if self.has_direction:
-            nv = np.array(v[d : 2 * d], dtype=B.dtype)
-            h = u @ nv
-            P = (u**2).sum(axis=1) - h**2
-        else:
-            h = None
-            P = (u**2).sum(axis=1)
-        return self.signed_distance(h, P, list(v[self.k - self.n_extras :]), B)
+        _, _, h, P, ext = self.blocks(v, X, B)
+        return self.signed_distance(h, P, ext, B)
 
     def signed_distance(self, h, P, ext, B):
         raise NotImplementedError

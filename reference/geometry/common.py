@@ -31,6 +31,16 @@ def radial_partials(P, R, B, order):
     return out
 
 
+def hyperplane_partials(h, B, order):
+    """φ = h² (plane, 2D line: the signed distance along the unit normal): φ_h = 2h, φ_hh = 2."""
+    if order == 0:
+        return Partials(value=h**2)
+    out = Partials(value=h**2, h=2 * h)
+    if order >= 2:
+        out.hh = B.number(2)
+    return out
+
+
 def require_points(X: np.ndarray, feature: str, minimum: int) -> None:
     if X.shape[0] < minimum:
         raise InputError(f"a {feature} needs at least {minimum} points, got {X.shape[0]}")

@@ -23,9 +23,9 @@ import math
 
 import numpy as np
 
-from .base import Feature, Partials
+from .base import Feature
 from .charts import line2d_chart
-from .common import check_rank, principal_axes, require_points
+from .common import check_rank, hyperplane_partials, principal_axes, require_points
 
 
 class Line2d(Feature):
@@ -41,12 +41,7 @@ class Line2d(Feature):
     direction_entry = "direction"
 
     def F(self, h, P, ext, B, order):
-        if order == 0:
-            return Partials(value=h**2)
-        out = Partials(value=h**2, h=2 * h)
-        if order >= 2:
-            out.hh = B.number(2)
-        return out
+        return hyperplane_partials(h, B, order)
 
     def signed_distance(self, h, P, ext, B):
         return h

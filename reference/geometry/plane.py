@@ -22,9 +22,9 @@ import numpy as np
 
 from .. import axis as hopp
 from ..arith import F64
-from .base import Chart, Feature, Partials
+from .base import Chart, Feature
 from .charts import plane_chart
-from .common import check_rank, principal_axes, require_points
+from .common import check_rank, hyperplane_partials, principal_axes, require_points
 
 
 class Plane(Feature):
@@ -40,12 +40,7 @@ class Plane(Feature):
     direction_entry = "normal"
 
     def F(self, h, P, ext, B, order):
-        if order == 0:
-            return Partials(value=h**2)
-        out = Partials(value=h**2, h=2 * h)
-        if order >= 2:
-            out.hh = B.number(2)
-        return out
+        return hyperplane_partials(h, B, order)
 
     def signed_distance(self, h, P, ext, B):
         return h

@@ -98,6 +98,11 @@ class Feature:
     centred: ClassVar[bool] = True
     # indices of the data coordinates that carry the stated noise (None: all)
     noise_coordinates: ClassVar[tuple[int, ...] | None] = None
+    # True when the feature's formulas use only the backend's arithmetic (no
+    # comparisons of backend values, no direct mpmath calls), so that the fit
+    # may polish in MPFR and certify in Arb and float64 interval arrays
+    # (reference.certify); False keeps mpmath throughout
+    fast_intervals: ClassVar[bool] = True
 
     # -- to be provided by each feature -------------------------------------
     def F(self, h, P, ext, B, order: int) -> Partials:
@@ -202,22 +207,28 @@ class Feature:
     def k(self) -> int:
         return self.dim * (2 if self.has_direction else 1) + self.n_extras
 
-    def point_terms(self, v, X, B, order: int = 2):
-        """Per-point φ_i, ∇_v φ_i (n×k) and ∇²_v φ_i (n×k×k) for rows X."""
+    def blocks(self, v, X, B):
+        """The building blocks at naive v: n, u = x − a, h = u·n, P, and the extras.
+
+        Without a direction, h is None and P = ‖u‖².
+        """
         d = self.dim
-        k = self.k
-        n_pts = X.shape[0]
-        a = np.array(v[:d], dtype=B.dtype)
-        u = X - a
+        u = X - np.array(v[:d], dtype=B.dtype)
         if self.has_direction:
             nv = np.array(v[d : 2 * d], dtype=B.dtype)
             h = u @ nv
             P = (u**2).sum(axis=1) - h**2
         else:
-            nv = None
-            h = None
+            nv = h = None
             P = (u**2).sum(axis=1)
-        ext = list(v[k - self.n_extras :])
+        return nv, u, h, P, list(v[self.k - self.n_extras :])
+
+    def point_terms(self, v, X, B, order: int = 2):
+        """Per-point φ_i, ∇_v φ_i (n×k) and ∇²_v φ_i (n×k×k) for rows X."""
+        d = self.dim
+        k = self.k
+        n_pts = X.shape[0]
+        nv, u, h, P, ext = self.blocks(v, X, B)
         pt = self.F(h, P, ext, B, order)
         if order == 0:
             return pt.value, None, None
@@ -307,33 +318,24 @@ class Feature:
         k = self.k
         off = k - self.n_extras
         n_pts = X.shape[0]
-        a = np.array(v[:d], dtype=B.dtype)
-        u = X - a
-        if self.has_direction:
-            nv = np.array(v[d : 2 * d], dtype=B.dtype)
-            h = u @ nv
-            P = (u**2).sum(axis=1) - h**2
-        else:
-            nv = h = None
-            P = (u**2).sum(axis=1)
-        ext = list(v[off:])
+        nv, u, h, P, ext = self.blocks(v, X, B)
         pt = self.F(h, P, ext, B, order)
-        E = pt.value.sum() if isinstance(pt.value, np.ndarray) else pt.value * n_pts
+        E = pt.value.sum() if _is_array(pt.value) else pt.value * n_pts
         if order == 0:
             return E, None, None
 
         def wsum(w):
-            return w.sum() if isinstance(w, np.ndarray) else w * n_pts
+            return w.sum() if _is_array(w) else w * n_pts
 
         def wcol(w):
-            return w[:, None] if isinstance(w, np.ndarray) else w
+            return w[:, None] if _is_array(w) else w
 
         # nonzero columns (the first `off`) of the building blocks' gradients
         if self.has_direction:
-            Gh = np.empty((n_pts, off), dtype=B.dtype)
+            Gh = B.zeros((n_pts, off))
             Gh[:, :d] = -nv
             Gh[:, d:] = u
-            GP = np.empty((n_pts, off), dtype=B.dtype)
+            GP = B.zeros((n_pts, off))
             GP[:, :d] = -2 * (u - h[:, None] * nv)
             GP[:, d:] = -2 * h[:, None] * u
         else:
@@ -381,7 +383,7 @@ class Feature:
                 aa = 2 * sP * (I - np.outer(nv, nv))
                 wu = wcol(pt.P) * u
                 su = wu.sum(axis=0)                 # Σ φ_P u
-                sPh = np.dot(wcol(pt.P)[:, 0], h) if isinstance(pt.P, np.ndarray) else pt.P * h.sum()
+                sPh = np.dot(wcol(pt.P)[:, 0], h) if _is_array(pt.P) else pt.P * h.sum()
                 an = 2 * np.outer(nv, su) + 2 * sPh * I
                 for r in range(d):
                     for c in range(r, d):
@@ -471,33 +473,31 @@ class Feature:
     def residuals(self, q, chart: Chart, X, B):
         """Signed orthogonal distances (the feature's own sign convention)."""
         v, _, _ = self.naive(q, chart, B, 0)
-        d = self.dim
-        a = np.array(v[:d], dtype=B.dtype)
-        u = X - a
-        if self.has_direction:
-            nv = np.array(v[d : 2 * d], dtype=B.dtype)
-            h = u @ nv
-            P = (u**2).sum(axis=1) - h**2
-        else:
-            h = None
-            P = (u**2).sum(axis=1)
-        return self.signed_distance(h, P, list(v[self.k - self.n_extras :]), B)
+        _, _, h, P, ext = self.blocks(v, X, B)
+        return self.signed_distance(h, P, ext, B)
 
     def signed_distance(self, h, P, ext, B):
         raise NotImplementedError
 
 
+def _is_array(w) -> bool:
+    """Whether a partial is per point (an array) rather than one constant.
+
+    Asked by ``ndim`` rather than ``isinstance(w, np.ndarray)``, so that the
+    interval arrays of :mod:`reference.fastiv` count as arrays too.
+    """
+    return getattr(w, "ndim", 0) > 0
+
+
 def _dot_cols(w, A, B):
     """Σ_i w_i A_i (a k-vector) for per-point weights or a constant weight."""
-    if isinstance(w, np.ndarray):
+    if _is_array(w):
         return w @ A
     return w * A.sum(axis=0)
 
 
 def _col(w, n_pts, B):
     """A weight as an (n, 1) column, broadcasting constants."""
-    if isinstance(w, np.ndarray) and w.ndim == 1:
+    if _is_array(w) and w.ndim == 1:
         return w[:, None]
-    arr = np.empty((n_pts, 1), dtype=B.dtype)
-    arr.fill(w)
-    return arr
+    return B.zeros((n_pts, 1)) + w

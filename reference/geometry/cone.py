@@ -121,25 +121,26 @@ class Cone(AxisFeature):
         }
 
     def orient(self, params):
-        """Direction toward increasing radius, apex angle in [0°, 180°]; a flat angle falls back to the sign rule.
+        """Direction toward increasing radius; a flat apex angle falls back to the sign rule.
 
-        (n, α, s) and (−n, −α, s) are the same cone, and so are (n, α, s) and
-        (−n, π − α, −s) with the same radius s/cos α: a half angle that a
-        solve carried past ±90° is brought back by these identities (d is
-        2π-periodic in α).
+        The internal half-angle is not confined: (α, s) and (α ± π, −s) give the
+        same distances up to sign, so an apex angle outside (−180°, 180°] is first
+        brought back by a multiple of 360° (the radius s / cos α is unchanged).
         """
         angle = float(params["apex_angle_deg"])
-        a = (angle + 360.0) % 720.0 - 360.0          # α reduced mod 2π: apex angle in [−360°, 360°)
-        n = np.asarray(params["direction"], dtype=float)
-        if a < 0:
-            n, a = -n, -a
-        if a > 180:
-            n, a = -n, 360.0 - a
-        if a != angle:
+        wrapped = math.remainder(angle, 360.0)
+        if wrapped == -180.0:
+            wrapped = 180.0
+        if wrapped != angle:
             params = dict(params)
-            params["direction"] = n
-            params["apex_angle_deg"] = a
-        if a == 0:
+            params["apex_angle_deg"] = wrapped
+            angle = wrapped
+        if angle < 0:
+            params = dict(params)
+            params["direction"] = -np.asarray(params["direction"], dtype=float)
+            params["apex_angle_deg"] = -angle
+            return params
+        if angle == 0:
             return super().orient(params)
         return params
 
@@ -167,8 +168,6 @@ class Cone(AxisFeature):
                 out.append(start)
         return out
 
-    def size_scale(self, params, X):
-        return abs(float(params["radius"])) or float(np.max(np.abs(X)))
 
 
 def _cone_on_axis(X, point, direction):

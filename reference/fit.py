@@ -313,8 +313,6 @@ def fit(
     warnings = []
     if distinct > 1:
         warnings.append(f"{distinct} distinct minima with nearly the same objective were found; the lowest is reported")
-    if ill:
-        warnings.append(f"the problem is ill-conditioned (scaled condition number {cond:.1e})")
 
     # --- mpmath polish and interval certification ---------------------------
     extra = int(math.ceil(math.log10(cond))) if math.isfinite(cond) and cond > 1 else 0
@@ -383,6 +381,12 @@ def fit(
     # --- sensitivities and covariance ---------------------------------------
     q_f = np.array([float(x) for x in q_final])
     cov, names, sig, src = sensitivity.canonical_covariance(feat, q_f, chart, X, sigma, q_final)
+    # the conditioning reported is that of the certified minimiser, in the chart it
+    # was certified in: it does not depend on which float64 start got there
+    cond = _scaled_condition(np.asarray(feat.system(q_f, chart, X, F64, 2)[2], dtype=float))
+    ill = not (cond < 1e8)
+    if ill:
+        warnings.append(f"the problem is ill-conditioned (scaled condition number {cond:.1e})")
     return FitResult(
         feature=feature,
         criterion=criterion,

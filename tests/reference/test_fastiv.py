@@ -324,9 +324,10 @@ def test_every_feature_gradient_in_arb_and_mpfr_matches_mpmath(name, crit, coord
 
 # --- the certificate's two routes -------------------------------------------------------------------
 def _fit_pairs():
+    """Every generated pair whose feature takes the fast route (the directional sphere refuses it)."""
     from reference.generate import GENERATED_PAIRS
 
-    return [p for p in GENERATED_PAIRS]
+    return [(f, c) for f, c in GENERATED_PAIRS if get_feature(f, c).fast_intervals]
 
 
 @pytest.mark.parametrize("feature,criterion", _fit_pairs())

@@ -131,7 +131,60 @@ class Torus(CenterNormalFeature):
                 r = float(np.sqrt(np.mean(h**2 + (rho - R) ** 2)))
                 if np.isfinite(R) and R > 0 and r > 0:
                     out.append({"center": c, "normal": n, "major_radius": R, "minor_radius": r})
+        tube = _tube_start(X)
+        if tube is not None:
+            out.append(tube)
         return out
+
+
+def _tube_start(X):
+    """A start for a short sector: locally the torus is a bent cylinder.
+
+    A cylinder fitted to the points gives the tube radius r; moving each point
+    by r toward the cylinder's axis gives points near the core circle, and the
+    3D circle fitted to those gives the centre, the normal and R.  (The
+    principal-axis candidates above fail on sectors of a few tens of degrees,
+    where the scatter does not show the ring's plane.)
+    """
+    from .circle3d import FEATURE as circle
+    from .cylinder import FEATURE as cylinder
+
+    def best_fit(feat, Y):
+        sols = []
+        for params in feat.initial_estimates(Y):
+            params = feat.orient(params)
+            chart = feat.chart_for(params)
+            q0 = feat.from_canonical(params, chart)
+            size = max(float(np.max(np.abs(Y))), 1e-300)
+            sols.append(feat.solve_float(Y, q0, chart, feat.scales(q0, size)))
+        sols = [s for s in sols if np.isfinite(s.objective)]
+        if not sols:
+            return None
+        b = min(sols, key=lambda s: s.objective)
+        return feat.canonical_f64(b.q, b.chart)
+
+    try:
+        cyl = best_fit(cylinder, X)
+        if cyl is None:
+            return None
+        p, d, r = np.asarray(cyl["point"]), np.asarray(cyl["direction"]), float(cyl["radius"])
+        U = X - p
+        W = U - np.outer(U @ d, d)
+        norms = np.linalg.norm(W, axis=1)
+        if not (r > 0 and np.all(norms > 0)):
+            return None
+        core = X - r * W / norms[:, None]
+        m = core.mean(axis=0)
+        circ = best_fit(circle, core - m)
+        if circ is None:
+            return None
+        R = float(circ["radius"])
+        if not (np.isfinite(R) and R > 0):
+            return None
+        return {"center": np.asarray(circ["center"]) + m, "normal": np.asarray(circ["normal"]),
+                "major_radius": R, "minor_radius": r}
+    except (np.linalg.LinAlgError, ValueError, FloatingPointError):
+        return None
 
 
 

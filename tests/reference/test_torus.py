@@ -230,3 +230,21 @@ def test_too_few_points_is_rejected():
 def test_collinear_points_are_rejected():
     with pytest.raises(DegenerateDataError, match=r"^the points are collinear, so no torus is defined$"):
         fit("torus", [[i, 2 * i, -i] for i in range(8)])
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_a_short_sector_reaches_the_true_minimum(seed):
+    # 35° of the ring, tube all round: the principal-axis starts alone led to a
+    # certified R ≈ 1 minimum with Σd² ≈ 2 instead of the truth's 1.6e-6
+    import numpy as np
+
+    from reference.fit import fit
+    from reference.generate import construct, point_strings
+    from reference.suites import example_design
+
+    con = construct(example_design("torus", "orthogonal", seed=seed, n_points=18, extent_deg=35.0, residual=1e-4))
+    truth_E = float(sum(r**2 for r in con.residuals))
+    res = fit("torus", point_strings(con), digits=20)
+    assert res.status == "certified"
+    assert float(res.objective) <= 1.5 * truth_E
+    assert abs(float(res.parameters["major_radius"]) - float(con.truth["major_radius"])) < 1e-3

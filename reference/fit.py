@@ -31,7 +31,7 @@ from .certify import FastEvaluators, krawczyk
 from .errors import InputError, UnknownFeatureError
 from .geometry import FEATURES, get_feature
 from .numbers import bound_string, centroid, decimals_for, fixed, to_decimal
-from .solver import _evaluate, polish, solve_float
+from .solver import _evaluate, polish, solve_from
 
 __all__ = ["FitResult", "fit", "prepare_points", "STATUS_MESSAGES"]
 
@@ -194,10 +194,6 @@ def _fast_evaluators(feat, chart, data: _Data) -> FastEvaluators:
     return FastEvaluators(gradient, jacobian)
 
 
-def _sign_canonical(feature, params):
-    return feature.orient(params)
-
-
 def _distinct(feature, sols, best, X):
     scale = max(float(np.max(np.abs(X))), 1e-300)
     reps = []
@@ -277,13 +273,7 @@ def fit(
     size = max(float(np.max(np.abs(X))), 1e-300)
 
     # --- float64: several starts, keep the lowest minimum -----------------
-    sols = []
-    for params in feat.initial_estimates(X):
-        params = _sign_canonical(feat, params)
-        chart = feat.chart_for(params)
-        q0 = feat.from_canonical(params, chart)
-        scales = feat.scales(q0, size)
-        sols.append(feat.solve_float(X, q0, chart, scales))
+    sols = [solve_from(feat, X, params, size) for params in feat.initial_estimates(X)]
     good = [s for s in sols if np.isfinite(s.objective)]
     if not good:
         return _failure(feat, criterion, n, "not-converged", "no starting value led to a finite objective", (), coordinates)
@@ -294,11 +284,7 @@ def fit(
         rng = np.random.default_rng(seed)
         base = feat.canonical_f64(best.q, best.chart)
         for _ in range(12):
-            params = feat.perturb(base, rng, size)
-            params = _sign_canonical(feat, params)
-            chart = feat.chart_for(params)
-            q0 = feat.from_canonical(params, chart)
-            s = feat.solve_float(X, q0, chart, feat.scales(q0, size))
+            s = solve_from(feat, X, feat.perturb(base, rng, size), size)
             sols.append(s)
             if np.isfinite(s.objective) and s.objective < best.objective * (1 - 1e-12):
                 best = s
@@ -306,7 +292,7 @@ def fit(
         ill = not (cond < 1e8)
     distinct = _distinct(feat, sols, best, X)
     # restate the best in its conventional sign and mode
-    params = _sign_canonical(feat, feat.canonical_f64(best.q, best.chart))
+    params = feat.orient(feat.canonical_f64(best.q, best.chart))
     chart = feat.chart_for(params)
     q64 = feat.from_canonical(params, chart)
     scales = feat.scales(q64, size)

@@ -21,7 +21,7 @@ from mpmath import mp
 from .arith import F64, GM, MP, gm_precision, to_mp
 from .geometry.base import Chart, Feature
 
-__all__ = ["Step", "FloatSolution", "solve_float", "polish"]
+__all__ = ["Step", "FloatSolution", "solve_float", "solve_from", "polish"]
 
 
 @dataclass(frozen=True)
@@ -120,6 +120,14 @@ def _evaluate(feature: Feature, q, chart: Chart, X, B, order: int):
     if H is not None:
         H = np.array([[to_mp(x) for x in row] for row in H], dtype=object)
     return E, g, H
+
+
+def solve_from(feature: Feature, X: np.ndarray, params: dict, size: float) -> FloatSolution:
+    """``solve_float`` from canonical float64 starting values, in their conventional sign and mode."""
+    params = feature.orient(params)
+    chart = feature.chart_for(params)
+    q0 = feature.from_canonical(params, chart)
+    return feature.solve_float(X, q0, chart, feature.scales(q0, size))
 
 
 def polish(feature: Feature, X_mp, q0, chart: Chart, scales, tol_digits: int, max_iter: int = 30,

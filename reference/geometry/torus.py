@@ -149,14 +149,11 @@ def _tube_start(X):
     from .circle3d import FEATURE as circle
     from .cylinder import FEATURE as cylinder
 
+    from ..solver import solve_from
+
     def best_fit(feat, Y):
-        sols = []
-        for params in feat.initial_estimates(Y):
-            params = feat.orient(params)
-            chart = feat.chart_for(params)
-            q0 = feat.from_canonical(params, chart)
-            size = max(float(np.max(np.abs(Y))), 1e-300)
-            sols.append(feat.solve_float(Y, q0, chart, feat.scales(q0, size)))
+        size = max(float(np.max(np.abs(Y))), 1e-300)
+        sols = [solve_from(feat, Y, params, size) for params in feat.initial_estimates(Y)]
         sols = [s for s in sols if np.isfinite(s.objective)]
         if not sols:
             return None

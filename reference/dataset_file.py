@@ -19,6 +19,7 @@ import json
 from pathlib import Path
 
 from .errors import InputError, NotFoundError
+from .io import read_json
 
 __all__ = [
     "DATASETS_DIR",
@@ -101,17 +102,7 @@ def validate_document(doc) -> None:
 
 
 def read_document(path) -> dict:
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise NotFoundError(f"no dataset file at {str(path)!r}") from None
-    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
-        raise InputError(f"the dataset file {str(path)!r} cannot be read ({exc.__class__.__name__})") from None
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"the dataset file {str(path)!r} is not valid JSON (line {exc.lineno})") from None
+    doc = read_json(path, "dataset file")
     validate_document(doc)
     return doc
 

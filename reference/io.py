@@ -29,7 +29,7 @@ import os
 import re
 from dataclasses import dataclass
 
-from .errors import InputError
+from .errors import InputError, NotFoundError
 
 __all__ = ["PointSet", "read_points", "parse_points", "select_columns", "AXIS_NAMES", "read_fit", "parse_fit", "format_fit", "write_fit"]
 
@@ -280,3 +280,20 @@ def write_fit(path, feature: str, params: dict, **kwargs) -> None:
     text = format_fit(feature, params, **kwargs)
     with open(os.fspath(path), "w", encoding="ascii", newline="\n") as fh:
         fh.write(text)
+
+
+def read_json(path, what: str, **json_options):
+    """A JSON document from a file, or one sentence naming ``what`` (e.g. "dataset file") and the fault."""
+    import json
+    from pathlib import Path
+
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise NotFoundError(f"no {what} at {str(path)!r}") from None
+    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
+        raise InputError(f"the {what} {str(path)!r} cannot be read ({exc.__class__.__name__})") from None
+    try:
+        return json.loads(text, **json_options)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"the {what} {str(path)!r} is not valid JSON (line {exc.lineno})") from None

@@ -13,7 +13,7 @@ from typing import Annotated, Optional
 import typer
 
 from reference.errors import FitrefError, InputError
-from reference.geometry import CRITERIA, FEATURES, get_feature
+from reference.geometry import FEATURES, get_feature
 from reference.io import AXIS_NAMES, read_points, select_columns
 
 from .cli_generate import generate_command
@@ -115,23 +115,13 @@ def _read_result(path: str, feature: str) -> dict:
     from pathlib import Path
 
     from reference.compare.submission import submission_from_nist
-    from reference.errors import InputError, NotFoundError
-    from reference.io import read_fit
+    from reference.io import read_fit, read_json
 
     p = Path(path)
     if p.suffix.lower() == ".fit":
         return submission_from_nist(feature, read_fit(path, feature))
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise NotFoundError(f"no result file at {path!r}") from None
-    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
-        raise InputError(f"the result file {path!r} cannot be read ({exc.__class__.__name__})") from None
-    try:
-        # Decimal keeps the digits as written: they set the quantization
-        return json.loads(text, parse_float=Decimal, parse_int=Decimal)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"the result file {path!r} is not valid JSON (line {exc.lineno})") from None
+    # Decimal keeps the digits as written: they set the quantization
+    return read_json(path, "result file", parse_float=Decimal, parse_int=Decimal)
 
 
 def _compare_table(doc: dict, ref: dict) -> str:

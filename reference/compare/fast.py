@@ -52,6 +52,8 @@ import mpmath
 import numpy as np
 from mpmath import mp
 
+from .measures import VectorAlgebra
+
 __all__ = ["U", "DD", "DDArith", "ball", "gamma", "decimals_to_dd", "mp_value"]
 
 U = 2.0**-53
@@ -242,7 +244,7 @@ def decimals_to_dd(rows, dim: int):
     return hi.reshape(shape), lo.reshape(shape), err.reshape(shape)
 
 
-class DDArith:
+class DDArith(VectorAlgebra):
     """:class:`~reference.compare.measures.Arith`'s interface over :class:`DD` (for the distance formulas).
 
     Trigonometric functions are only applied to scalars (a cone's half apex
@@ -273,28 +275,6 @@ class DDArith:
 
     def sin(self, x):
         return self._scalar_fn(mp.sin, x)
-
-    @staticmethod
-    def dot(u, v):
-        s = u[0] * v[0]
-        for a, b in zip(u[1:], v[1:]):
-            s = s + a * b
-        return s
-
-    def norm(self, u):
-        s = u[0] ** 2
-        for a in u[1:]:
-            s = s + a**2
-        return self.sqrt(s)
-
-    def cross_norm(self, u, v):
-        if len(u) == 2:
-            return abs(u[0] * v[1] - u[1] * v[0])
-        return self.norm([u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]])
-
-    def unit(self, u):
-        n = self.norm(u)
-        return [x / n for x in u]
 
 
 def ball(x) -> tuple[float, float]:

@@ -74,7 +74,34 @@ _SEPARATION = {"sphere": "centre", "circle2d": "centre", "circle3d": "centre", "
                "line2d": "axis", "line3d": "axis", "cylinder": "axis", "cone": "axis", "plane": "plane"}
 
 
-class Arith:
+class VectorAlgebra:
+    """Small vector algebra on lists of scalars, for any arithmetic with ``sqrt``."""
+
+    @staticmethod
+    def dot(u, v):
+        s = u[0] * v[0]
+        for a, b in zip(u[1:], v[1:]):
+            s = s + a * b
+        return s
+
+    def norm(self, u):
+        s = u[0] ** 2
+        for a in u[1:]:
+            s = s + a**2   # squares, not products, keep intervals non-negative
+        return self.sqrt(s)
+
+    def cross_norm(self, u, v):
+        """‖u × v‖ (3D) or |u₀v₁ − u₁v₀| (2D)."""
+        if len(u) == 2:
+            return abs(u[0] * v[1] - u[1] * v[0])
+        return self.norm([u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]])
+
+    def unit(self, u):
+        n = self.norm(u)
+        return [x / n for x in u]
+
+
+class Arith(VectorAlgebra):
     """mpmath floating point or interval arithmetic behind one small interface."""
 
     def __init__(self, ctx):
@@ -122,29 +149,6 @@ class Arith:
             return min(xs)
         return iv.mpf([min(iv_lo(x) for x in xs), min(iv_hi(x) for x in xs)])
 
-    # -- small vector algebra on lists of scalars ------------------------------
-    @staticmethod
-    def dot(u, v):
-        s = u[0] * v[0]
-        for a, b in zip(u[1:], v[1:]):
-            s = s + a * b
-        return s
-
-    def norm(self, u):
-        s = u[0] ** 2
-        for a in u[1:]:
-            s = s + a**2   # squares, not products, keep intervals non-negative
-        return self.sqrt(s)
-
-    def cross_norm(self, u, v):
-        """‖u × v‖ (3D) or |u₀v₁ − u₁v₀| (2D)."""
-        if len(u) == 2:
-            return abs(u[0] * v[1] - u[1] * v[0])
-        return self.norm([u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]])
-
-    def unit(self, u):
-        n = self.norm(u)
-        return [x / n for x in u]
 
 
 def _sub(u, v):

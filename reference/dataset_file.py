@@ -37,7 +37,7 @@ DATASETS_DIR = Path(__file__).resolve().parents[1] / "datasets"
 
 # top-level keys in the order they are written
 KEY_ORDER = (
-    "id", "suite", "feature", "criterion", "units", "difficulty", "n_points",
+    "id", "suite", "feature", "criterion", "coordinates", "units", "difficulty", "n_points",
     "points_sha256", "reference", "design", "points",
 )
 REQUIRED = ("id", "feature", "criterion", "points", "reference", "points_sha256")

@@ -25,6 +25,12 @@ Suites
     Average designs placed 10⁴, 10⁵ and 10⁶ mm from the origin.
 ``scale``
     10⁴ points for every (feature, criterion), and 10⁵ for the sphere.
+``scanned``
+    Sphere targets of 50–150 mm radius scanned at 5–50 m by a scanner at the
+    origin on its own angular grid, with range noise of 0.1–2 mm
+    (:mod:`reference.scanned`): the polar rows ``d φ θ``, each scan twice,
+    with a reference by the directional and by the orthogonal criterion,
+    their sensitivities to every reading and the covariance from the noise.
 
 References
 ----------
@@ -53,12 +59,13 @@ from .generate import (
     generate_document,
 )
 from .geometry import CRITERIA, FEATURES, get_feature
+from .scanned import POINTS_PER_REVOLUTION, ScanDesign, scan_document
 
-__all__ = ["example_design", "NistPair", "nist_document", "NIST_DIR", "LEVELS", "PER_LEVEL", "SUITES", "Entry", "suite_entries", "build_entry", "write_suite", "write_manifest"]
+__all__ = ["example_design", "NistPair", "nist_document", "NIST_DIR", "LEVELS", "PER_LEVEL", "SUITES", "Entry", "ScanCase", "suite_entries", "build_entry", "write_suite", "write_manifest"]
 
 LEVELS = ("lower", "average", "higher")
 PER_LEVEL = 12
-SUITES = ("open", "stress", "scale", "nist")
+SUITES = ("open", "stress", "scale", "scanned", "nist")
 #: NIST's public reference pairs, beside the repository (``../shared``), read by the ``nist`` suite
 NIST_DIR = DATASETS_DIR.parent.parent / "shared" / "nist-reference-pairs"
 STRESS_POSITIONS = (1e4, 1e5, 1e6)
@@ -84,11 +91,32 @@ class Entry:
     id: str
     suite: str
     difficulty: str
-    design: "Design | NistPair"
+    design: "Design | NistPair | ScanCase"
 
     @property
     def file(self) -> str:
         return f"{self.suite}/{self.id}.json"
+
+
+@dataclass(frozen=True)
+class ScanCase:
+    """A scanned sphere target and the criterion of its reference; ``companion`` is the same scan's other dataset."""
+
+    scan: ScanDesign
+    criterion: str
+    companion: str
+
+    def to_dict(self) -> dict:
+        return self.scan.to_dict()
+
+
+SCANS_PER_LEVEL = 6
+# (range in m, radius in mm, range noise in mm, wanted points on the target, largest incidence in degrees)
+_SCAN_LEVELS = {
+    "lower": ((5, 12), (100, 150), (0.1, 0.5), (400, 2500), 70),
+    "average": ((10, 30), (70, 150), (0.3, 1.5), (150, 1500), 75),
+    "higher": ((25, 50), (50, 100), (1.0, 2.0), (40, 400), 80),
+}
 
 
 _EXAMPLE_SHAPE = {
@@ -226,6 +254,26 @@ def _design(feature, criterion, level, index, rng) -> Design:
     return Design(**kw)
 
 
+def _scan(level, rng) -> ScanDesign:
+    """A scan of the given level: the coarsest resolution setting that gives the wanted points."""
+    (r_lo, r_hi), (a_lo, a_hi), (s_lo, s_hi), (n_lo, n_hi), incidence = _SCAN_LEVELS[level]
+    kw = {
+        "range_m": _sig(rng.uniform(r_lo, r_hi), 3),
+        "radius": _sig(rng.uniform(a_lo, a_hi), 3),
+        "noise_mm": _sig(_loguniform(rng, s_lo, s_hi), 2),
+        "azimuth_deg": round(rng.uniform(0, 360), 2),
+        "elevation_deg": round(rng.uniform(-25, 40), 2),
+        "max_incidence_deg": float(incidence),
+        "seed": _seed(rng),
+    }
+    wanted = _loguniform(rng, n_lo, n_hi)
+    for n in sorted(POINTS_PER_REVOLUTION):
+        d = ScanDesign(points_per_revolution=n, **kw)
+        if d.expected_points() >= wanted:
+            return d
+    return d
+
+
 def suite_entries(name: str) -> list[Entry]:
     """Every dataset of the suite ``name``, in a fixed order."""
     out = []
@@ -250,6 +298,15 @@ def suite_entries(name: str) -> list[Entry]:
                 d = _design(feature, criterion, "lower", i, _rng(id_))
                 d = Design(**{**d.__dict__, "n_points": n})
                 out.append(Entry(id_, "scale", "average", d))
+    elif name == "scanned":
+        for level in LEVELS:
+            for i in range(1, SCANS_PER_LEVEL + 1):
+                stem = f"scan-{level}-{i:03d}"
+                scan = _scan(level, _rng(f"sphere-{stem}"))
+                ids = {c: f"sphere-{c}-{stem}" for c in ("directional", "orthogonal")}
+                for c in ("directional", "orthogonal"):
+                    other = ids["orthogonal" if c == "directional" else "directional"]
+                    out.append(Entry(ids[c], "scanned", level, ScanCase(scan, c, other)))
     elif name == "nist":
         from .nist import FOLDERS
 
@@ -271,6 +328,10 @@ def build_entry(entry: Entry) -> str:
     """The document text of one entry (byte-identical for the same entry)."""
     if isinstance(entry.design, NistPair):
         return dump_document(nist_document(entry))
+    if isinstance(entry.design, ScanCase):
+        case = entry.design
+        return dump_document(scan_document(case.scan, id=entry.id, suite=entry.suite, difficulty=entry.difficulty,
+                                           criterion=case.criterion, companion=case.companion))
     doc = generate_document(entry.design, id=entry.id, suite=entry.suite, difficulty=entry.difficulty)
     return dump_document(doc)
 

@@ -25,7 +25,7 @@ def generate_command(
     ] = None,
     jobs: Annotated[int, typer.Option(help="Worker processes (the files are identical for any number).")] = 1,
 ) -> None:
-    """Regenerate certified datasets by the null-space method and update the manifest."""
+    """Regenerate the certified datasets (null-space designs, simulated scans, NIST pairs) and update the manifest."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from reference.dataset_file import DATASETS_DIR

@@ -16,6 +16,7 @@ from reference.dataset_file import DATASETS_DIR, points_sha256, read_manifest
 from reference.fit import fit, prepare_points
 from reference.generate import Design, canonical_at, cartesian_sensitivities, internal_from_canonical
 from reference.geometry import CRITERIA, FEATURES, get_feature
+from reference.scanned import ScanDesign
 from reference.suites import NIST_DIR, SUITES, build_entry, suite_entries, write_suite
 
 jsonschema = pytest.importorskip("jsonschema")
@@ -60,6 +61,11 @@ SAMPLE = _sample()
 NIST_ROWS = [r for r in ROWS if r["suite"] == "nist"]
 if NIST_ROWS and NIST_DIR.is_dir():
     SAMPLE.append(min(NIST_ROWS, key=lambda r: r["n_points"]))
+SCANNED_ROWS = [r for r in ROWS if r["suite"] == "scanned"]
+if SCANNED_ROWS:
+    # the smallest scan, by both criteria
+    _small = min(SCANNED_ROWS, key=lambda r: r["n_points"])["n_points"]
+    SAMPLE.extend(r for r in SCANNED_ROWS if r["n_points"] == _small)
 
 
 def test_every_file_matches_its_hashes_and_its_manifest_row():
@@ -121,7 +127,9 @@ def test_the_manifest_holds_exactly_what_the_suite_definitions_say():
             design = _doc(r)["design"]
             mine = entries[r["id"]].design.to_dict()
             assert {k: design[k] for k in mine} == mine, r["id"]
-            if r["suite"] != "nist":
+            if r["suite"] == "scanned":
+                assert ScanDesign.from_dict(design) == entries[r["id"]].design.scan
+            elif r["suite"] != "nist":
                 assert Design.from_dict(design) == entries[r["id"]].design
 
 
@@ -167,7 +175,8 @@ def test_a_sample_of_references_refits_to_its_published_digits(row):
     """A refit at 40 digits agrees with every published value within the published bound."""
     doc = _doc(row)
     ref = doc["reference"]
-    again = fit(doc["feature"], doc["points"], criterion=doc["criterion"], digits=40)
+    again = fit(doc["feature"], doc["points"], criterion=doc["criterion"], digits=40,
+                coordinates=doc.get("coordinates", "cartesian"))
     assert again.status == "certified"
     assert again.certified_digits >= ref["certified_digits"]
     for k, v in ref["parameters"].items():

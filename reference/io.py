@@ -31,9 +31,11 @@ from dataclasses import dataclass
 
 from .errors import InputError, NotFoundError
 
-__all__ = ["PointSet", "read_points", "parse_points", "select_columns", "AXIS_NAMES", "read_fit", "parse_fit", "format_fit", "write_fit"]
+__all__ = ["PointSet", "read_points", "parse_points", "select_columns", "AXIS_NAMES", "POLAR_NAMES", "read_fit", "parse_fit", "format_fit", "write_fit"]
 
 AXIS_NAMES = ("x", "y", "z")
+#: the columns of polar range data: range, azimuth, elevation from the x-y plane (mm, radians)
+POLAR_NAMES = ("d", "phi", "theta")
 
 # A plain decimal number, as CMM software writes it: optional sign, digits with an
 # optional decimal point, optional exponent.  Stricter than Decimal() on purpose

@@ -14,7 +14,7 @@ import typer
 
 from reference.errors import FitrefError, InputError
 from reference.geometry import FEATURES, get_feature
-from reference.io import AXIS_NAMES, read_points, select_columns
+from reference.io import AXIS_NAMES, POLAR_NAMES, read_points, select_columns
 
 from .cli_generate import generate_command
 from .cli_service import register as _register_service
@@ -24,7 +24,6 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, help="Certified re
 EXIT_NOT_CERTIFIED = 1
 EXIT_BAD_INPUT = 2
 # the columns of range data: range, azimuth, elevation (seed 000, eq. 3.1.1)
-POLAR_NAMES = ("d", "phi", "theta")
 
 
 @app.callback()

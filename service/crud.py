@@ -78,15 +78,16 @@ def get_dataset(*, session: Session, dataset_id: str) -> Dataset:
     return row
 
 
-def list_datasets(*, session: Session, feature=None, criterion=None, difficulty=None, suite=None, limit=100, offset=0):
+def list_datasets(*, session: Session, feature=None, criterion=None, difficulty=None, suite=None, coordinates=None,
+                  limit=100, offset=0):
     """Open datasets matching the filters, and how many match in all."""
     q = select(Dataset).where(Dataset.blind.is_(False))
     for col, val in ((Dataset.feature, feature), (Dataset.criterion, criterion),
-                     (Dataset.difficulty, difficulty), (Dataset.suite, suite)):
+                     (Dataset.difficulty, difficulty), (Dataset.suite, suite), (Dataset.coordinates, coordinates)):
         if val is not None:
             q = q.where(col == val)
     count = session.scalar(select(func.count()).select_from(q.subquery()))
-    cols = [Dataset.id, Dataset.suite, Dataset.feature, Dataset.criterion, Dataset.difficulty, Dataset.units,
+    cols = [Dataset.id, Dataset.suite, Dataset.feature, Dataset.criterion, Dataset.coordinates, Dataset.difficulty, Dataset.units,
             Dataset.n_points, Dataset.points_sha256, Dataset.blind]
     rows = session.execute(q.with_only_columns(*cols).order_by(Dataset.id).limit(limit).offset(offset)).all()
     return rows, count

@@ -91,6 +91,7 @@ def dataset_row(doc: dict, *, blind: bool, test_run_id: str | None = None) -> Da
         suite=doc.get("suite") or ("blind" if blind else "open"),
         feature=doc["feature"],
         criterion=doc["criterion"],
+        coordinates=doc.get("coordinates", "cartesian"),
         difficulty=doc.get("difficulty"),
         units=doc.get("units", "mm"),
         n_points=len(doc["points"]),

@@ -56,6 +56,12 @@ class SubmissionRejected(ServiceError):
     status_code = 422
 
 
+class FormatUnavailable(ServiceError):
+    """A download format that cannot hold this dataset's rows (NIST .ds for polar range readings)."""
+
+    status_code = 422
+
+
 class ReferenceWithheld(ServiceError):
     status_code = 403
 

@@ -50,6 +50,7 @@ class Dataset(Base):
     suite: Mapped[str] = mapped_column(String(60), index=True)
     feature: Mapped[str] = mapped_column(String(30), index=True)
     criterion: Mapped[str] = mapped_column(String(30))
+    coordinates: Mapped[str] = mapped_column(String(20), default="cartesian", server_default="cartesian")
     difficulty: Mapped[str | None] = mapped_column(String(30), nullable=True)
     units: Mapped[str] = mapped_column(String(20), default="mm")
     n_points: Mapped[int] = mapped_column(Integer)

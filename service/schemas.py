@@ -57,9 +57,12 @@ class FeaturesPublic(BaseModel):
 
 class DatasetPublic(BaseModel):
     id: str = Field(description="Dataset identifier, e.g. 'sphere-average-007'.")
-    suite: str = Field(description="Suite the dataset belongs to ('open', 'stress', 'scale', 'nist', 'blind', …).")
+    suite: str = Field(description="Suite the dataset belongs to ('open', 'stress', 'scale', 'scanned', 'nist', 'blind', …).")
     feature: str = Field(description="The feature fitted to the points.")
     criterion: str = Field(description="The fit criterion of the reference.")
+    coordinates: str = Field(description="What a point row is: 'cartesian' coordinates, or 'polar' range readings "
+                                         "d, φ, θ (mm, radians: range, azimuth, elevation from the x-y plane) of a "
+                                         "scanner at the origin.")
     difficulty: str | None = Field(description="'lower', 'average' or 'higher' (NIST StRD style), if graded.")
     units: str = Field(description="Units of the coordinates.")
     n_points: int = Field(description="Number of points.")
@@ -89,6 +92,8 @@ class DatasetDocumentPublic(BaseModel):
 class PointsPublic(BaseModel):
     dataset_id: str = Field(description="Dataset identifier.")
     dim: int = Field(description="Coordinates per point.")
+    coordinates: str = Field(description="'cartesian', or 'polar' range readings of a scanner at the origin.")
+    columns: list[str] = Field(description="What each column is: x, y(, z), or d, phi, theta (mm, radians).")
     points_sha256: str = Field(description="SHA-256 of the points as text (equal to the SHA-256 of the CSV download).")
     points: list[list[str]] = Field(description="The points, coordinates as decimal strings.")
 

@@ -54,6 +54,7 @@ class DatasetInfo:
     suite: str
     feature: str
     criterion: str
+    coordinates: str        # 'cartesian', or 'polar' range readings d, φ, θ
     difficulty: str | None
     units: str
     n_points: int
@@ -67,7 +68,7 @@ class DatasetInfo:
 def dataset_info(*, session: Session, dataset_id: str) -> DatasetInfo:
     """Look a dataset up (document parsed once and cached)."""
     row = session.execute(
-        select(Dataset.id, Dataset.suite, Dataset.feature, Dataset.criterion, Dataset.difficulty, Dataset.units,
+        select(Dataset.id, Dataset.suite, Dataset.feature, Dataset.criterion, Dataset.coordinates, Dataset.difficulty, Dataset.units,
                Dataset.n_points, Dataset.points_sha256, Dataset.blind, Dataset.test_run_id).where(Dataset.id == dataset_id)
     ).first()
     if row is None:

@@ -73,7 +73,7 @@ def dataset_page(dataset_id: str, request: Request, session: SessionDep):
 def dataset_picture(dataset_id: str, session: SessionDep):
     info = dataset_info(session=session, dataset_id=dataset_id)
     ref = public_document(info).get("reference")
-    svg = dataset_svg(points=info.document["points"], feature=info.feature,
+    svg = dataset_svg(points=info.document["points"], feature=info.feature, coordinates=info.coordinates,
                       reference=ref.get("parameters") if ref else None,
                       title=f"{info.id}: {info.n_points} points" + (" and the reference fit" if ref else ""))
     return Response(svg, media_type=SVG, headers={"Cache-Control": "public, max-age=3600"})

@@ -112,9 +112,18 @@ def _draw_feature(ax, feature, p, P):
             ax.plot(ends[:, 0], ends[:, 1], ends[:, 2], color="C3", lw=0.4, alpha=0.6)
 
 
-def dataset_svg(*, points, feature: str, reference: dict | None, title: str) -> bytes:
-    """The points, and the reference feature when it may be shown."""
+def cartesian_points(points, coordinates: str = "cartesian") -> np.ndarray:
+    """float64 coordinates of the rows; polar range readings d, φ, θ become x = d (cos φ cos θ, sin φ cos θ, sin θ)."""
     P = np.array([[float(x) for x in row] for row in points], float)
+    if coordinates == "polar":
+        d, phi, theta = P[:, 0], P[:, 1], P[:, 2]
+        P = d[:, None] * np.stack([np.cos(phi) * np.cos(theta), np.sin(phi) * np.cos(theta), np.sin(theta)], axis=1)
+    return P
+
+
+def dataset_svg(*, points, feature: str, reference: dict | None, title: str, coordinates: str = "cartesian") -> bytes:
+    """The points (polar range readings drawn where they are in space), and the reference feature when it may be shown."""
+    P = cartesian_points(points, coordinates)
     if len(P) > MAX_DRAWN:
         P = P[np.linspace(0, len(P) - 1, MAX_DRAWN).astype(int)]
     with _LOCK:

@@ -123,3 +123,31 @@ def test_a_run_can_ask_for_a_criterion_per_feature(client, make_participant):
     assert e["detail"] == "a criterion is given for 'circle3d', which is not among the run's features"
     e = error_of(_order(client, key, criteria={"sphere": "chebyshev"}), 422)
     assert e["detail"] == "the criterion 'chebyshev' is not available for a sphere; available: orthogonal, directional"
+
+
+def test_a_directional_run_hands_out_scanned_points_and_scores_a_directional_fit(client, make_participant):
+    """A scanner maker orders spheres by the directional criterion, fits along the rays, gets a certificate."""
+    from reference.fit import fit
+
+    _, key = make_participant("scanner maker")
+    r = _order(client, key, criteria={"sphere": "directional"}, datasets_per_feature=2, difficulty="average",
+               mpe={"length": "0.000000001"})
+    assert r.status_code == 201, r.text
+    view = r.json()
+    assert [d["criterion"] for d in view["datasets"]] == ["directional", "directional"]
+    results = []
+    for d in view["datasets"]:
+        # the points are in the scanner's frame: a directional fit needs no centring, and the rays start at 0
+        ours = fit("sphere", d["points"], criterion="directional", digits=20)
+        assert ours.status == "certified"
+        results.append({"dataset_id": d["id"], "parameters": ours.parameters})
+    # a software that fits the orthogonal criterion instead fails: the criteria have different minimisers
+    wrong = fit("sphere", view["datasets"][1]["points"], criterion="orthogonal", digits=20).parameters
+    results[1] = {"dataset_id": view["datasets"][1]["id"], "parameters": wrong}
+    rep = client.post(f"/v1/test-runs/{view['id']}/results", headers={"X-API-Key": key},
+                      json={"software": {"name": "ScanFit", "version": "1"}, "results": results}).json()
+    verdicts = [e["verdict"] for e in rep["evaluations"]]
+    assert verdicts[0] == "conformance" and verdicts[1] == "non-conformance" and rep["verdict"] == "non-conformance"
+    assert {e["criterion"] for e in rep["evaluations"]} == {"directional"}
+    html = client.get(f"/v1/test-runs/{view['id']}/certificate").text
+    assert "directional" in html and "ScanFit 1" in html

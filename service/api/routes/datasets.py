@@ -6,8 +6,10 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Query
 from fastapi.responses import JSONResponse, Response
 
+from reference.io import AXIS_NAMES, POLAR_NAMES
+
 from ... import crud
-from ...errors import error_responses
+from ...errors import FormatUnavailable, error_responses
 from ...schemas import DatasetDocumentPublic, DatasetPublic, DatasetsPublic, PointsPublic, ReferencePublic
 from ...services.datasets import dataset_info, points_csv, points_ds, public_document, reference_of
 from ..deps import SessionDep
@@ -23,12 +25,14 @@ def list_datasets(
     criterion: Annotated[str | None, Query(max_length=40, description="Only this fit criterion.")] = None,
     difficulty: Annotated[str | None, Query(max_length=40, description="Only this difficulty: lower, average or higher.")] = None,
     suite: Annotated[str | None, Query(max_length=60, description="Only this suite.")] = None,
+    coordinates: Annotated[Literal["cartesian", "polar"] | None,
+                           Query(description="Only datasets whose rows are these: cartesian, or polar range readings.")] = None,
     limit: Annotated[int, Query(ge=1, le=1000, description="Page size, at most 1000.")] = 100,
     offset: Annotated[int, Query(ge=0, le=10**9, description="Entries to skip.")] = 0,
 ) -> DatasetsPublic:
     """Open datasets (blind ones are never listed), ordered by id, a page at a time."""
     rows, count = crud.list_datasets(session=session, feature=feature, criterion=criterion, difficulty=difficulty,
-                                     suite=suite, limit=limit, offset=offset)
+                                     suite=suite, coordinates=coordinates, limit=limit, offset=offset)
     return DatasetsPublic(data=[DatasetPublic(**r._asdict()) for r in rows], count=count, limit=limit, offset=offset)
 
 
@@ -57,9 +61,16 @@ def get_dataset_points(
         return Response(points_csv(pts), media_type="text/csv",
                         headers={"Content-Disposition": f'attachment; filename="{info.id}.csv"'})
     if format == "ds":
+        if info.coordinates != "cartesian":
+            raise FormatUnavailable(
+                f"dataset {info.id!r} holds polar range readings (d, phi, theta), and NIST's .ds format holds "
+                "cartesian points: ask for format=json or format=csv"
+            )
         return Response(points_ds(pts), media_type="text/plain",
                         headers={"Content-Disposition": f'attachment; filename="{info.id}.ds"'})
-    return JSONResponse({"dataset_id": info.id, "dim": len(pts[0]), "points_sha256": info.points_sha256, "points": pts})
+    columns = list(POLAR_NAMES) if info.coordinates == "polar" else list(AXIS_NAMES[: len(pts[0])])
+    return JSONResponse({"dataset_id": info.id, "dim": len(pts[0]), "coordinates": info.coordinates, "columns": columns,
+                         "points_sha256": info.points_sha256, "points": pts})
 
 
 @router.get("/{dataset_id}/reference", operation_id="get_dataset_reference", summary="A dataset's reference fit",

@@ -124,9 +124,14 @@ class ParticipantPublic(BaseModel):
 class FitCreate(BaseModel):
     feature: str = Field(description="Feature to fit, e.g. 'sphere' (see GET /v1/features).", examples=["sphere"])
     criterion: str = Field(default="orthogonal", description="Fit criterion.")
-    points: list[list[Number]] = Field(description="The points; each a list of 2 or 3 coordinates, taken as exact decimals.")
+    points: list[list[Number]] = Field(description="The points; each a list of 2 or 3 coordinates (or, with coordinates 'polar', the range readings d, phi, theta), taken as exact decimals.")
+    coordinates: Literal["cartesian", "polar"] = Field(
+        default="cartesian",
+        description="'cartesian' rows, or 'polar' range readings d, phi, theta (mm, radians: range, azimuth, elevation "
+                    "from the x-y plane) of a scanner at the origin, for a sphere by the orthogonal or directional criterion.")
+    radius: Number | None = Field(default=None, description="A known sphere radius, held fixed (range-data spheres); fitted when omitted.")
     digits: int = Field(default=30, ge=1, le=200, description="Significant digits to certify.")
-    sigma: FiniteFloat | None = Field(default=None, gt=0, description="Coordinate standard uncertainty for the covariance; estimated from the residuals when omitted.")
+    sigma: FiniteFloat | None = Field(default=None, gt=0, description="Coordinate standard uncertainty for the covariance (the range's, for polar rows); estimated from the residuals when omitted.")
 
 
 class FitPublic(BaseModel):

@@ -12,7 +12,8 @@ def main() -> None:
     for line in sys.stdin:
         req = json.loads(line)
         try:
-            res = fit(req["feature"], req["points"], criterion=req["criterion"], digits=req["digits"], sigma=req["sigma"])
+            res = fit(req["feature"], req["points"], criterion=req["criterion"], digits=req["digits"], sigma=req["sigma"],
+                      coordinates=req.get("coordinates", "cartesian"), radius=req.get("radius"))
             out = {"status": "ok", "result": res.to_dict()}
         except FitrefError as exc:
             out = {"status": "error", "kind": type(exc).__name__, "message": str(exc)}

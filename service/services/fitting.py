@@ -107,9 +107,10 @@ class FitPool:
 
 
 def run_fit(*, pool: FitPool, feature: str, points: list, criterion: str, digits: int, sigma: float | None,
-            timeout_s: float) -> dict:
+            timeout_s: float, coordinates: str = "cartesian", radius: str | None = None) -> dict:
     """``reference.fit.fit(...).to_dict()`` computed in a worker, or the error it raised."""
-    req = {"feature": feature, "points": points, "criterion": criterion, "digits": digits, "sigma": sigma}
+    req = {"feature": feature, "points": points, "criterion": criterion, "digits": digits, "sigma": sigma,
+           "coordinates": coordinates, "radius": radius}
     try:
         msg = pool.run(req, timeout_s)
     except TimeoutError:

@@ -29,7 +29,8 @@ async def create_fit(body: FitCreate, settings: SettingsDep, request: Request):
     points = [[str(x) for x in row] for row in body.points]
     async with request.app.state.fit_semaphore:
         doc = await anyio.to_thread.run_sync(
-            lambda: run_fit(pool=request.app.state.fit_pool, feature=body.feature, points=points, criterion=body.criterion, digits=body.digits,
-                            sigma=body.sigma, timeout_s=settings.fit_timeout_s)
+            lambda: run_fit(pool=request.app.state.fit_pool, feature=body.feature, points=points, criterion=body.criterion,
+                            coordinates=body.coordinates, radius=None if body.radius is None else str(body.radius),
+                            digits=body.digits, sigma=body.sigma, timeout_s=settings.fit_timeout_s)
         )
     return JSONResponse(doc)

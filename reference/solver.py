@@ -57,6 +57,7 @@ def solve_float(feature: Feature, X: np.ndarray, q0, chart: Chart, scales, max_i
     E, g, H = feature.system(q, chart, X, F64, 2)
     mu = 1e-4
     converged = False
+    prev_step = math.inf
     for it in range(max_iter):
         q_new, chart_new = feature.renormalize(q, chart)
         if chart_new != chart:
@@ -97,9 +98,12 @@ def solve_float(feature: Feature, X: np.ndarray, q0, chart: Chart, scales, max_i
         E, g, H = feature.system(q, chart, X, F64, 2)
         trace.append(Step("float64", it, float(E), step, chart.mode))
         mu = max(mu / 30, 1e-14)
-        if step < 1e-14:
+        if step < 1e-14 or (step < 1e-11 and step > 0.5 * prev_step):
+            # below 1e-11 a step that no longer halves is rounding noise in the gradient
+            # (far from the origin, q can cycle between float64 neighbours): the start is as good as float64 gets
             converged = True
             break
+        prev_step = step
     return FloatSolution(q, chart, float(E), converged, tuple(trace), H, g)
 
 

@@ -199,3 +199,35 @@ def test_the_committed_scanned_suite_spans_the_stated_targets_ranges_and_noise()
     # the truth deviations look like the maximum of four standard normals: the covariance is honest
     devs = [float(d["truth_deviation_in_sigmas"]) for d in designs]
     assert 0.7 < np.median(devs) < 2.0
+
+
+@pytest.mark.skipif(not ROWS, reason="no scanned suite committed")
+@pytest.mark.parametrize("criterion", ["directional", "orthogonal"])
+def test_monte_carlo_refits_of_a_committed_scan_agree_with_its_published_covariance(criterion):
+    """Fresh range noise on the smallest committed scan, 400 float64 refits: their covariance is the published one."""
+    from reference.fit import prepare_points
+
+    small = min(r["n_points"] for r in ROWS)
+    row = next(r for r in ROWS if r["n_points"] == small and r["criterion"] == criterion)
+    doc = json.loads((DATASETS_DIR / row["file"]).read_text())
+    sigma, trials = doc["design"]["noise_mm"], 400
+    ref = fit("sphere", doc["points"], criterion=criterion, coordinates="polar", digits=15, sigma=sigma)
+    feat, chart = ref.internal["feature"], ref.internal["chart"]
+    q_ref = np.array([float(x) for x in ref.internal["q"]])
+    _, _, _, P = prepare_points(doc["points"], 3, centre=False)
+    published = np.array([[float(x) for x in r] for r in doc["reference"]["covariance"]["matrix"]])
+    rng = np.random.default_rng(2026)
+    samples = []
+    for _ in range(trials):
+        Pn = P.copy()
+        Pn[:, 0] += rng.normal(0, sigma, len(P))
+        sol = feat.solve_float(Pn, q_ref, chart, feat.scales(q_ref, float(np.max(np.abs(P)))))
+        assert sol.converged
+        samples.append(feat.canonical_f64(sol.q, chart))
+    flat = np.array([list(s["center"]) + [s["radius"]] for s in samples])
+    emp = np.cov(flat.T)
+    # each variance to within 5 of its relative standard errors √(2/trials); correlations to 5/√trials
+    for j in range(4):
+        assert abs(emp[j, j] / published[j, j] - 1) < 5 * math.sqrt(2 / trials), (j, emp[j, j], published[j, j])
+    sd_e, sd_p = np.sqrt(np.diag(emp)), np.sqrt(np.diag(published))
+    np.testing.assert_allclose(emp / np.outer(sd_e, sd_e), published / np.outer(sd_p, sd_p), atol=5 / math.sqrt(trials))

@@ -254,8 +254,13 @@ def _design(feature, criterion, level, index, rng) -> Design:
     return Design(**kw)
 
 
-def _scan(level, rng) -> ScanDesign:
-    """A scan of the given level: the coarsest resolution setting that gives the wanted points."""
+def scan_for(level, rng, *, max_points: int | None = None) -> ScanDesign:
+    """A scan of the given level: the coarsest resolution setting that gives the wanted points.
+
+    With ``max_points``, the finest setting whose grid puts at most that many
+    rays on the target (or the coarsest, if none does) when the wanted one
+    would put more.
+    """
     (r_lo, r_hi), (a_lo, a_hi), (s_lo, s_hi), (n_lo, n_hi), incidence = _SCAN_LEVELS[level]
     kw = {
         "range_m": _sig(rng.uniform(r_lo, r_hi), 3),
@@ -267,11 +272,13 @@ def _scan(level, rng) -> ScanDesign:
         "seed": _seed(rng),
     }
     wanted = _loguniform(rng, n_lo, n_hi)
-    for n in sorted(POINTS_PER_REVOLUTION):
-        d = ScanDesign(points_per_revolution=n, **kw)
-        if d.expected_points() >= wanted:
-            return d
-    return d
+    settings = [ScanDesign(points_per_revolution=n, **kw) for n in sorted(POINTS_PER_REVOLUTION)]
+    chosen = next((d for d in settings if d.expected_points() >= wanted), settings[-1])
+    if max_points is not None and chosen.expected_points() > max_points:
+        # the grid is 1.1× the expectation at most in practice; keep a margin
+        fitting = [d for d in settings if 1.15 * d.expected_points() + 5 <= max_points]
+        chosen = fitting[-1] if fitting else settings[0]
+    return chosen
 
 
 def suite_entries(name: str) -> list[Entry]:
@@ -302,7 +309,7 @@ def suite_entries(name: str) -> list[Entry]:
         for level in LEVELS:
             for i in range(1, SCANS_PER_LEVEL + 1):
                 stem = f"scan-{level}-{i:03d}"
-                scan = _scan(level, _rng(f"sphere-{stem}"))
+                scan = scan_for(level, _rng(f"sphere-{stem}"))
                 ids = {c: f"sphere-{c}-{stem}" for c in ("directional", "orthogonal")}
                 for c in ("directional", "orthogonal"):
                     other = ids["orthogonal" if c == "directional" else "directional"]

@@ -48,6 +48,8 @@ class Settings(BaseSettings):
     fit_concurrency: int = Field(default=1, description="Reference fits run at the same time (each in its own process).")
     run_max_datasets: int = Field(default=24, description="Most blind datasets in one test run.")
     run_max_points: int = Field(default=200, description="Most points in each blind dataset of a test run.")
+    run_max_scan_points: int = Field(
+        default=3000, description="Most points in each blind scanned dataset (simulated scans fit in seconds at this size).")
 
     @property
     def url(self) -> str:

@@ -241,6 +241,11 @@ class TestRunCreate(BaseModel):
         "tested with its default criterion (orthogonal).",
     )
     mpe: MPECreate | None = Field(default=None, description="The tolerances claimed for the software, fixed before it sees the data.")
+    data: Literal["designed", "scanned"] = Field(
+        default="designed",
+        description="'designed': datasets built by the null-space method like the open suite's; 'scanned': "
+                    "simulated scans of sphere targets like the scanned suite's (polar range readings d, phi, theta; "
+                    "spheres only, by the orthogonal or the directional criterion).")
 
 
 class TestRunDatasetPublic(BaseModel):
@@ -248,6 +253,7 @@ class TestRunDatasetPublic(BaseModel):
     id: str = Field(description="Blind dataset identifier.")
     feature: str = Field(description="The feature to fit.")
     criterion: str = Field(description="The fit criterion.")
+    coordinates: str = Field(description="'cartesian', or 'polar' range readings d, phi, theta (mm, radians) of a scanner at the origin.")
     units: str = Field(description="Units of the coordinates.")
     n_points: int = Field(description="Number of points.")
     points_sha256: str = Field(description="SHA-256 of the points as text.")

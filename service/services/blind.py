@@ -15,13 +15,41 @@ __all__ = ["blind_dataset"]
 ATTEMPTS = 3
 
 
-def blind_dataset(*, feature: str, criterion: str, difficulty: str, seed: int, dataset_id: str, max_points: int) -> dict:
-    """A certified blind dataset document for one (feature, difficulty, secret seed)."""
+def blind_dataset(*, feature: str, criterion: str, difficulty: str, seed: int, dataset_id: str, max_points: int,
+                  data: str = "designed") -> dict:
+    """A certified blind dataset document for one (feature, difficulty, secret seed).
+
+    ``data="scanned"``: a simulated scan of a sphere target, drawn like the
+    scanned suite's of the same difficulty, on the finest resolution setting
+    that stays within ``max_points``.
+    """
     from reference.generate import GenerationError, generate_document
-    from reference.suites import _design
+    from reference.suites import _design, scan_for
 
     rng = np.random.default_rng(seed)
     last = None
+    if data == "scanned":
+        from reference.scanned import scan_document
+
+        from ..errors import LimitExceeded
+
+        for attempt in range(ATTEMPTS):
+            scan = scan_for(difficulty, rng, max_points=max_points)
+            if scan.expected_points() > max_points:
+                raise LimitExceeded(
+                    f"a {difficulty} scanned sphere needs about {scan.expected_points():.0f} points even at the "
+                    f"coarsest resolution, and this service's test runs take at most {max_points} per dataset"
+                )
+            try:
+                doc = scan_document(scan, id=dataset_id, suite="blind", difficulty=difficulty, criterion=criterion)
+            except GenerationError as exc:
+                last = exc
+                continue
+            if doc["n_points"] <= max_points:
+                return doc
+            last = LimitExceeded(f"a scanned sphere came out with {doc['n_points']} points, more than the "
+                                 f"{max_points} this service's test runs take per dataset")
+        raise last
     for attempt in range(ATTEMPTS):
         design = _design(feature, criterion, difficulty, int(rng.integers(0, 2**31 - 1)), rng)
         if design.n_points > max_points:

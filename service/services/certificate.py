@@ -38,6 +38,8 @@ def pdf(report: dict) -> bytes:
         ("ordered", report.get("created_at")),
         ("results received", report.get("completed_at")),
         ("difficulty", report.get("difficulty")),
+        ("data", {"scanned": "simulated scans of sphere targets (polar range readings)"}.get(
+            report.get("data"), "designed by the null-space method")),
         ("MPE", "; ".join(f"{k}: {v} {'mm' if k == 'length' else 'rad'}" for k, v in mpe.items()) or "none stated"),
         ("overall verdict", report.get("verdict") or "no MPE stated"),
         ("report SHA-256", report.get("certificate_sha256")),

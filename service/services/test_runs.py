@@ -49,6 +49,9 @@ def order_run(*, session: Session, participant: Participant, order: TestRunCreat
         if f not in FEATURES:
             raise UnknownFeatureError(f"unknown feature {f!r}; known features: {', '.join(FEATURES)}")
     criteria = _criteria(features, order.criteria)
+    if order.data == "scanned" and features != ["sphere"]:
+        other = next(f for f in features if f != "sphere")
+        raise SubmissionRejected(f"scanned data are simulated for sphere targets only, and the run asks for {other!r}")
     total = len(features) * order.datasets_per_feature
     if total > max_datasets:
         raise LimitExceeded(f"a test run holds at most {max_datasets} datasets, asked for {total}")
@@ -59,6 +62,7 @@ def order_run(*, session: Session, participant: Participant, order: TestRunCreat
             docs.append(blind_dataset(
                 feature=f, criterion=criteria[f], difficulty=order.difficulty,
                 seed=seed_for(secret, run_id, f, j), dataset_id=f"{run_id}-{f}-{j:02d}", max_points=max_points,
+                data=order.data,
             ))
     session.rollback()
     with session.begin():
@@ -66,7 +70,7 @@ def order_run(*, session: Session, participant: Participant, order: TestRunCreat
             id=run_id, participant_id=participant.id, status="open",
             order=json.dumps({"features": features, "criteria": criteria,
                               "datasets_per_feature": order.datasets_per_feature,
-                              "difficulty": order.difficulty,
+                              "difficulty": order.difficulty, "data": order.data,
                               "mpe": order.mpe.model_dump(mode="json", exclude_none=True) if order.mpe else None}),
         )
         session.add(run)
@@ -113,7 +117,8 @@ def run_view(*, session: Session, run: TestRun) -> dict:
     datasets = []
     for r in rows:
         doc = json.loads(r.document)
-        datasets.append({"id": r.id, "feature": r.feature, "criterion": r.criterion, "units": r.units,
+        datasets.append({"id": r.id, "feature": r.feature, "criterion": r.criterion, "coordinates": r.coordinates,
+                         "units": r.units,
                          "n_points": r.n_points, "points_sha256": r.points_sha256, "points": doc["points"]})
     return {"id": run.id, "status": run.status, "created_at": run.created_at.isoformat(),
             "completed_at": run.completed_at.isoformat() if run.completed_at else None,
@@ -159,6 +164,7 @@ def submit_results(*, session: Session, run: TestRun, participant: Participant, 
         "created_at": run.created_at.isoformat(),
         "completed_at": completed.isoformat(),
         "difficulty": order["difficulty"],
+        "data": order.get("data", "designed"),
         "mpe": order.get("mpe"),
         "verdict": overall([d["verdict"] for d in docs]) if order.get("mpe") else None,
         "evaluations": docs,

@@ -31,7 +31,8 @@ def test_run_hands_out_points_only_and_withholds_the_answer(client, run):
     key, view = run
     assert view["status"] == "open" and len(view["datasets"]) == 1
     d = view["datasets"][0]
-    assert set(d) == {"id", "feature", "criterion", "units", "n_points", "points_sha256", "points"}
+    assert set(d) == {"id", "feature", "criterion", "coordinates", "units", "n_points", "points_sha256", "points"}
+    assert d["coordinates"] == "cartesian"
     doc = client.get(f"/v1/datasets/{d['id']}").json()
     assert "reference" not in doc and "design" not in doc          # the design holds the seed
     e = error_of(client.get(f"/v1/datasets/{d['id']}/reference"), 403)
@@ -151,3 +152,46 @@ def test_a_directional_run_hands_out_scanned_points_and_scores_a_directional_fit
     assert {e["criterion"] for e in rep["evaluations"]} == {"directional"}
     html = client.get(f"/v1/test-runs/{view['id']}/certificate").text
     assert "directional" in html and "ScanFit 1" in html
+
+
+def test_a_scanned_run_hands_out_polar_scans_of_sphere_targets(client, make_participant):
+    """A run of simulated scans: polar rows, the directional criterion, references withheld until the results."""
+    from reference.fit import fit
+
+    _, key = make_participant("lidar maker")
+    r = _order(client, key, data="scanned", criteria={"sphere": "directional"}, datasets_per_feature=2,
+               difficulty="higher", mpe={"length": "0.000001"})
+    assert r.status_code == 201, r.text
+    view = r.json()
+    assert [(d["criterion"], d["coordinates"]) for d in view["datasets"]] == [("directional", "polar")] * 2
+    d0 = view["datasets"][0]
+    assert error_of(client.get(f"/v1/datasets/{d0['id']}/reference"), 403)["error"] == "ReferenceWithheld"
+    results = [{"dataset_id": d["id"],
+                "parameters": fit("sphere", d["points"], criterion="directional", coordinates="polar",
+                                  digits=20).parameters} for d in view["datasets"]]
+    rep = client.post(f"/v1/test-runs/{view['id']}/results", headers={"X-API-Key": key},
+                      json={"software": {"name": "ScanFit", "version": "2"}, "results": results}).json()
+    assert rep["data"] == "scanned" and rep["verdict"] == "conformance"
+    assert all(e["measurement_noise"]["noise"] == "range noise" for e in rep["evaluations"])
+    ref = client.get(f"/v1/datasets/{d0['id']}/reference").json()
+    assert ref["coordinates"] == "polar" and len(ref["sensitivities"]["rows"]) == d0["n_points"]
+    html = client.get(f"/v1/test-runs/{view['id']}/certificate").text
+    assert "simulated scans of sphere targets" in html
+
+
+def test_scanned_runs_are_for_spheres_and_within_the_point_limit(client, make_participant):
+    from service.errors import LimitExceeded
+    from service.services.blind import blind_dataset
+
+    with pytest.raises(LimitExceeded, match=r"a lower scanned sphere needs about \d+ points even at the coarsest "
+                                            r"resolution, and this service's test runs take at most 50 per dataset"):
+        blind_dataset(feature="sphere", criterion="orthogonal", difficulty="lower", seed=1, dataset_id="x",
+                      max_points=50, data="scanned")
+    small = blind_dataset(feature="sphere", criterion="orthogonal", difficulty="higher", seed=1, dataset_id="x",
+                          max_points=150, data="scanned")
+    assert small["n_points"] <= 150 and small["coordinates"] == "polar"
+    _, key = make_participant()
+    e = error_of(_order(client, key, data="scanned", features=["sphere", "cylinder"]), 422)
+    assert e["detail"] == "scanned data are simulated for sphere targets only, and the run asks for 'cylinder'"
+    e = error_of(_order(client, key, data="nope"), 422)
+    assert e["error"] == "ValidationFailed"

@@ -26,7 +26,8 @@ def create_test_run(body: TestRunCreate, participant: ParticipantDep, session: S
     Their references stay inside the service until the run's results are in.
     """
     run = order_run(session=session, participant=participant, order=body, secret=request.app.state.secret_key,
-                    max_datasets=settings.run_max_datasets, max_points=settings.run_max_points)
+                    max_datasets=settings.run_max_datasets,
+                    max_points=settings.run_max_scan_points if body.data == "scanned" else settings.run_max_points)
     view = run_view(session=session, run=crud.get_test_run(session=session, run_id=run.id))
     return JSONResponse(view, status_code=201, headers={"Location": f"/v1/test-runs/{run.id}"})
 

@@ -57,6 +57,7 @@ def catalogue(
     return templates.TemplateResponse(request, "catalogue.html", {
         "rows": rows, "count": count, "offset": offset, "filters": filters, "features": FEATURES,
         "criteria": sorted({c for cs in CRITERIA.values() for c in cs}),
+        "suites": list(session.scalars(select(Dataset.suite).where(Dataset.blind.is_(False)).distinct().order_by(Dataset.suite))),
         "prev_url": page(max(0, offset - limit)) if offset > 0 else None,
         "next_url": page(offset + limit) if offset + limit < count else None,
     })

@@ -180,3 +180,10 @@ def test_fitting_the_wrong_criterion_shows_up_beside_the_range_noise(client, pai
     assert "range noise" in e["measurement_noise"]["assessment"]
     page = client.get(f"/evaluations/{e['id']}")
     assert page.status_code == 200 and e["measures"]["separation"]["noise_uncertainty"] in page.text
+
+
+def test_catalogue_page_offers_the_suites_and_names_polar_rows(client, pair):
+    page = client.get("/datasets", params={"suite": "scanned"})
+    assert page.status_code == 200
+    assert '<option selected>scanned</option>' in page.text and "<option>open</option>" in page.text
+    assert page.text.count("d φ θ") == 2 and pair["directional"]["id"] in page.text

@@ -6,6 +6,8 @@ import math
 from functools import lru_cache
 from pathlib import Path
 
+import numpy as np
+
 from reference.dataset_file import points_sha256, write_document
 from reference.fit import fit
 
@@ -85,3 +87,54 @@ def _directional_document(dataset_id: str, sigma: float, seed: int) -> str:
 def directional_document(dataset_id="sphere-directional-test-001", sigma=5e-4, seed=3) -> dict:
     """A certified directional sphere dataset: a 100 mm target 5 m from the scanner, range noise ``sigma``."""
     return json.loads(_directional_document(dataset_id, sigma, seed))
+
+
+def scipy_range_sphere_fit(points, criterion, start="algebraic"):
+    """A float64 fit of the polar rows by scipy least_squares with analytic derivatives.
+
+    Rays that miss the trial sphere get the exterior error of seed 000 §3.1.  The start is the
+    algebraic sphere of the points, or (``start="centroid"``) a cruder guess: the centroid pushed
+    away from the scanner by half a radius.
+    """
+    from scipy.optimize import least_squares
+
+    P = np.array([[float(x) for x in r] for r in points])
+    d, phi, theta = P.T
+    A = np.stack([np.cos(phi) * np.cos(theta), np.sin(phi) * np.cos(theta), np.sin(theta)], axis=1)
+    X = d[:, None] * A
+
+    def residuals(v, jac=False):
+        U, R = v[:3], v[3]
+        if criterion == "orthogonal":
+            D = X - U
+            r = np.linalg.norm(D, axis=1)
+            return np.c_[-D / r[:, None], -np.ones(len(r))] if jac else r - R
+        p = A @ U
+        # V = U − p A and q² = ‖V‖², not ‖U‖² − p²: the difference of two squares of 50 m loses 8 digits
+        V = U - p[:, None] * A
+        q2 = np.sum(V * V, axis=1)
+        hit = q2 < R * R
+        s = np.sqrt(np.where(hit, R * R - q2, 1.0))
+        if not jac:
+            interior = d - p + s
+            q = np.sqrt(q2)
+            return np.where(hit, interior, np.hypot(p - d, q - R))
+        # analytic derivatives: a finite-difference Jacobian biases a fit with residuals this large
+        J_hit = np.c_[-A - V / s[:, None], R / s]
+        q = np.sqrt(q2)
+        g = np.maximum(np.hypot(p - d, q - R), 1e-300)
+        J_miss = np.c_[((p - d)[:, None] * A + ((q - R) / q)[:, None] * V) / g[:, None], -(q - R) / g]
+        return np.where(hit[:, None], J_hit, J_miss)
+
+    # start: the algebraic sphere of the points in a frame at their centroid (Kåsa)
+    c0 = X.mean(axis=0)
+    Y = X - c0
+    M = np.c_[2 * Y, np.ones(len(Y))]
+    w = np.linalg.lstsq(M, np.sum(Y * Y, axis=1), rcond=None)[0]
+    v0 = np.r_[c0 + w[:3], np.sqrt(w[3] + w[:3] @ w[:3])]
+    if start == "centroid":
+        r0 = np.ptp(X, axis=0).max() / 2
+        v0 = np.r_[c0 + 0.5 * r0 * c0 / np.linalg.norm(c0), r0]
+    sol = least_squares(residuals, v0, jac=lambda v: residuals(v, jac=True), xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                        method="lm")
+    return {"center": [float(x) for x in sol.x[:3]], "radius": float(sol.x[3])}

@@ -6,14 +6,13 @@ import json
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
-from scipy.optimize import least_squares
 
 from reference.dataset_file import DATASETS_DIR, read_manifest
 from service.config import Settings
 from service.main import create_app
 from service.web.pictures import cartesian_points
 
-from .factories import dataset_document, write_suite
+from .factories import dataset_document, scipy_range_sphere_fit, write_suite
 
 ROWS = [r for r in read_manifest(DATASETS_DIR)["datasets"] if r["suite"] == "scanned"]
 pytestmark = pytest.mark.skipif(not ROWS, reason="no scanned suite committed")
@@ -39,55 +38,6 @@ def client(tmp_path_factory, pair):
     settings = Settings(data_dir=tmp_path_factory.mktemp("data"), datasets_dir=suite, secret_key="test-secret")
     with TestClient(create_app(settings)) as c:
         yield c
-
-
-def _float_fit(doc, criterion, start="algebraic"):
-    """A float64 fit of the polar rows by scipy least_squares with analytic derivatives.
-
-    Rays that miss the trial sphere get the exterior error of seed 000 §3.1.  The start is the
-    algebraic sphere of the points, or (``start="centroid"``) a cruder guess: the centroid pushed
-    away from the scanner by half a radius.
-    """
-    P = np.array([[float(x) for x in r] for r in doc["points"]])
-    d, phi, theta = P.T
-    A = np.stack([np.cos(phi) * np.cos(theta), np.sin(phi) * np.cos(theta), np.sin(theta)], axis=1)
-    X = d[:, None] * A
-
-    def residuals(v, jac=False):
-        U, R = v[:3], v[3]
-        if criterion == "orthogonal":
-            D = X - U
-            r = np.linalg.norm(D, axis=1)
-            return np.c_[-D / r[:, None], -np.ones(len(r))] if jac else r - R
-        p = A @ U
-        # V = U − p A and q² = ‖V‖², not ‖U‖² − p²: the difference of two squares of 50 m loses 8 digits
-        V = U - p[:, None] * A
-        q2 = np.sum(V * V, axis=1)
-        hit = q2 < R * R
-        s = np.sqrt(np.where(hit, R * R - q2, 1.0))
-        if not jac:
-            interior = d - p + s
-            q = np.sqrt(q2)
-            return np.where(hit, interior, np.hypot(p - d, q - R))
-        # analytic derivatives: a finite-difference Jacobian biases a fit with residuals this large
-        J_hit = np.c_[-A - V / s[:, None], R / s]
-        q = np.sqrt(q2)
-        g = np.maximum(np.hypot(p - d, q - R), 1e-300)
-        J_miss = np.c_[((p - d)[:, None] * A + ((q - R) / q)[:, None] * V) / g[:, None], -(q - R) / g]
-        return np.where(hit[:, None], J_hit, J_miss)
-
-    # start: the algebraic sphere of the points in a frame at their centroid (Kåsa)
-    c0 = X.mean(axis=0)
-    Y = X - c0
-    M = np.c_[2 * Y, np.ones(len(Y))]
-    w = np.linalg.lstsq(M, np.sum(Y * Y, axis=1), rcond=None)[0]
-    v0 = np.r_[c0 + w[:3], np.sqrt(w[3] + w[:3] @ w[:3])]
-    if start == "centroid":
-        r0 = np.ptp(X, axis=0).max() / 2
-        v0 = np.r_[c0 + 0.5 * r0 * c0 / np.linalg.norm(c0), r0]
-    sol = least_squares(residuals, v0, jac=lambda v: residuals(v, jac=True), xtol=1e-15, ftol=1e-15, gtol=1e-15,
-                        method="lm")
-    return {"center": [float(x) for x in sol.x[:3]], "radius": float(sol.x[3])}
 
 
 def test_the_catalogue_lists_the_scanned_suite_as_polar_rows(client, pair):
@@ -143,7 +93,7 @@ def test_dataset_page_names_the_rows_the_companion_and_draws_the_points_in_space
 @pytest.mark.parametrize("criterion", ["directional", "orthogonal"])
 def test_a_float64_fit_of_the_scan_passes_and_its_error_does_not_matter_beside_the_noise(client, pair, criterion):
     doc = pair[criterion]
-    params = _float_fit(doc, criterion)
+    params = scipy_range_sphere_fit(doc["points"], criterion)
     r = client.post("/v1/evaluations", json={"dataset_id": doc["id"], "parameters": params,
                                               "mpe": {"length": "0.000001"}, "software": {"name": "scipy lm"}})
     assert r.status_code == 201, r.text
@@ -159,7 +109,7 @@ def test_a_directional_fit_that_stalls_where_rays_miss_is_caught(client, pair):
     """From a crude start the float64 fit stops where several rays miss its sphere, millimetres away."""
     doc = pair["directional"]
     e = client.post("/v1/evaluations", json={"dataset_id": doc["id"],
-                                              "parameters": _float_fit(doc, "directional", start="centroid"),
+                                              "parameters": scipy_range_sphere_fit(doc["points"], "directional", start="centroid"),
                                               "mpe": {"length": "0.001"}}).json()
     assert e["verdict"] == "non-conformance"
     assert float(e["measures"]["separation"]["value"]) > 1.0

@@ -1,7 +1,7 @@
 """Sphere targets scanned by a terrestrial laser scanner: simulated range data.
 
 A 3D imaging system at the origin measures along a regular grid of scan rays:
-azimuth φ_j = j·Δ and elevation θ_k = k·Δ (from the x-y plane), with the
+azimuth φ_j = j·Δ in [0, 2π) and elevation θ_k = k·Δ (from the x-y plane), with the
 same angular step Δ = 2π/N for both mirrors, N being the scanner's points per
 revolution (phase-based scanners offer N = 40 960, 20 480, 10 240, 8 192 or
 5 120 at their resolution settings).  A sphere target of radius R with its
@@ -169,7 +169,7 @@ def simulate(design: ScanDesign):
         j_hi = int(mp.ceil((az0 + half_az) / step)) + 1
         kept = []
         for j in range(j_lo, j_hi + 1):
-            phi = j * step
+            phi = (j % design.points_per_revolution) * step      # azimuths as the scanner reports them, in [0, 2π)
             cphi, sphi = mp.cos(phi), mp.sin(phi)
             for k in range(k_lo, k_hi + 1):
                 theta = k * step

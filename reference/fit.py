@@ -301,65 +301,26 @@ def fit(
         warnings.append(f"{distinct} distinct minima with nearly the same objective were found; the lowest is reported")
 
     # --- mpmath polish and interval certification ---------------------------
-    extra = int(math.ceil(math.log10(cond))) if math.isfinite(cond) and cond > 1 else 0
-    dps = digits + 15 + min(extra, 60)
     trace = list(best.trace)
-    result = None
-    H64 = None
-    if cond < SIMPLIFIED_NEWTON_CONDITION:
-        H64 = np.asarray(feat.system(q64, chart, X, F64, 2)[2], dtype=float)
-        if not np.all(np.isfinite(H64)):
-            H64 = None
-    saved_iv = iv.prec
     data = _Data(centred)
-    # formulas written in the backend's arithmetic alone run in the fast backends:
-    # MPFR for the polish, Arb and float64 intervals for the certificate
-    fast = feat.fast_intervals
-    Bp = GM if fast else MP
-    try:
-        for attempt in range(3):
-            with mp.workdps(dps):
-                iv.prec = mp.prec
-                Xp = data.gm() if fast else data.mp()
-                # well-conditioned: Newton's matrix (and Krawczyk's preconditioner) in
-                # float64, only E and F in extended precision; otherwise, and on any
-                # retry, the full extended-precision Hessian
-                simplified = attempt == 0 and H64 is not None
-                q, ok, tr, E_mp = polish(feat, Xp, list(q64), chart, scales, tol_digits=dps - 6,
-                                         hessian=H64 if simplified else None, with_objective=True, backend=Bp)
-                trace.extend(tr)
-                if not ok:
-                    if attempt == 2:
-                        why = "Newton's method did not converge in extended precision"
-                        hint = feat.explain_failure(q64, chart, X)
-                        return _failure(feat, criterion, n, "not-converged", f"{why}; {hint}" if hint else why, trace, coordinates)
-                    dps += 20
-                    continue
-                if simplified:
-                    J_approx = H64.tolist()
-                else:
-                    J_approx = _evaluate(feat, q, chart, Xp, Bp, 2)[2].tolist()
-                enc = krawczyk(
-                    lambda qq, order: feat.system(qq, chart, data.iv(), IV, order),
-                    q, scales, feat.pd_blocks(), J_approx=J_approx,
-                    fast=_fast_evaluators(feat, chart, data) if fast else None,
-                )
-                if enc.success and not enc.positive_definite:
-                    return _failure(feat, criterion, n, "not-a-minimum", enc.message, trace, coordinates)
-                if not enc.success:
-                    if attempt == 2:
-                        hint = feat.explain_failure(q64, chart, X)
-                        why = f"{enc.message}; {hint}" if hint else enc.message
-                        result = _publish(feat, criterion, n, q, chart, None, c0, digits, dps, Xp, Bp, E_mp, "uncertified", why)
-                        break
-                    dps += 20
-                    continue
-                result = _publish(feat, criterion, n, q, chart, enc, c0, digits, dps, Xp, Bp, E_mp, None, None)
-                if result["certified_digits"] >= digits or attempt == 2:
-                    break
-                dps += 20
-    finally:
-        iv.prec = saved_iv
+    outcome = None
+    cusp = getattr(feat, "cusp_variant", None)
+    alt = cusp(q64, chart, X) if cusp is not None else None
+    if alt is not None:
+        # the float64 fit stopped where a scan ray touches the sphere: there E has a cusp, which
+        # defeats Newton's method, so certify the Lagrange conditions on that limb first
+        # (reference.geometry.sphere_directional.SphereDirectionalCusp); the usual route if that fails
+        feat_c, q_c = alt
+        got = _polish_and_certify(feat_c, q_c, chart, feat_c.scales(q_c, size), X, data, digits, math.inf, c0, trace)
+        if got[0] == "ok" and got[1]["status"] == "certified":
+            feat, outcome = feat_c, got
+            warnings.append(feat_c.describe_cusp())
+    if outcome is None:
+        outcome = _polish_and_certify(feat, q64, chart, scales, X, data, digits, cond, c0, trace)
+    if outcome[0] == "fail":
+        status, why = outcome[1], outcome[2]
+        return _failure(feat, criterion, n, status, why, trace, coordinates)
+    result = outcome[1]
     status = result.pop("status")
     message = result.pop("message")
     q_final = result.pop("q")
@@ -369,7 +330,7 @@ def fit(
     cov, names, sig, src = sensitivity.canonical_covariance(feat, q_f, chart, X, sigma, q_final)
     # the conditioning reported is that of the certified minimiser, in the chart it
     # was certified in: it does not depend on which float64 start got there
-    cond = _scaled_condition(np.asarray(feat.system(q_f, chart, X, F64, 2)[2], dtype=float))
+    cond = _scaled_condition(np.asarray(feat.condition_matrix(q_f, chart, X), dtype=float))
     ill = not (cond < 1e8)
     if ill:
         warnings.append(f"the problem is ill-conditioned (scaled condition number {cond:.1e})")
@@ -395,6 +356,79 @@ def fit(
                   "certificate": certificate},
         **result,
     )
+
+
+def _polish_and_certify(feat, q64, chart, scales, X, data, digits, cond, c0, trace):
+    """Newton in extended precision, then Krawczyk's test, raising the precision up to twice.
+
+    Returns ("ok", published result) — certified, or uncertified with its reason —
+    or ("fail", status, message) when Newton does not converge or the verified
+    zero is not a minimum.  ``trace`` is extended with the Newton steps.
+    """
+    n = X.shape[0]
+    extra = int(math.ceil(math.log10(cond))) if math.isfinite(cond) and cond > 1 else 0
+    dps = digits + 15 + min(extra, 60)
+    result = None
+    H64 = None
+    if cond < SIMPLIFIED_NEWTON_CONDITION:
+        H64 = np.asarray(feat.system(q64, chart, X, F64, 2)[2], dtype=float)
+        if not np.all(np.isfinite(H64)):
+            H64 = None
+    saved_iv = iv.prec
+    # formulas written in the backend's arithmetic alone run in the fast backends:
+    # MPFR for the polish, Arb and float64 intervals for the certificate
+    fast = feat.fast_intervals
+    Bp = GM if fast else MP
+    try:
+        for attempt in range(3):
+            with mp.workdps(dps):
+                iv.prec = mp.prec
+                Xp = data.gm() if fast else data.mp()
+                # well-conditioned: Newton's matrix (and Krawczyk's preconditioner) in
+                # float64, only E and F in extended precision; otherwise, and on any
+                # retry, the full extended-precision Hessian
+                simplified = attempt == 0 and H64 is not None
+                q, ok, tr, E_mp = polish(feat, Xp, list(q64), chart, scales, tol_digits=dps - 6,
+                                         hessian=H64 if simplified else None, with_objective=True, backend=Bp)
+                trace.extend(tr)
+                if not ok:
+                    if attempt == 2:
+                        why = "Newton's method did not converge in extended precision"
+                        hint = feat.explain_failure(q64, chart, X)
+                        return ("fail", "not-converged", f"{why}; {hint}" if hint else why)
+                    dps += 20
+                    continue
+                if simplified:
+                    J_approx = H64.tolist()
+                else:
+                    J_approx = _evaluate(feat, q, chart, Xp, Bp, 2)[2].tolist()
+                enc = krawczyk(
+                    lambda qq, order: feat.system(qq, chart, data.iv(), IV, order),
+                    q, scales, feat.pd_blocks(), J_approx=J_approx,
+                    fast=_fast_evaluators(feat, chart, data) if fast else None,
+                )
+                if enc.success and enc.positive_definite:
+                    # conditions a zero of F must meet beyond Krawczyk's test (none for most features)
+                    problem = feat.verify_minimum(enc.box, chart, data.iv())
+                    if problem is not None:
+                        return ("fail", "not-a-minimum", problem)
+                if enc.success and not enc.positive_definite:
+                    return ("fail", "not-a-minimum", enc.message)
+                if not enc.success:
+                    if attempt == 2:
+                        hint = feat.explain_failure(q64, chart, X)
+                        why = f"{enc.message}; {hint}" if hint else enc.message
+                        result = _publish(feat, n, q, chart, None, c0, digits, dps, Xp, Bp, E_mp, "uncertified", why)
+                        break
+                    dps += 20
+                    continue
+                result = _publish(feat, n, q, chart, enc, c0, digits, dps, Xp, Bp, E_mp, None, None)
+                if result["certified_digits"] >= digits or attempt == 2:
+                    break
+                dps += 20
+    finally:
+        iv.prec = saved_iv
+    return ("ok", result)
 
 
 def _data_record(feat, coordinates) -> dict:
@@ -428,7 +462,7 @@ def _residual_square_sum(feat, q, chart, Xp, Bp):
         return to_mp(sum(r**2 for r in res))
 
 
-def _publish(feat, criterion, n, q, chart, enc, c0, digits, dps, Xp, Bp, E_mp, status, message):
+def _publish(feat, n, q, chart, enc, c0, digits, dps, Xp, Bp, E_mp, status, message):
     """Decimal values and verified bounds for the canonical parameters (Xp: the points in Bp)."""
     sig = digits + 6
     extent = to_mp(max(abs(x) for x in Xp.flatten())) or mp.mpf(1)

@@ -456,6 +456,14 @@ class Feature:
 
         return E_new <= E_old * (1 + 1000 * mp.eps) + mp.eps**4
 
+    def condition_matrix(self, q, chart: Chart, X) -> np.ndarray:
+        """The float64 matrix whose scaled condition number is reported: the Hessian of E."""
+        return self.system(q, chart, X, F64, 2)[2]
+
+    def verify_minimum(self, box, chart: Chart, X_iv) -> str | None:
+        """Beyond Krawczyk's test and positive definiteness: why the verified zero in ``box`` is no minimum, or None."""
+        return None
+
     def pd_blocks(self) -> list[list[int]]:
         """Index sets of J that must be positive definite at a minimiser."""
         return [list(range(self.n_params))]

@@ -10,8 +10,14 @@ p_i = U·A_i, V_i = U − p_i A_i and q_i = ‖V_i‖ (see :mod:`.sphere_range`)
   g_i = √((p_i − d_i)² + (q_i − R)²) (eq. 3.1.4).
 
 E = Σ_hit f_i² + Σ_miss g_i² (eq. 3.1.5) is continuous; its gradient is
-infinite where a ray touches the sphere (s_i → 0 on the hit side), so a
-minimiser never lies there, and near it the branch of every point is fixed.
+infinite where a ray touches the sphere (s_i → 0 on the hit side).  For a
+ray whose point lies in front of the mid-chord that slope points away from the
+limb and no minimiser lies there; for one beyond it (d_i > p_i), e_i² has a
+cusp at tangency, and E can take its minimum exactly there, with positive
+probability (against the seed's "probability zero").  Smooth minima are
+certified as zeros of ∇E, with the branch of every point fixed over the box;
+cusp minima as zeros of the Lagrange conditions on the limb
+(:class:`SphereDirectionalCusp`).
 
 Closed forms, in V_i and A_i (the seed's U = V_i + p_i A_i substituted):
 
@@ -66,10 +72,10 @@ from __future__ import annotations
 import numpy as np
 from mpmath import iv
 
-from ..arith import F64, iv_hi, iv_lo
+from ..arith import F64, IV, iv_hi, iv_lo
 from .sphere_range import Coefficients, RangeSphere
 
-__all__ = ["SphereDirectional", "FEATURE", "FEATURE_POLAR"]
+__all__ = ["SphereDirectional", "SphereDirectionalCusp", "FEATURE", "FEATURE_POLAR"]
 
 
 def _hit(p, Q, d, R, B, order, s2=None):
@@ -110,6 +116,29 @@ def _miss(p, Q, d, R, B, order):
     if order >= 3:
         c.mV, c.mA, c.mR = B.zeros(n), B.zeros(n) - 1, B.zeros(n)
         c.nV, c.nA, c.nt, c.nR = -Rq * p / Q, Rq, Rq * p - d, p / qq
+    return c
+
+
+def _tangent(p, Q, d, R, B, order):
+    """The error of a ray held on the sphere's limb (q_i = R): f_i = g_i = p_i − d_i there, so e_i² = (p_i − d_i)².
+
+    ½∇(p − d)² = (p − d) A, ½∇²(p − d)² = AAᵀ, nothing in R; ½∂∇/∂d = −A and
+    ½D_t∇ = τA + (p − d) t (τ = V·t).  The limb itself is the constraint of
+    :class:`SphereDirectionalCusp`.
+    """
+    n = len(p)
+    pd = p - d
+    c = Coefficients(e2=pd**2)
+    if order == 0:
+        return c
+    c.gV, c.gA, c.gR = B.zeros(n), pd, B.zeros(n)
+    if order == 1:
+        return c
+    c.hI, c.hAA, c.hAV, c.hVV = B.zeros(n), B.zeros(n) + 1, B.zeros(n), B.zeros(n)
+    c.hRV, c.hRA, c.hRR = B.zeros(n), B.zeros(n), B.zeros(n)
+    if order >= 3:
+        c.mV, c.mA, c.mR = B.zeros(n), B.zeros(n) - 1, B.zeros(n)
+        c.nV, c.nA, c.nt, c.nR = B.zeros(n), B.zeros(n) + 1, pd, B.zeros(n)
     return c
 
 
@@ -181,6 +210,42 @@ class SphereDirectional(RangeSphere):
             )
         return None
 
+    def cusp_variant(self, q, chart, X):
+        """The Lagrange system of a minimum at tangency, and its float64 start, if the float64 fit points to one.
+
+        The rays whose q_i is within 10⁻⁶ R of R and whose points lie beyond
+        the mid-chord form the limb set; μ starts from the least-squares
+        solution of ∇E_M = −Σ μ_k ∇c_k, and a few float64 Newton steps on the
+        Lagrange conditions follow.  None when no ray qualifies or Newton
+        does not settle.
+        """
+        X = np.asarray(X, dtype=float)
+        q = np.asarray(q, dtype=float)
+        d, A, U, p, V, Q, R = self._geometry(q, X, F64)
+        limb = [int(i) for i in np.nonzero((np.abs(np.sqrt(Q) - R) <= 1e-6 * abs(R)) & (d > p))[0]]
+        if not limb or len(limb) >= self.n_params:
+            return None
+        cusp = SphereDirectionalCusp(self, limb)
+        nb = cusp.n_base
+        _, g, _ = cusp.on.objective(list(q), chart, X, F64, 1)
+        _, grads, _ = cusp._constraints(list(q), X, F64, 1)
+        Gc = np.array(grads, dtype=float).T
+        mu = np.linalg.lstsq(Gc, -np.asarray(g, float), rcond=None)[0]
+        qa = np.concatenate([q, mu])
+        for _ in range(20):
+            _, F, J = cusp.system(list(qa), chart, X, F64, 2)
+            F, J = np.asarray(F, float), np.asarray(J, float)
+            try:
+                step = np.linalg.solve(J, -F)
+            except np.linalg.LinAlgError:
+                return None
+            qa = qa + step
+            if np.max(np.abs(step[:nb]) / (np.abs(qa[:nb]) + abs(R))) < 1e-14:
+                break
+        if not np.all(np.isfinite(qa)):
+            return None
+        return cusp, qa
+
     def point_residuals(self, p, Q, d, R, B):
         """f_i for hits (positive when the point is in front of the surface), g_i ≥ 0 for misses."""
         hit, miss = self.branches(Q, R, B)
@@ -212,6 +277,180 @@ class SphereDirectional(RangeSphere):
         gR[m] = (R - qq) / g
         De[m] = -pd / g
         return gU, gR, De
+
+
+class _OnLimb(SphereDirectional):
+    """E_M: the directional objective with the rays of ``limb`` held on the sphere's limb (their errors p_k − d_k)."""
+
+    def __init__(self, polar, radius, limb):
+        super().__init__(polar, radius)
+        self.limb = np.array(sorted(limb), dtype=int)
+
+    def coefficients(self, p, Q, d, R, B, order):
+        n = len(p)
+        on = np.zeros(n, dtype=bool)
+        on[self.limb] = True
+        rest = np.nonzero(~on)[0]
+        parts = [(self.limb, _tangent(p[self.limb], Q[self.limb], d[self.limb], R, B, order))]
+        if rest.size:
+            parts.append((rest, SphereDirectional.coefficients(self, p[rest], Q[rest], d[rest], R, B, order)))
+        return Coefficients.scatter(n, B, parts)
+
+
+class SphereDirectionalCusp(SphereDirectional):
+    """A directional fit whose minimum lies where scan rays touch the sphere: a cusp of E.
+
+    For a ray k beyond its mid-chord (d_k > p_k), e_k² has a cusp at tangency
+    (see :meth:`SphereDirectional.explain_failure`), and E can take its minimum
+    there.  With c_k = q_k² − R² the hit side is c_k < 0 and, writing
+    h_k = (p_k − d_k)² and s_k = √(−c_k),
+
+    .. math::
+       f_k^2 = h_k + 2(d_k - p_k)\,s_k + s_k^2, \qquad g_k^2 = h_k + (q_k - R)^2,
+
+    so both branches lie above h_k, and touch it on the limb c_k = 0.  Let E_M
+    be E with e_k² replaced by h_k for the rays k of the limb set T (smooth
+    there).  Unknowns are (X, Y, Z[, R]) and one multiplier μ_k per ray of T;
+    the equations are the Lagrange conditions of E_M on the limb,
+
+    .. math::
+       \nabla E_M + \textstyle\sum_k μ_k \nabla c_k = 0, \qquad c_k = 0,
+
+    with ∇_U c_k = 2V_k, ∂c_k/∂R = −2R, ∇²_U c_k = 2(I − A_kA_k^T),
+    ∂²c_k/∂R² = −2.  Krawczyk's test encloses their unique zero; over the whole
+    box :meth:`verify_minimum` then checks what makes it a strict local minimum
+    of E: μ_k < 0 (E_M rises to first order into the miss side c_k > 0),
+    d_k − p_k > 0 (E rises like √(−c_k) into the hit side), every other ray on
+    one branch, and the Lagrangian's Hessian positive definite on the limb's
+    tangent space (Finsler's lemma: ∇²L + ρ Σ ∇c_k∇c_k^T positive definite for
+    one ρ suffices).  The sensitivities follow the zero of the same equations,
+    so they hold while the active set T stays the same.
+    """
+
+    def __init__(self, base: SphereDirectional, limb):
+        super().__init__(base.polar, base.known_radius)
+        self.limb = tuple(sorted(int(k) for k in limb))
+        self.on = _OnLimb(base.polar, base.known_radius, self.limb)
+        self.n_base = self.n_params
+        self.n_params = self.n_base + len(self.limb)
+        self.param_names = self.param_names + tuple(f"mu{k + 1}" for k in self.limb)
+        self.param_kinds = self.param_kinds + ("multiplier",) * len(self.limb)
+
+    def __repr__(self):
+        return f"{type(self).__name__}(polar={self.polar}, radius={self.known_radius}, limb={self.limb})"
+
+    def describe_cusp(self) -> str:
+        rays = ", ".join(str(k + 1) for k in self.limb)
+        return (f"the minimum lies where the scan ray of point {rays} touches the sphere (a cusp of the directional "
+                "error): certified as the zero of the Lagrange conditions on that limb, with the one-sided "
+                "conditions checked")
+
+    def accepts(self, E_new, E_old) -> bool:
+        # Newton on the Lagrange conditions: E_M need not fall along the way
+        return True
+
+    def pd_blocks(self):
+        return []          # the Lagrange system is indefinite; verify_minimum checks the reduced Hessian
+
+    def scales(self, q, size):
+        return [self._scale(q)] * self.n_params
+
+    def _constraints(self, q, X, B, order):
+        d, A, U, p, V, Q, R = self.on._geometry(q, X, B)
+        free = self.known_radius is None
+        cons, grads = [], []
+        for k in self.limb:
+            cons.append(Q[k] - R**2)
+            grads.append([2 * V[k, 0], 2 * V[k, 1], 2 * V[k, 2]] + ([-2 * R] if free else []))
+        return cons, grads, (d, A, p, R)
+
+    def system(self, qa, chart, X, B, order: int = 2):
+        nb, m = self.n_base, self.n_params
+        q, mu = list(qa[:nb]), list(qa[nb:])
+        E, g, H = self.on.objective(q, chart, X, B, order)
+        if order == 0:
+            return E, None, None
+        cons, grads, (d, A, p, R) = self._constraints(q, X, B, order)
+        F = list(g)
+        for j, gc in enumerate(grads):
+            for i in range(nb):
+                F[i] = F[i] + mu[j] * gc[i]
+        F = np.array(F + cons, dtype=B.dtype)
+        if order == 1:
+            return E, F, None
+        J = B.zeros((m, m))
+        J[:nb, :nb] = H
+        for j, k in enumerate(self.limb):
+            for a in range(3):
+                for b in range(3):
+                    J[a, b] = J[a, b] + mu[j] * (2 * ((1 if a == b else 0) - A[k, a] * A[k, b]))
+            if nb == 4:
+                J[3, 3] = J[3, 3] - 2 * mu[j]
+            for i in range(nb):
+                J[i, nb + j] = grads[j][i]
+                J[nb + j, i] = grads[j][i]
+        return E, F, J
+
+    def objective(self, qa, chart, X, B, order: int = 2):
+        return self.system(qa, chart, X, B, order)
+
+    def mixed(self, qa, chart, X, B=F64) -> np.ndarray:
+        """∂F/∂(d_i, φ_i, θ_i): E_M's rows from its coefficients, plus the limb's (c_k depends on the bearings only)."""
+        nb, m = self.n_base, self.n_params
+        q, mu = list(qa[:nb]), list(qa[nb:])
+        base = self.on.mixed(q, chart, X, B)
+        n = base.shape[0]
+        out = B.zeros((n, m, 3))
+        out[:, :nb, :] = base
+        d, A, U, p, V, Q, R, t_phi, t_theta = self.on._geometry(q, X, B, tangents=True)
+        for j, k in enumerate(self.limb):
+            for col, t in ((1, t_phi[k]), (2, t_theta[k])):
+                tau = (V[k] * t).sum()
+                out[k, :3, col] = out[k, :3, col] - mu[j] * 2 * (tau * A[k] + p[k] * t)
+                out[k, nb + j, col] = -2 * p[k] * tau
+        return out
+
+    def condition_matrix(self, qa, chart, X):
+        """The Lagrangian's Hessian on the limb's tangent space (the Lagrange system itself is indefinite)."""
+        nb = self.n_base
+        J = np.asarray(self.system(list(qa), chart, X, F64, 2)[2], dtype=float)
+        G = J[nb:, :nb]
+        _, sv, vt = np.linalg.svd(G)
+        Z = vt[len(sv):].T            # a basis of the tangent space {v: ∇c_k·v = 0}
+        return Z.T @ J[:nb, :nb] @ Z
+
+    def verify_minimum(self, box, chart, X_iv):
+        nb = self.n_base
+        q = list(box[:nb])
+        mu = list(box[nb:])
+        for j, k in enumerate(self.limb):
+            if not iv_hi(mu[j]) < 0:
+                return (f"the scan ray of point {k + 1} touches the sphere at a zero of the Lagrange conditions, but "
+                        "E does not rise into the side where the ray misses (its multiplier is not negative)")
+        d, A, U, p, V, Q, R = self.on._geometry(q, X_iv, IV)
+        for k in self.limb:
+            if not iv_lo(d[k] - p[k]) > 0:
+                return (f"the scan ray of point {k + 1} touches the sphere, but its point is not beyond the mid-chord "
+                        "(d ≤ p), so E falls into the side where the ray hits")
+        rest = [i for i in range(len(p)) if i not in self.limb]
+        hit, miss = SphereDirectional.branches(self, Q[rest], R, IV)
+        if not np.all(hit | miss):
+            i = rest[int(np.nonzero(~(hit | miss))[0][0])]
+            return f"the scan ray of point {i + 1} is too near the limb to tell whether it hits the sphere"
+        # Finsler: ∇²L + ρ Σ ∇c∇cᵀ positive definite (one ρ) ⇒ ∇²L positive definite on the limb's tangent space
+        _, _, J = self.system(list(box), chart, X_iv, IV, 2)
+        L = [[J[a, b] for b in range(nb)] for a in range(nb)]
+        mid = np.array([[float((iv_lo(x) + iv_hi(x)) / 2) for x in row] for row in L])
+        G = np.array([[float((iv_lo(J[a, nb + j]) + iv_hi(J[a, nb + j])) / 2) for a in range(nb)]
+                      for j in range(len(self.limb))])
+        rho = 10 * (np.abs(mid).max() + 1) / max(float(np.min(np.sum(G**2, axis=1))), 1e-300)
+        M = [[L[a][b] + iv.mpf(rho) * sum((J[a, nb + j] * J[b, nb + j] for j in range(len(self.limb))), iv.mpf(0))
+              for b in range(nb)] for a in range(nb)]
+        from ..certify import interval_cholesky_pd
+
+        if not interval_cholesky_pd(M):
+            return "the Lagrangian's Hessian is not positive definite along the limb"
+        return None
 
 
 FEATURE = SphereDirectional(polar=False)

@@ -19,6 +19,7 @@ from ..numbers import bound_string, to_decimal
 from . import fast as F
 from . import measures as M
 from . import screen as S
+from . import taylor as TY
 from .noise import noise_comparison
 from .points import PreparedPoints, prepare
 from .submission import CANONICAL, FEATURE_SPECS, parse_reference, parse_submission
@@ -217,12 +218,14 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
     Σ(ρ − r)² about each fit's own axis).  The difference is summed directly,
     :math:`E_T - E_R = \\sum_i (d_{T,i} - d_{R,i})(d_{T,i} + d_{R,i})`, in
     double-double arithmetic with a running error bound
-    (:mod:`reference.compare.fast`); that result is used when its bounds
-    show E_T and E_R to 20 significant digits, the excess to 1e-20 and
-    all the digits the report prints; otherwise (e.g. E_R = 0, or T equal to
-    R to more digits than double-double resolves) every distance is
-    evaluated in mpmath at 50 digits.  Identical parameters give an excess of
-    exactly 0.
+    (:mod:`reference.compare.fast`); for a sphere or 2D circle it comes
+    first from the dataset's moments at R and a rigorous Taylor remainder
+    (:mod:`reference.compare.taylor`), without a pass over the points.  A
+    result is used when its bounds show E_T and E_R to 20 significant digits,
+    the excess to 1e-20 and all the digits the report prints; otherwise (e.g.
+    E_R = 0, or T equal to R to more digits than double-double resolves)
+    every distance is evaluated in mpmath at 50 digits.  Identical parameters
+    give an excess of exactly 0.
 
     Performance.  The separations' maxima over the data are found by a
     float64 screen of every point with a rigorous error bound
@@ -448,15 +451,22 @@ def _digits_known(v, e) -> bool:
 
 
 def _objectives_fast(feature, criterion, P, R, T, Rm, Tm):
-    """[(E_T, E_R, excess)] per stage from double-double sums with error bounds, or None when not resolved."""
+    """[(E_T, E_R, excess)] per stage from double-double sums with error bounds, or None when not resolved.
+
+    For the distance ‖x − a‖ − r (sphere, 2D circle) E_T − E_R first comes from
+    the dataset's moments at R and a Taylor remainder bound
+    (:mod:`.taylor`), with no pass over the points; when that does not settle
+    the printed digits, from the double-double sum over the points.
+    """
     if criterion == "directional":
         return None      # a branch per point on the ray's hit or miss: left to mpmath
     same = R.names == T.names and R.values == T.values and T.convention == "fitref"
-    key = ("objective", feature, criterion, repr(R.names), repr(R.values))
-    ref = P._memoised(key, lambda: [(d, (d * d).sum()) for d in _dd_objective(feature, criterion, P, Rm)])
+    key = (feature, criterion, repr(R.names), repr(R.values))
+    ref = P._memoised(("objective",) + key,
+                      lambda: [(d, (d * d).sum()) for d in _dd_objective(feature, criterion, P, Rm)])
     out = []
     tiny = mp.mpf(2) ** (8 - mp.prec)
-    test = None if same else _dd_objective(feature, criterion, P, Tm)
+    test = None
     for j, (dR, ER) in enumerate(ref):
         er, er_e = F.mp_value(ER)
         er_e += tiny * abs(er)
@@ -465,16 +475,49 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm):
         if same:
             out.append((er, er, mp.zero))
             continue
-        dT = test[j]
-        dv, dv_e = F.mp_value(((dT - dR) * (dT + dR)).sum())
-        et, et_e = er + dv, er_e + dv_e + tiny * (abs(er) + abs(dv))
-        x = dv / er
-        x_e = (dv_e + abs(x) * er_e) / (er - er_e) + tiny * abs(x)
-        if not (et_e <= _OBJECTIVE_REL * abs(et) and _digits_known(et, et_e) and x_e <= _EXCESS_ABS
-                and _digits_known(x, x_e) and (x - x_e < -_WARN_EXCESS) == (x + x_e < -_WARN_EXCESS)):
+        stage = None
+        delta = _sphere_delta(R, T) if feature in TY.FEATURES and criterion == "orthogonal" else None
+        if delta is not None:
+            rel = float(mp.mpf(2) ** (12 - mp.prec))
+            moments = P._memoised(("moments",) + key, lambda: TY.sphere_moments(P.columns(), Rm["pos"], Rm["r"], rel))
+            dv = TY.sphere_excess(moments, *delta)
+            if dv is not None:
+                stage = _resolved(er, er_e, *dv, tiny)
+        if stage is None:
+            if test is None:
+                test = _dd_objective(feature, criterion, P, Tm)
+            dT = test[j]
+            stage = _resolved(er, er_e, *F.mp_value(((dT - dR) * (dT + dR)).sum()), tiny)
+        if stage is None:
             return None
-        out.append((et, er, x))
+        out.append(stage)
     return out
+
+
+def _resolved(er, er_e, dv, dv_e, tiny):
+    """(E_T, E_R, excess) from E_R ± er_e and E_T − E_R = dv ± dv_e, or None when the printed digits are not settled."""
+    et, et_e = er + dv, er_e + dv_e + tiny * (abs(er) + abs(dv))
+    x = dv / er
+    x_e = (dv_e + abs(x) * er_e) / (er - er_e) + tiny * abs(x)
+    if not (et_e <= _OBJECTIVE_REL * abs(et) and _digits_known(et, et_e) and x_e <= _EXCESS_ABS
+            and _digits_known(x, x_e) and (x - x_e < -_WARN_EXCESS) == (x + x_e < -_WARN_EXCESS)):
+        return None
+    return et, er, x
+
+
+def _sphere_delta(R, T):
+    """(a_T − a_R, r_T − r_R) as exact decimals, or None when they are not exact within 1000 digits."""
+    from decimal import Inexact, InvalidOperation, localcontext
+
+    with localcontext() as ctx:
+        ctx.prec = 1000
+        ctx.traps[Inexact] = True
+        try:
+            rt = T.values["radius"] if "radius" in T.values else T.values["diameter"] / 2
+            alpha = [t - r for t, r in zip(T.values["center"], R.values["center"])]
+            return alpha, rt - R.values["radius"]
+        except (Inexact, InvalidOperation):
+            return None
 
 
 def _dd_objective(feature, criterion, P, G):

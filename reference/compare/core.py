@@ -274,9 +274,11 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
     B, I = M.Arith(mp), M.Arith(iv)
     c0 = P.c0
     origin = [-mp.mpf(str(c)) for c in c0]    # the data frame's origin (a scanner's position), centred
-    Rm, Tm = M.geometry(R, B, c0, False), M.geometry(T, B, c0, False)
-    Rbox, Tbox = M.geometry(R, I, c0, True), M.geometry(T, I, c0, True)
-    Rpt, Tpt = M.geometry(R, I, c0, False), M.geometry(T, I, c0, False)
+    # the reference's side is the same for every submission on these points: made once
+    Rm, Rbox, Rpt = P._memoised(
+        ("reference-geometry", repr(R.names), repr(R.values), repr(R.halfwidths), R.convention, mp.prec),
+        lambda: (M.geometry(R, B, c0, False), M.geometry(R, I, c0, True), M.geometry(R, I, c0, False)))
+    Tm, Tbox, Tpt = M.geometry(T, B, c0, False), M.geometry(T, I, c0, True), M.geometry(T, I, c0, False)
     if exhaustive:
         pts, ipts = P.mp_points(), (P.iv_points(range(P.n)) if P.coordinates == "cartesian" else [])
         values = M.measures(feature, Rm, Tm, pts, B)
@@ -344,7 +346,8 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
                             "toward decreasing radius; if so, say \"convention\": \"tracim\"")
 
     normalised = _normalise(feature, R, Rm, Tm, c0, B)
-    digits = _digits(R, normalised)
+    digits = _digits(P._memoised(("digits", repr(R.names), repr(R.values), repr(R.halfwidths), mp.prec),
+                                 lambda: _digits_reference(R)), normalised)
     return Comparison(
         feature=feature, criterion=criterion, units=units, measures=out, digits=digits,
         objective_submission=ET, objective_reference=ER, objective_excess=excess,
@@ -575,18 +578,27 @@ def _normalise(feature, R, Rm, Tm, c0, B) -> dict:
     return out
 
 
-def _digits(R, normalised) -> dict:
+def _digits_reference(R) -> dict:
+    """The reference's side of the digits of agreement: per name its values, scale and LRE caps (mp)."""
     out = {}
-    for name, t in normalised.items():
+    for name in R.names:
         ref, bnd = R.values[name], R.halfwidths[name]
         vec = isinstance(ref, list)
         rs = [mp.mpf(str(x)) for x in (ref if vec else [ref])]
         bs = [mp.mpf(str(x)) for x in (bnd if vec else [bnd])]
-        ts = t if vec else [t]
         scale = max(abs(x) for x in rs) or mp.one
+        caps = [mp.log10(scale / bj) if bj > 0 else mp.mpf(WORKING_DIGITS - 5) for bj in bs]
+        out[name] = (vec, rs, scale, caps)
+    return out
+
+
+def _digits(ref_side, normalised) -> dict:
+    out = {}
+    for name, t in normalised.items():
+        vec, rs, scale, caps = ref_side[name]
+        ts = t if vec else [t]
         lres = []
-        for tj, rj, bj in zip(ts, rs, bs):
-            cap = mp.log10(scale / bj) if bj > 0 else mp.mpf(WORKING_DIGITS - 5)
+        for tj, rj, cap in zip(ts, rs, caps):
             err = abs(tj - rj)
             lre = cap if err == 0 else min(cap, -mp.log10(err / scale))
             lres.append(f"{float(max(lre, 0)):.1f}")

@@ -45,7 +45,7 @@ from __future__ import annotations
 
 from decimal import Decimal
 
-from mpmath import iv, mp
+from mpmath import iv, libmp, mp
 
 from ..arith import iv_hi, iv_lo
 from ..errors import InputError
@@ -110,13 +110,24 @@ class Arith(VectorAlgebra):
 
     def num(self, d) -> object:
         """An exact decimal: rounded to nearest (mp) or enclosed (iv)."""
+        if isinstance(d, Decimal) and d.is_finite():
+            p, q = d.as_integer_ratio()
+            if self.interval:
+                prec = self.ctx.prec
+                return self.ctx.make_mpf((_rational(p, q, prec, libmp.round_floor),
+                                          _rational(p, q, prec, libmp.round_ceiling)))
+            prec, rounding = self.ctx._prec_rounding
+            return self.ctx.make_mpf(_rational(p, q, prec, rounding))
         return self.ctx.mpf(str(d))
 
     def box(self, d: Decimal, h: Decimal):
         """The interval [d − h, d + h] (outward rounded); its midpoint in mp."""
         if not self.interval or h == 0:
             return self.num(d)
-        return self.ctx.mpf([str(_exact_sub(d, h)), str(_exact_sub(d, -h))])
+        lo, hi = _exact_sub(d, h), _exact_sub(d, -h)
+        prec = self.ctx.prec
+        return self.ctx.make_mpf((_rational(*lo.as_integer_ratio(), prec, libmp.round_floor),
+                                  _rational(*hi.as_integer_ratio(), prec, libmp.round_ceiling)))
 
     def sqrt(self, x):
         return self.ctx.sqrt(x)
@@ -149,6 +160,13 @@ class Arith(VectorAlgebra):
             return min(xs)
         return iv.mpf([min(iv_lo(x) for x in xs), min(iv_hi(x) for x in xs)])
 
+
+
+def _rational(p: int, q: int, prec: int, rounding):
+    """p/q rounded once in the given direction (what mpmath's decimal-string conversion does, without the string)."""
+    if q == 1:
+        return libmp.from_int(p, prec, rounding)
+    return libmp.from_rational(p, q, prec, rounding)
 
 
 def _sub(u, v):

@@ -39,6 +39,8 @@ range noise), §5 (the sensitivities as a tool for judging a fit); GUM
 """
 from __future__ import annotations
 
+import functools
+
 from mpmath import mp
 
 __all__ = ["noise_comparison", "RATIO_NEGLIGIBLE", "NOISE_MEASURES"]
@@ -62,7 +64,18 @@ def _matrix(cov: dict):
     if not isinstance(names, list) or not isinstance(rows, list) or len(rows) != len(names):
         return None
     try:
-        M = [[mp.mpf(str(x)) for x in row] for row in rows]
+        key = (tuple(names), tuple(tuple(str(x) for x in row) for row in rows), mp.prec)
+        return _matrix_of(key)
+    except TypeError:       # a row that is not a list, a name that is not a string
+        return None
+
+
+@functools.lru_cache(maxsize=256)
+def _matrix_of(key):
+    # one reference is scored many times: its covariance is read once (the result is never modified)
+    names, rows, _ = key
+    try:
+        M = [[mp.mpf(x) for x in row] for row in rows]
     except (TypeError, ValueError):
         return None
     if any(len(r) != len(names) or not all(mp.isfinite(x) for x in r) for r in M):

@@ -159,3 +159,29 @@ def test_plane_normal_perpendicular_to_the_reference_has_infinite_separation():
     assert res.measures["separation"].value == mp.inf
     assert abs(res.measures["tilt"].value - mp.pi / 2) <= res.measures["tilt"].bound
     assert res.to_dict()["measures"]["separation"]["bound"] == "inf"
+
+
+def test_decimals_convert_as_mpmath_reads_their_strings():
+    """Arith.num / Arith.box skip the string but round exactly as mpmath's own conversion of it does."""
+    import random
+    from decimal import Decimal
+
+    from mpmath import iv
+
+    from reference.compare import measures as Mm
+
+    rnd = random.Random(4)
+    vals = ["0", "-0", "1", "1E+5", "-3.25", "0.1", "1.000000", "-1e-30", "7e-300", "5E+301",
+            "12.34567890123456789012345678901234567890123"]
+    vals += [repr(rnd.uniform(-1e3, 1e3)) for _ in range(300)]
+    vals += [str(Decimal(rnd.randint(-10**40, 10**40)).scaleb(rnd.randint(-60, 20))) for _ in range(300)]
+    with mp.workdps(50):
+        iv.prec = mp.prec
+        B, I = Mm.Arith(mp), Mm.Arith(iv)
+        h = Decimal("5e-7")
+        for v in vals:
+            d = Decimal(v)
+            assert B.num(d) == mp.mpf(str(d)), v
+            assert I.num(d)._mpi_ == iv.mpf(str(d))._mpi_, v
+            lo, hi = Mm._exact_sub(d, h), Mm._exact_sub(d, -h)
+            assert I.box(d, h)._mpi_ == iv.mpf([str(lo), str(hi)])._mpi_, v

@@ -46,6 +46,8 @@ class Settings(BaseSettings):
     fit_timeout_s: float = Field(default=30.0, description="Wall-clock limit of one POST /v1/fits, in seconds.")
     fit_max_digits: int = Field(default=50, description="Most significant digits a POST /v1/fits may ask for.")
     fit_concurrency: int = Field(default=1, description="Reference fits run at the same time (each in its own process).")
+    evaluation_concurrency: int = Field(
+        default=2, description="Evaluations scored at the same time in one worker process (threads; scoring holds the GIL).")
     run_max_datasets: int = Field(default=24, description="Most blind datasets in one test run.")
     run_max_points: int = Field(default=200, description="Most points in each blind dataset of a test run.")
 

@@ -18,7 +18,7 @@ from .models import Dataset, Evaluation, Participant, TestRun
 
 __all__ = [
     "hash_key", "new_api_key", "create_participant", "participant_by_key", "list_participants",
-    "get_dataset", "list_datasets", "get_evaluation", "add_evaluation", "list_participant_evaluations",
+    "get_dataset", "list_datasets", "get_evaluation", "add_evaluation", "evaluation_text", "insert_evaluations", "list_participant_evaluations",
     "get_test_run", "new_id",
 ]
 
@@ -115,6 +115,22 @@ def add_evaluation(*, session: Session, document: dict, participant_id=None, tes
     )
     session.add(row)
     return row
+
+
+def evaluation_text(document: dict) -> str:
+    """The stored (and served) JSON text of an evaluation document."""
+    return json.dumps(document, separators=(",", ":"))
+
+
+def insert_evaluations(*, session: Session, documents: list[dict], texts: list[str], participant_id=None) -> None:
+    """Append evaluations whose JSON text is already made, in one INSERT (Core: no unit of work to flush)."""
+    from datetime import datetime
+
+    session.execute(Evaluation.__table__.insert(), [
+        {"id": d["id"], "dataset_id": d["dataset_id"], "participant_id": participant_id, "test_run_id": None,
+         "verdict": d["verdict"], "created_at": datetime.fromisoformat(d["created_at"]), "document": t}
+        for d, t in zip(documents, texts)
+    ])
 
 
 def list_participant_evaluations(*, session: Session, participant_id: int, limit: int, offset: int):

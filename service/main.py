@@ -151,6 +151,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.secret_key = secret_key(s)
         app.state.fit_semaphore = anyio.Semaphore(max(1, s.fit_concurrency))
         app.state.fit_pool = FitPool(s.fit_concurrency)
+        app.state.evaluation_limiter = anyio.CapacityLimiter(max(1, s.evaluation_concurrency))
         try:
             yield
         finally:

@@ -6,7 +6,7 @@ import threading
 from collections import OrderedDict
 from dataclasses import dataclass
 
-from sqlalchemy import select
+from sqlalchemy import bindparam, select
 from sqlalchemy.orm import Session
 
 from reference.dataset_file import points_text
@@ -64,12 +64,15 @@ class DatasetInfo:
     document: dict
 
 
+# built once: a statement's construction and cache key cost more than the query itself
+_ROW = select(Dataset.id, Dataset.suite, Dataset.feature, Dataset.criterion, Dataset.difficulty, Dataset.units,
+              Dataset.n_points, Dataset.points_sha256, Dataset.blind, Dataset.test_run_id
+              ).where(Dataset.id == bindparam("dataset_id"))
+
+
 def dataset_info(*, session: Session, dataset_id: str) -> DatasetInfo:
     """Look a dataset up (document parsed once and cached)."""
-    row = session.execute(
-        select(Dataset.id, Dataset.suite, Dataset.feature, Dataset.criterion, Dataset.difficulty, Dataset.units,
-               Dataset.n_points, Dataset.points_sha256, Dataset.blind, Dataset.test_run_id).where(Dataset.id == dataset_id)
-    ).first()
+    row = session.connection().execute(_ROW, {"dataset_id": dataset_id}).first()
     if row is None:
         raise DatasetNotFound(f"there is no dataset with id {dataset_id!r}")
     key = (row.id, row.points_sha256)

@@ -13,7 +13,7 @@ from ..schemas import EvaluationCreate
 from .datasets import dataset_info
 from .scoring import evaluation_document
 
-__all__ = ["submit", "prefixed"]
+__all__ = ["create", "submit", "prefixed"]
 
 
 def prefixed(exc: Exception, prefix: str) -> Exception:
@@ -42,8 +42,7 @@ def score_one(*, session: Session, item: EvaluationCreate, test_run_id=None, all
     )
 
 
-def submit(*, session: Session, items: list[EvaluationCreate], participant_id: int | None, batch: bool) -> list[dict]:
-    """Score every item, then store them all in one transaction; returns the stored documents."""
+def _score_all(*, session: Session, items: list[EvaluationCreate], batch: bool) -> list[dict]:
     docs = []
     for i, item in enumerate(items, 1):
         try:
@@ -53,10 +52,32 @@ def submit(*, session: Session, items: list[EvaluationCreate], participant_id: i
                 raise
             raise prefixed(exc, f"item {i} of the batch: ") from exc
     session.rollback()  # end the read transaction before writing
+    return docs
+
+
+def submit(*, session: Session, items: list[EvaluationCreate], participant_id: int | None, batch: bool) -> list[dict]:
+    """Score every item, then store them all in one transaction; returns the stored documents."""
+    docs = _score_all(session=session, items=items, batch=batch)
     with session.begin():
         for doc in docs:
             crud.add_evaluation(session=session, document=doc, participant_id=participant_id)
     return docs
+
+
+def create(*, sessionmaker, items: list[EvaluationCreate], api_key: str | None, batch: bool) -> tuple[list[str], str]:
+    """POST /v1/evaluations in one call: the caller, the scores, one committed transaction.
+
+    Returns the ids and the JSON text of the response, which is also what is
+    stored (one document, or the list of a batch).  Blocking: run it in a
+    worker thread.
+    """
+    with sessionmaker() as session:
+        participant_id = crud.participant_by_key(session=session, key=api_key).id if api_key is not None else None
+        docs = _score_all(session=session, items=items, batch=batch)
+        texts = [crud.evaluation_text(d) for d in docs]
+        with session.begin():
+            crud.insert_evaluations(session=session, documents=docs, texts=texts, participant_id=participant_id)
+    return [d["id"] for d in docs], ("[" + ",".join(texts) + "]") if batch else texts[0]
 
 
 def stored_document(*, session: Session, evaluation_id: str) -> str:

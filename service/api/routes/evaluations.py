@@ -1,16 +1,18 @@
 """Submitting results for scoring, and reading stored evaluations."""
 from __future__ import annotations
 
+from functools import partial
 from typing import Annotated, Union
 
-from fastapi import APIRouter, Body
-from fastapi.responses import JSONResponse, Response
+import anyio
+from fastapi import APIRouter, Body, Request, Security
+from fastapi.responses import Response
 
 from ...errors import LimitExceeded, SubmissionRejected, error_responses
 from ...schemas import EvaluationCreate, EvaluationPublic
-from ...services.evaluations import stored_document, submit
+from ...services.evaluations import create, stored_document
 from ..decimal_json import DecimalRoute
-from ..deps import OptionalParticipantDep, SessionDep, SettingsDep
+from ..deps import SessionDep, api_key_header
 
 router = APIRouter(prefix="/evaluations", tags=["evaluations"], route_class=DecimalRoute)
 
@@ -20,9 +22,10 @@ router = APIRouter(prefix="/evaluations", tags=["evaluations"], route_class=Deci
     response_model=Union[EvaluationPublic, list[EvaluationPublic]],
     summary="Score one result or a batch", responses=error_responses(400, 401, 403, 404, 413),
 )
-def create_evaluations(
-    session: SessionDep, settings: SettingsDep, participant: OptionalParticipantDep,
+async def create_evaluations(
+    request: Request,
     body: Annotated[Union[EvaluationCreate, list[EvaluationCreate]], Body(description="One result, or a list of them.")],
+    api_key: Annotated[str | None, Security(api_key_header)] = None,
 ):
     """Score each result against its dataset's reference, store it, and return the report(s) with their id.
 
@@ -31,15 +34,22 @@ def create_evaluations(
     evaluations are committed.  With an API key they join the participant's
     history.
     """
+    settings = request.app.state.settings
     batch = isinstance(body, list)
     items = body if batch else [body]
     if batch and not items:
         raise SubmissionRejected("the batch is empty; send at least one result")
     if len(items) > settings.max_batch:
         raise LimitExceeded(f"a batch holds at most {settings.max_batch} results, got {len(items)}")
-    docs = submit(session=session, items=items, participant_id=participant.id if participant else None, batch=batch)
-    headers = {} if batch else {"Location": f"/v1/evaluations/{docs[0]['id']}"}
-    return JSONResponse(docs if batch else docs[0], status_code=201, headers=headers)
+    # the blocking work (database, scoring) in one worker thread, a bounded number at a time: scoring holds
+    # the GIL, so more threads at once only interleave it
+    state = request.app.state
+    ids, text = await anyio.to_thread.run_sync(
+        partial(create, sessionmaker=state.sessionmaker, items=items, api_key=api_key, batch=batch),
+        limiter=state.evaluation_limiter,
+    )
+    headers = {} if batch else {"Location": f"/v1/evaluations/{ids[0]}"}
+    return Response(text, status_code=201, headers=headers, media_type="application/json")
 
 
 @router.get("/{evaluation_id}", operation_id="get_evaluation", response_model=EvaluationPublic,

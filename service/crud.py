@@ -9,7 +9,7 @@ import hashlib
 import json
 import secrets
 
-from sqlalchemy import func, select
+from sqlalchemy import bindparam, func, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -17,7 +17,7 @@ from .errors import DatasetNotFound, EvaluationNotFound, InvalidAPIKey, Submissi
 from .models import Dataset, Evaluation, Participant, TestRun
 
 __all__ = [
-    "hash_key", "new_api_key", "create_participant", "participant_by_key", "list_participants",
+    "hash_key", "new_api_key", "create_participant", "participant_by_key", "participant_id_by_key", "list_participants",
     "get_dataset", "list_datasets", "get_evaluation", "add_evaluation", "evaluation_text", "insert_evaluations", "list_participant_evaluations",
     "get_test_run", "new_id",
 ]
@@ -61,8 +61,20 @@ def participant_by_key(*, session: Session, key: str) -> Participant:
     """The participant holding this API key."""
     p = session.scalar(select(Participant).where(Participant.key_hash == hash_key(key)))
     if p is None:
-        raise InvalidAPIKey("the API key is not known to this service")
+        raise InvalidAPIKey(_UNKNOWN_KEY)
     return p
+
+
+_UNKNOWN_KEY = "the API key is not known to this service"
+_PARTICIPANT_ID = select(Participant.id).where(Participant.key_hash == bindparam("key_hash"))
+
+
+def participant_id_by_key(*, connection, key: str) -> int:
+    """The id of the participant holding this API key (a Core connection: no ORM object is built)."""
+    pid = connection.execute(_PARTICIPANT_ID, {"key_hash": hash_key(key)}).scalar()
+    if pid is None:
+        raise InvalidAPIKey(_UNKNOWN_KEY)
+    return pid
 
 
 def list_participants(*, session: Session) -> list[Participant]:
@@ -122,8 +134,11 @@ def evaluation_text(document: dict) -> str:
     return json.dumps(document, separators=(",", ":"))
 
 
-def insert_evaluations(*, session: Session, documents: list[dict], texts: list[str], participant_id=None) -> None:
-    """Append evaluations whose JSON text is already made, in one INSERT (Core: no unit of work to flush)."""
+def insert_evaluations(*, session, documents: list[dict], texts: list[str], participant_id=None) -> None:
+    """Append evaluations whose JSON text is already made, in one INSERT (Core: no unit of work to flush).
+
+    ``session`` is a Session or a Core connection, inside the caller's transaction.
+    """
     from datetime import datetime
 
     session.execute(Evaluation.__table__.insert(), [

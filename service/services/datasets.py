@@ -7,6 +7,7 @@ from collections import OrderedDict
 from dataclasses import dataclass
 
 from sqlalchemy import bindparam, select
+from sqlalchemy.engine import Connection
 from sqlalchemy.orm import Session
 
 from reference.dataset_file import points_text
@@ -70,9 +71,10 @@ _ROW = select(Dataset.id, Dataset.suite, Dataset.feature, Dataset.criterion, Dat
               ).where(Dataset.id == bindparam("dataset_id"))
 
 
-def dataset_info(*, session: Session, dataset_id: str) -> DatasetInfo:
-    """Look a dataset up (document parsed once and cached)."""
-    row = session.connection().execute(_ROW, {"dataset_id": dataset_id}).first()
+def dataset_info(*, session: Session | Connection, dataset_id: str) -> DatasetInfo:
+    """Look a dataset up (document parsed once and cached); ``session`` may also be a Core connection."""
+    conn = session.connection() if isinstance(session, Session) else session
+    row = conn.execute(_ROW, {"dataset_id": dataset_id}).first()
     if row is None:
         raise DatasetNotFound(f"there is no dataset with id {dataset_id!r}")
     key = (row.id, row.points_sha256)

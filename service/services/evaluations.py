@@ -29,7 +29,7 @@ def prefixed(exc: Exception, prefix: str) -> Exception:
 
 
 def score_one(*, session: Session, item: EvaluationCreate, test_run_id=None, allow_blind=False) -> dict:
-    """The evaluation document of one submission (nothing stored)."""
+    """The evaluation document of one submission (nothing stored); ``session`` may be a Core connection."""
     info = dataset_info(session=session, dataset_id=item.dataset_id)
     if not info.revealed and not allow_blind:
         raise ReferenceWithheld(
@@ -64,19 +64,20 @@ def submit(*, session: Session, items: list[EvaluationCreate], participant_id: i
     return docs
 
 
-def create(*, sessionmaker, items: list[EvaluationCreate], api_key: str | None, batch: bool) -> tuple[list[str], str]:
+def create(*, engine, items: list[EvaluationCreate], api_key: str | None, batch: bool) -> tuple[list[str], str]:
     """POST /v1/evaluations in one call: the caller, the scores, one committed transaction.
 
     Returns the ids and the JSON text of the response, which is also what is
-    stored (one document, or the list of a batch).  Blocking: run it in a
-    worker thread.
+    stored (one document, or the list of a batch).  Works on one Core
+    connection (no ORM session: its bookkeeping cost more than the queries).
+    Blocking: run it in a worker thread.
     """
-    with sessionmaker() as session:
-        participant_id = crud.participant_by_key(session=session, key=api_key).id if api_key is not None else None
-        docs = _score_all(session=session, items=items, batch=batch)
+    with engine.connect() as conn:
+        participant_id = crud.participant_id_by_key(connection=conn, key=api_key) if api_key is not None else None
+        docs = _score_all(session=conn, items=items, batch=batch)
         texts = [crud.evaluation_text(d) for d in docs]
-        with session.begin():
-            crud.insert_evaluations(session=session, documents=docs, texts=texts, participant_id=participant_id)
+        with conn.begin():
+            crud.insert_evaluations(session=conn, documents=docs, texts=texts, participant_id=participant_id)
     return [d["id"] for d in docs], ("[" + ",".join(texts) + "]") if batch else texts[0]
 
 

@@ -45,7 +45,7 @@ async def create_evaluations(
     # the GIL, so more threads at once only interleave it
     state = request.app.state
     ids, text = await anyio.to_thread.run_sync(
-        partial(create, sessionmaker=state.sessionmaker, items=items, api_key=api_key, batch=batch),
+        partial(create, engine=state.engine, items=items, api_key=api_key, batch=batch),
         limiter=state.evaluation_limiter,
     )
     headers = {} if batch else {"Location": f"/v1/evaluations/{ids[0]}"}

@@ -65,11 +65,14 @@ def fixed(x, decimals: int) -> str:
     return s
 
 
+_INFLATE = 1 + mp.mpf(2) ** -40    # exact at any precision above 40 bits
+
+
 def bound_string(b) -> str:
     """b rounded *up* to two significant digits, e.g. '3.2e-38'."""
     if b <= 0:
         return "0"
-    b = b * (1 + mp.mpf(2) ** -40)  # cover the rounding of the conversion below
+    b = b * _INFLATE  # cover the rounding of the conversion below
     d = Decimal(mp.nstr(b, 25, min_fixed=1, max_fixed=0))
     e = d.adjusted()
     with localcontext() as ctx:

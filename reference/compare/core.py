@@ -464,16 +464,23 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm):
     if criterion == "directional":
         return None      # a branch per point on the ray's hit or miss: left to mpmath
     same = R.names == T.names and R.values == T.values and T.convention == "fitref"
-    key = (feature, criterion, repr(R.names), repr(R.values))
-    ref = P._memoised(("objective",) + key,
-                      lambda: [(d, (d * d).sum()) for d in _dd_objective(feature, criterion, P, Rm)])
-    out = []
+    key = (feature, criterion, repr(R.names), repr(R.values), mp.prec)
     tiny = mp.mpf(2) ** (8 - mp.prec)
+
+    def reference_stages():
+        # per stage: R's distances, E_R ± er_e, and whether E_R is known well enough to go on
+        out = []
+        for d in _dd_objective(feature, criterion, P, Rm):
+            er, er_e = F.mp_value((d * d).sum())
+            er_e += tiny * abs(er)
+            out.append((d, er, er_e, er_e <= _OBJECTIVE_REL * er and _digits_known(er, er_e)))
+        return out
+
+    ref = P._memoised(("objective",) + key, reference_stages)
+    out = []
     test = None
-    for j, (dR, ER) in enumerate(ref):
-        er, er_e = F.mp_value(ER)
-        er_e += tiny * abs(er)
-        if not er_e <= _OBJECTIVE_REL * er or not _digits_known(er, er_e):
+    for j, (dR, er, er_e, known) in enumerate(ref):
+        if not known:
             return None
         if same:
             out.append((er, er, mp.zero))

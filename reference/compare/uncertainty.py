@@ -39,9 +39,8 @@ from __future__ import annotations
 from decimal import Decimal
 
 import mpmath
-from mpmath import mp
+from mpmath import iv, libmp, mp
 
-from ..arith import iv_hi, iv_lo
 
 __all__ = ["CONFORMANCE", "NON_CONFORMANCE", "UNDECIDED", "enclosure_bound", "standard_uncertainty",
            "decide", "overall"]
@@ -53,13 +52,19 @@ UNDECIDED = "undecided"
 
 def enclosure_bound(value, enclosure):
     """max(hi − value, value − lo), rounded up; +inf for an unbounded enclosure."""
-    lo, hi = iv_lo(enclosure), iv_hi(enclosure)
-    if not (mpmath.isfinite(lo) and mpmath.isfinite(hi)):
+    # on the raw endpoints (exact, whatever the two contexts' precisions): the same as mpmath.fsub(..., rounding="u")
+    lo, hi = (enclosure if hasattr(enclosure, "_mpi_") else iv.mpf(enclosure))._mpi_
+    if lo in _NOT_FINITE or hi in _NOT_FINITE:
         return mp.inf
+    v = (value if hasattr(value, "_mpf_") else mp.mpf(value))._mpf_
     prec = mp.prec + 10
-    up = mpmath.fsub(hi, value, prec=prec, rounding="u")
-    down = mpmath.fsub(value, lo, prec=prec, rounding="u")
-    return max(up, down, mp.zero)
+    up = libmp.mpf_sub(hi, v, prec, libmp.round_up)
+    down = libmp.mpf_sub(v, lo, prec, libmp.round_up)
+    best = up if libmp.mpf_cmp(up, down) >= 0 else down
+    return mp.make_mpf(best) if libmp.mpf_cmp(best, libmp.fzero) > 0 else mp.zero
+
+
+_NOT_FINITE = (libmp.finf, libmp.fninf, libmp.fnan)
 
 
 def standard_uncertainty(b_ref, b_q):

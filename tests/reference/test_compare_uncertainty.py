@@ -191,3 +191,26 @@ def test_an_mpe_below_the_uncertainty_is_undecided_with_a_warning():
     assert m.verdict == "undecided"
     assert any(w.startswith("the angle MPE 0.00003 is not larger than the expanded uncertainty")
                and "conformance cannot be shown whatever the result" in w for w in res.warnings)
+
+
+def test_enclosure_bound_is_the_larger_distance_to_the_ends_rounded_up():
+    import mpmath
+    from mpmath import iv
+
+    from reference.compare.uncertainty import enclosure_bound
+
+    rng = np.random.default_rng(9)
+    mp.dps = 50
+    iv.prec = mp.prec
+    for _ in range(300):
+        c = mp.mpf(float(rng.standard_normal())) * mp.mpf(10) ** int(rng.integers(-20, 20))
+        w = abs(c) * mp.mpf(float(rng.uniform(0, 1e-6))) + mp.mpf(10) ** -60
+        e = iv.mpf([c - w * mp.mpf(float(rng.uniform(0, 1))), c + w * mp.mpf(float(rng.uniform(0, 1)))])
+        v = c + w * mp.mpf(float(rng.uniform(-0.5, 0.5)))
+        lo, hi = mp.mpf(e.a), mp.mpf(e.b)
+        want = max(mpmath.fsub(hi, v, prec=mp.prec + 10, rounding="u"),
+                   mpmath.fsub(v, lo, prec=mp.prec + 10, rounding="u"), mp.zero)
+        assert enclosure_bound(v, e) == want
+        assert enclosure_bound(v, e) >= max(hi - v, v - lo)
+    assert enclosure_bound(mp.one, iv.mpf([1, mp.inf])) == mp.inf
+    assert enclosure_bound(mp.one, iv.mpf([1, 1])) == 0

@@ -1,19 +1,37 @@
-"""Load benchmark: evaluation throughput and latency against a trivial endpoint of the same server.
+"""Load benchmark: evaluation throughput and latency against a trivial endpoint of the same server, same run.
 
-Starts ``fitref serve`` on a loopback port with a one-dataset suite (a sphere of
-``--points`` points, certified once and cached in the temp directory), then for
-each phase runs ``--clients`` concurrent keep-alive HTTP/1.1 clients for at most
-``--duration`` seconds and ``--max-requests`` requests:
+Starts ``fitref serve`` (``--workers`` processes, SQLite in a temp directory
+unless ``--database-url``) on a loopback port with a one-dataset suite (a
+sphere of ``--points`` points, certified once and cached in the temp
+directory).  Then, for each concurrency in ``--latency-clients`` and
+``--clients`` (keep-alive HTTP/1.1 clients in one asyncio process), it runs
+two phases back to back, each for at most ``--duration`` seconds and
+``--max-requests`` requests:
 
-* ``GET /v1/health`` (the framework's own cost), and
-* ``POST /v1/evaluations`` of a real float64 submission on that dataset:
-  ``scipy.optimize.least_squares`` fits the sphere and its doubles are posted as
-  JSON numbers (the reference's own decimal strings would take the comparison's
-  identical-parameters shortcut and under-measure it).
+* ``GET /v1/health`` (the framework's own cost: routing, a worker-thread hop,
+  a small JSON answer), and
+* ``POST /v1/evaluations`` of float64 sphere fits as submitters make them.
 
-Prints throughput, latency percentiles and the ratio.  Only 127.0.0.1 is
-contacted; every loop is bounded in count and time; the server is stopped at
-the end.  Usage: ``.venv/bin/python benchmarks/load.py [--points 10000]``.
+Every latency percentile is measured at the concurrency printed on its row:
+with c clients on one worker, queueing alone makes a latency about c times
+the service time, so the low-concurrency rows (1 and 2 clients by default)
+show the service time and the high one (8) the throughput.  The ratio of the
+two throughputs is taken at each concurrency, in the same run.
+
+The submissions differ from request to request, so that no cache of answers
+can be what is measured: real ``scipy.optimize.least_squares`` fits (method
+``lm`` and ``trf``, several starting points), and each of them again with its
+last digits varied (every coordinate and the radius moved by a few units in
+the last place), posted as JSON numbers.  The reference's own decimal strings
+would take the comparison's identical-parameters shortcut and under-measure
+it.  Every evaluation must answer 201.
+
+The server's CPU time per request (its worker processes, from /proc) is
+printed beside the wall-clock figures: the client shares the machine.  Only
+127.0.0.1 is contacted; every loop is bounded in count and time; the server
+is stopped at the end.  Usage::
+
+    .venv/bin/python benchmarks/load.py [--points 10000] [--workers 2] [--clients 8] [--latency-clients 1,2]
 """
 from __future__ import annotations
 
@@ -54,13 +72,19 @@ def build_suite(n_points: int) -> Path:
     return root
 
 
-async def _client(port, method, path, body, stop_at, budget, lat):
+async def _client(port, method, path, bodies, run, budget, lat, delay, connected):
+    # several workers share one listening socket and the first to wake accepts a whole burst of connections:
+    # staggered opening spreads them; the clock starts once every client is connected
+    await asyncio.sleep(delay)
     reader, writer = await asyncio.open_connection("127.0.0.1", port)
-    head = (f"{method} {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
-            f"Content-Length: {len(body)}\r\n\r\n").encode() + body
+    connected.release()
+    await run["go"].wait()
     try:
-        while time.monotonic() < stop_at and budget[0] > 0:
+        while time.monotonic() < run["stop_at"] and budget[0] > 0:
             budget[0] -= 1
+            body = bodies[budget[0] % len(bodies)]
+            head = (f"{method} {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+                    f"Content-Length: {len(body)}\r\n\r\n").encode() + body
             t0 = time.perf_counter()
             writer.write(head)
             await writer.drain()
@@ -79,22 +103,52 @@ async def _client(port, method, path, body, stop_at, budget, lat):
         writer.close()
 
 
-async def phase(port, method, path, body, clients, duration, max_requests):
+def _cpu_seconds(pid: int) -> dict:
+    """User + system CPU seconds of a process and of each of its descendants (the uvicorn workers), by pid."""
+    tick = os.sysconf("SC_CLK_TCK")
+    out, todo = {}, [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            fields = Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()
+            out[p] = (int(fields[11]) + int(fields[12])) / tick
+            for task in Path(f"/proc/{p}/task").iterdir():
+                todo.extend(int(c) for c in (task / "children").read_text().split())
+        except (FileNotFoundError, ProcessLookupError):
+            continue
+    return out
+
+
+async def phase(port, method, path, bodies, clients, duration, max_requests, server_pid=None, expect=(b"200",),
+                stagger=0.0):
     lat, budget = [], [max_requests]
-    stop_at = time.monotonic() + duration
+    run = {"go": asyncio.Event(), "stop_at": 0.0}
+    connected = asyncio.Semaphore(0)
+    tasks = [asyncio.create_task(_client(port, method, path, bodies, run, budget, lat, i * stagger, connected))
+             for i in range(clients)]
+    for _ in range(clients):
+        await connected.acquire()
+    cpu0 = _cpu_seconds(server_pid) if server_pid else {}
     t0 = time.perf_counter()
-    await asyncio.gather(*(_client(port, method, path, body, stop_at, budget, lat) for _ in range(clients)))
+    run["stop_at"] = time.monotonic() + duration
+    run["go"].set()
+    await asyncio.gather(*tasks)
     wall = time.perf_counter() - t0
-    ok = sorted(t for t, s in lat if s in (b"200", b"201"))
-    if not ok:
-        raise SystemExit(f"{method} {path}: no successful responses ({[s for _, s in lat][:3]})")
+    cpu1 = _cpu_seconds(server_pid) if server_pid else {}
+    per = {p: cpu1[p] - cpu0.get(p, 0.0) for p in cpu1}
+    cpu = sum(per.values()) if server_pid else None
+    ok = sorted(t for t, s in lat if s in expect)
+    if not ok or len(ok) != len(lat):
+        bad = [s for _, s in lat if s not in expect][:3]
+        raise SystemExit(f"{method} {path}: {len(lat) - len(ok)} of {len(lat)} answers were not {expect} ({bad})")
     pct = lambda q: ok[min(len(ok) - 1, int(q * len(ok)))] * 1000  # noqa: E731
-    return {"requests": len(ok), "errors": len(lat) - len(ok), "throughput": len(ok) / wall,
-            "p50_ms": pct(0.50), "p90_ms": pct(0.90), "p99_ms": pct(0.99), "max_ms": ok[-1] * 1000}
+    return {"requests": len(ok), "throughput": len(ok) / wall, "p50_ms": pct(0.50), "p90_ms": pct(0.90),
+            "p99_ms": pct(0.99), "max_ms": ok[-1] * 1000, "cpu_ms": None if cpu is None else cpu / len(ok) * 1000,
+            "cpu_share": sorted((round(c / cpu, 2) for c in per.values() if c > 0.01 * cpu), reverse=True) if cpu else []}
 
 
-def _float64_fit(points) -> dict:
-    """A float64 sphere fit as a typical submitter makes it (centred data, analytic Jacobian)."""
+def _float64_fits(points) -> list[dict]:
+    """Sphere fits as float64 fitters make them: scipy least_squares, two methods, several starts (centred data)."""
     import numpy as np
     from scipy.optimize import least_squares
 
@@ -111,50 +165,115 @@ def _float64_fit(points) -> dict:
         n = np.linalg.norm(d, axis=1)[:, None]
         return np.hstack([-d / n, -np.ones((len(Y), 1))])
 
-    sol = least_squares(res, np.r_[0, 0, 0, r0], jac=jac, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
-    return {"center": [float(x) for x in sol.x[:3] + c0], "radius": float(sol.x[3])}
+    fits, seen = [], set()
+    rng = np.random.default_rng(0)
+    for method in ("lm", "trf"):
+        for k in range(4):
+            start = np.r_[rng.normal(0, 0.05 * r0 * (k > 0), 3), r0 * (1 + 0.02 * k)]
+            sol = least_squares(res, start, jac=jac, method=method, xtol=1e-15, ftol=1e-15, gtol=1e-15)
+            key = tuple(sol.x.tolist())
+            if key not in seen:
+                seen.add(key)
+                fits.append({"center": [float(x) for x in sol.x[:3] + c0], "radius": float(sol.x[3])})
+    return fits
+
+
+def submissions(doc: dict, n: int) -> list[bytes]:
+    """n distinct request bodies: the real fits, and each with its last digits varied (a few ulps)."""
+    import numpy as np
+
+    fits = _float64_fits(doc["points"])
+    rng = np.random.default_rng(1)
+    bodies, seen = [], set()
+    for i in range(100 * n):
+        if len(bodies) == n:
+            break
+        f = fits[i % len(fits)]
+        if i < len(fits):
+            p = f
+        else:
+            vals = np.array(f["center"] + [f["radius"]])
+            steps = rng.integers(-8, 9, 4)
+            moved = [float(x) for x in (vals + steps * np.spacing(vals))]
+            p = {"center": moved[:3], "radius": moved[3]}
+        body = json.dumps({"dataset_id": doc["id"], "parameters": p}).encode()
+        if body not in seen:
+            seen.add(body)
+            bodies.append(body)
+    return bodies
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--points", type=int, default=10_000)
-    ap.add_argument("--clients", type=int, default=8)
-    ap.add_argument("--duration", type=float, default=20.0, help="seconds per phase (upper bound)")
+    ap.add_argument("--clients", type=int, default=8, help="the throughput concurrency")
+    ap.add_argument("--latency-clients", default="1,2", help="the low concurrencies (comma-separated)")
+    ap.add_argument("--workers", type=int, default=1, help="uvicorn worker processes")
+    ap.add_argument("--database-url", default=None, help="e.g. postgresql+psycopg://postgres@127.0.0.1/test")
+    ap.add_argument("--duration", type=float, default=15.0, help="seconds per phase (upper bound)")
     ap.add_argument("--max-requests", type=int, default=20_000, help="requests per phase (upper bound)")
     args = ap.parse_args()
+    levels = sorted({int(x) for x in args.latency_clients.split(",") if x} | {args.clients})
     suite = build_suite(args.points)
     doc = json.loads((suite / "d.json").read_text())
+    bodies = submissions(doc, min(args.max_requests, 5000))
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     data = tempfile.mkdtemp(prefix="fitref-bench-")
     env = {**os.environ, "FITREF_DATA_DIR": data, "FITREF_DATASETS_DIR": str(suite), "FITREF_SECRET_KEY": "bench"}
     env.pop("FITREF_DATABASE_URL", None)
-    srv = subprocess.Popen([sys.executable, "-m", "service.cli", "serve", "--port", str(port)], env=env,
+    schema = None
+    if args.database_url:
+        # a schema of its own, dropped at the end: the database's other users are not touched
+        from sqlalchemy import create_engine, text
+
+        schema = f"fitref_bench_{os.getpid()}"
+        admin = create_engine(args.database_url)
+        with admin.begin() as c:
+            c.execute(text(f'CREATE SCHEMA "{schema}"'))
+        sep = "&" if "?" in args.database_url else "?"
+        env["FITREF_DATABASE_URL"] = f"{args.database_url}{sep}options=-csearch_path%3D{schema}"
+    srv = subprocess.Popen([sys.executable, "-m", "service.cli", "serve", "--port", str(port),
+                            "--workers", str(args.workers)], env=env,
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rows = []
     try:
-        for _ in range(300):
+        for _ in range(600):
             try:
                 urllib.request.urlopen(f"http://127.0.0.1:{port}/v1/health", timeout=1)
                 break
             except OSError:
                 time.sleep(0.1)
-        params = _float64_fit(doc["points"])
-        body = json.dumps({"dataset_id": doc["id"], "parameters": params}).encode()
-        # warm the dataset cache once
-        req = urllib.request.Request(f"http://127.0.0.1:{port}/v1/evaluations", data=body,
-                                     headers={"content-type": "application/json"})
-        urllib.request.urlopen(req, timeout=600).read()
-        health = asyncio.run(phase(port, "GET", "/v1/health", b"", args.clients, args.duration, args.max_requests))
-        ev = asyncio.run(phase(port, "POST", "/v1/evaluations", body, args.clients, args.duration, args.max_requests))
+        # every worker reads and prepares the dataset once before anything is timed
+        stagger = 0.05 if args.workers > 1 else 0.0
+        asyncio.run(phase(port, "POST", "/v1/evaluations", bodies[:4 * args.workers], 4 * args.workers,
+                          600, 16 * args.workers, expect=(b"201",), stagger=stagger))
+        for c in levels:
+            h = asyncio.run(phase(port, "GET", "/v1/health", [b""], c, args.duration, args.max_requests, srv.pid,
+                                  stagger=stagger))
+            e = asyncio.run(phase(port, "POST", "/v1/evaluations", bodies, c, args.duration, args.max_requests,
+                                  srv.pid, expect=(b"201",), stagger=stagger))
+            rows.append((c, h, e))
     finally:
         srv.terminate()
-        srv.wait(20)
-    print(f"dataset: sphere, {args.points} points; {args.clients} clients; one uvicorn worker, SQLite")
-    for name, r in (("GET /v1/health", health), ("POST /v1/evaluations", ev)):
-        print(f"{name:22s} {r['requests']:6d} ok {r['errors']:3d} err  {r['throughput']:8.1f} req/s  "
-              f"p50 {r['p50_ms']:8.1f} ms  p90 {r['p90_ms']:8.1f} ms  p99 {r['p99_ms']:8.1f} ms")
-    print(f"evaluation / health throughput ratio: {ev['throughput'] / health['throughput']:.4f}")
+        srv.wait(30)
+        if schema:
+            with admin.begin() as c:
+                c.execute(text(f'DROP SCHEMA "{schema}" CASCADE'))
+            admin.dispose()
+    db = "PostgreSQL" if args.database_url else "SQLite (WAL, synchronous=FULL)"
+    print(f"dataset: sphere, {args.points} points; {args.workers} uvicorn worker(s), {db}; "
+          f"{len(bodies)} distinct submissions (float64 fits, last digits varied), each answered 201")
+    print("latency percentiles are at the concurrency of their row; server CPU per request over its processes "
+          "(and each busy process's share)")
+    print(f"{'clients':>7s}  {'endpoint':22s} {'ok':>6s} {'req/s':>8s} {'p50 ms':>7s} {'p90 ms':>7s} {'p99 ms':>7s} "
+          f"{'cpu ms/req':>10s}  shares")
+    for c, h, e in rows:
+        for name, r in (("GET /v1/health", h), ("POST /v1/evaluations", e)):
+            print(f"{c:7d}  {name:22s} {r['requests']:6d} {r['throughput']:8.1f} {r['p50_ms']:7.2f} {r['p90_ms']:7.2f} "
+                  f"{r['p99_ms']:7.2f} {r['cpu_ms']:10.3f}  {'/'.join(f'{x:.2f}' for x in r['cpu_share'])}")
+        print(f"{c:7d}  evaluation / health throughput ratio: {e['throughput'] / h['throughput']:.3f}")
     return 0
 
 

@@ -2,9 +2,10 @@
 from __future__ import annotations
 
 import math
-from decimal import ROUND_CEILING, Decimal, InvalidOperation, localcontext
+from decimal import Decimal, InvalidOperation, localcontext
 
-from mpmath import mp
+from mpmath import libmp, mp
+from mpmath.libmp import libmpf
 
 from .errors import InputError
 
@@ -69,16 +70,22 @@ _INFLATE = 1 + mp.mpf(2) ** -40    # exact at any precision above 40 bits
 
 
 def bound_string(b) -> str:
-    """b rounded *up* to two significant digits, e.g. '3.2e-38'."""
+    """b rounded *up* to two significant digits, e.g. '3.2e-38'.
+
+    The value inflated by 2^-40 is written with 25 significant digits (as
+    ``mp.nstr`` does, from mpmath's own digit generation) and that decimal is
+    rounded up to two digits.
+    """
     if b <= 0:
         return "0"
     b = b * _INFLATE  # cover the rounding of the conversion below
-    d = Decimal(mp.nstr(b, 25, min_fixed=1, max_fixed=0))
-    e = d.adjusted()
-    with localcontext() as ctx:
-        ctx.rounding = ROUND_CEILING
-        q = d.quantize(Decimal(1).scaleb(e - 1))
-    e = q.adjusted()
-    digits = q.as_tuple().digits
-    mant = f"{digits[0]}.{digits[1] if len(digits) > 1 else 0}"
-    return f"{mant}e{e}"
+    s = b._mpf_
+    if s in (libmp.finf, libmp.fnan):
+        return str(b)
+    _, digits, e = libmpf.to_digits_exp(s, 35)
+    digits, shift = libmpf.round_digits(s[0], digits, 25, 10)
+    e += shift
+    m = int(digits[:2]) + (1 if digits[2:].strip("0") else 0)
+    if m == 100:
+        m, e = 10, e + 1
+    return f"{m // 10}.{m % 10}e{e}"

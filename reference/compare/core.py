@@ -275,8 +275,9 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
     c0 = P.c0
     origin = [-mp.mpf(str(c)) for c in c0]    # the data frame's origin (a scanner's position), centred
     # the reference's side is the same for every submission on these points: made once
+    rkey = (repr(R.names), repr(R.values), repr(R.halfwidths), R.convention, mp.prec)
     Rm, Rbox, Rpt = P._memoised(
-        ("reference-geometry", repr(R.names), repr(R.values), repr(R.halfwidths), R.convention, mp.prec),
+        ("reference-geometry",) + rkey,
         lambda: (M.geometry(R, B, c0, False), M.geometry(R, I, c0, True), M.geometry(R, I, c0, False)))
     Tm, Tbox, Tpt = M.geometry(T, B, c0, False), M.geometry(T, I, c0, True), M.geometry(T, I, c0, False)
     if exhaustive:
@@ -324,7 +325,7 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
                 f"with the guaranteed bound {_up(G)} it would be {by_bound!r}")
 
     # objective excess
-    stages = None if exhaustive else _objectives_fast(feature, criterion, P, R, T, Rm, Tm)
+    stages = None if exhaustive else _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey)
     if stages is None:
         pts = P.mp_points()
         ET = M.objective(feature, Tm, pts, B, criterion, origin)
@@ -346,8 +347,7 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
                             "toward decreasing radius; if so, say \"convention\": \"tracim\"")
 
     normalised = _normalise(feature, R, Rm, Tm, c0, B)
-    digits = _digits(P._memoised(("digits", repr(R.names), repr(R.values), repr(R.halfwidths), mp.prec),
-                                 lambda: _digits_reference(R)), normalised)
+    digits = _digits(P._memoised(("digits",) + rkey, lambda: _digits_reference(R)), normalised)
     return Comparison(
         feature=feature, criterion=criterion, units=units, measures=out, digits=digits,
         objective_submission=ET, objective_reference=ER, objective_excess=excess,
@@ -453,7 +453,7 @@ def _digits_known(v, e) -> bool:
     return _num(v - e) == _num(v) == _num(v + e)
 
 
-def _objectives_fast(feature, criterion, P, R, T, Rm, Tm):
+def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey):
     """[(E_T, E_R, excess)] per stage from double-double sums with error bounds, or None when not resolved.
 
     For the distance ‖x − a‖ − r (sphere, 2D circle) E_T − E_R first comes from
@@ -464,7 +464,7 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm):
     if criterion == "directional":
         return None      # a branch per point on the ray's hit or miss: left to mpmath
     same = R.names == T.names and R.values == T.values and T.convention == "fitref"
-    key = (feature, criterion, repr(R.names), repr(R.values), mp.prec)
+    key = (feature, criterion) + rkey
     tiny = mp.mpf(2) ** (8 - mp.prec)
 
     def reference_stages():

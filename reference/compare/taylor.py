@@ -80,22 +80,21 @@ _ARB_PREC = 240
 
 @dataclass(frozen=True)
 class SphereMoments:
-    """The moments at R (double-double value and error bound each, as ``(hi, lo, err)`` floats)."""
+    """The moments at R, each an Arb ball around its double-double value with its error bound as radius."""
 
     k: int
     n: int
-    G0: tuple
+    G0: object
     G1: tuple           # k of them
     b: tuple            # k
-    A: tuple            # k×k, row by row
-    c: tuple
-    D: tuple            # k×k
+    AD: tuple           # A − D, k×k, row by row
+    c: object
     rho_min: float      # a lower bound of min ρ_i
     S: float            # an upper bound of Σ|d_i|
 
 
-def _scalar(x: F.DD) -> tuple:
-    return float(x.hi), float(x.lo), float(x.err)
+def _scalar(x: F.DD):
+    return _ball((float(x.hi), float(x.lo), float(x.err)))
 
 
 def sphere_moments(cols, center, radius, rel_err: float) -> SphereMoments:
@@ -105,6 +104,15 @@ def sphere_moments(cols, center, radius, rel_err: float) -> SphereMoments:
     (``PreparedPoints.columns()``), ``center`` and ``radius`` mpmath numbers
     of the reference's decimals (taken as exact up to ``rel_err`` relative).
     """
+    saved = flint.ctx.prec
+    flint.ctx.prec = _ARB_PREC
+    try:
+        return _sphere_moments(cols, center, radius, rel_err)
+    finally:
+        flint.ctx.prec = saved
+
+
+def _sphere_moments(cols, center, radius, rel_err):
     k = len(cols)
     a = [F.DD.from_mpf(x, rel_err) for x in center]
     r = F.DD.from_mpf(radius, rel_err)
@@ -118,18 +126,17 @@ def sphere_moments(cols, center, radius, rel_err: float) -> SphereMoments:
     w = d / rho
     G1 = tuple(_scalar((d * x).sum()) for x in uh)
     b = tuple(_scalar(x.sum()) for x in uh)
-    A, D = [], []
+    AD = []
     for i in range(k):
         for j in range(k):
             p = uh[i] * uh[j]
-            A.append(_scalar(p.sum()))
-            D.append(_scalar((w * p).sum()))
+            AD.append(_scalar(p.sum()) - _scalar((w * p).sum()))
     n = int(np.size(rho.hi))
     rho_lo = np.min(rho.hi - np.abs(rho.lo) - rho.err)
     rho_min = float(rho_lo) * (1 - 2.0**-50) - 2.0**-1000
     s = np.sum(np.abs(d.hi) + np.abs(d.lo) + d.err)
     S = float(s) * (1 + F.gamma(n)) + 2.0**-1000
-    return SphereMoments(k, n, _scalar(d.sum()), G1, b, tuple(A), _scalar(w.sum()), tuple(D), rho_min, S)
+    return SphereMoments(k, n, _scalar(d.sum()), G1, b, tuple(AD), _scalar(w.sum()), rho_min, S)
 
 
 def _ball(m: tuple):
@@ -153,16 +160,13 @@ def sphere_excess(M: SphereMoments, alpha, beta):
         al = [_exact(x) for x in alpha]
         be = _exact(beta)
         k = M.k
-        G1, b = [_ball(x) for x in M.G1], [_ball(x) for x in M.b]
-        A, D = [_ball(x) for x in M.A], [_ball(x) for x in M.D]
-        first = -2 * sum((g * x for g, x in zip(G1, al)), flint.arb(0)) - 2 * be * _ball(M.G0)
+        first = -2 * sum((g * x for g, x in zip(M.G1, al)), flint.arb(0)) - 2 * be * M.G0
         na2 = sum((x * x for x in al), flint.arb(0))
         quad = flint.arb(0)
         for i in range(k):
             for j in range(k):
-                quad += al[i] * (A[i * k + j] - D[i * k + j]) * al[j]
-        second = quad + _ball(M.c) * na2 + 2 * be * sum((y * x for y, x in zip(b, al)), flint.arb(0)) \
-            + M.n * be * be
+                quad += al[i] * M.AD[i * k + j] * al[j]
+        second = quad + M.c * na2 + 2 * be * sum((y * x for y, x in zip(M.b, al)), flint.arb(0)) + M.n * be * be
         # the remainder, from upper bounds of ‖α‖ and |β| and a lower bound of ρ⁻
         na = na2.sqrt().abs_upper()
         nb = be.abs_upper()

@@ -67,8 +67,8 @@ def submit(*, session: Session, items: list[EvaluationCreate], participant_id: i
 def create(*, engine, items: list[EvaluationCreate], api_key: str | None, batch: bool) -> tuple[list[str], str]:
     """POST /v1/evaluations in one call: the caller, the scores, one committed transaction.
 
-    Returns the ids and the JSON text of the response, which is also what is
-    stored (one document, or the list of a batch).  Works on one Core
+    Returns the ids and the JSON text of the response: each document's text
+    exactly as stored, or for a batch the list of them.  Works on one Core
     connection (no ORM session: its bookkeeping cost more than the queries).
     Blocking: run it in a worker thread.
     """

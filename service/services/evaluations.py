@@ -64,7 +64,7 @@ def submit(*, session: Session, items: list[EvaluationCreate], participant_id: i
     return docs
 
 
-def create(*, engine, items: list[EvaluationCreate], api_key: str | None, batch: bool) -> tuple[list[str], str]:
+def create(*, engine, items: list[EvaluationCreate], participant_id: int | None, batch: bool) -> tuple[list[str], str]:
     """POST /v1/evaluations in one call: the caller, the scores, one committed transaction.
 
     Returns the ids and the JSON text of the response: each document's text
@@ -73,7 +73,6 @@ def create(*, engine, items: list[EvaluationCreate], api_key: str | None, batch:
     Blocking: run it in a worker thread.
     """
     with engine.connect() as conn:
-        participant_id = crud.participant_id_by_key(connection=conn, key=api_key) if api_key is not None else None
         docs = _score_all(session=conn, items=items, batch=batch)
         texts = [crud.evaluation_text(d) for d in docs]
         with conn.begin():

@@ -31,3 +31,13 @@ def test_me_needs_a_valid_key(client):
         "this request needs a participant's API key in the X-API-Key header")
     assert error_of(client.get("/v1/participants/me", headers={"X-API-Key": "fr_x"}), 401)["detail"] == (
         "the API key is not known to this service")
+
+
+def test_an_unknown_key_is_refused_before_the_body_is_judged(client, suite_docs):
+    """A bad key with a bad body: 401 first (the key is checked before the body), and nothing is stored."""
+    bad_body = {"dataset_id": suite_docs[0]["id"], "parameters": {"center": [0, 0], "radius": 1}}
+    e = error_of(client.post("/v1/evaluations", json=bad_body, headers={"X-API-Key": "fr_x"}), 401)
+    assert e == {"error": "InvalidAPIKey", "detail": "the API key is not known to this service"}
+    good = {"dataset_id": suite_docs[0]["id"], "parameters": dict(suite_docs[0]["reference"]["parameters"])}
+    assert error_of(client.post("/v1/evaluations", json=good, headers={"X-API-Key": "fr_x"}), 401)["error"] == "InvalidAPIKey"
+    assert error_of(client.post("/v1/evaluations", json=bad_body), 422)["error"] != "InvalidAPIKey"

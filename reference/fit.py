@@ -319,6 +319,12 @@ def fit(
         outcome = _polish_and_certify(feat, q64, chart, scales, X, data, digits, cond, c0, trace)
     if outcome[0] == "fail":
         status, why = outcome[1], outcome[2]
+        if status == "not-converged" and not best.converged and feat.explain_failure(q64, chart, X) is None:
+            falling = [s.objective for s in best.trace if s.phase == "float64"]
+            if len(falling) > 1 and falling[-1] < falling[0]:
+                why += (f"; the objective was still falling after {len(falling)} float64 steps and every "
+                        f"Newton step, so these points may have no minimum near any start (a nearly degenerate "
+                        f"{feature})")
         return _failure(feat, criterion, n, status, why, trace, coordinates)
     result = outcome[1]
     status = result.pop("status")

@@ -86,3 +86,17 @@ def test_digits_setting_is_honoured():
     res = fit("sphere", SPHERE4 + [["0.1", "0.2", "1.1"]], digits=50)
     assert res.certified_digits >= 50
     assert len(res.parameters["radius"].replace(".", "").lstrip("0")) >= 50
+
+
+def test_a_fit_whose_objective_keeps_falling_says_so():
+    """A 5.9° sliver of a cone (0.6 mm wide, 39 points 538 mm out): no minimum near any start, and the sentence says so."""
+    from reference.generate import construct, point_strings
+    from reference.suites import _design
+
+    rng = np.random.default_rng(1020)
+    design = _design("cone", "orthogonal", "higher", int(rng.integers(0, 2**31 - 1)), rng)
+    assert design.extent_deg == 5.9 and design.n_points == 39
+    res = fit("cone", point_strings(construct(design)), digits=30)
+    assert res.status == "not-converged"
+    assert "the objective was still falling after" in res.message
+    assert "may have no minimum near any start (a nearly degenerate cone)" in res.message

@@ -304,8 +304,7 @@ def fit(
     trace = list(best.trace)
     data = _Data(centred)
     outcome = None
-    cusp = getattr(feat, "cusp_variant", None)
-    alt = cusp(q64, chart, X) if cusp is not None else None
+    alt = feat.cusp_variant(q64, chart, X)
     if alt is not None:
         # the float64 fit stopped where a scan ray touches the sphere: there E has a cusp, which
         # defeats Newton's method, so certify the Lagrange conditions on that limb first

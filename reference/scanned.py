@@ -202,9 +202,7 @@ def _sensitivity_rows(result, rows) -> dict:
     q_mp = result.internal["q"]
     q = np.array([float(x) for x in q_mp])
     _, _, _, X = prepare_points(rows, feat.dim, centre=False)
-    S = sensitivity.sensitivities(feat, q, chart, X)                 # n × p × 3
-    G = sensitivity.canonical_jacobian(feat, q_mp, chart)            # c × p
-    Sc = np.einsum("cp,npd->ncd", G, S)                              # n × c × 3
+    Sc = sensitivity.canonical_sensitivities(feat, q, chart, X, q_mp)      # n × c × 3
     fmt = f"{{:.{SENSITIVITY_DIGITS - 1}e}}"
     return {
         "parameters": list(sensitivity.canonical_names(feat)),

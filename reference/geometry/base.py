@@ -460,6 +460,13 @@ class Feature:
         """The float64 matrix whose scaled condition number is reported: the Hessian of E."""
         return self.system(q, chart, X, F64, 2)[2]
 
+    def cusp_variant(self, q, chart: Chart, X):
+        """(feature, float64 start) of a system that certifies a minimum on a kink of E near float64 ``q``, or None.
+
+        Only criteria whose objective has kinks (the directional sphere) return one.
+        """
+        return None
+
     def verify_minimum(self, box, chart: Chart, X_iv) -> str | None:
         """Beyond Krawczyk's test and positive definiteness: why the verified zero in ``box`` is no minimum, or None."""
         return None

@@ -228,7 +228,7 @@ class SphereDirectional(RangeSphere):
         cusp = SphereDirectionalCusp(self, limb)
         nb = cusp.n_base
         _, g, _ = cusp.on.objective(list(q), chart, X, F64, 1)
-        _, grads, _ = cusp._constraints(list(q), X, F64, 1)
+        _, grads, _ = cusp._constraints(list(q), X, F64)
         Gc = np.array(grads, dtype=float).T
         mu = np.linalg.lstsq(Gc, -np.asarray(g, float), rcond=None)[0]
         qa = np.concatenate([q, mu])
@@ -352,10 +352,7 @@ class SphereDirectionalCusp(SphereDirectional):
     def pd_blocks(self):
         return []          # the Lagrange system is indefinite; verify_minimum checks the reduced Hessian
 
-    def scales(self, q, size):
-        return [self._scale(q)] * self.n_params
-
-    def _constraints(self, q, X, B, order):
+    def _constraints(self, q, X, B):
         d, A, U, p, V, Q, R = self.on._geometry(q, X, B)
         free = self.known_radius is None
         cons, grads = [], []
@@ -370,7 +367,7 @@ class SphereDirectionalCusp(SphereDirectional):
         E, g, H = self.on.objective(q, chart, X, B, order)
         if order == 0:
             return E, None, None
-        cons, grads, (d, A, p, R) = self._constraints(q, X, B, order)
+        cons, grads, (d, A, p, R) = self._constraints(q, X, B)
         F = list(g)
         for j, gc in enumerate(grads):
             for i in range(nb):

@@ -116,8 +116,10 @@ def cartesian_points(points, coordinates: str = "cartesian") -> np.ndarray:
     """float64 coordinates of the rows; polar range readings d, φ, θ become x = d (cos φ cos θ, sin φ cos θ, sin θ)."""
     P = np.array([[float(x) for x in row] for row in points], float)
     if coordinates == "polar":
-        d, phi, theta = P[:, 0], P[:, 1], P[:, 2]
-        P = d[:, None] * np.stack([np.cos(phi) * np.cos(theta), np.sin(phi) * np.cos(theta), np.sin(theta)], axis=1)
+        from reference.geometry import get_feature
+
+        # polar rows are range data of a sphere target: the range-data feature converts them
+        P = get_feature("sphere", "orthogonal", "polar").cartesian(P)
     return P
 
 

@@ -68,8 +68,7 @@ class DatasetInfo:
 
 # built once: a statement's construction and cache key cost more than the query itself
 _ROW = select(Dataset.id, Dataset.suite, Dataset.feature, Dataset.criterion, Dataset.coordinates, Dataset.difficulty,
-              Dataset.units,
-              Dataset.n_points, Dataset.points_sha256, Dataset.blind, Dataset.test_run_id
+              Dataset.units, Dataset.n_points, Dataset.points_sha256, Dataset.blind, Dataset.test_run_id
               ).where(Dataset.id == bindparam("dataset_id"))
 
 

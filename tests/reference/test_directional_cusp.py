@@ -1,17 +1,16 @@
 """Directional sphere fits whose minimum lies where a scan ray touches the sphere (a cusp of E)."""
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pytest
 from mpmath import mp
 
 from reference.arith import F64
 from reference.fit import _Data, _polish_and_certify, fit, prepare_points
-from reference.geometry import get_feature
 from reference.geometry.sphere_directional import SphereDirectionalCusp
 from reference.scanned import ScanDesign, scan_document, simulate
+
+from .range_data import assert_sensitivities_predict_refits
 
 # a 40 mm target 20 m away with 3 mm of range noise and returns up to 85° of incidence:
 # its directional minimum lies where the ray of one point touches the sphere
@@ -117,12 +116,4 @@ def test_cusp_sensitivities_predict_refits_with_the_same_limb():
         assert any("cusp" in w for w in r.warnings)
         return np.array([mp.mpf(x) for x in r.parameters["center"]] + [mp.mpf(r.parameters["radius"])])
 
-    for i, k, h in [(5, 0, "1e-6"), (60, 1, "1e-9"), (100, 2, "1e-9")]:
-        moved = []
-        for sign in (1, -1):
-            rows = [list(r) for r in doc["points"]]
-            rows[i][k] = mp.nstr(mp.mpf(rows[i][k]) + sign * mp.mpf(h), 30)
-            moved.append(params(rows))
-        got = np.array([float(x) for x in (moved[0] - moved[1]) / (2 * mp.mpf(h))])
-        want = np.array([float(sens[i][c][k]) for c in range(4)])
-        assert np.allclose(got, want, rtol=1e-3, atol=1e-3 * np.max(np.abs(want))), (i, k, got, want)
+    assert_sensitivities_predict_refits(doc["points"], sens, params, [(5, 0, "1e-6"), (60, 1, "1e-9"), (100, 2, "1e-9")])

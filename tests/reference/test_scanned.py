@@ -15,6 +15,8 @@ from reference.fit import fit
 from reference.generate import GenerationError
 from reference.scanned import ScanDesign, scan_document, simulate
 
+from .range_data import assert_sensitivities_predict_refits
+
 NEAR = ScanDesign(radius=120.0, range_m=8.0, azimuth_deg=37.5, elevation_deg=12.0, points_per_revolution=10240,
                   noise_mm=0.5, seed=11)
 FAR = ScanDesign(radius=60.0, range_m=45.0, azimuth_deg=250.0, elevation_deg=-8.0, points_per_revolution=20480,
@@ -145,16 +147,9 @@ def test_published_sensitivities_predict_a_refit_after_changing_one_reading(far_
         r = fit("sphere", rows, criterion=criterion, coordinates="polar", digits=30)
         return np.array([mp.mpf(x) for x in r.parameters["center"]] + [mp.mpf(r.parameters["radius"])])
 
-    for i, k, h in [(3, 0, "1e-6"), (len(doc["points"]) // 2, 1, "1e-9"), (7, 2, "1e-9")]:
-        # central differences of certified refits (30 digits), the reading moved by ±h
-        moved = []
-        for sign in (1, -1):
-            rows = [list(r) for r in doc["points"]]
-            rows[i][k] = mp.nstr(mp.mpf(rows[i][k]) + sign * mp.mpf(h), 30)
-            moved.append(params(rows))
-        got = np.array([float(x) for x in (moved[0] - moved[1]) / (2 * mp.mpf(h))])
-        want = np.array([float(sens["rows"][i][c][k]) for c in range(4)])
-        assert np.allclose(got, want, rtol=1e-3, atol=1e-3 * np.max(np.abs(want))), (i, k, got, want)
+    # central differences of certified refits (30 digits), the reading moved by ±h
+    assert_sensitivities_predict_refits(doc["points"], sens["rows"], params,
+                                        [(3, 0, "1e-6"), (len(doc["points"]) // 2, 1, "1e-9"), (7, 2, "1e-9")])
 
 
 def test_the_covariance_is_the_range_noise_propagated_through_the_sensitivities(far_docs):

@@ -5,29 +5,16 @@ from functools import partial
 from typing import Annotated, Union
 
 import anyio
-from fastapi import APIRouter, Body, Depends, Request, Security
+from fastapi import APIRouter, Body, Depends, Request
 from fastapi.responses import Response
 
-from ... import crud
 from ...errors import LimitExceeded, SubmissionRejected, error_responses
 from ...schemas import EvaluationCreate, EvaluationPublic
 from ...services.evaluations import create, stored_document
 from ..decimal_json import DecimalRoute
-from ..deps import SessionDep, api_key_header
+from ..deps import SessionDep, get_optional_participant_id
 
 router = APIRouter(prefix="/evaluations", tags=["evaluations"], route_class=DecimalRoute)
-
-
-async def _caller(request: Request, api_key: Annotated[str | None, Security(api_key_header)] = None) -> int | None:
-    """The participant id of the API key sent, if any: checked before the body, so a bad key is a 401 first."""
-    if api_key is None:
-        return None
-
-    def lookup():
-        with request.app.state.engine.connect() as conn:
-            return crud.participant_id_by_key(connection=conn, key=api_key)
-
-    return await anyio.to_thread.run_sync(lookup)
 
 
 @router.post(
@@ -38,7 +25,7 @@ async def _caller(request: Request, api_key: Annotated[str | None, Security(api_
 async def create_evaluations(
     request: Request,
     body: Annotated[Union[EvaluationCreate, list[EvaluationCreate]], Body(description="One result, or a list of them.")],
-    participant_id: Annotated[int | None, Depends(_caller)] = None,
+    participant_id: Annotated[int | None, Depends(get_optional_participant_id)] = None,
 ):
     """Score each result against its dataset's reference, store it, and return the report(s) with their id.
 

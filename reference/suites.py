@@ -47,7 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .dataset_file import DATASETS_DIR, dump_document, points_sha256
+from .dataset_file import DATASETS_DIR, dump_document
 from .errors import InputError
 from .generate import (
     GENERATED_PAIRS,
@@ -58,7 +58,7 @@ from .generate import (
     GenerationError,
     generate_document,
 )
-from .geometry import CRITERIA, FEATURES, get_feature
+from .geometry import FEATURES, get_feature
 from .scanned import POINTS_PER_REVOLUTION, ScanDesign, scan_document
 
 __all__ = ["example_design", "NistPair", "nist_document", "NIST_DIR", "LEVELS", "PER_LEVEL", "SUITES", "Entry", "ScanCase", "suite_entries", "build_entry", "write_suite", "write_manifest"]

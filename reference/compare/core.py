@@ -220,7 +220,10 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
     double-double arithmetic with a running error bound
     (:mod:`reference.compare.fast`); for a sphere or 2D circle it comes
     first from the dataset's moments at R and a rigorous Taylor remainder
-    (:mod:`reference.compare.taylor`), without a pass over the points.  A
+    (:mod:`reference.compare.taylor`), without a pass over the points; for
+    range data (``directional``) each scan ray takes its hit or miss branch
+    only where the bounds show it, and the few rays left undecided are
+    evaluated in mpmath (:func:`reference.compare.fast.directional_errors`).  A
     result is used when its bounds show E_T and E_R to 20 significant digits,
     the excess to 1e-20 and all the digits the report prints; otherwise (e.g.
     E_R = 0, or T equal to R to more digits than double-double resolves)
@@ -325,7 +328,7 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
                 f"with the guaranteed bound {_up(G)} it would be {by_bound!r}")
 
     # objective excess
-    stages = None if exhaustive else _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey)
+    stages = None if exhaustive else _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin)
     if stages is None:
         pts = P.mp_points()
         ET = M.objective(feature, Tm, pts, B, criterion, origin)
@@ -453,7 +456,7 @@ def _digits_known(v, e) -> bool:
     return _num(v - e) == _num(v) == _num(v + e)
 
 
-def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey):
+def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin):
     """[(E_T, E_R, excess)] per stage from double-double sums with error bounds, or None when not resolved.
 
     For the distance ‖x − a‖ − r (sphere, 2D circle) E_T − E_R first comes from
@@ -461,8 +464,6 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey):
     (:mod:`.taylor`), with no pass over the points; when that does not settle
     the printed digits, from the double-double sum over the points.
     """
-    if criterion == "directional":
-        return None      # a branch per point on the ray's hit or miss: left to mpmath
     same = R.names == T.names and R.values == T.values and T.convention == "fitref"
     key = (feature, criterion) + rkey
     tiny = mp.mpf(2) ** (8 - mp.prec)
@@ -470,7 +471,7 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey):
     def reference_stages():
         # per stage: R's distances, E_R ± er_e, and whether E_R is known well enough to go on
         out = []
-        for d in _dd_objective(feature, criterion, P, Rm):
+        for d in _dd_objective(feature, criterion, P, Rm, origin):
             er, er_e = F.mp_value((d * d).sum())
             er_e += tiny * abs(er)
             out.append((d, er, er_e, er_e <= _OBJECTIVE_REL * er and _digits_known(er, er_e)))
@@ -495,7 +496,7 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey):
                 stage = _resolved(er, er_e, *dv, tiny)
         if stage is None:
             if test is None:
-                test = _dd_objective(feature, criterion, P, Tm)
+                test = _dd_objective(feature, criterion, P, Tm, origin)
             dT = test[j]
             stage = _resolved(er, er_e, *F.mp_value(((dT - dR) * (dT + dR)).sum()), tiny)
         if stage is None:
@@ -530,8 +531,14 @@ def _sphere_delta(R, T):
             return None
 
 
-def _dd_objective(feature, criterion, P, G):
-    """The distances d per stage, in double-double over every point, for the mpmath geometry G."""
+def _dd_objective(feature, criterion, P, G, origin):
+    """The distances d per stage, in double-double over every point, for the mpmath geometry G.
+
+    ``origin`` is the scanner's position (centred frame) for the directional
+    criterion.  A scan ray whose hit or miss the double-double bounds cannot
+    tell is evaluated in mpmath, as the exhaustive path does, with a bound of
+    2^(20 − prec) times the magnitudes in its formula.
+    """
     B = F.DDArith(rel_err=float(mp.mpf(2) ** (12 - mp.prec)))
 
     def dd(x):
@@ -542,8 +549,25 @@ def _dd_objective(feature, criterion, P, G):
         return F.DD.from_mpf(x, B.rel_err)
 
     Gd = {k: dd(v) for k, v in G.items()}
+    if criterion == "directional":
+        d, undecided = F.directional_errors(Gd, P.columns(), [dd(o) for o in origin])
+        if undecided.size:
+            d = _patched(d, undecided, G, P.mp_points(undecided.tolist()), origin)
+        return [d]
     d = M.distances(feature, Gd, [P.columns()], B, criterion)
     return [x[0] for x in d] if isinstance(d, tuple) else [d[0]]
+
+
+def _patched(d, idx, G, pts, origin):
+    """``d`` with the directional errors at ``idx`` evaluated in mpmath (bounded by the magnitudes involved)."""
+    hi, lo, err = d.hi.copy(), d.lo.copy(), d.err.copy()
+    rel = mp.mpf(2) ** (20 - mp.prec)
+    scale = mp.fsum(abs(a - o) for a, o in zip(G["pos"], origin)) + abs(G["r"])
+    for i, x, e in zip(idx.tolist(), pts, M.distances("sphere", G, pts, M.Arith(mp), "directional", origin)):
+        reach = mp.fsum(abs(a - o) for a, o in zip(x, origin))
+        v = F.DD.from_mpf(e, abs_err=float(rel * (scale + reach + abs(e))))
+        hi[i], lo[i], err[i] = v.hi, v.lo, v.err
+    return F.DD(hi, lo, err)
 
 
 def _excess(ET, ER):

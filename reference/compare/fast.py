@@ -54,7 +54,7 @@ from mpmath import mp
 
 from .measures import VectorAlgebra
 
-__all__ = ["U", "DD", "DDArith", "ball", "gamma", "decimals_to_dd", "mp_value"]
+__all__ = ["U", "DD", "DDArith", "ball", "gamma", "decimals_to_dd", "mp_value", "where", "directional_errors"]
 
 U = 2.0**-53
 _U2 = U * U
@@ -121,11 +121,11 @@ class DD:
         return DD(np.float64(f), np.float64(0.0), np.float64(0.0))
 
     @staticmethod
-    def from_mpf(x, rel_err=0.0) -> "DD":
-        """An mpmath number (taken as exact up to ``rel_err`` relative), rounded to a double-double."""
+    def from_mpf(x, rel_err=0.0, abs_err=0.0) -> "DD":
+        """An mpmath number (exact up to ``rel_err`` relative plus ``abs_err``), rounded to a double-double."""
         hi = float(x)
         lo = float(x - mpmath.mpf(hi))
-        err = U * abs(lo) + rel_err * abs(hi) * 2
+        err = U * abs(lo) + rel_err * abs(hi) * 2 + abs_err * _INFL
         return DD(np.float64(hi), np.float64(lo), np.float64(_bound(err)))
 
     def _coerce(self, y):
@@ -220,6 +220,60 @@ class DD:
 
     def __repr__(self):
         return f"DD(hi={self.hi!r}, lo={self.lo!r}, err={self.err!r})"
+
+
+def where(mask, a: DD, b: DD) -> DD:
+    """Elementwise ``a`` where ``mask`` holds, else ``b`` (values and error bounds alike)."""
+    return DD(np.where(mask, a.hi, b.hi), np.where(mask, a.lo, b.lo), np.where(mask, a.err, b.err))
+
+
+def _certainly_positive(x: DD):
+    # hi − |lo| − err > hi/2 > 0 whenever hi > 2(|lo| + err), whatever the rounding of that float64 test
+    return x.hi > 2 * (np.abs(x.lo) + x.err)
+
+
+def directional_errors(G: dict, cols, origin):
+    """A sphere's errors along the scan rays, in double-double, and the rays whose branch is not certain.
+
+    The formulas of :func:`reference.compare.measures.distances` for the
+    ``directional`` criterion (seed 000, eq. 3.1.3–3.1.4), over every point at
+    once: with the unit ray A toward the point, its range d, p = U·A and
+    q = ‖U − pA‖ for the centre U seen from the scanner, a ray with q < R has
+    the error p − √(R² − q²) − d and one with q ≥ R the distance
+    √((p − d)² + (q − R)²).  A ray takes a branch only when the error bounds
+    of R − q show its sign; the rest are returned by index, for the caller to
+    evaluate otherwise (their entries here are meaningless).
+
+    Parameters
+    ----------
+    G : dict
+        The sphere's ``pos`` (3 scalar :class:`DD`) and ``r`` (scalar :class:`DD`), centred frame.
+    cols : list of DD
+        The points' three coordinate columns, centred frame.
+    origin : list of DD
+        The scanner's position, centred frame.
+
+    Returns
+    -------
+    (DD, numpy.ndarray)
+        The errors, and the indices of the rays whose branch is undecided.
+    """
+    Ua = [c - o for c, o in zip(G["pos"], origin)]
+    R = G["r"]
+    w = [x - o for x, o in zip(cols, origin)]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        d = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt()
+        A = [c / d for c in w]
+        p = Ua[0] * A[0] + Ua[1] * A[1] + Ua[2] * A[2]
+        V = [u - p * a for u, a in zip(Ua, A)]
+        q = (V[0] * V[0] + V[1] * V[1] + V[2] * V[2]).sqrt()
+        gap = R - q
+        hit, miss = _certainly_positive(gap), _certainly_positive(-gap)
+        one = DD(np.ones_like(gap.hi), np.zeros_like(gap.hi), np.zeros_like(gap.hi))
+        inside = where(hit, (R + q) * gap, one)     # R² − q², > 0 on the hits (a stand-in elsewhere)
+        e_hit = p - inside.sqrt() - d
+        e_miss = ((p - d) * (p - d) + gap * gap).sqrt()
+    return where(hit, e_hit, e_miss), np.flatnonzero(~(hit | miss))
 
 
 def mp_value(x: DD):

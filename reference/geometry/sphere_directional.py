@@ -298,7 +298,7 @@ class _OnLimb(SphereDirectional):
 
 
 class SphereDirectionalCusp(SphereDirectional):
-    """A directional fit whose minimum lies where scan rays touch the sphere: a cusp of E.
+    r"""A directional fit whose minimum lies where scan rays touch the sphere: a cusp of E.
 
     For a ray k beyond its mid-chord (d_k > p_k), e_k² has a cusp at tangency
     (see :meth:`SphereDirectional.explain_failure`), and E can take its minimum

@@ -183,3 +183,59 @@ def test_an_unresolved_double_double_excess_falls_back_to_mpmath():
     slow = compare("cylinder", ref_block(R), sub("cylinder", T), pts, exhaustive=True)
     assert fast.objective_excess == slow.objective_excess != 0
     assert fast.to_dict() == slow.to_dict()
+
+
+def _directional_case():
+    """Range points on the near side of a sphere 1 m out, and one ray that touches it exactly (q = R)."""
+    rng = np.random.default_rng(41)
+    c, r = [1000, 40, 0], 40
+    pts = [["1000", "0", "0"]]      # on the ray along x, tangent to the sphere: q = R, the branch undecidable
+    for _ in range(60):
+        v = rng.normal(size=3)
+        v[0] = -abs(v[0]) - 0.5       # the side facing the scanner at the origin
+        v /= np.linalg.norm(v)
+        pts.append([f"{c[i] + (r + rng.normal(0, 0.05)) * v[i]:.6f}" for i in range(3)])
+    R = {"center": [mp.mpf(x) for x in c], "radius": mp.mpf(r)}
+    return pts, R
+
+
+def test_directional_objective_in_double_double_equals_the_mpmath_path(monkeypatch):
+    """Range data: the scan-ray errors summed in double-double give the exhaustive path's report, without mpmath sums."""
+    from reference.compare import core
+
+    pts, R = _directional_case()
+    mp.dps = 60
+    ref = ref_block(R, bound="1e-30")
+    P = prepare("sphere", pts)
+    calls = []
+    real = core.M.objective
+    monkeypatch.setattr(core.M, "objective", lambda *a, **k: calls.append(a) or real(*a, **k))
+    for k, rel in enumerate(("1e-4", "1e-9", "1e-13")):
+        T = {"center": [x + mp.mpf(rel) * (k + 1) for x in R["center"]], "radius": R["radius"] - mp.mpf(rel)}
+        subm = {"feature": "sphere", "parameters": {"center": [float(x) for x in T["center"]],
+                                                    "radius": float(T["radius"])}}
+        fast = compare("sphere", ref, subm, P, criterion="directional")
+        assert not calls, rel
+        slow = compare("sphere", ref, subm, pts, criterion="directional", exhaustive=True)
+        calls.clear()
+        assert fast.to_dict() == slow.to_dict(), rel
+        assert fast.objective_excess > 0
+
+
+def test_an_undecided_scan_ray_is_evaluated_in_mpmath():
+    """The tangent ray's hit or miss is beyond the double-double bounds: it alone is evaluated in mpmath, and enclosed."""
+    from reference.compare import core
+    from reference.compare import fast as F
+
+    pts, R = _directional_case()
+    mp.dps = 60
+    P = prepare("sphere", pts)
+    Rm = M.geometry(parse_reference("sphere", ref_block(R)), M.Arith(mp), P.c0, False)
+    origin = [-mp.mpf(str(c)) for c in P.c0]
+    Gd = {"pos": [DD.from_mpf(x) for x in Rm["pos"]], "r": DD.from_mpf(Rm["r"])}
+    _, undecided = F.directional_errors(Gd, P.columns(), [DD.from_mpf(o) for o in origin])
+    assert undecided.tolist() == [0]
+    d = core._dd_objective("sphere", "directional", P, Rm, origin)[0]
+    exact = M.distances("sphere", Rm, P.mp_points(), M.Arith(mp), "directional", origin)
+    _assert_enclosed(d, exact)
+    assert abs(exact[0]) < mp.mpf(10) ** -40     # the tangent point lies on the sphere

@@ -38,7 +38,7 @@ import mpmath
 import numpy as np
 from mpmath import iv, libmp, mp
 
-__all__ = ["Backend", "F64", "MP", "IV", "ARB", "GM", "iv_lo", "iv_hi", "iv_mid", "iv_rad", "iv_abs_hi",
+__all__ = ["Backend", "F64", "MP", "IV", "ARB", "GM", "arb_mid_rad", "iv_lo", "iv_hi", "iv_mid", "iv_rad", "iv_abs_hi",
            "arb_precision", "gm_precision", "to_mp", "arb_to_iv", "from_mp"]
 
 
@@ -189,16 +189,25 @@ def to_mp(x):
     return mp.mpf(x)
 
 
+def _arb_mid_rad(x):
+    mm, me = x.mid().man_exp()
+    rm, re_ = x.rad().man_exp()
+    return libmp.from_man_exp(int(mm), int(me)), libmp.from_man_exp(int(rm), int(re_))
+
+
+def arb_mid_rad(x):
+    """A finite arb ball's midpoint and radius as mpf, exactly (no rounding to ``mp.prec``)."""
+    m, r = _arb_mid_rad(x)
+    return mp.make_mpf(m), mp.make_mpf(r)
+
+
 def arb_to_iv(x):
     """An arb ball as the mpmath interval [mid − rad, mid + rad], rounded outward to ``iv.prec``."""
     if not isinstance(x, flint.arb):
         x = flint.arb(x)
     if not x.is_finite():
         return iv.mpf([-mpmath.inf, mpmath.inf])
-    mm, me = x.mid().man_exp()
-    rm, re_ = x.rad().man_exp()
-    m = libmp.from_man_exp(int(mm), int(me))
-    r = libmp.from_man_exp(int(rm), int(re_))
+    m, r = _arb_mid_rad(x)
     lo = libmp.mpf_sub(m, r, iv.prec, libmp.round_floor)
     hi = libmp.mpf_add(m, r, iv.prec, libmp.round_ceiling)
     return iv.make_mpf((lo, hi))

@@ -19,6 +19,7 @@ from ..numbers import bound_string, to_decimal
 from . import fast as F
 from . import measures as M
 from . import screen as S
+from . import quadratic as Q
 from . import taylor as TY
 from .noise import noise_comparison
 from .points import PreparedPoints, prepare
@@ -220,7 +221,9 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
     double-double arithmetic with a running error bound
     (:mod:`reference.compare.fast`); for a sphere or 2D circle it comes
     first from the dataset's moments at R and a rigorous Taylor remainder
-    (:mod:`reference.compare.taylor`), without a pass over the points; for
+    (:mod:`reference.compare.taylor`), for a plane or a line exactly from the
+    data's second moments (:mod:`reference.compare.quadratic`), without a
+    pass over the points; for
     range data (``directional``) each scan ray takes its hit or miss branch
     only where the bounds show it, and the few rays left undecided are
     evaluated in mpmath (:func:`reference.compare.fast.directional_errors`).  A
@@ -461,8 +464,9 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin):
 
     For the distance ‖x − a‖ − r (sphere, 2D circle) E_T − E_R first comes from
     the dataset's moments at R and a Taylor remainder bound
-    (:mod:`.taylor`), with no pass over the points; when that does not settle
-    the printed digits, from the double-double sum over the points.
+    (:mod:`.taylor`), for planes and lines exactly from the data's second
+    moments (:mod:`.quadratic`), with no pass over the points; when that does
+    not settle the printed digits, from the double-double sum over the points.
     """
     same = R.names == T.names and R.values == T.values and T.convention == "fitref"
     key = (feature, criterion) + rkey
@@ -492,6 +496,11 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin):
             rel = float(mp.mpf(2) ** (12 - mp.prec))
             moments = P._memoised(("moments",) + key, lambda: TY.sphere_moments(P.columns(), Rm["pos"], Rm["r"], rel))
             dv = TY.sphere_excess(moments, *delta)
+            if dv is not None:
+                stage = _resolved(er, er_e, *dv, tiny)
+        elif feature in Q.FEATURES:
+            moments = P._memoised(("second-moments",), lambda: Q.second_moments(P.rows))
+            dv = Q.objective_difference(moments, feature, R.values, T.values, P.c0)
             if dv is not None:
                 stage = _resolved(er, er_e, *dv, tiny)
         if stage is None:

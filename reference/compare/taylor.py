@@ -66,8 +66,7 @@ from decimal import Decimal
 
 import flint
 import numpy as np
-from mpmath import libmp, mp
-
+from ..arith import arb_mid_rad
 from . import fast as F
 
 __all__ = ["SphereMoments", "sphere_moments", "sphere_excess", "FEATURES"]
@@ -178,9 +177,6 @@ def sphere_excess(M: SphereMoments, alpha, beta):
         total = first + second + flint.arb(0, rem.abs_upper())
         if not total.is_finite():
             return None
-        mm, me = total.mid().man_exp()
-        rm, re_ = total.rad().man_exp()
-        # exact conversions (no rounding to mpmath's precision)
-        return mp.make_mpf(libmp.from_man_exp(int(mm), int(me))), mp.make_mpf(libmp.from_man_exp(int(rm), int(re_)))
+        return arb_mid_rad(total)     # exact conversions (no rounding to mpmath's precision)
     finally:
         flint.ctx.prec = saved

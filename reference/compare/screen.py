@@ -63,21 +63,39 @@ class Screen:
         self.lo, self.hi = lo, hi
 
     def max_candidates(self) -> np.ndarray:
-        """Indices that can be the maximiser, by decreasing upper end."""
+        """Indices that can be the maximiser: the :data:`MAX_EXACT` first by decreasing upper end, then the rest."""
         idx = np.flatnonzero(self.hi >= np.max(self.lo))
-        return idx[np.argsort(-self.hi[idx], kind="stable")]
+        return _first_sorted(idx, -self.hi[idx])
 
     def min_candidates(self) -> np.ndarray:
-        """Indices that can be the minimiser, by increasing lower end."""
+        """Indices that can be the minimiser: the :data:`MAX_EXACT` first by increasing lower end, then the rest."""
         idx = np.flatnonzero(self.lo <= np.min(self.hi))
-        return idx[np.argsort(self.lo[idx], kind="stable")]
+        return _first_sorted(idx, self.lo[idx])
+
+
+def _first_sorted(idx: np.ndarray, keys: np.ndarray, k: int = MAX_EXACT) -> np.ndarray:
+    """``idx`` with its k smallest keys first, in the order of a stable sort, and the others after in index order.
+
+    The first k are those a stable sort would put first (ties by position),
+    without sorting all of them: only they are evaluated one by one, the rest
+    enter by their largest float64 end.
+    """
+    if len(idx) <= 4 * k:
+        return idx[np.argsort(keys, kind="stable")]
+    kth = np.partition(keys, k - 1)[k - 1]
+    below = keys < kth
+    ties = np.flatnonzero(keys == kth)[: k - int(np.count_nonzero(below))]
+    first = np.sort(np.concatenate([np.flatnonzero(below), ties]))
+    first = first[np.argsort(keys[first], kind="stable")]
+    rest = np.ones(len(idx), bool)
+    rest[first] = False
+    return np.concatenate([idx[first], idx[rest]])
 
 
 def _affine(P, mv, rv, mk, rk, sign=1.0) -> Screen:
     """Enclosures of x_i·v + sign·k for v ∈ mv ± rv, k ∈ mk ± rk over the points of P."""
     X = P.hi
-    aX = np.abs(X)
-    dX = np.abs(P.lo) + P.err
+    aX, dX = P._memoised(("screen-magnitudes",), lambda: (np.abs(X), np.abs(P.lo) + P.err))
     mv, rv = np.asarray(mv), np.asarray(rv)
     val = X @ mv + sign * mk
     e = aX @ rv + rk + dX @ (np.abs(mv) + rv) + gamma(X.shape[1] + 1) * (aX @ np.abs(mv) + abs(mk))

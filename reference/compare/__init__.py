@@ -11,7 +11,14 @@
   comparisons;
 * :mod:`.screen` and :mod:`.fast` — the float64 screen of the points for the
   separations' maxima and the double-double objective, both with rigorous
-  error bounds.
+  error bounds;
+* :mod:`.taylor`, :mod:`.quadratic`, :mod:`.difference` — the objective
+  excess without cancellation: from moments at the reference with a Taylor
+  remainder (spheres, 2D circles), exactly from second moments (planes,
+  lines), and from per-point distance differences written in the parameters'
+  differences (the other features);
+* :mod:`.noise` — the deviations beside the uncertainty propagated from the
+  data's noise.
 """
 from .core import COVERAGE_FACTOR, Comparison, Measure, compare, compare_dataset
 from .measures import MEASURES

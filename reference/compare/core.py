@@ -19,13 +19,13 @@ from ..numbers import bound_string, to_decimal
 from . import fast as F
 from . import measures as M
 from . import screen as S
+from . import difference as D
 from . import quadratic as Q
 from . import taylor as TY
 from .noise import noise_comparison
 from .points import PreparedPoints, prepare
 from .submission import CANONICAL, FEATURE_SPECS, parse_reference, parse_submission
-from .uncertainty import (CONFORMANCE, NON_CONFORMANCE, UNDECIDED, decide, enclosure_bound, overall,
-                          standard_uncertainty)
+from .uncertainty import decide, enclosure_bound, overall, standard_uncertainty
 
 __all__ = ["Measure", "Comparison", "compare", "compare_dataset", "COVERAGE_FACTOR"]
 
@@ -483,7 +483,7 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin):
 
     ref = P._memoised(("objective",) + key, reference_stages)
     out = []
-    test = None
+    test = diffs = None
     for j, (dR, er, er_e, known) in enumerate(ref):
         if not known:
             return None
@@ -504,10 +504,16 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin):
             if dv is not None:
                 stage = _resolved(er, er_e, *dv, tiny)
         if stage is None:
-            if test is None:
-                test = _dd_objective(feature, criterion, P, Tm, origin)
-            dT = test[j]
-            stage = _resolved(er, er_e, *F.mp_value(((dT - dR) * (dT + dR)).sum()), tiny)
+            if diffs is None:
+                diffs = D.distance_differences(feature, criterion, Rm, Tm, P, key, float(mp.mpf(2) ** (12 - mp.prec)))
+            if diffs:
+                delta = diffs[j]       # d_T − d_R, without the cancellation of subtracting them
+                stage = _resolved(er, er_e, *F.mp_value((delta * (2 * dR + delta)).sum()), tiny)
+            else:
+                if test is None:
+                    test = _dd_objective(feature, criterion, P, Tm, origin)
+                dT = test[j]
+                stage = _resolved(er, er_e, *F.mp_value(((dT - dR) * (dT + dR)).sum()), tiny)
         if stage is None:
             return None
         out.append(stage)

@@ -45,7 +45,7 @@ from __future__ import annotations
 
 from decimal import Decimal
 
-from mpmath import iv, libmp, mp
+from mpmath import iv, libmp
 
 from ..arith import iv_hi, iv_lo
 from ..errors import InputError

@@ -505,7 +505,8 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin):
                 stage = _resolved(er, er_e, *dv, tiny)
         if stage is None:
             if diffs is None:
-                diffs = D.distance_differences(feature, criterion, Rm, Tm, P, key, float(mp.mpf(2) ** (12 - mp.prec)))
+                diffs = D.distance_differences(feature, criterion, Rm, Tm, P, key, float(mp.mpf(2) ** (12 - mp.prec)),
+                                               origin)
             if diffs:
                 delta = diffs[j]       # d_T − d_R, without the cancellation of subtracting them
                 stage = _resolved(er, er_e, *F.mp_value((delta * (2 * dR + delta)).sum()), tiny)

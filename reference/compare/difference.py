@@ -29,7 +29,9 @@ and per feature (β a cone's half angle, :math:`e = ρ - r`,
 * 3D circle: :math:`Δd = (Δh(2h_R + Δh) + Δe(2e_R + Δe))/(s_T + s_R)` with :math:`Δe = Δρ - δr`;
   for the two-stage (``projected``) criterion the stages' differences are
   :math:`Δh` and :math:`Δe`;
-* torus: the 3D circle's :math:`Δs` less :math:`δr_{minor}`.
+* torus: the 3D circle's :math:`Δs` less :math:`δr_{minor}`;
+* sphere from range data (``directional``): the scan-ray errors' differences,
+  ray by ray on the branch both spheres take (:func:`_directional`).
 
 An axis feature's point is first moved along T's axis to the foot of a_R (and a
 cone's radius with it), and a free direction's sign turned toward R's, so
@@ -44,6 +46,7 @@ DESIGN.md, "Comparison" (the objective excess); seed 002, §4 and §7–8
 """
 from __future__ import annotations
 
+import numpy as np
 from mpmath import mp
 
 from . import fast as F
@@ -88,15 +91,18 @@ def _small(x, scale, rel):
     return F.DD.from_mpf(x, rel, abs_err=float(rel * scale))
 
 
-def distance_differences(feature, criterion, Rm, Tm, P, memo_key, rel):
+def distance_differences(feature, criterion, Rm, Tm, P, memo_key, rel, origin=None):
     """The per-stage d_T − d_R over every point (a list of :class:`~reference.compare.fast.DD`), or None.
 
     ``Rm``, ``Tm`` are the two geometries in mpmath (centred frame,
     :func:`reference.compare.measures.geometry`), ``P`` the prepared points,
     ``memo_key`` names the reference for the per-dataset memo, ``rel`` the
-    relative rounding of the mpmath geometry.  None for a feature or
+    relative rounding of the mpmath geometry, ``origin`` the scanner's
+    position for the ``directional`` criterion.  None for a feature or
     criterion this module does not cover.
     """
+    if criterion == "directional":
+        return [_directional(Rm, Tm, P, memo_key, rel, origin)]
     if feature not in FEATURES or criterion not in ("orthogonal", "projected"):
         return None
     side = P._memoised(("difference-reference",) + memo_key,
@@ -150,3 +156,81 @@ def distance_differences(feature, criterion, Rm, Tm, P, memo_key, rel):
     if feature == "torus":
         return [dd - _small(Tm["rminor"] - Rm["rminor"], abs(Tm["rminor"]) + abs(Rm["rminor"]), rel)]
     return [dd]
+
+
+def _ray_side(Rm, cols, rel, origin):
+    """Per ray (reference-free): the unit ray A and the range d; per reference: p, V, q, the branch pieces."""
+    o = [F.DD.from_mpf(x, rel) for x in origin]
+    w = [x - c for x, c in zip(cols, o)]
+    d = _dot(w, w).sqrt()
+    A = [x / d for x in w]
+    U = [F.DD.from_mpf(c - x, rel, abs_err=float(rel * (abs(c) + abs(x)))) for c, x in zip(Rm["pos"], origin)]
+    R = F.DD.from_mpf(Rm["r"], rel)
+    p = _dot(U, A)
+    V = [u - p * a for u, a in zip(U, A)]
+    q = _dot(V, V).sqrt()
+    gap = R - q
+    hit, miss = F.certainly_positive(gap), F.certainly_positive(-gap)
+    inside = F.where(hit, (R + q) * gap, F.DD(np.ones_like(gap.hi), np.zeros_like(gap.hi), np.zeros_like(gap.hi)))
+    f, g = p - d, q - R
+    return {"A": A, "p": p, "V": V, "q": q, "gap": gap, "hit": hit, "miss": miss, "S": inside.sqrt(),
+            "f": f, "g": g, "e_miss": (f * f + g * g).sqrt()}
+
+
+def _directional(Rm, Tm, P, memo_key, rel, origin):
+    """e_T − e_R along every scan ray (the formulas of :func:`reference.compare.fast.directional_errors`).
+
+    With δU = c_T − c_R and δR = R_T − R_R: Δp = δU·A, ΔV = δU − Δp A,
+    Δ(q²) = ΔV·(2V_R + ΔV), Δq = Δ(q²)/(q_T + q_R); on a ray that both spheres
+    hit, with S = √(R² − q²), Δe = Δp − (δR(2R_R + δR) − Δ(q²))/(S_T + S_R); on
+    one both miss, with f = p − d and g = q − R,
+    Δe = (Δp(2f_R + Δp) + Δg(2g_R + Δg))/(e_T + e_R), Δg = Δq − δR.  A ray
+    whose branch differs between the two, or is not certain for either, is
+    evaluated in mpmath for both and subtracted there.
+    """
+    side = P._memoised(("difference-rays",) + memo_key, lambda: _ray_side(Rm, P.columns(), rel, origin))
+    big = mp.fsum(abs(x) for x in Rm["pos"]) + mp.fsum(abs(x) for x in Tm["pos"]) + 1
+    dU = [_small(t - r, big, rel) for t, r in zip(Tm["pos"], Rm["pos"])]
+    dR = _small(Tm["r"] - Rm["r"], abs(Tm["r"]) + abs(Rm["r"]), rel)
+    RR = F.DD.from_mpf(Rm["r"], rel)
+    A, V, q = side["A"], side["V"], side["q"]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        dp = _dot(dU, A)
+        dV = [a - dp * b for a, b in zip(dU, A)]
+        dq2 = _dot(dV, [2 * v + x for v, x in zip(V, dV)])
+        q_T = (q * q + dq2).sqrt()
+        dq = dq2 / (q_T + q)
+        gap_T = side["gap"] + dR - dq
+        hit = side["hit"] & F.certainly_positive(gap_T)
+        miss = side["miss"] & F.certainly_positive(-gap_T)
+        S = side["S"]
+        dS2 = dR * (2 * RR + dR) - dq2
+        S_T = (S * S + dS2).sqrt()
+        e_hit = dp - dS2 / (S_T + S)
+        dg = dq - dR
+        f, g, e_R = side["f"], side["g"], side["e_miss"]
+        de2 = dp * (2 * f + dp) + dg * (2 * g + dg)
+        e_T = (e_R * e_R + de2).sqrt()
+        e_miss = de2 / (e_T + e_R)
+    out = F.where(hit, e_hit, e_miss)
+    mixed = np.flatnonzero(~(hit | miss))
+    if mixed.size:
+        out = _patched_rays(out, mixed, Rm, Tm, P, rel, origin)
+    return out
+
+
+def _patched_rays(out, idx, Rm, Tm, P, rel, origin):
+    """``out`` with e_T − e_R at the rays ``idx`` evaluated in mpmath (bounded by the magnitudes involved)."""
+    from . import measures as M
+
+    hi, lo, err = out.hi.copy(), out.lo.copy(), out.err.copy()
+    pts = P.mp_points(idx.tolist())
+    B = M.Arith(mp)
+    eT = M.distances("sphere", Tm, pts, B, "directional", origin)
+    eR = M.distances("sphere", Rm, pts, B, "directional", origin)
+    scale = sum((mp.fsum(abs(a - o) for a, o in zip(G["pos"], origin)) + abs(G["r"]) for G in (Rm, Tm)), mp.zero)
+    for i, x, t, r in zip(idx.tolist(), pts, eT, eR):
+        reach = mp.fsum(abs(a - o) for a, o in zip(x, origin))
+        v = F.DD.from_mpf(t - r, abs_err=float(mp.mpf(2) ** (20 - mp.prec) * (scale + 2 * reach + abs(t) + abs(r))))
+        hi[i], lo[i], err[i] = v.hi, v.lo, v.err
+    return F.DD(hi, lo, err)

@@ -54,7 +54,8 @@ from mpmath import mp
 
 from .measures import VectorAlgebra
 
-__all__ = ["U", "DD", "DDArith", "ball", "gamma", "decimals_to_dd", "mp_value", "where", "directional_errors"]
+__all__ = ["U", "DD", "DDArith", "ball", "gamma", "decimals_to_dd", "mp_value", "where", "certainly_positive",
+           "directional_errors"]
 
 U = 2.0**-53
 _U2 = U * U
@@ -227,7 +228,8 @@ def where(mask, a: DD, b: DD) -> DD:
     return DD(np.where(mask, a.hi, b.hi), np.where(mask, a.lo, b.lo), np.where(mask, a.err, b.err))
 
 
-def _certainly_positive(x: DD):
+def certainly_positive(x: DD):
+    """Elementwise: whether the exact value x stands for is > 0, by its error bound."""
     # hi − |lo| − err > hi/2 > 0 whenever hi > 2(|lo| + err), whatever the rounding of that float64 test
     return x.hi > 2 * (np.abs(x.lo) + x.err)
 
@@ -268,7 +270,7 @@ def directional_errors(G: dict, cols, origin):
         V = [u - p * a for u, a in zip(Ua, A)]
         q = (V[0] * V[0] + V[1] * V[1] + V[2] * V[2]).sqrt()
         gap = R - q
-        hit, miss = _certainly_positive(gap), _certainly_positive(-gap)
+        hit, miss = certainly_positive(gap), certainly_positive(-gap)
         one = DD(np.ones_like(gap.hi), np.zeros_like(gap.hi), np.zeros_like(gap.hi))
         inside = where(hit, (R + q) * gap, one)     # R² − q², > 0 on the hits (a stand-in elsewhere)
         e_hit = p - inside.sqrt() - d

@@ -96,3 +96,66 @@ def test_a_submission_equal_to_the_reference_in_float64_is_scored_without_an_mpm
     slow = compare(feature, ref, {"feature": feature, "parameters": floats}, pts, criterion=criterion, exhaustive=True)
     assert fast.to_dict() == slow.to_dict()
     assert fast.objective_excess != 0
+
+
+def _scan(rng):
+    """Range points on the near side of a sphere 1 m from the scanner, one ray grazing the reference (q = R)."""
+    c = [mp.mpf(1000) + mp.mpf(1) / 3, mp.mpf(40), mp.mpf(0)]
+    r = mp.mpf(40)
+    pts = [[f"{float(c[0]):.6f}", "0", "0"]]       # the ray along x touches the reference (q = R)
+    for _ in range(60):
+        v = rng.normal(size=3)
+        v[0] = -abs(v[0]) - 0.5
+        v /= np.linalg.norm(v)
+        pts.append([f"{float(c[i]) + (40 + rng.normal(0, 0.05)) * v[i]:.6f}" for i in range(3)])
+    return pts, {"center": c, "radius": r}
+
+
+def test_scan_ray_differences_enclose_the_exact_ones():
+    """Range data: ray by ray on the branch both spheres take, the tangent ray in mpmath, all enclosed."""
+    rng = np.random.default_rng(91)
+    pts, R = _scan(rng)
+    ref = ref_block(R)
+    P = prepare("sphere", pts)
+    mp.dps = 60
+    for scale in ("1e-15", "1e-9", "1e-3"):
+        T = {"center": [x + mp.mpf(scale) * mp.mpf(float(rng.standard_normal())) for x in R["center"]],
+             "radius": R["radius"] + mp.mpf(scale)}
+        subm = sub("sphere", T)
+        with mp.workdps(core.WORKING_DIGITS):
+            B = M.Arith(mp)
+            origin = [-mp.mpf(str(c)) for c in P.c0]      # the scanner, at the working precision as in compare
+            Rm = M.geometry(parse_reference("sphere", ref), B, P.c0, False)
+            Tm = M.geometry(parse_submission("sphere", subm), B, P.c0, False)
+            (got,) = D.distance_differences("sphere", "directional", Rm, Tm, P, ("test", scale),
+                                            float(mp.mpf(2) ** (12 - mp.prec)), origin)
+        with mp.workdps(100):
+            B = M.Arith(mp)
+            Rm = M.geometry(parse_reference("sphere", ref), B, P.c0, False)
+            Tm = M.geometry(parse_submission("sphere", subm), B, P.c0, False)
+            o = [-mp.mpf(str(c)) for c in P.c0]
+            X = P.mp_points()
+            exact = [t - r for t, r in zip(M.distances("sphere", Tm, X, B, "directional", o),
+                                           M.distances("sphere", Rm, X, B, "directional", o))]
+        top = max(abs(x) for x in exact)
+        for i, x in enumerate(exact):
+            v = mp.mpf(float(got.hi[i])) + mp.mpf(float(got.lo[i]))
+            assert abs(v - x) <= mp.mpf(float(got.err[i])), (scale, i)
+            assert mp.mpf(float(got.err[i])) <= top * mp.mpf(10) ** -25, (scale, i)
+
+
+def test_a_scan_equal_to_the_reference_in_float64_is_scored_without_an_mpmath_sum(monkeypatch):
+    mp.dps = 60
+    pts, R = _scan(np.random.default_rng(92))
+    ref = ref_block(R, bound="1e-30")
+    P = prepare("sphere", pts)
+    calls = []
+    real = M.objective
+    monkeypatch.setattr(core.M, "objective", lambda *a, **k: calls.append(a) or real(*a, **k))
+    floats = {"center": [float(x) for x in R["center"]], "radius": float(R["radius"]) + 2.0**-47}
+    fast = compare("sphere", ref, {"feature": "sphere", "parameters": floats}, P, criterion="directional")
+    assert not calls
+    slow = compare("sphere", ref, {"feature": "sphere", "parameters": floats}, pts, criterion="directional",
+                   exhaustive=True)
+    assert fast.to_dict() == slow.to_dict()
+    assert fast.objective_excess != 0

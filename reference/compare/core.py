@@ -230,7 +230,9 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
     result is used when its bounds show E_T and E_R to 20 significant digits,
     the excess to 1e-20 and all the digits the report prints; otherwise (e.g.
     E_R = 0, or T equal to R to more digits than double-double resolves)
-    every distance is evaluated in mpmath at 50 digits.  Identical parameters
+    every distance is evaluated in mpmath, at 50 digits and then at 100, 200
+    and 400 until the sums' rounding leaves the excess's printed digits
+    settled.  Identical parameters
     give an excess of exactly 0.
 
     Performance.  The separations' maxima over the data are found by a
@@ -333,12 +335,7 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
     # objective excess
     stages = None if exhaustive else _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin)
     if stages is None:
-        pts = P.mp_points()
-        ET = M.objective(feature, Tm, pts, B, criterion, origin)
-        ER = M.objective(feature, Rm, pts, B, criterion, origin)
-        if not isinstance(ET, tuple):
-            ET, ER = (ET,), (ER,)
-        stages = [(t, r, _excess(t, r)) for t, r in zip(ET, ER)]
+        stages = _objectives_mp(feature, criterion, P, R, T)
     plane_excess = stages[0][2] if len(stages) == 2 else None
     ET, ER, excess = stages[-1]
     if plane_excess is None and excess < -_WARN_EXCESS:
@@ -519,6 +516,51 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin):
             return None
         out.append(stage)
     return out
+
+
+# the mpmath sums' working precisions, in turn, until their rounding leaves the printed excess settled
+_MP_DIGITS = (WORKING_DIGITS, 100, 200, 400)
+
+
+def _objectives_mp(feature, criterion, P, R, T):
+    """[(E_T, E_R, excess)] per stage, every distance in mpmath, at a precision that settles the excess.
+
+    Each distance is a few operations on numbers no larger than S (the
+    largest coordinate sum of the points plus the parameters' magnitudes), so
+    its rounding error is below 2^(8−prec)·S, and that of E_T − E_R below
+    2^(10−prec)·S·Σ(|d_T| + |d_R|).  When that is not a millionth of
+    |E_T − E_R| (a submission equal to the reference to more digits than half
+    the working precision) the sums are made again at a higher precision.
+    """
+    reach = P._memoised(("reach",), lambda: max(sum(abs(float(x)) for x in row) for row in P.rows) + 1.0)
+    for digits in _MP_DIGITS:
+        with mp.workdps(digits):
+            B = M.Arith(mp)
+            origin = [-mp.mpf(str(c)) for c in P.c0]
+            Rm, Tm = M.geometry(R, B, P.c0, False), M.geometry(T, B, P.c0, False)
+            pts = P.mp_points()
+            dT = M.distances(feature, Tm, pts, B, criterion, origin)
+            dR = M.distances(feature, Rm, pts, B, criterion, origin)
+            if not isinstance(dT, tuple):
+                dT, dR = (dT,), (dR,)
+            size = mp.mpf(reach) + sum(abs(x) for G in (Rm, Tm) for x in _magnitudes(G))
+            stages, settled = [], True
+            for t, r in zip(dT, dR):
+                ET, ER = mp.fsum(x * x for x in t), mp.fsum(x * x for x in r)
+                err = mp.mpf(2) ** (10 - mp.prec) * size * mp.fsum(abs(a) + abs(b) for a, b in zip(t, r))
+                settled = settled and abs(ET - ER) >= 10**6 * err
+                stages.append((ET, ER, _excess(ET, ER)))
+        if settled:
+            return stages
+    return stages
+
+
+def _magnitudes(G):
+    for v in G.values():
+        if isinstance(v, list):
+            yield from v
+        elif v is not None:
+            yield v
 
 
 def _resolved(er, er_e, dv, dv_e, tiny):

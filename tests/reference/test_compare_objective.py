@@ -73,3 +73,42 @@ def test_projected_circle_reports_both_stages():
     ortho = compare("circle3d", ref_block(p), sub("circle3d", T), pts)
     assert ortho.objective_excess_plane is None
     assert abs(ortho.objective_reference - 2) < M(10) ** -40
+
+
+@pytest.mark.parametrize("feature", ["sphere", "cylinder", "torus", "plane"])
+def test_a_submission_equal_to_the_reference_but_its_last_digit_gets_the_excess_right(feature):
+    """T differs from R in the 45th decimal only: the excess (≈1e-60 or less) is still given to its printed digits.
+
+    At 50 digits the two sums differ by less than their rounding; the comparison
+    makes them again at a higher precision.  Checked against both sums at 200
+    digits, and for the plane against the exact rational excess of the fast path.
+    """
+    import numpy as np
+    from reference.compare import core, prepare
+    from reference.compare import measures as Mm
+    from reference.compare.submission import parse_reference, parse_submission
+
+    from .test_compare_uncertainty import _random_feature
+
+    Rx, pts = _random_feature(feature, np.random.default_rng(5))
+    ref = ref_block(Rx, bound="1e-40")
+    doc = sub(feature, Rx)
+    name = sorted(doc["parameters"])[0]
+    v = doc["parameters"][name]
+    last = (v[0] if isinstance(v, list) else v)
+    bumped = last[:-1] + str((int(last[-1]) + 1) % 10)
+    doc["parameters"][name] = [bumped] + v[1:] if isinstance(v, list) else bumped
+    got = compare(feature, ref, doc, pts)
+    slow = compare(feature, ref, doc, pts, exhaustive=True)
+    with mp.workdps(200):
+        P = prepare(feature, pts)
+        B = Mm.Arith(mp)
+        Rm = Mm.geometry(parse_reference(feature, ref), B, P.c0, False)
+        Tm = Mm.geometry(parse_submission(feature, doc), B, P.c0, False)
+        X = P.mp_points()
+        ET, ER = Mm.objective(feature, Tm, X, B), Mm.objective(feature, Rm, X, B)
+        exact = (ET - ER) / ER
+    assert exact != 0 and abs(exact) < mp.mpf(10) ** -40
+    for c in (got, slow):
+        assert mp.nstr(c.objective_excess, 6) == mp.nstr(exact, 6), feature
+    assert core.WORKING_DIGITS < 60

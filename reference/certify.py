@@ -143,6 +143,22 @@ def _inflate(r, K, c):
     return [max(2 * r[j], 2 * max(abs(iv_lo(K[j]) - c[j]), abs(iv_hi(K[j]) - c[j]))) for j in range(len(c))]
 
 
+def _guard_scales(A):
+    """Row and column scales d of the guard |mid J(X) − A| ≤ _SANITY d dᵀ.
+
+    d_j = √|A_jj|, at least 10⁻¹⁵⁰; a zero diagonal entry (a multiplier of a
+    Lagrange system, :class:`~reference.geometry.sphere_directional.SphereDirectionalCusp`)
+    takes the d_j that makes its row's largest scaled entry |A_ij|/(d_i d_j) equal to 1.
+    """
+    d = np.sqrt(np.abs(np.diag(A)))
+    pos = d > 0
+    for j in np.nonzero(~pos)[0]:
+        ratios = np.abs(A[j, pos]) / d[pos]
+        if ratios.size and np.max(ratios) > 0:
+            d[j] = np.max(ratios)
+    return np.maximum(d, 1e-150)
+
+
 def _krawczyk_fast(jacobian, Fc, c, scales, pd_blocks, J_approx, tries):
     """The test with F(c) given as iv intervals and J(X) from ``jacobian`` (FIV); None if undecided.
 
@@ -166,7 +182,7 @@ def _krawczyk_fast(jacobian, Fc, c, scales, pd_blocks, J_approx, tries):
     r = _radii([(iv_lo(y) + iv_hi(y)) / 2 for y in YF], c, scales)
     Yf = FIV(Y)
     I = FIV(np.eye(p))
-    d = np.sqrt(np.maximum(np.abs(np.diag(A)), 1e-300))
+    d = _guard_scales(A)
     for _ in range(tries):
         X = [iv.mpf([c[j] - r[j], c[j] + r[j]]) for j in range(p)]
         JX = jacobian(X)

@@ -99,8 +99,10 @@ class Feature:
     # indices of the data coordinates that carry the stated noise (None: all)
     noise_coordinates: ClassVar[tuple[int, ...] | None] = None
     # True when the feature's formulas use only the backend's arithmetic (no
-    # comparisons of backend values, no direct mpmath calls), so that the fit
-    # may polish in MPFR and certify in Arb and float64 interval arrays
+    # direct mpmath calls; a comparison of backend values only where it is
+    # decided for every backend, raising an ArithmeticError where an enclosure
+    # cannot decide it, as the directional sphere's branches do), so that the
+    # fit may polish in MPFR and certify in Arb and float64 interval arrays
     # (reference.certify); False keeps mpmath throughout
     fast_intervals: ClassVar[bool] = True
 

@@ -61,6 +61,15 @@ branches, the hit branch evaluated with s_i² ∩ [0, ∞); its 1/s_i is then
 unbounded, so the enclosure of the Hessian is too and Krawczyk's test fails
 rather than certify across the kink.
 
+The fast backends decide the branch the same way, on their own enclosures:
+Arb balls by Arb's comparisons (true only when they hold for every point of
+both balls) and float64 interval arrays by their bounds.  They form no hull:
+a ray they cannot decide raises :class:`UndecidedBranch`, an ArithmeticError,
+by which the fast route of the certificate says it cannot decide, and the
+test is run in ``mpmath.iv`` (:func:`reference.certify.krawczyk`).  In the
+point arithmetics (float64, mpmath, MPFR) the branch is the rounded
+comparison q_i² < R².
+
 References
 ----------
 seed 000 (Witzgall & Franaszek), §3.1 eq. (3.1.1)–(3.1.5); §3.2 eq.
@@ -75,7 +84,17 @@ from mpmath import iv
 from ..arith import F64, IV, iv_hi, iv_lo
 from .sphere_range import Coefficients, RangeSphere
 
-__all__ = ["SphereDirectional", "SphereDirectionalCusp", "FEATURE", "FEATURE_POLAR"]
+__all__ = ["SphereDirectional", "SphereDirectionalCusp", "UndecidedBranch", "FEATURE", "FEATURE_POLAR"]
+
+
+class UndecidedBranch(ArithmeticError):
+    """A scan ray whose enclosure of q_i² meets R², in a backend that cannot hull the two branches.
+
+    Arb and the float64 interval arrays raise it; being an ArithmeticError, it
+    makes the certificate's fast route give way to ``mpmath.iv``
+    (:func:`reference.certify.krawczyk`), where such a ray gets the hull of
+    both branches.
+    """
 
 
 def _hit(p, Q, d, R, B, order, s2=None):
@@ -160,22 +179,43 @@ class SphereDirectional(RangeSphere):
     """Sphere fitted by directional errors along the scan rays (seed 000, §3)."""
 
     criteria = ("directional",)
-    # the branch of each point is decided on mpmath intervals (see the module text)
-    fast_intervals = False
 
     def branches(self, Q, R, B):
-        """Boolean (hit, miss) masks; in IV, points that are neither straddle the boundary."""
+        """Boolean (hit, miss) masks of the rays whose branch the backend decides.
+
+        In the enclosing backends (IV, Arb, float64 intervals) a ray is a hit
+        when q_i² < R² over the whole enclosure, a miss when q_i² ≥ R² over it,
+        and neither when the enclosures meet; in the point backends (F64, MP,
+        GM) every ray is one or the other by the rounded comparison.
+        """
+        R2 = R**2
         if B.name == "iv":
-            R2 = R**2
             r_lo, r_hi = iv_lo(R2), iv_hi(R2)
             hit = np.array([iv_hi(x) < r_lo for x in Q], dtype=bool)
             miss = np.array([iv_lo(x) >= r_hi for x in Q], dtype=bool)
             return hit, miss
-        hit = np.array([x < R**2 for x in Q], dtype=bool)
+        if B.name == "fiv":
+            return np.asarray(Q.hi < R2.lo, dtype=bool), np.asarray(Q.lo >= R2.hi, dtype=bool)
+        if B.name == "arb":
+            # Arb's comparisons are true only when they hold for every point of both balls
+            hit = np.array([x < R2 for x in Q], dtype=bool)
+            miss = np.array([x >= R2 for x in Q], dtype=bool)
+            return hit, miss
+        hit = np.array([x < R2 for x in Q], dtype=bool)
         return hit, ~hit
 
-    def coefficients(self, p, Q, d, R, B, order):
+    def _decided(self, Q, R, B):
+        """(hit, miss) from :meth:`branches`; outside IV, an undecided ray raises :class:`UndecidedBranch`."""
         hit, miss = self.branches(Q, R, B)
+        if B.name != "iv":
+            undecided = np.nonzero(~(hit | miss))[0]
+            if undecided.size:
+                raise UndecidedBranch(f"the {B.name} enclosure of the scan ray of point {int(undecided[0]) + 1} "
+                                      "meets the sphere's limb, so its branch is not decided")
+        return hit, miss
+
+    def coefficients(self, p, Q, d, R, B, order):
+        hit, miss = self._decided(Q, R, B)
         parts = []
         for mask, branch in ((hit, _hit), (miss, _miss)):
             idx = np.nonzero(mask)[0]
@@ -248,7 +288,7 @@ class SphereDirectional(RangeSphere):
 
     def point_residuals(self, p, Q, d, R, B):
         """f_i for hits (positive when the point is in front of the surface), g_i ≥ 0 for misses."""
-        hit, miss = self.branches(Q, R, B)
+        hit, miss = self._decided(Q, R, B)
         e = B.zeros(len(p))
         h, m = np.nonzero(hit)[0], np.nonzero(~hit)[0]
         e[h] = p[h] - B.sqrt(R**2 - Q[h]) - d[h]

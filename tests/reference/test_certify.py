@@ -112,3 +112,30 @@ def test_the_fast_route_never_declares_a_saddle_a_minimum():
         enc = krawczyk(_system_from(f, jac), [mp.mpf(10) ** -20, mp.mpf(0)], [1, 1], [[0, 1]],
                        J_approx=[[mp.mpf(1), 0], [0, mp.mpf(-1)]], fast=_fast_from(f, jac))
         assert enc.success and not enc.positive_definite and enc.method == "iv"
+
+
+def test_the_fast_route_encloses_the_zero_of_a_lagrange_system():
+    # x² + y² on xy = ¼: F = (2x + μy, 2y + μx, xy − ¼), zero (½, ½, −2); J has a zero diagonal entry, and
+    # the approximate J (evaluated elsewhere, in other arithmetic) is off by 1e-13 in the constraint's gradient
+    f = lambda q: [2 * q[0] + q[2] * q[1], 2 * q[1] + q[2] * q[0], q[0] * q[1] - mp.mpf(1) / 4]
+    jac = lambda q: [[2, q[2], q[1]], [q[2], 2, q[0]], [q[1], q[0], 0]]
+    zero = (mp.mpf("0.5"), mp.mpf("0.5"), mp.mpf(-2))
+    with mp.workdps(40):
+        iv.prec = mp.prec
+        c = [zero[0] + mp.mpf(10) ** -30, zero[1] - mp.mpf(10) ** -31, zero[2] + mp.mpf(10) ** -30]
+        J0 = jac(c)
+        for i in range(2):
+            J0[i][2] = J0[2][i] = J0[i][2] * (1 + mp.mpf("1e-13"))
+        enc = krawczyk(_system_from(f, jac), c, [1, 1, 1], [], J_approx=J0, fast=_fast_from(f, jac))
+        assert enc.success and enc.method == "fast"
+        for lo, hi, x in zip(enc.lo, enc.hi, zero):
+            assert lo <= x <= hi
+
+
+def test_the_guard_scales_a_multiplier_row_by_its_largest_entry():
+    from reference.certify import _guard_scales
+
+    A = np.array([[4.0, 0.0, 6.0], [0.0, 9.0, -1.5], [6.0, -1.5, 0.0]])
+    # √4, √9, and for the zero diagonal max(6/2, 1.5/3) = 3
+    np.testing.assert_array_equal(_guard_scales(A), [2.0, 3.0, 3.0])
+    np.testing.assert_array_equal(_guard_scales(np.zeros((2, 2))), [1e-150, 1e-150])

@@ -117,3 +117,15 @@ def test_cusp_sensitivities_predict_refits_with_the_same_limb():
         return np.array([mp.mpf(x) for x in r.parameters["center"]] + [mp.mpf(r.parameters["radius"])])
 
     assert_sensitivities_predict_refits(doc["points"], sens, params, [(5, 0, "1e-6"), (60, 1, "1e-9"), (100, 2, "1e-9")])
+
+
+def test_the_cusp_is_certified_by_the_fast_route_with_the_same_result(cusp_fit, monkeypatch):
+    from reference.geometry.sphere_directional import SphereDirectional
+
+    rows, res = cusp_fit
+    assert res.internal["certificate"] == "fast"
+    # the fit as before the fast route: mpmath polish and mpmath.iv certificate
+    monkeypatch.setattr(SphereDirectional, "fast_intervals", False)
+    slow = fit("sphere", rows, criterion="directional", coordinates="polar", digits=30, sigma=CUSP.noise_mm)
+    assert slow.internal["certificate"] == "iv" and isinstance(slow.internal["feature"], SphereDirectionalCusp)
+    assert res.to_dict() == slow.to_dict()

@@ -324,7 +324,7 @@ def test_every_feature_gradient_in_arb_and_mpfr_matches_mpmath(name, crit, coord
 
 # --- the certificate's two routes -------------------------------------------------------------------
 def _fit_pairs():
-    """Every generated pair whose feature takes the fast route (the directional sphere refuses it)."""
+    """Every generated pair whose feature takes the fast route."""
     from reference.generate import GENERATED_PAIRS
 
     return [(f, c) for f, c in GENERATED_PAIRS if get_feature(f, c).fast_intervals]
@@ -354,14 +354,3 @@ def test_fast_and_mpmath_certificates_agree(feature, criterion, monkeypatch):
         bs = slow.bounds[k] if isinstance(v, list) else [slow.bounds[k]]
         for a, b, ea, eb in zip(vs, ws, bf, bs):
             assert abs(mp.mpf(a) - mp.mpf(b)) <= mp.mpf(ea) + mp.mpf(eb), (k, a, b)
-
-
-def test_the_directional_criterion_keeps_mpmath_intervals():
-    from reference.fit import fit
-
-    from .test_sphere_directional import decimal_rows, scan
-
-    rows = decimal_rows(scan(step=0.01, sigma=0.01, seed=4))
-    res = fit("sphere", rows, criterion="directional", coordinates="polar", digits=15)
-    assert res.status == "certified", res.message
-    assert res.internal["certificate"] == "iv"

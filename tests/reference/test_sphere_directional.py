@@ -14,13 +14,14 @@ import numpy as np
 import pytest
 from mpmath import iv, mp
 
-from reference import sensitivity
-from reference.arith import F64, IV, MP, iv_hi, iv_lo
-from reference.certify import krawczyk
+from reference import fastiv, sensitivity
+from reference import fit as fit_module
+from reference.arith import ARB, F64, IV, MP, arb_precision, arb_to_iv, iv_hi, iv_lo
+from reference.certify import FastEvaluators, krawczyk
 from reference.errors import DegenerateDataError, InputError, UnknownFeatureError
 from reference.fit import fit
 from reference.geometry import Chart, get_feature
-from reference.geometry.sphere_directional import SphereDirectional
+from reference.geometry.sphere_directional import SphereDirectional, UndecidedBranch
 from reference.geometry.sphere_range import RangeSphereOrthogonal
 from reference.solver import polish
 
@@ -241,6 +242,56 @@ def test_a_box_straddling_tangency_encloses_both_branches_and_fails_certificatio
         assert not enc.success
 
 
+def test_the_fast_backends_decide_a_branch_only_over_the_whole_enclosure():
+    """Arb and float64 intervals decide every ray of a box clear of the limb, and refuse one that meets it."""
+    feat = get_feature("sphere", "directional", "polar")
+    polar_rows, q_str = _boundary_data()
+    Xf = fastiv.from_decimals(polar_rows)
+    with mp.workdps(40):
+        iv.prec = mp.prec
+        X = MP.array(polar_rows)
+        q = [mp.mpf(s) for s in q_str]
+        # clear of the limb (the nearest rays at 0.999 R and 1.001 R): the branches of MP at every ray
+        _, _, _, _, _, Q, R = feat._geometry(q, X, MP)
+        hit_mp, _ = feat.branches(Q, R, MP)
+        box = [iv.mpf([x - mp.mpf(10) ** -12, x + mp.mpf(10) ** -12]) for x in q]
+        _, _, _, _, _, Qf, Rf = feat._geometry([fastiv.fiv(b) for b in box], Xf, fastiv.FIVB)
+        hit, miss = feat.branches(Qf, Rf, fastiv.FIVB)
+        assert (hit == hit_mp).all() and (miss == ~hit_mp).all()
+        with arb_precision(mp.prec):
+            Xa = ARB.array(polar_rows)
+            _, _, _, _, _, Qa, Ra = feat._geometry([ARB.number(x) for x in q], Xa, ARB)
+            hit, miss = feat.branches(Qa, Ra, ARB)
+            assert (hit == hit_mp).all() and (miss == ~hit_mp).all()
+        # the radius at which the ray of point 5 is tangent, in a box 1e-20 wide: undecided in both
+        _, _, _, _, _, Q1, _ = feat._geometry(q[:3] + [mp.mpf(1)], X, MP)
+        q[3] = mp.sqrt(Q1[4])
+        box = [iv.mpf([x - mp.mpf(10) ** -20, x + mp.mpf(10) ** -20]) for x in q]
+        _, _, _, _, _, Qf, Rf = feat._geometry([fastiv.fiv(b) for b in box], Xf, fastiv.FIVB)
+        hit, miss = feat.branches(Qf, Rf, fastiv.FIVB)
+        assert not hit[4] and not miss[4]
+        with pytest.raises(UndecidedBranch, match="point 5 "):
+            feat.system([fastiv.fiv(b) for b in box], None, Xf, fastiv.FIVB, 2)
+        with arb_precision(mp.prec):
+            ball = [ARB.number(iv_lo(b)).union(ARB.number(iv_hi(b))) for b in box]
+            with pytest.raises(UndecidedBranch, match="point 5 "):
+                feat.system(ball, None, Xa, ARB, 1)
+        # so the fast route cannot decide, and Krawczyk's test runs in mpmath.iv, which fails across the kink
+        Xiv = IV.array(polar_rows)
+
+        def gradient(c):
+            with arb_precision(iv.prec):
+                return [arb_to_iv(f) for f in feat.system([ARB.number(x) for x in c], None, Xa, ARB, 1)[1]]
+
+        def jacobian(b):
+            return fastiv.fiv(feat.system([fastiv.fiv(x) for x in b], None, Xf, fastiv.FIVB, 2)[2])
+
+        J = np.array(feat.system(q, None, X, MP, 2)[2].tolist(), dtype=float)
+        enc = krawczyk(lambda qq, order: feat.system(qq, None, Xiv, IV, order), q, [1.0] * 4, feat.pd_blocks(),
+                       J_approx=J.tolist(), fast=FastEvaluators(gradient, jacobian))
+        assert not enc.success and enc.method == "iv"
+
+
 # --- fits with known answers --------------------------------------------------------
 
 @pytest.mark.parametrize("criterion", ["directional", "orthogonal"])
@@ -317,6 +368,109 @@ def test_rays_past_the_limb_are_fitted_as_misses():
     _, _, _, _, _, Q, R = feat._geometry(q, P, F64)
     hit, miss = feat.branches(Q, R, F64)
     assert miss[-2:].all() and hit[:-2].all()
+
+
+# --- the fast route: MPFR polish, Arb and float64-interval certificate ------------------
+
+def _iv_only(monkeypatch):
+    """The fit as it was before the fast route: polish in mpmath, certificate in mpmath.iv throughout."""
+    monkeypatch.setattr(SphereDirectional, "fast_intervals", False)
+
+
+@pytest.mark.parametrize("radius", [None, "100"])
+def test_the_directional_fit_takes_the_fast_route_with_the_same_result(radius, monkeypatch):
+    # hits and two misses: both branches decided over the box in Arb and float64 intervals
+    rows = decimal_rows(scan(step=0.006, sigma=0.3, seed=5, sideways=(1.06, 1.1)))
+    fast = fit("sphere", rows, criterion="directional", coordinates="polar", radius=radius, digits=30)
+    assert fast.status == "certified", fast.message
+    assert fast.internal["certificate"] == "fast"
+    _iv_only(monkeypatch)
+    slow = fit("sphere", rows, criterion="directional", coordinates="polar", radius=radius, digits=30)
+    assert slow.internal["certificate"] == "iv"
+    assert fast.to_dict() == slow.to_dict()
+
+
+def _limb_row(params, offset, d=None):
+    """The polar row of a horizontal scan ray at q = (1 + offset) R from the centre of ``params``.
+
+    Its range is 10⁻⁷ in front of the mid-chord point unless ``d`` is given: a
+    miss with almost no error, so that it hardly moves the fit.
+    """
+    U = [mp.mpf(x) for x in params["center"]]
+    R = mp.mpf(params["radius"])
+    D = mp.sqrt(sum(x * x for x in U))
+    sa = R * (1 + offset) / D
+    ca = mp.sqrt(1 - sa * sa)
+    h = mp.sqrt(U[0] ** 2 + U[1] ** 2)
+    w = [U[1] / h, -U[0] / h, 0]
+    A = [ca * x / D + sa * y for x, y in zip(U, w)]
+    if d is None:
+        d = mp.nstr(D * ca - mp.mpf("1e-7"), 30)
+    return [d, mp.nstr(mp.atan2(A[1], A[0]), 30), mp.nstr(mp.asin(A[2]), 30)]
+
+
+def _limb_gap(rows, res):
+    """(q − R)/R of the last ray at the published fit."""
+    feat = res.internal["feature"]
+    with mp.workdps(50):
+        q = [mp.mpf(x) for x in res.parameters["center"]] + [mp.mpf(res.parameters["radius"])]
+        _, _, _, _, _, Q, R = feat._geometry(q, MP.array(rows), MP)
+        return (mp.sqrt(Q[-1]) - R) / R
+
+
+def test_a_ray_within_float64_rounding_of_the_limb_defers_to_mpmath_with_the_same_result(monkeypatch):
+    base = decimal_rows(scan(step=0.006, sigma=0.3, seed=5))
+    with mp.workdps(50):
+        ref = fit("sphere", base, criterion="directional", coordinates="polar", digits=30).parameters
+        d = _limb_row(ref, 0)[0]
+        # the added ray moves the fit linearly in its offset: a secant step puts it 1e-15 R past the limb
+        o1, o2, target = mp.mpf("1e-9"), mp.mpf("2e-9"), mp.mpf("1e-15")
+        t1, t2 = (_limb_gap(r, fit("sphere", r, criterion="directional", coordinates="polar", digits=30))
+                  for r in (base + [_limb_row(ref, o, d)] for o in (o1, o2)))
+        rows = base + [_limb_row(ref, o1 + (target - t1) * (o2 - o1) / (t2 - t1), d)]
+    refused = []
+    real = fit_module._fast_evaluators
+
+    def spied(*args):
+        ev = real(*args)
+
+        def jacobian(box):
+            try:
+                return ev.jacobian(box)
+            except UndecidedBranch as exc:
+                refused.append(str(exc))
+                raise
+
+        return FastEvaluators(ev.gradient, jacobian)
+
+    monkeypatch.setattr(fit_module, "_fast_evaluators", spied)
+    res = fit("sphere", rows, criterion="directional", coordinates="polar", digits=30)
+    assert res.status == "certified", res.message
+    # the fast route was tried, and its J(X) refused the ray nearest the limb
+    assert refused and all(f"point {len(rows)} " in m for m in refused)
+    gap = _limb_gap(rows, res)
+    assert mp.mpf("5e-16") < gap < mp.mpf("2e-15")
+    # at the certified point mpmath.iv and Arb see a miss, float64 intervals cannot tell
+    feat = res.internal["feature"]
+    with mp.workdps(res.working_digits):
+        iv.prec = mp.prec
+        q = [mp.mpf(x) for x in res.internal["q"]]
+        box = [iv.mpf([x - mp.mpf(10) ** -40 * abs(x), x + mp.mpf(10) ** -40 * abs(x)]) for x in q]
+        _, _, _, _, _, Qi, Ri = feat._geometry(box, IV.array(rows), IV)
+        hit, miss = feat.branches(Qi, Ri, IV)
+        assert miss[-1] and (hit | miss).all()
+        with arb_precision(mp.prec):
+            _, _, _, _, _, Qa, Ra = feat._geometry([ARB.number(x) for x in q], ARB.array(rows), ARB)
+            hit, miss = feat.branches(Qa, Ra, ARB)
+            assert miss[-1] and (hit | miss).all()
+        _, _, _, _, _, Qf, Rf = feat._geometry([fastiv.fiv(b) for b in box], fastiv.from_decimals(rows), fastiv.FIVB)
+        hit, miss = feat.branches(Qf, Rf, fastiv.FIVB)
+        assert not hit[-1] and not miss[-1] and (hit | miss)[:-1].all()
+    assert res.internal["certificate"] == "iv"
+    _iv_only(monkeypatch)
+    slow = fit("sphere", rows, criterion="directional", coordinates="polar", digits=30)
+    assert slow.internal["certificate"] == "iv"
+    assert res.to_dict() == slow.to_dict()
 
 
 def test_a_minimum_at_tangency_is_reported_not_certified():

@@ -3,8 +3,9 @@
 Starts ``fitref serve`` (``--workers`` processes, SQLite in a temp directory
 unless ``--database-url``) on a loopback port with a one-dataset suite (a
 sphere of ``--points`` points, certified once and cached in the temp
-directory).  Then, for each concurrency in ``--latency-clients`` and
-``--clients`` (keep-alive HTTP/1.1 clients in one asyncio process), it runs
+directory, or with ``--dataset`` a committed dataset file of any feature).
+Then, for each concurrency in ``--latency-clients`` and ``--clients``
+(keep-alive HTTP/1.1 clients in one asyncio process), it runs
 two phases back to back, each for at most ``--duration`` seconds and
 ``--max-requests`` requests:
 
@@ -24,7 +25,10 @@ can be what is measured: real ``scipy.optimize.least_squares`` fits (method
 last digits varied (every coordinate and the radius moved by a few units in
 the last place), posted as JSON numbers.  The reference's own decimal strings
 would take the comparison's identical-parameters shortcut and under-measure
-it.  Every evaluation must answer 201.
+it.  With ``--dataset`` the submissions are the dataset's reference rounded to
+float64 and each number moved by a few units in the last place (a float64
+fitter that found the minimum, for any feature).  Every evaluation must answer
+201.
 
 The server's CPU time per request (its worker processes, from /proc) is
 printed beside the wall-clock figures: the client shares the machine.  Only
@@ -32,6 +36,7 @@ printed beside the wall-clock figures: the client shares the machine.  Only
 is stopped at the end.  Usage::
 
     .venv/bin/python benchmarks/load.py [--points 10000] [--workers 2] [--clients 8] [--latency-clients 1,2]
+    .venv/bin/python benchmarks/load.py --dataset datasets/scale/cylinder-scale-001.json
 """
 from __future__ import annotations
 
@@ -39,6 +44,7 @@ import argparse
 import asyncio
 import json
 import os
+import shutil
 import socket
 import subprocess
 import sys
@@ -203,6 +209,42 @@ def submissions(doc: dict, n: int) -> list[bytes]:
     return bodies
 
 
+def committed_suite(path: Path) -> Path:
+    """A one-dataset suite directory holding a committed dataset file (its blind flag and points as published)."""
+    doc = json.loads(path.read_text())
+    root = Path(tempfile.mkdtemp(prefix="fitref-bench-suite-"))
+    (root / "d.json").write_text(path.read_text())
+    (root / "manifest.json").write_text(json.dumps({"datasets": [{"id": doc["id"], "file": "d.json",
+                                                                   "points_sha256": doc["points_sha256"]}]}))
+    return root
+
+
+def reference_roundings(doc: dict, n: int) -> list[bytes]:
+    """n distinct bodies: the reference rounded to float64, each number then moved by a few units in the last place.
+
+    What a float64 fitter that found the right minimum submits, for any feature (the sphere's own scipy fits are
+    in :func:`submissions`).
+    """
+    import numpy as np
+
+    rng = np.random.default_rng(1)
+    ref = doc["reference"]["parameters"]
+    bodies, seen = [], set()
+    for _ in range(100 * n):
+        if len(bodies) == n:
+            break
+        p = {}
+        for k, v in ref.items():
+            vals = np.array([float(x) for x in (v if isinstance(v, list) else [v])])
+            moved = [float(x) for x in vals + rng.integers(-8, 9, len(vals)) * np.spacing(vals)]
+            p[k] = moved if isinstance(v, list) else moved[0]
+        body = json.dumps({"dataset_id": doc["id"], "parameters": p}).encode()
+        if body not in seen:
+            seen.add(body)
+            bodies.append(body)
+    return bodies
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--points", type=int, default=10_000)
@@ -212,11 +254,21 @@ def main() -> int:
     ap.add_argument("--database-url", default=None, help="e.g. postgresql+psycopg://postgres@127.0.0.1/test")
     ap.add_argument("--duration", type=float, default=15.0, help="seconds per phase (upper bound)")
     ap.add_argument("--max-requests", type=int, default=20_000, help="requests per phase (upper bound)")
+    ap.add_argument("--dataset", type=Path, default=None,
+                    help="a committed dataset file to score instead of the generated sphere (e.g. "
+                         "datasets/scale/cylinder-scale-001.json); submissions are its reference in float64, varied")
     args = ap.parse_args()
     levels = sorted({int(x) for x in args.latency_clients.split(",") if x} | {args.clients})
-    suite = build_suite(args.points)
-    doc = json.loads((suite / "d.json").read_text())
-    bodies = submissions(doc, min(args.max_requests, 5000))
+    if args.dataset:
+        suite = committed_suite(args.dataset)
+        doc = json.loads((suite / "d.json").read_text())
+        bodies = reference_roundings(doc, min(args.max_requests, 5000))
+        made = "the reference in float64, last digits varied"
+    else:
+        suite = build_suite(args.points)
+        doc = json.loads((suite / "d.json").read_text())
+        bodies = submissions(doc, min(args.max_requests, 5000))
+        made = "float64 fits, last digits varied"
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
@@ -258,13 +310,16 @@ def main() -> int:
     finally:
         srv.terminate()
         srv.wait(30)
+        shutil.rmtree(data, ignore_errors=True)
+        if args.dataset:
+            shutil.rmtree(suite, ignore_errors=True)
         if schema:
             with admin.begin() as c:
                 c.execute(text(f'DROP SCHEMA "{schema}" CASCADE'))
             admin.dispose()
     db = "PostgreSQL" if args.database_url else "SQLite (WAL, synchronous=FULL)"
-    print(f"dataset: sphere, {args.points} points; {args.workers} uvicorn worker(s), {db}; "
-          f"{len(bodies)} distinct submissions (float64 fits, last digits varied), each answered 201")
+    print(f"dataset: {doc['id']} ({doc['feature']}, {doc.get('criterion', 'orthogonal')}, {len(doc['points'])} points); "
+          f"{args.workers} uvicorn worker(s), {db}; {len(bodies)} distinct submissions ({made}), each answered 201")
     print("latency percentiles are at the concurrency of their row; server CPU per request over its processes "
           "(and each busy process's share)")
     print(f"{'clients':>7s}  {'endpoint':22s} {'ok':>6s} {'req/s':>8s} {'p50 ms':>7s} {'p90 ms':>7s} {'p99 ms':>7s} "

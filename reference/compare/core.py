@@ -495,6 +495,13 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin):
             dv = TY.sphere_excess(moments, *delta)
             if dv is not None:
                 stage = _resolved(er, er_e, *dv, tiny)
+            if stage is None and dv is not None:
+                # T equal to R to more digits than the double-double gradient resolves: the gradient, exactly
+                precise = P._memoised(("moments-precise",) + key, lambda: TY.precise_gradient(
+                    moments, P.exact_points(), _centred(R.values["center"], P.c0), R.values["radius"]))
+                dv = TY.sphere_excess(precise, *delta)
+                if dv is not None:
+                    stage = _resolved(er, er_e, *dv, tiny)
         elif feature in Q.FEATURES:
             moments = P._memoised(("second-moments",), lambda: Q.second_moments(P.rows))
             dv = Q.objective_difference(moments, feature, R.values, T.values, P.c0)
@@ -572,6 +579,11 @@ def _resolved(er, er_e, dv, dv_e, tiny):
             and _digits_known(x, x_e) and (x - x_e < -_WARN_EXCESS) == (x + x_e < -_WARN_EXCESS)):
         return None
     return et, er, x
+
+
+def _centred(values, c0):
+    """Exact decimals minus the exact frame origin (exactly)."""
+    return [M._exact_sub(x, c) for x, c in zip(values, c0)]
 
 
 def _sphere_delta(R, T):

@@ -87,6 +87,28 @@ class PreparedPoints:
             return cols
         return self._memoised(("dd-polar", mp.prec), make)
 
+    def exact_points(self):
+        """The centred points exactly: the decimals (Cartesian), or Arb balls at 240 bits of the range readings'
+        Cartesian coordinates (polar), for sums that need more than double-double."""
+        if self.coordinates == "cartesian":
+            return self.rows
+
+        def make():
+            import flint
+
+            saved = flint.ctx.prec
+            flint.ctx.prec = 240
+            try:
+                out = []
+                for d, phi, theta in self.rows:
+                    d, phi, theta = (flint.arb(flint.fmpq(*x.as_integer_ratio())) for x in (d, phi, theta))
+                    ct = theta.cos()
+                    out.append([d * phi.cos() * ct, d * phi.sin() * ct, d * theta.sin()])
+                return out
+            finally:
+                flint.ctx.prec = saved
+        return self._memoised(("arb-polar",), make)
+
     def centroid(self, B):
         """The exact centroid of the centred points in ``B``'s arithmetic (enclosed in intervals)."""
         return [B.num(s) / self.n for s in self.sums]

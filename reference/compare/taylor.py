@@ -53,6 +53,12 @@ the radius.  The result is an enclosure of E_T − E_R for the data as
 published, whatever the distance between T and R (when it is large the
 remainder makes it wide, and the caller falls back to summing over the points).
 
+The gradient moments G_0 and G_1 nearly vanish at the reference, so for a
+submission equal to it to 30 digits or more their double-double error bounds
+outweigh the second-order term; :func:`precise_gradient` then sums them once
+per dataset in Arb at 240 bits from the exact points (every other moment
+only multiplies second-order terms and keeps its double-double value).
+
 References
 ----------
 Taylor's theorem with the Lagrange form of the remainder (e.g. Apostol,
@@ -61,7 +67,7 @@ Algorithms*, §3.1 (γ_n); reference/compare/fast.py (the double-double sums).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from decimal import Decimal
 
 import flint
@@ -69,7 +75,7 @@ import numpy as np
 from ..arith import arb_mid_rad
 from . import fast as F
 
-__all__ = ["SphereMoments", "sphere_moments", "sphere_excess", "FEATURES"]
+__all__ = ["SphereMoments", "sphere_moments", "precise_gradient", "sphere_excess", "FEATURES"]
 
 #: the features whose distance is ‖x − a‖ − r (their objective excess can come from the moments)
 FEATURES = ("sphere", "circle2d")
@@ -136,6 +142,32 @@ def _sphere_moments(cols, center, radius, rel_err):
     s = np.sum(np.abs(d.hi) + np.abs(d.lo) + d.err)
     S = float(s) * (1 + F.gamma(n)) + 2.0**-1000
     return SphereMoments(k, n, _scalar(d.sum()), G1, b, tuple(AD), _scalar(w.sum()), rho_min, S)
+
+
+def precise_gradient(M: SphereMoments, points, center, radius) -> SphereMoments:
+    """``M`` with G_0 = Σd_i and G_1 = Σd_i û_i summed in Arb at 240 bits (rigorous balls) from the exact points.
+
+    ``points`` are rows of exact decimals in the centred frame (Cartesian), or
+    of Arb balls (points converted from range readings); ``center`` and
+    ``radius`` the reference's exact decimals in that frame.
+    """
+    saved = flint.ctx.prec
+    flint.ctx.prec = _ARB_PREC
+    try:
+        a = [_exact(x) for x in center]
+        r = _exact(radius)
+        G0 = flint.arb(0)
+        G1 = [flint.arb(0)] * M.k
+        for row in points:
+            u = [(x if isinstance(x, flint.arb) else _exact(x)) - c for x, c in zip(row, a)]
+            rho = sum((x * x for x in u), flint.arb(0)).sqrt()
+            d = rho - r
+            G0 += d
+            w = d / rho
+            G1 = [g + w * x for g, x in zip(G1, u)]
+        return replace(M, G0=G0, G1=tuple(G1))
+    finally:
+        flint.ctx.prec = saved
 
 
 def _ball(m: tuple):

@@ -145,3 +145,30 @@ def test_float64_fits_are_scored_from_the_moments_with_the_exhaustive_report(fea
         slow = compare(feature, ref, subm, pts, exhaustive=True)
         assert fast.to_dict() == slow.to_dict(), trial
     assert len(calls) == 1      # the reference's distances, once; never the submission's
+
+
+@pytest.mark.parametrize("path", ["open/sphere-average-001.json", "open/circle2d-average-001.json",
+                                  "scanned/sphere-orthogonal-scan-average-001.json"])
+def test_a_result_equal_to_a_certified_reference_but_its_last_digit_needs_no_pass_over_the_points(path, monkeypatch):
+    """At the minimiser the gradient moments nearly vanish: summed exactly once, they settle an excess near 1e-50."""
+    from pathlib import Path
+
+    from reference.dataset_file import read_document
+
+    doc = read_document(Path(__file__).resolve().parents[2] / "datasets" / path)
+    ref = doc["reference"]
+    params = {k: list(v) if isinstance(v, list) else v for k, v in ref["parameters"].items()}
+    d = Decimal(params["radius"])
+    params["radius"] = str(d + Decimal(1).scaleb(d.as_tuple().exponent))
+    subm = {"feature": doc["feature"], "parameters": params}
+    coords = doc.get("coordinates", "cartesian")
+    P = prepare(doc["feature"], doc["points"], coordinates=coords)
+    calls = []
+    real = M.objective
+    monkeypatch.setattr(core.M, "objective", lambda *a, **k: calls.append(a) or real(*a, **k))
+    monkeypatch.setattr(core, "_dd_objective", lambda *a, real=core._dd_objective: calls.append(a) or real(*a))
+    fast = compare(doc["feature"], ref, subm, P, coordinates=coords)
+    assert len(calls) == 1          # the reference's own double-double sum, once per dataset
+    slow = compare(doc["feature"], ref, subm, doc["points"], coordinates=coords, exhaustive=True)
+    assert fast.to_dict() == slow.to_dict()
+    assert 0 < fast.objective_excess < mp.mpf(10) ** -40

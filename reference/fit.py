@@ -413,8 +413,9 @@ def _polish_and_certify(feat, q64, chart, scales, X, data, digits, cond, c0, tra
                     fast=_fast_evaluators(feat, chart, data) if fast else None,
                 )
                 if enc.success and enc.positive_definite:
-                    # conditions a zero of F must meet beyond Krawczyk's test (none for most features)
-                    problem = feat.verify_minimum(enc.box, chart, data.iv())
+                    # conditions a zero of F must meet beyond Krawczyk's test (none for most features;
+                    # the points in mpmath.iv are built only if the check asks for them)
+                    problem = feat.verify_minimum(enc.box, chart, data.iv)
                     if problem is not None:
                         return ("fail", "not-a-minimum", problem)
                 if enc.success and not enc.positive_definite:

@@ -469,8 +469,15 @@ class Feature:
         """
         return None
 
-    def verify_minimum(self, box, chart: Chart, X_iv) -> str | None:
-        """Beyond Krawczyk's test and positive definiteness: why the verified zero in ``box`` is no minimum, or None."""
+    def verify_minimum(self, box, chart: Chart, points_iv) -> str | None:
+        """Beyond Krawczyk's test and positive definiteness: why the verified zero in ``box`` is no minimum, or None.
+
+        ``points_iv()`` returns the data as ``mpmath.iv`` intervals, built on its
+        first call: a check that needs them calls it, and the features with
+        nothing to check (all but the cusp of
+        :class:`~reference.geometry.sphere_directional.SphereDirectionalCusp`)
+        never pay for the conversion.
+        """
         return None
 
     def pd_blocks(self) -> list[list[int]]:

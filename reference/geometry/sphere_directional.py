@@ -456,7 +456,7 @@ class SphereDirectionalCusp(SphereDirectional):
         Z = vt[len(sv):].T            # a basis of the tangent space {v: ∇c_k·v = 0}
         return Z.T @ J[:nb, :nb] @ Z
 
-    def verify_minimum(self, box, chart, X_iv):
+    def verify_minimum(self, box, chart, points_iv):
         nb = self.n_base
         q = list(box[:nb])
         mu = list(box[nb:])
@@ -464,6 +464,7 @@ class SphereDirectionalCusp(SphereDirectional):
             if not iv_hi(mu[j]) < 0:
                 return (f"the scan ray of point {k + 1} touches the sphere at a zero of the Lagrange conditions, but "
                         "E does not rise into the side where the ray misses (its multiplier is not negative)")
+        X_iv = points_iv()
         d, A, U, p, V, Q, R = self.on._geometry(q, X_iv, IV)
         for k in self.limb:
             if not iv_lo(d[k] - p[k]) > 0:

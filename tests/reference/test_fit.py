@@ -100,3 +100,39 @@ def test_a_fit_whose_objective_keeps_falling_says_so():
     assert res.status == "not-converged"
     assert "the objective was still falling after" in res.message
     assert "may have no minimum near any start (a nearly degenerate cone)" in res.message
+
+
+def test_the_points_become_mpmath_intervals_only_when_a_minimum_check_asks(monkeypatch):
+    """verify_minimum gets the points on demand: a fast certificate with nothing more to check never converts them."""
+    from mpmath import iv
+
+    from reference import fit as fit_module
+    from reference.geometry import get_feature
+
+    built = []
+    to_iv = fit_module._Data.iv
+
+    def counted(self):
+        built.append(iv.prec)
+        return to_iv(self)
+
+    monkeypatch.setattr(fit_module._Data, "iv", counted)
+    rng = np.random.default_rng(8)
+    foot, u = _sphere_points(rng, 30)
+    rows = _rows(foot + rng.normal(0, 0.001, (30, 1)) * u)
+    res = fit("sphere", rows, digits=20)
+    assert res.status == "certified" and res.internal["certificate"] == "fast"
+    assert built == []
+
+    # a check that needs the points gets them at the certificate's precision
+    seen = []
+
+    def check(self, box, chart, points_iv):
+        X = points_iv()
+        seen.append((X.shape, iv.prec))
+        return None
+
+    monkeypatch.setattr(type(get_feature("sphere")), "verify_minimum", check)
+    again = fit("sphere", rows, digits=20)
+    assert again.to_dict() == res.to_dict()
+    assert seen == [((30, 3), built[0])] and len(built) == 1

@@ -29,9 +29,13 @@ from those steps:
   itself rounded up;
 * ``@``, ``np.dot``, ``np.outer`` and ``np.tensordot`` are elementwise interval
   products followed by such sums;
-* sin and cos are evaluated endpoint-exactly in ``mpmath.iv`` (they only ever
-  act on a few per-fit angles) and rounded outward, so no assumption about the
-  platform's libm is made;
+* sin and cos are evaluated endpoint-exactly by ``mpmath.iv``'s interval
+  cosine-sine (both from one call) and rounded outward, so no assumption about
+  the platform's libm is made; each distinct interval of an array is evaluated
+  once, and a backend made by :meth:`~_FIVBackend.remembering` keeps the
+  results by the argument's bounds, so that the bearings of range data (rows
+  d, φ, θ), which the formulas take the sines and cosines of on every J(X), are
+  evaluated once per dataset;
 * decimal strings, mpmath numbers and intervals, and Python ints are
   converted outward, by exact comparison of the nearest float with the value.
 
@@ -58,14 +62,14 @@ IEEE 754-2019 §5.1, §5.4 (correctly rounded arithmetic); N. J. Higham,
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from decimal import Decimal
 
 import mpmath
 import numpy as np
 from mpmath import iv, libmp, mp
 
-__all__ = ["FIV", "FIVB", "fiv", "from_decimals", "to_iv", "interval_cholesky_pd"]
+__all__ = ["FIV", "FIVB", "fiv", "fcos_sin", "from_decimals", "to_iv", "interval_cholesky_pd"]
 
 _U = 2.0**-53
 _INF = np.inf
@@ -535,48 +539,94 @@ def fsqrt(x) -> FIV:
     return FIV(np.maximum(_dn(np.sqrt(x.lo)), 0.0), _up(np.sqrt(x.hi)))
 
 
-def _via_iv(fn, x) -> FIV:
+# the precision (bits) of mpmath's interval cosine-sine, ample for float64 bounds
+_TRIG_PREC = 80
+
+
+def fcos_sin(x) -> tuple[FIV, FIV]:
+    """(cos x, sin x), outward, each distinct interval of ``x`` evaluated once.
+
+    Each is ``mpmath.iv``'s ``cos`` and ``sin`` of the interval at 80 bits (the
+    ``libmp`` cosine-sine that both call, here called once for the two),
+    rounded outward to float64: the same bounds as those functions give.
+    """
     x = fiv(x)
-    lo = np.empty(x.size)
-    hi = np.empty(x.size)
-    saved = iv.prec
-    try:
-        iv.prec = 80
-        for i, (a, b) in enumerate(zip(x.lo.ravel(), x.hi.ravel())):
-            if not (np.isfinite(a) and np.isfinite(b)):
-                lo[i], hi[i] = -1.0, 1.0  # sin and cos of anything lie in [−1, 1]
-                continue
-            # float endpoints are exact binaries: the mpmath interval holds exactly [a, b]
-            r = fn(iv.mpf([libmp.from_float(float(a)), libmp.from_float(float(b))]))
-            lo[i], hi[i] = _scalar(r)
-    finally:
-        iv.prec = saved
-    return FIV(lo.reshape(x.shape), hi.reshape(x.shape))
+    pairs = np.stack([x.lo.ravel(), x.hi.ravel()], axis=1)
+    distinct, where = np.unique(pairs, axis=0, return_inverse=True)
+    c_lo, c_hi = np.empty(len(distinct)), np.empty(len(distinct))
+    s_lo, s_hi = np.empty(len(distinct)), np.empty(len(distinct))
+    for i, (a, b) in enumerate(distinct):
+        if not (np.isfinite(a) and np.isfinite(b)):
+            c_lo[i], c_hi[i] = s_lo[i], s_hi[i] = -1.0, 1.0  # sin and cos of anything lie in [−1, 1]
+            continue
+        # float endpoints are exact binaries: the mpmath interval holds exactly [a, b]
+        (ca, cb), (sa, sb) = libmp.mpi_cos_sin((libmp.from_float(float(a)), libmp.from_float(float(b))), _TRIG_PREC)
+        c_lo[i], c_hi[i] = _raw_outward(ca)[0], _raw_outward(cb)[1]
+        s_lo[i], s_hi[i] = _raw_outward(sa)[0], _raw_outward(sb)[1]
+    where = where.reshape(x.shape)
+    return FIV(c_lo[where], c_hi[where]), FIV(s_lo[where], s_hi[where])
 
 
 def fsin(x) -> FIV:
-    return _via_iv(iv.sin, x)
+    return fcos_sin(x)[1]
 
 
 def fcos(x) -> FIV:
-    return _via_iv(iv.cos, x)
+    return fcos_sin(x)[0]
 
 
 def _number(x) -> FIV:
     return fiv(x)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class _FIVBackend:
-    """The backend interface of :mod:`reference.arith` over :class:`FIV`."""
+    """The backend interface of :mod:`reference.arith` over :class:`FIV`.
+
+    ``known`` (see :meth:`remembering`) holds the cosines and sines already
+    enclosed, by the bounds of their argument; without it every call evaluates
+    them afresh.
+    """
 
     name: str = "fiv"
     dtype: object = object  # small parameter vectors stay object arrays of FIV scalars
+    known: dict | None = field(default=None, repr=False)
 
     number = staticmethod(_number)
     sqrt = staticmethod(fsqrt)
-    sin = staticmethod(fsin)
-    cos = staticmethod(fcos)
+
+    def remembering(self) -> "_FIVBackend":
+        """This backend with a memory of its own for sin and cos: one per dataset.
+
+        A fit's formulas take the sines and cosines of the same data bearings
+        on every J(X); with this backend each is enclosed once, and the result
+        is reused for an argument with exactly the same bounds, so the
+        enclosures are those of a fresh evaluation.  The kept arrays are made
+        read-only, so that no formula can change them for the next call.  The
+        angles of an axis (a few per box) are kept too; they are few enough not
+        to matter for one fit.
+        """
+        return replace(self, known={})
+
+    def _cos_sin(self, x) -> tuple[FIV, FIV]:
+        if self.known is None:
+            return fcos_sin(x)
+        x = fiv(x)
+        key = (x.shape, x.lo.tobytes(), x.hi.tobytes())
+        got = self.known.get(key)
+        if got is None:
+            got = fcos_sin(x)
+            for f in got:
+                f.lo.flags.writeable = False
+                f.hi.flags.writeable = False
+            self.known[key] = got
+        return got
+
+    def sin(self, x) -> FIV:
+        return self._cos_sin(x)[1]
+
+    def cos(self, x) -> FIV:
+        return self._cos_sin(x)[0]
 
     def array(self, values) -> FIV:
         return from_decimals(values)

@@ -178,6 +178,10 @@ class _Data:
     def fiv(self):
         return self._get(("fiv",), lambda: fastiv.from_decimals(self.centred))
 
+    def fiv_backend(self):
+        """The float64-interval backend for these points: sines and cosines of their bearings enclosed once."""
+        return self._get(("fiv-backend",), fastiv.FIVB.remembering)
+
 
 def _fast_evaluators(feat, chart, data: _Data) -> FastEvaluators:
     """F(c) in Arb at the working precision, J(X) in float64 intervals (see reference.certify)."""
@@ -188,7 +192,7 @@ def _fast_evaluators(feat, chart, data: _Data) -> FastEvaluators:
             return [arb_to_iv(f) for f in F]
 
     def jacobian(box):
-        _, _, J = feat.system([fastiv.fiv(b) for b in box], chart, data.fiv(), fastiv.FIVB, 2)
+        _, _, J = feat.system([fastiv.fiv(b) for b in box], chart, data.fiv(), data.fiv_backend(), 2)
         return fastiv.fiv(J)
 
     return FastEvaluators(gradient, jacobian)

@@ -121,6 +121,61 @@ def test_sine_and_cosine_enclose(fn, fine):
         assert _encloses(got[i], getattr(iv, fn)(_iv_of(lo[i], hi[i])))
 
 
+def test_sine_and_cosine_are_the_outward_float_bounds_of_mpmaths_own():
+    """fcos_sin (one interval cosine-sine per distinct interval) gives exactly iv.cos and iv.sin at 80 bits, outward."""
+    from reference import fastiv
+
+    rng = np.random.default_rng(16)
+    lo = rng.uniform(-10, 10, 60)
+    hi = lo + 10.0 ** rng.uniform(-17, 1, 60)
+    lo[:4], hi[:4] = [0.0, -0.0, -np.inf, 1e-310], [0.0, 0.0, 1.0, 1e-300]
+    # repeated intervals, as the bearings of a raster scan repeat
+    x = FIV(np.concatenate([lo, lo[::-1]]).reshape(20, 6), np.concatenate([hi, hi[::-1]]).reshape(20, 6))
+    c, s = fastiv.fcos_sin(x)
+    assert c.shape == s.shape == x.shape
+    with mp.workprec(80):
+        iv.prec = 80
+        for idx in np.ndindex(x.shape):
+            a, b = x.lo[idx], x.hi[idx]
+            if not np.isfinite(a) or not np.isfinite(b):
+                assert (c.lo[idx], c.hi[idx], s.lo[idx], s.hi[idx]) == (-1.0, 1.0, -1.0, 1.0)
+                continue
+            for got, ref in ((c, iv.cos(_iv_of(a, b))), (s, iv.sin(_iv_of(a, b)))):
+                assert got.lo[idx] == fiv(ref).lo and got.hi[idx] == fiv(ref).hi, (idx, a, b)
+
+
+def test_a_remembering_backend_encloses_each_bearing_once_and_alike():
+    """Range data: the sines and cosines of φ and θ are evaluated on the first J(X) only, to the same bounds."""
+    from reference import fastiv
+
+    feat = get_feature("sphere", "orthogonal", "polar")
+    rows, q, chart = _problem("sphere", feat, 29)
+    X = from_decimals(rows)
+    calls = []
+    fresh = fastiv.fcos_sin
+
+    def counted(x):
+        calls.append(fiv(x).shape)
+        return fresh(x)
+
+    B = FIVB.remembering()
+    with pytest.MonkeyPatch.context() as mpatch:
+        mpatch.setattr(fastiv, "fcos_sin", counted)
+        for rel in (1e-7, 1e-5):
+            box = [fiv(x - rel) + FIV(0.0, 2 * rel) for x in q]
+            _, _, J_kept = feat.system(box, chart, X, B, 2)
+            _, _, J_new = feat.system(box, chart, X, FIVB, 2)
+            J_kept, J_new = fiv(J_kept), fiv(J_new)
+            assert np.array_equal(J_kept.lo, J_new.lo) and np.array_equal(J_kept.hi, J_new.hi)
+    n = len(rows)
+    # the remembering backend: φ and θ once each; the plain one: cos and sin of each on every call
+    assert len(B.known) == 2
+    assert calls.count((n,)) == 2 + 2 * 4
+    kept = next(iter(B.known.values()))[0]
+    with pytest.raises(ValueError):
+        kept.lo[0] = 0.0   # no formula can change what the next call reuses
+
+
 def test_sums_bound_the_rounding_of_any_summation_order(fine):
     rng = np.random.default_rng(7)
     for trial in range(20):

@@ -178,6 +178,10 @@ class _Data:
     def fiv(self):
         return self._get(("fiv",), lambda: fastiv.from_decimals(self.centred))
 
+    def fiv_backend(self):
+        """The float64-interval backend for these points: sines and cosines of their bearings enclosed once."""
+        return self._get(("fiv-backend",), fastiv.FIVB.remembering)
+
 
 def _fast_evaluators(feat, chart, data: _Data) -> FastEvaluators:
     """F(c) in Arb at the working precision, J(X) in float64 intervals (see reference.certify)."""
@@ -188,7 +192,7 @@ def _fast_evaluators(feat, chart, data: _Data) -> FastEvaluators:
             return [arb_to_iv(f) for f in F]
 
     def jacobian(box):
-        _, _, J = feat.system([fastiv.fiv(b) for b in box], chart, data.fiv(), fastiv.FIVB, 2)
+        _, _, J = feat.system([fastiv.fiv(b) for b in box], chart, data.fiv(), data.fiv_backend(), 2)
         return fastiv.fiv(J)
 
     return FastEvaluators(gradient, jacobian)
@@ -413,8 +417,9 @@ def _polish_and_certify(feat, q64, chart, scales, X, data, digits, cond, c0, tra
                     fast=_fast_evaluators(feat, chart, data) if fast else None,
                 )
                 if enc.success and enc.positive_definite:
-                    # conditions a zero of F must meet beyond Krawczyk's test (none for most features)
-                    problem = feat.verify_minimum(enc.box, chart, data.iv())
+                    # conditions a zero of F must meet beyond Krawczyk's test (none for most features;
+                    # the points in mpmath.iv are built only if the check asks for them)
+                    problem = feat.verify_minimum(enc.box, chart, data.iv)
                     if problem is not None:
                         return ("fail", "not-a-minimum", problem)
                 if enc.success and not enc.positive_definite:

@@ -5,9 +5,14 @@ below any bound under test.
 """
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 import numpy as np
 from mpmath import mp
 
+from reference.compare import measures as M
+from reference.compare import prepare
+from reference.compare.submission import parse_reference, parse_submission
 from reference.numbers import fixed
 
 DIGITS = 45
@@ -57,3 +62,13 @@ def sphere_points(c, r, n=20, seed=0):
     d = rng.standard_normal((n, 3))
     d /= np.linalg.norm(d, axis=1)[:, None]
     return [[f"{x:.5f}" for x in np.asarray(c, float) + r * row] for row in d]
+
+
+@contextmanager
+def geometries(feature, ref, subm, pts, digits, coordinates="cartesian"):
+    """Within ``digits`` of mpmath: the prepared points, the arithmetic, and R's and T's geometry (centred frame)."""
+    with mp.workdps(digits):
+        P = prepare(feature, pts, coordinates=coordinates)
+        B = M.Arith(mp)
+        yield (P, B, M.geometry(parse_reference(feature, ref), B, P.c0, False),
+               M.geometry(parse_submission(feature, subm), B, P.c0, False))

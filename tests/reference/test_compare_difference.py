@@ -16,9 +16,8 @@ from mpmath import mp
 from reference.compare import compare, core, prepare
 from reference.compare import difference as D
 from reference.compare import measures as M
-from reference.compare.submission import parse_reference, parse_submission
 
-from .compare_cases import ref_block, sub
+from .compare_cases import geometries, ref_block, sub
 from .test_compare_uncertainty import _perturb, _random_feature
 
 CASES = [(f, "orthogonal") for f in D.FEATURES] + [("circle3d", "projected")]
@@ -38,20 +37,12 @@ def _elsewhere_on_the_axis(feature, T):
 
 
 def _differences(feature, criterion, ref, subm, pts):
-    P = prepare(feature, pts)
-    with mp.workdps(core.WORKING_DIGITS):
-        B = M.Arith(mp)
-        Rm = M.geometry(parse_reference(feature, ref), B, P.c0, False)
-        Tm = M.geometry(parse_submission(feature, subm), B, P.c0, False)
+    with geometries(feature, ref, subm, pts, core.WORKING_DIGITS) as (P, B, Rm, Tm):
         return D.distance_differences(feature, criterion, Rm, Tm, P, ("test",), float(mp.mpf(2) ** (12 - mp.prec)))
 
 
 def _exact(feature, criterion, ref, subm, pts):
-    with mp.workdps(100):
-        P = prepare(feature, pts)
-        B = M.Arith(mp)
-        Rm = M.geometry(parse_reference(feature, ref), B, P.c0, False)
-        Tm = M.geometry(parse_submission(feature, subm), B, P.c0, False)
+    with geometries(feature, ref, subm, pts, 100) as (P, B, Rm, Tm):
         X = P.mp_points()
         dT, dR = M.distances(feature, Tm, X, B, criterion), M.distances(feature, Rm, X, B, criterion)
         if not isinstance(dT, tuple):
@@ -122,19 +113,13 @@ def test_scan_ray_differences_enclose_the_exact_ones():
         T = {"center": [x + mp.mpf(scale) * mp.mpf(float(rng.standard_normal())) for x in R["center"]],
              "radius": R["radius"] + mp.mpf(scale)}
         subm = sub("sphere", T)
-        with mp.workdps(core.WORKING_DIGITS):
-            B = M.Arith(mp)
+        with geometries("sphere", ref, subm, pts, core.WORKING_DIGITS) as (_, B, Rm, Tm):
             origin = [-mp.mpf(str(c)) for c in P.c0]      # the scanner, at the working precision as in compare
-            Rm = M.geometry(parse_reference("sphere", ref), B, P.c0, False)
-            Tm = M.geometry(parse_submission("sphere", subm), B, P.c0, False)
             (got,) = D.distance_differences("sphere", "directional", Rm, Tm, P, ("test", scale),
                                             float(mp.mpf(2) ** (12 - mp.prec)), origin)
-        with mp.workdps(100):
-            B = M.Arith(mp)
-            Rm = M.geometry(parse_reference("sphere", ref), B, P.c0, False)
-            Tm = M.geometry(parse_submission("sphere", subm), B, P.c0, False)
-            o = [-mp.mpf(str(c)) for c in P.c0]
-            X = P.mp_points()
+        with geometries("sphere", ref, subm, pts, 100) as (P100, B, Rm, Tm):
+            o = [-mp.mpf(str(c)) for c in P100.c0]
+            X = P100.mp_points()
             exact = [t - r for t, r in zip(M.distances("sphere", Tm, X, B, "directional", o),
                                            M.distances("sphere", Rm, X, B, "directional", o))]
         top = max(abs(x) for x in exact)

@@ -84,10 +84,10 @@ def test_a_submission_equal_to_the_reference_but_its_last_digit_gets_the_excess_
     digits, and for the plane against the exact rational excess of the fast path.
     """
     import numpy as np
-    from reference.compare import core, prepare
+    from reference.compare import core
     from reference.compare import measures as Mm
-    from reference.compare.submission import parse_reference, parse_submission
 
+    from .compare_cases import geometries
     from .test_compare_uncertainty import _random_feature
 
     Rx, pts = _random_feature(feature, np.random.default_rng(5))
@@ -100,11 +100,7 @@ def test_a_submission_equal_to_the_reference_but_its_last_digit_gets_the_excess_
     doc["parameters"][name] = [bumped] + v[1:] if isinstance(v, list) else bumped
     got = compare(feature, ref, doc, pts)
     slow = compare(feature, ref, doc, pts, exhaustive=True)
-    with mp.workdps(200):
-        P = prepare(feature, pts)
-        B = Mm.Arith(mp)
-        Rm = Mm.geometry(parse_reference(feature, ref), B, P.c0, False)
-        Tm = Mm.geometry(parse_submission(feature, doc), B, P.c0, False)
+    with geometries(feature, ref, doc, pts, 200) as (P, B, Rm, Tm):
         X = P.mp_points()
         ET, ER = Mm.objective(feature, Tm, X, B), Mm.objective(feature, Rm, X, B)
         exact = (ET - ER) / ER

@@ -16,7 +16,7 @@ from reference.compare import measures as M
 from reference.compare import quadratic as Q
 from reference.compare.submission import parse_reference, parse_submission
 
-from .compare_cases import ref_block, sub
+from .compare_cases import geometries, ref_block, sub
 
 _KEYS = {"plane": ("point", "normal"), "line2d": ("point", "direction"), "line3d": ("point", "direction")}
 
@@ -48,11 +48,7 @@ def _moved(R, feature, step, rng):
 
 
 def _exact(feature, ref, subm, pts):
-    with mp.workdps(100):
-        P = prepare(feature, pts)
-        B = M.Arith(mp)
-        Rm = M.geometry(parse_reference(feature, ref), B, P.c0, False)
-        Tm = M.geometry(parse_submission(feature, subm), B, P.c0, False)
+    with geometries(feature, ref, subm, pts, 100) as (P, B, Rm, Tm):
         X = P.mp_points()
         return M.objective(feature, Tm, X, B) - M.objective(feature, Rm, X, B)
 

@@ -41,7 +41,7 @@ import numpy as np
 from mpmath import iv, mp
 
 from . import fastiv
-from .arith import IV, iv_hi, iv_lo
+from .arith import iv_hi, iv_lo
 from .fastiv import FIV
 
 __all__ = ["Enclosure", "FastEvaluators", "krawczyk", "interval_cholesky_pd"]

@@ -67,7 +67,7 @@ from decimal import Decimal
 
 import mpmath
 import numpy as np
-from mpmath import iv, libmp, mp
+from mpmath import iv, libmp
 
 __all__ = ["FIV", "FIVB", "fiv", "fcos_sin", "from_decimals", "to_iv", "interval_cholesky_pd"]
 

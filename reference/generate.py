@@ -57,7 +57,7 @@ exercise).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import dataclass, fields
 
 import numpy as np
 from mpmath import mp
@@ -388,7 +388,6 @@ def _feet(design, draws, origin):
     dim = 2 if name in ("circle2d", "line2d") else 3
     d = _direction(design, draws["direction"], dim)
     j1, j2, perm = draws["j1"], draws["j2"], draws["perm"]
-    j2p = [j2[perm[i]] for i in range(n)]
     lhs2 = [(perm[i] + mp.mpf(float(j2[i]))) / n for i in range(n)]   # Latin-hypercube second coordinate
     start = mp.mpf(draws["start"])
     zero = [mp.mpf(0)] * dim

@@ -21,11 +21,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from mpmath import mp
 
-from reference import sensitivity
 from reference.arith import MP
 from reference.fit import fit, prepare_points
 from reference.generate import (
-    Construction,
     canonical_at,
     construct,
     internal_from_canonical,
@@ -33,7 +31,7 @@ from reference.generate import (
     truth_errors,
 )
 from reference.generate import GENERATED_PAIRS
-from reference.geometry import CRITERIA, FEATURES, get_feature
+from reference.geometry import get_feature
 from reference.numbers import decimals_for, fixed
 from reference.suites import example_design
 

@@ -10,7 +10,7 @@ import pytest
 from mpmath import mp
 
 from reference import axis as hopp
-from reference.arith import F64, MP
+from reference.arith import MP
 from reference.errors import DegenerateDataError, InputError
 from reference.fit import fit
 from reference.geometry import get_feature

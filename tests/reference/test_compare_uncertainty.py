@@ -8,7 +8,7 @@ from mpmath import mp
 from reference.compare import compare
 from reference.compare.uncertainty import decide, overall
 
-from .compare_cases import ref_block, rot_y, s, sub
+from .compare_cases import ref_block, rot_y, sub
 
 FEATURES = ["sphere", "circle2d", "circle3d", "torus", "line2d", "line3d", "plane", "cylinder", "cone"]
 

@@ -14,8 +14,8 @@ from reference.fit import fit
 from reference.geometry import get_feature
 from reference.geometry.cone import eberly_cone_starts
 
-from .constructed import (FRAMES, assert_within_bound, foot_on_line, mp_unit, mp_vec, radial_distances,
-                          solve_from, symmetric_levels)
+from .constructed import (FRAMES, assert_within_bound, foot_on_line, mp_unit, radial_distances, solve_from,
+                          symmetric_levels)
 
 C = ("-7.25", "4.5", "60")
 R0 = 5.0

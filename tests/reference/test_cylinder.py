@@ -12,8 +12,8 @@ from reference.errors import DegenerateDataError, InputError
 from reference.fit import fit
 from reference.geometry.cylinder import direction_search
 
-from .constructed import (FRAMES, as_float, assert_within_bound, foot_on_line, mp_unit, radial_distances,
-                          same_sign_as, solve_from, symmetric_levels)
+from .constructed import (FRAMES, assert_within_bound, foot_on_line, mp_unit, radial_distances, same_sign_as,
+                          solve_from, symmetric_levels)
 
 C = ("3.5", "-12", "25.25")
 R = 4.0

@@ -17,7 +17,7 @@ from reference.generate import (
     truth_errors,
 )
 from reference.generate import GENERATED_PAIRS
-from reference.geometry import CRITERIA, FEATURES, get_feature
+from reference.geometry import FEATURES, get_feature
 from reference.suites import example_design
 
 PAIRS = list(GENERATED_PAIRS)

@@ -5,7 +5,6 @@ import hashlib
 import json
 import re
 from collections import defaultdict
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -236,8 +236,6 @@ def test_collinear_points_are_rejected():
 def test_a_short_sector_reaches_the_true_minimum(seed):
     # 35° of the ring, tube all round: the principal-axis starts alone led to a
     # certified R ≈ 1 minimum with Σd² ≈ 2 instead of the truth's 1.6e-6
-    import numpy as np
-
     from reference.fit import fit
     from reference.generate import construct, point_strings
     from reference.suites import example_design

@@ -15,7 +15,6 @@ import urllib.request
 import pytest
 from alembic.autogenerate import compare_metadata
 from alembic.migration import MigrationContext
-from sqlalchemy import create_engine
 
 from service.models import Base
 

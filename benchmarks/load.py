@@ -6,12 +6,16 @@ sphere of ``--points`` points, certified once and cached in the temp
 directory, or with ``--dataset`` a committed dataset file of any feature).
 Then, for each concurrency in ``--latency-clients`` and ``--clients``
 (keep-alive HTTP/1.1 clients in one asyncio process), it runs
-two phases back to back, each for at most ``--duration`` seconds and
+two or three phases back to back, each for at most ``--duration`` seconds and
 ``--max-requests`` requests:
 
 * ``GET /v1/health`` (the framework's own cost: routing, a worker-thread hop,
-  a small JSON answer), and
-* ``POST /v1/evaluations`` of float64 sphere fits as submitters make them.
+  a small JSON answer);
+* ``POST /v1/evaluations`` of float64 sphere fits as submitters make them;
+* with ``--store-baseline``, ``POST /v1/bench/store`` of the same bodies: the
+  evaluation route with the comparison taken from memory
+  (``benchmarks/load_app.py``), i.e. the framework's and the durable store's
+  own cost.
 
 Every latency percentile is measured at the concurrency printed on its row:
 with c clients on one worker, queueing alone makes a latency about c times
@@ -36,7 +40,7 @@ printed beside the wall-clock figures: the client shares the machine.  Only
 is stopped at the end.  Usage::
 
     .venv/bin/python benchmarks/load.py [--points 10000] [--workers 2] [--clients 8] [--latency-clients 1,2]
-    .venv/bin/python benchmarks/load.py --dataset datasets/scale/cylinder-scale-001.json
+    .venv/bin/python benchmarks/load.py --dataset datasets/scale/cylinder-scale-001.json --store-baseline
 """
 from __future__ import annotations
 
@@ -254,6 +258,9 @@ def main() -> int:
     ap.add_argument("--database-url", default=None, help="e.g. postgresql+psycopg://postgres@127.0.0.1/test")
     ap.add_argument("--duration", type=float, default=15.0, help="seconds per phase (upper bound)")
     ap.add_argument("--max-requests", type=int, default=20_000, help="requests per phase (upper bound)")
+    ap.add_argument("--store-baseline", action="store_true",
+                    help="also time POST /v1/bench/store (benchmarks/load_app.py): the evaluation route without "
+                         "the comparison, so the scoring's own share shows")
     ap.add_argument("--dataset", type=Path, default=None,
                     help="a committed dataset file to score instead of the generated sphere (e.g. "
                          "datasets/scale/cylinder-scale-001.json); submissions are its reference in float64, varied")
@@ -286,9 +293,16 @@ def main() -> int:
             c.execute(text(f'CREATE SCHEMA "{schema}"'))
         sep = "&" if "?" in args.database_url else "?"
         env["FITREF_DATABASE_URL"] = f"{args.database_url}{sep}options=-csearch_path%3D{schema}"
-    srv = subprocess.Popen([sys.executable, "-m", "service.cli", "serve", "--port", str(port),
-                            "--workers", str(args.workers)], env=env,
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    if args.store_baseline:
+        # the same server with one more route: migrate and load once, then uvicorn on the benchmark's factory
+        subprocess.run([sys.executable, "-c", "from service.config import Settings; from service.db import "
+                        "init_database; init_database(Settings()).dispose()"], env=env, check=True, cwd=ROOT)
+        cmd = [sys.executable, "-m", "uvicorn", "load_app:create_app", "--factory", "--app-dir",
+               str(ROOT / "benchmarks"), "--port", str(port), "--workers", str(args.workers), "--log-level", "info"]
+        env["FITREF_AUTO_MIGRATE"] = "false"
+    else:
+        cmd = [sys.executable, "-m", "service.cli", "serve", "--port", str(port), "--workers", str(args.workers)]
+    srv = subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rows = []
     try:
         for _ in range(600):
@@ -306,7 +320,9 @@ def main() -> int:
                                   stagger=stagger))
             e = asyncio.run(phase(port, "POST", "/v1/evaluations", bodies, c, args.duration, args.max_requests,
                                   srv.pid, expect=(b"201",), stagger=stagger))
-            rows.append((c, h, e))
+            st = asyncio.run(phase(port, "POST", "/v1/bench/store", bodies, c, args.duration, args.max_requests,
+                                   srv.pid, expect=(b"201",), stagger=stagger)) if args.store_baseline else None
+            rows.append((c, h, e, st))
     finally:
         srv.terminate()
         srv.wait(30)
@@ -324,11 +340,16 @@ def main() -> int:
           "(and each busy process's share)")
     print(f"{'clients':>7s}  {'endpoint':22s} {'ok':>6s} {'req/s':>8s} {'p50 ms':>7s} {'p90 ms':>7s} {'p99 ms':>7s} "
           f"{'cpu ms/req':>10s}  shares")
-    for c, h, e in rows:
-        for name, r in (("GET /v1/health", h), ("POST /v1/evaluations", e)):
+    for c, h, e, st in rows:
+        for name, r in (("GET /v1/health", h), ("POST /v1/evaluations", e), ("POST /v1/bench/store", st)):
+            if r is None:
+                continue
             print(f"{c:7d}  {name:22s} {r['requests']:6d} {r['throughput']:8.1f} {r['p50_ms']:7.2f} {r['p90_ms']:7.2f} "
                   f"{r['p99_ms']:7.2f} {r['cpu_ms']:10.3f}  {'/'.join(f'{x:.2f}' for x in r['cpu_share'])}")
         print(f"{c:7d}  evaluation / health throughput ratio: {e['throughput'] / h['throughput']:.3f}")
+        if st is not None:
+            print(f"{c:7d}  unscored store / health: {st['throughput'] / h['throughput']:.3f}; "
+                  f"evaluation / unscored store: {e['throughput'] / st['throughput']:.3f}")
     return 0
 
 

@@ -230,9 +230,9 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
     result is used when its bounds show E_T and E_R to 20 significant digits,
     the excess to 1e-20 and all the digits the report prints; otherwise (e.g.
     E_R = 0, or T equal to R to more digits than double-double resolves)
-    every distance is evaluated in mpmath, at 50 digits and then at 100, 200
-    and 400 until the sums' rounding leaves the excess's printed digits
-    settled.  Identical parameters
+    every distance is evaluated in mpmath, at 50 digits and then at 100 and
+    200 until the sums' rounding leaves the excess's printed digits settled
+    (past that a warning says they are not).  Identical parameters
     give an excess of exactly 0.
 
     Performance.  The separations' maxima over the data are found by a
@@ -335,7 +335,10 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
     # objective excess
     stages = None if exhaustive else _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin)
     if stages is None:
-        stages = _objectives_mp(feature, criterion, P, R, T)
+        stages, settled = _objectives_mp(feature, criterion, P, R, T)
+        if not settled:
+            warnings.append(f"the result equals the reference so closely that {_MP_DIGITS[-1]}-digit sums do not "
+                            f"settle the objective excess: its printed digits are not significant")
     plane_excess = stages[0][2] if len(stages) == 2 else None
     ET, ER, excess = stages[-1]
     if plane_excess is None and excess < -_WARN_EXCESS:
@@ -525,19 +528,21 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin):
     return out
 
 
-# the mpmath sums' working precisions, in turn, until their rounding leaves the printed excess settled
-_MP_DIGITS = (WORKING_DIGITS, 100, 200, 400)
+# the mpmath sums' working precisions, in turn, until their rounding leaves the printed excess settled (a cap:
+# each pass over 10 000 points costs about a second, and more digits than this no published result carries)
+_MP_DIGITS = (WORKING_DIGITS, 100, 200)
 
 
 def _objectives_mp(feature, criterion, P, R, T):
-    """[(E_T, E_R, excess)] per stage, every distance in mpmath, at a precision that settles the excess.
+    """[(E_T, E_R, excess)] per stage, every distance in mpmath, and whether the precision settled the excess.
 
     Each distance is a few operations on numbers no larger than S (the
     largest coordinate sum of the points plus the parameters' magnitudes), so
     its rounding error is below 2^(8−prec)·S, and that of E_T − E_R below
     2^(10−prec)·S·Σ(|d_T| + |d_R|).  When that is not a millionth of
     |E_T − E_R| (a submission equal to the reference to more digits than half
-    the working precision) the sums are made again at a higher precision.
+    the working precision) the sums are made again at a higher precision, up
+    to :data:`_MP_DIGITS`; past that the last sums are returned, unsettled.
     """
     reach = P._memoised(("reach",), lambda: max(sum(abs(float(x)) for x in row) for row in P.rows) + 1.0)
     for digits in _MP_DIGITS:
@@ -558,8 +563,8 @@ def _objectives_mp(feature, criterion, P, R, T):
                 settled = settled and abs(ET - ER) >= 10**6 * err
                 stages.append((ET, ER, _excess(ET, ER)))
         if settled:
-            return stages
-    return stages
+            return stages, True
+    return stages, False
 
 
 def _magnitudes(G):

@@ -108,3 +108,20 @@ def test_a_submission_equal_to_the_reference_but_its_last_digit_gets_the_excess_
     for c in (got, slow):
         assert mp.nstr(c.objective_excess, 6) == mp.nstr(exact, 6), feature
     assert core.WORKING_DIGITS < 60
+
+
+def test_an_excess_that_200_digit_sums_cannot_settle_is_said_to_be_not_significant():
+    """T equal to R to 195 decimals: no pass settles the excess, and the report says its digits mean nothing."""
+    import numpy as np
+
+    from .test_compare_uncertainty import _random_feature
+
+    Rx, pts = _random_feature("cylinder", np.random.default_rng(8))
+    ref = ref_block(Rx, bound="1e-40")
+    doc = sub("cylinder", Rx)
+    doc["parameters"]["radius"] = doc["parameters"]["radius"] + "0" * 150 + "1"      # + 1e-196
+    got = compare("cylinder", ref, doc, pts)
+    assert any("do not settle the objective excess" in w for w in got.warnings)
+    near = sub("cylinder", Rx)
+    near["parameters"]["radius"] = near["parameters"]["radius"] + "0" * 40 + "1"     # + 1e-86: 200 digits settle it
+    assert not any("settle" in w for w in compare("cylinder", ref, near, pts).warnings)

@@ -544,6 +544,7 @@ def _objectives_mp(feature, criterion, P, R, T):
     the working precision) the sums are made again at a higher precision, up
     to :data:`_MP_DIGITS`; past that the last sums are returned, unsettled.
     """
+    same = R.names == T.names and R.values == T.values and T.convention == "fitref"
     reach = P._memoised(("reach",), lambda: max(sum(abs(float(x)) for x in row) for row in P.rows) + 1.0)
     for digits in _MP_DIGITS:
         with mp.workdps(digits):
@@ -559,6 +560,9 @@ def _objectives_mp(feature, criterion, P, R, T):
             stages, settled = [], True
             for t, r in zip(dT, dR):
                 ET, ER = mp.fsum(x * x for x in t), mp.fsum(x * x for x in r)
+                if same:        # the very same parameters: the same sums, exactly
+                    stages.append((ER, ER, _excess(ER, ER)))
+                    continue
                 err = mp.mpf(2) ** (10 - mp.prec) * size * mp.fsum(abs(a) + abs(b) for a, b in zip(t, r))
                 settled = settled and abs(ET - ER) >= 10**6 * err
                 stages.append((ET, ER, _excess(ET, ER)))

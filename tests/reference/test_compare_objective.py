@@ -125,3 +125,12 @@ def test_an_excess_that_200_digit_sums_cannot_settle_is_said_to_be_not_significa
     near = sub("cylinder", Rx)
     near["parameters"]["radius"] = near["parameters"]["radius"] + "0" * 40 + "1"     # + 1e-86: 200 digits settle it
     assert not any("settle" in w for w in compare("cylinder", ref, near, pts).warnings)
+
+
+@pytest.mark.parametrize("feature", ["sphere", "cylinder", "torus"])
+def test_the_reference_itself_on_points_exactly_on_it_has_no_excess_and_no_warning(feature):
+    """E_R = 0 leaves the fast paths unresolved; the mpmath sums of the very same parameters are equal, exactly."""
+    p, pts = _on(feature)
+    c = compare(feature, ref_block(p), sub(feature, p), pts)
+    assert c.objective_excess == 0 and c.objective_reference < mp.mpf(10) ** -40
+    assert c.warnings == ()

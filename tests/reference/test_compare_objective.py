@@ -127,10 +127,15 @@ def test_an_excess_that_200_digit_sums_cannot_settle_is_said_to_be_not_significa
     assert not any("settle" in w for w in compare("cylinder", ref, near, pts).warnings)
 
 
-@pytest.mark.parametrize("feature", ["sphere", "cylinder", "torus"])
-def test_the_reference_itself_on_points_exactly_on_it_has_no_excess_and_no_warning(feature):
-    """E_R = 0 leaves the fast paths unresolved; the mpmath sums of the very same parameters are equal, exactly."""
-    p, pts = _on(feature)
-    c = compare(feature, ref_block(p), sub(feature, p), pts)
-    assert c.objective_excess == 0 and c.objective_reference < mp.mpf(10) ** -40
-    assert c.warnings == ()
+@pytest.mark.parametrize("path", ["nist/nist-lin2d9.json", "open/circle3d-projected-lower-008.json"])
+def test_the_reference_itself_scored_in_mpmath_has_no_excess_and_no_warning(path):
+    """Datasets whose E_R the double-double sum does not settle: the very same parameters still give exactly 0."""
+    from pathlib import Path
+
+    from reference.compare import compare_dataset
+    from reference.dataset_file import read_document
+
+    doc = read_document(Path(__file__).resolve().parents[2] / "datasets" / path)
+    c = compare_dataset(doc, {"feature": doc["feature"], "parameters": doc["reference"]["parameters"]})
+    assert c.objective_excess == 0
+    assert not any("settle" in w for w in c.warnings)

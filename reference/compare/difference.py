@@ -203,16 +203,22 @@ def _directional(Rm, Tm, P, memo_key, rel, origin):
         gap_T = side["gap"] + dR - dq
         hit = side["hit"] & F.certainly_positive(gap_T)
         miss = side["miss"] & F.certainly_positive(-gap_T)
-        S = side["S"]
-        dS2 = dR * (2 * RR + dR) - dq2
-        S_T = (S * S + dS2).sqrt()
-        e_hit = dp - dS2 / (S_T + S)
-        dg = dq - dR
-        f, g, e_R = side["f"], side["g"], side["e_miss"]
-        de2 = dp * (2 * f + dp) + dg * (2 * g + dg)
-        e_T = (e_R * e_R + de2).sqrt()
-        e_miss = de2 / (e_T + e_R)
-    out = F.where(hit, e_hit, e_miss)
+        n = hit.size
+        out = F.DD(np.zeros(n), np.zeros(n), np.zeros(n))
+        # each branch on its own rays only (a one-sided scan has few misses, often none)
+        idx = np.flatnonzero(hit)
+        if idx.size:
+            S = F.take(side["S"], idx)
+            dS2 = dR * (2 * RR + dR) - F.take(dq2, idx)
+            S_T = (S * S + dS2).sqrt()
+            F.put(out, idx, F.take(dp, idx) - dS2 / (S_T + S))
+        idx = np.flatnonzero(miss)
+        if idx.size:
+            dp_m, dg = F.take(dp, idx), F.take(dq, idx) - dR
+            f, g, e_R = (F.take(side[k], idx) for k in ("f", "g", "e_miss"))
+            de2 = dp_m * (2 * f + dp_m) + dg * (2 * g + dg)
+            e_T = (e_R * e_R + de2).sqrt()
+            F.put(out, idx, de2 / (e_T + e_R))
     mixed = np.flatnonzero(~(hit | miss))
     if mixed.size:
         out = _patched_rays(out, mixed, Rm, Tm, P, rel, origin)

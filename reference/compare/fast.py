@@ -54,8 +54,8 @@ from mpmath import mp
 
 from .measures import VectorAlgebra
 
-__all__ = ["U", "DD", "DDArith", "ball", "gamma", "decimals_to_dd", "mp_value", "where", "certainly_positive",
-           "directional_errors"]
+__all__ = ["U", "DD", "DDArith", "ball", "gamma", "decimals_to_dd", "mp_value", "where", "take", "put",
+           "certainly_positive", "directional_errors"]
 
 U = 2.0**-53
 _U2 = U * U
@@ -226,6 +226,18 @@ class DD:
 def where(mask, a: DD, b: DD) -> DD:
     """Elementwise ``a`` where ``mask`` holds, else ``b`` (values and error bounds alike)."""
     return DD(np.where(mask, a.hi, b.hi), np.where(mask, a.lo, b.lo), np.where(mask, a.err, b.err))
+
+
+def take(x: DD, idx) -> DD:
+    """The elements ``idx`` of an array :class:`DD` (a scalar one, whole)."""
+    if np.ndim(x.hi) == 0:
+        return x
+    return DD(x.hi[idx], x.lo[idx], x.err[idx])
+
+
+def put(out: DD, idx, x: DD) -> None:
+    """Write ``x`` into the elements ``idx`` of the array :class:`DD` ``out``, in place."""
+    out.hi[idx], out.lo[idx], out.err[idx] = x.hi, x.lo, x.err
 
 
 def certainly_positive(x: DD):

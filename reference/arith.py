@@ -31,6 +31,8 @@ from decimal import Decimal
 from typing import Any, Callable
 
 import contextlib
+import functools
+import threading
 
 import flint
 import gmpy2
@@ -38,8 +40,8 @@ import mpmath
 import numpy as np
 from mpmath import iv, libmp, mp
 
-__all__ = ["Backend", "F64", "MP", "IV", "ARB", "GM", "arb_mid_rad", "iv_lo", "iv_hi", "iv_mid", "iv_rad", "iv_abs_hi",
-           "arb_precision", "gm_precision", "to_mp", "arb_to_iv", "from_mp"]
+__all__ = ["Backend", "F64", "MP", "IV", "ARB", "GM", "PRECISION_LOCK", "exclusive_precision", "arb_mid_rad", "iv_lo",
+           "iv_hi", "iv_mid", "iv_rad", "iv_abs_hi", "arb_precision", "gm_precision", "to_mp", "arb_to_iv", "from_mp"]
 
 
 @dataclass(frozen=True)
@@ -154,6 +156,29 @@ ARB = Backend(
 )
 GM = Backend("gm", _gm_number, np.frompyfunc(gmpy2.sqrt, 1, 1), np.frompyfunc(gmpy2.sin, 1, 1),
              np.frompyfunc(gmpy2.cos, 1, 1), object)
+
+
+#: Held by every public computation that sets a working precision (:func:`exclusive_precision`).
+PRECISION_LOCK = threading.RLock()
+
+
+def exclusive_precision(fn):
+    """Run ``fn`` holding :data:`PRECISION_LOCK`.
+
+    mpmath's, ``mpmath.iv``'s and python-flint's working precisions are
+    process-wide settings.  A computation sets them and restores them when it
+    ends, so two threads computing at once would change each other's precision
+    half-way.  For example, a comparison restoring 53 bits while another is
+    still at 50 digits made that other's digits of agreement wrong.  The
+    library's entry points take turns instead.  The lock is reentrant, so they
+    may call each other.  Processes are not affected.
+    """
+    @functools.wraps(fn)
+    def locked(*args, **kwargs):
+        with PRECISION_LOCK:
+            return fn(*args, **kwargs)
+
+    return locked
 
 
 @contextlib.contextmanager

@@ -26,7 +26,8 @@ from mpmath import iv, mp
 
 from . import sensitivity
 from . import fastiv
-from .arith import ARB, F64, GM, IV, MP, arb_precision, arb_to_iv, gm_precision, iv_hi, iv_lo, to_mp
+from .arith import (ARB, F64, GM, IV, MP, arb_precision, arb_to_iv, exclusive_precision, gm_precision, iv_hi, iv_lo,
+                    to_mp)
 from .certify import FastEvaluators, krawczyk
 from .errors import InputError, UnknownFeatureError
 from .geometry import FEATURES, get_feature
@@ -222,6 +223,7 @@ def _scaled_condition(H) -> float:
     return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
 
 
+@exclusive_precision
 def fit(
     feature: str,
     points,

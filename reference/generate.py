@@ -63,7 +63,7 @@ import numpy as np
 from mpmath import mp
 
 from . import sensitivity
-from .arith import F64, MP
+from .arith import F64, MP, exclusive_precision
 from .errors import FitrefError, InputError
 from .geometry import CRITERIA, FEATURES, get_feature
 from .fit import fit, prepare_points
@@ -855,6 +855,7 @@ def describe(design: Design) -> str:
     return ", ".join(parts) + crit + "."
 
 
+@exclusive_precision
 def generate_document(design: Design, *, id: str, suite: str, difficulty: str, digits: int = 30) -> dict:
     """Construct, round, re-certify and check one dataset; return its document.
 

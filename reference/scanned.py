@@ -47,6 +47,7 @@ import numpy as np
 from mpmath import mp
 
 from . import sensitivity
+from .arith import exclusive_precision
 from .errors import InputError
 from .fit import fit, prepare_points
 from .generate import GENERATOR_VERSION, GenerationError
@@ -230,6 +231,7 @@ def _truth_check(result, truth, id_):
     return devs, worst
 
 
+@exclusive_precision
 def scan_document(design: ScanDesign, *, id: str, suite: str, difficulty: str, criterion: str,
                   companion: str | None = None, digits: int = 30) -> dict:
     """Simulate, fit by ``criterion`` (directional or orthogonal) on the polar rows, check, and document."""

@@ -47,6 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .arith import exclusive_precision
 from .dataset_file import DATASETS_DIR, dump_document
 from .errors import InputError
 from .generate import (
@@ -343,6 +344,7 @@ def build_entry(entry: Entry) -> str:
     return dump_document(doc)
 
 
+@exclusive_precision
 def nist_document(entry: Entry, *, digits: int = 30) -> dict:
     """A NIST pair in the dataset schema: NIST's points as written, the reference re-certified by fitref.
 

@@ -13,7 +13,7 @@ from mpmath import iv, mp
 import mpmath
 import numpy as np
 
-from ..arith import iv_hi, iv_lo
+from ..arith import exclusive_precision, iv_hi, iv_lo
 from ..errors import InputError, UnknownFeatureError
 from ..numbers import bound_string, to_decimal
 from . import fast as F
@@ -158,6 +158,7 @@ def _mpe(x, what):
     return d
 
 
+@exclusive_precision
 def compare(feature: str, reference, submission, points, *, criterion: str = "orthogonal", units: str = "mm",
             coordinates: str = "cartesian", mpe_length=None, mpe_angle=None,
             coverage_factor: int = COVERAGE_FACTOR, exhaustive: bool = False) -> Comparison:

@@ -334,9 +334,10 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
                 f"with the guaranteed bound {_up(G)} it would be {by_bound!r}")
 
     # objective excess
-    stages = None if exhaustive else _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin)
+    stages, start = (None, WORKING_DIGITS) if exhaustive else _objectives_fast(feature, criterion, P, R, T, Rm, Tm,
+                                                                                  rkey, origin)
     if stages is None:
-        stages, settled = _objectives_mp(feature, criterion, P, R, T)
+        stages, settled = _objectives_mp(feature, criterion, P, R, T, start)
         if not settled:
             warnings.append(f"the result equals the reference so closely that {_MP_DIGITS[-1]}-digit sums do not "
                             f"settle the objective excess: its printed digits are not significant")
@@ -461,7 +462,10 @@ def _digits_known(v, e) -> bool:
 
 
 def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin):
-    """[(E_T, E_R, excess)] per stage from double-double sums with error bounds, or None when not resolved.
+    """([(E_T, E_R, excess)] per stage, None) from sums with error bounds; or (None, digits) when not resolved.
+
+    ``digits`` is where the mpmath sums should start: above the working
+    precision when the bounds already show the excess too small for it.
 
     For the distance ‖x − a‖ − r (sphere, 2D circle) E_T − E_R first comes from
     the dataset's moments at R and a Taylor remainder bound
@@ -487,11 +491,11 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin):
     test = diffs = None
     for j, (dR, er, er_e, known) in enumerate(ref):
         if not known:
-            return None
+            return None, WORKING_DIGITS
         if same:
             out.append((er, er, mp.zero))
             continue
-        stage = None
+        stage = dv = None
         delta = _sphere_delta(R, T) if feature in TY.FEATURES and criterion == "orthogonal" else None
         if delta is not None:
             rel = float(mp.mpf(2) ** (12 - mp.prec))
@@ -517,16 +521,18 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin):
                                                origin)
             if diffs:
                 delta = diffs[j]       # d_T − d_R, without the cancellation of subtracting them
-                stage = _resolved(er, er_e, *F.mp_value((delta * (2 * dR + delta)).sum()), tiny)
+                dv = F.mp_value((delta * (2 * dR + delta)).sum())
+                stage = _resolved(er, er_e, *dv, tiny)
             else:
                 if test is None:
                     test = _dd_objective(feature, criterion, P, Tm, origin)
                 dT = test[j]
-                stage = _resolved(er, er_e, *F.mp_value(((dT - dR) * (dT + dR)).sum()), tiny)
+                dv = F.mp_value(((dT - dR) * (dT + dR)).sum())
+                stage = _resolved(er, er_e, *dv, tiny)
         if stage is None:
-            return None
+            return None, _start_digits(er, er_e, dv)
         out.append(stage)
-    return out
+    return out, None
 
 
 # the mpmath sums' working precisions, in turn, until their rounding leaves the printed excess settled (a cap:
@@ -534,7 +540,7 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin):
 _MP_DIGITS = (WORKING_DIGITS, 100, 200)
 
 
-def _objectives_mp(feature, criterion, P, R, T):
+def _objectives_mp(feature, criterion, P, R, T, start=WORKING_DIGITS):
     """[(E_T, E_R, excess)] per stage, every distance in mpmath, and whether the precision settled the excess.
 
     Each distance is a few operations on numbers no larger than S (the
@@ -547,7 +553,7 @@ def _objectives_mp(feature, criterion, P, R, T):
     """
     same = R.names == T.names and R.values == T.values and T.convention == "fitref"
     reach = P._memoised(("reach",), lambda: max(sum(abs(float(x)) for x in row) for row in P.rows) + 1.0)
-    for digits in _MP_DIGITS:
+    for digits in (d for d in _MP_DIGITS if d >= start):
         with mp.workdps(digits):
             B = M.Arith(mp)
             origin = [-mp.mpf(str(c)) for c in P.c0]
@@ -578,6 +584,20 @@ def _magnitudes(G):
             yield from v
         elif v is not None:
             yield v
+
+
+# below this the excess is out of reach of sums at the working precision (their rounding is ~1e-45 of E)
+_OUT_OF_REACH = mp.mpf(10) ** -40
+
+
+def _start_digits(er, er_e, dv):
+    """The mpmath sums' first precision: past the working one when |excess| is certainly below what it resolves."""
+    if dv is None or not er - er_e > 0:
+        return WORKING_DIGITS
+    value, err = dv
+    if (abs(value) + err) / (er - er_e) < _OUT_OF_REACH:
+        return next(d for d in _MP_DIGITS if d > WORKING_DIGITS)
+    return WORKING_DIGITS
 
 
 def _resolved(er, er_e, dv, dv_e, tiny):

@@ -139,3 +139,23 @@ def test_the_reference_itself_scored_in_mpmath_has_no_excess_and_no_warning(path
     c = compare_dataset(doc, {"feature": doc["feature"], "parameters": doc["reference"]["parameters"]})
     assert c.objective_excess == 0
     assert not any("settle" in w for w in c.warnings)
+
+
+def test_an_excess_the_bounds_show_below_1e_40_skips_the_50_digit_sums(monkeypatch):
+    """A certified cylinder and a result equal to it but its last digit: the sums start at 100 digits."""
+    from decimal import Decimal
+    from pathlib import Path
+
+    from reference.compare import compare_dataset, core
+    from reference.dataset_file import read_document
+
+    doc = read_document(Path(__file__).resolve().parents[2] / "datasets" / "open" / "cylinder-average-001.json")
+    params = dict(doc["reference"]["parameters"])
+    d = Decimal(params["radius"])
+    params["radius"] = str(d + Decimal(1).scaleb(d.as_tuple().exponent))
+    starts = []
+    real = core._objectives_mp
+    monkeypatch.setattr(core, "_objectives_mp", lambda *a: starts.append(a[-1]) or real(*a))
+    c = compare_dataset(doc, {"feature": "cylinder", "parameters": params})
+    assert starts == [100]
+    assert 0 < c.objective_excess < mp.mpf(10) ** -40 and c.warnings == ()

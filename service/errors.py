@@ -98,6 +98,12 @@ class MalformedJSON(ServiceError):
     status_code = 400
 
 
+class GenerationFailed(ServiceError):
+    """The service could not certify a blind dataset (every design it drew was refused); asking again may succeed."""
+
+    status_code = 503
+
+
 class ValidationFailed(ServiceError):
     status_code = 422
 
@@ -110,6 +116,7 @@ _DESCRIPTIONS = {
     409: "Conflicts with what is already stored.",
     413: "The request body is larger than the service accepts.",
     422: "The request is well-formed but its content is invalid.",
+    503: "The service could not do it this time (e.g. certify a blind dataset); try again.",
 }
 
 

@@ -1,22 +1,44 @@
-"""A fit worker: reads one JSON request per line on stdin, answers one JSON line on stdout."""
+"""A fit worker: reads one JSON request per line on stdin, answers one JSON line on stdout.
+
+Two tasks: ``fit`` (the default; ``reference.fit.fit`` of the user's points)
+and ``blind`` (a test run's blind dataset, ``service.services.blind``).  An
+error the caller should see comes back by its class name and its sentence,
+with ``source`` saying which hierarchy it belongs to.
+"""
 from __future__ import annotations
 
 import json
 import sys
 
 
+def _fit(req: dict) -> dict:
+    from reference.fit import fit
+
+    return fit(req["feature"], req["points"], criterion=req["criterion"], digits=req["digits"], sigma=req["sigma"],
+               coordinates=req.get("coordinates", "cartesian"), radius=req.get("radius")).to_dict()
+
+
+def _blind(req: dict) -> dict:
+    from service.services.blind import blind_dataset
+
+    return blind_dataset(**req["arguments"])
+
+
+TASKS = {"fit": _fit, "blind": _blind}
+
+
 def main() -> None:
     from reference.errors import FitrefError
-    from reference.fit import fit
+    from service.errors import ServiceError
 
     for line in sys.stdin:
         req = json.loads(line)
         try:
-            res = fit(req["feature"], req["points"], criterion=req["criterion"], digits=req["digits"], sigma=req["sigma"],
-                      coordinates=req.get("coordinates", "cartesian"), radius=req.get("radius"))
-            out = {"status": "ok", "result": res.to_dict()}
+            out = {"status": "ok", "result": TASKS[req.get("task", "fit")](req)}
         except FitrefError as exc:
-            out = {"status": "error", "kind": type(exc).__name__, "message": str(exc)}
+            out = {"status": "error", "source": "reference", "kind": type(exc).__name__, "message": str(exc)}
+        except ServiceError as exc:
+            out = {"status": "error", "source": "service", "kind": type(exc).__name__, "message": exc.message}
         except Exception as exc:  # reported to the service, which answers 500
             out = {"status": "crash", "kind": type(exc).__name__, "message": str(exc)}
         sys.stdout.write(json.dumps(out) + "\n")

@@ -1,4 +1,4 @@
-"""Reference fits of a user's own points, in worker processes of their own.
+"""Reference fits of a user's own points, and test runs' blind datasets, in worker processes of their own.
 
 A fit is CPU-bound for up to seconds and cannot be interrupted from Python,
 so it runs in a separate worker process (``python -m
@@ -17,9 +17,9 @@ import threading
 
 from reference import errors as ref_errors
 
-from ..errors import LimitExceeded
+from ..errors import GenerationFailed, LimitExceeded
 
-__all__ = ["FitPool", "run_fit"]
+__all__ = ["FitPool", "run_fit", "run_blind"]
 
 
 class _Worker:
@@ -109,19 +109,47 @@ class FitPool:
 def run_fit(*, pool: FitPool, feature: str, points: list, criterion: str, digits: int, sigma: float | None,
             timeout_s: float, coordinates: str = "cartesian", radius: str | None = None) -> dict:
     """``reference.fit.fit(...).to_dict()`` computed in a worker, or the error it raised."""
-    req = {"feature": feature, "points": points, "criterion": criterion, "digits": digits, "sigma": sigma,
-           "coordinates": coordinates, "radius": radius}
+    req = {"task": "fit", "feature": feature, "points": points, "criterion": criterion, "digits": digits,
+           "sigma": sigma, "coordinates": coordinates, "radius": radius}
+    return _answer(pool, req, timeout_s, f"the reference fit did not finish within the {timeout_s:g} s limit; send "
+                                         f"fewer points or ask for fewer digits")
+
+
+def run_blind(*, pool: FitPool, timeout_s: float, **arguments) -> dict:
+    """``service.services.blind.blind_dataset(**arguments)`` computed in a worker, or the error it raised.
+
+    A worker process of its own: the certification holds the library's
+    precision lock (``reference.arith.exclusive_precision``) for its whole fit,
+    which in the server's threads would hold up every evaluation meanwhile.
+    """
+    try:
+        return _answer(pool, {"task": "blind", "arguments": arguments}, timeout_s,
+                       f"a blind dataset was not certified within the {timeout_s:g} s limit; ask for fewer datasets "
+                       f"or try again")
+    except ref_errors.InputError:
+        raise
+    except ref_errors.FitrefError as exc:      # the generator's refusals (GenerationError): the service's failing
+        raise GenerationFailed(f"a blind dataset could not be certified ({exc}); please try again") from None
+
+
+def _answer(pool: FitPool, req: dict, timeout_s: float, too_slow: str) -> dict:
+    from .. import errors as service_errors
+
     try:
         msg = pool.run(req, timeout_s)
     except TimeoutError:
-        raise LimitExceeded(
-            f"the reference fit did not finish within the {timeout_s:g} s limit; send fewer points or ask for fewer digits"
-        ) from None
+        raise LimitExceeded(too_slow) from None
     if msg["status"] == "ok":
         return msg["result"]
     if msg["status"] == "error":
+        if msg.get("source") == "service":
+            cls = getattr(service_errors, msg["kind"], None)
+            if isinstance(cls, type) and issubclass(cls, service_errors.ServiceError):
+                raise cls(msg["message"])
         cls = getattr(ref_errors, msg["kind"], None)
-        if not (isinstance(cls, type) and issubclass(cls, ref_errors.FitrefError)):
+        if msg["kind"] == "GenerationError":
+            cls = ref_errors.FitrefError
+        elif not (isinstance(cls, type) and issubclass(cls, ref_errors.FitrefError)):
             cls = ref_errors.InputError
         raise cls(msg["message"])
     raise RuntimeError(f"the fit worker failed: {msg.get('kind')}: {msg.get('message')}")

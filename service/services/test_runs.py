@@ -24,7 +24,7 @@ from ..db import dataset_row
 from ..errors import AlreadySubmitted, LimitExceeded, NotYourTestRun, SubmissionRejected
 from ..models import Participant, TestRun
 from ..schemas import EvaluationCreate, TestRunCreate, TestRunResultsCreate
-from .blind import blind_dataset
+from .fitting import FitPool, run_blind
 from .evaluations import prefixed, score_one
 
 __all__ = ["seed_for", "order_run", "run_view", "submit_results", "owned_run", "report_of", "canonical_sha256"]
@@ -42,8 +42,8 @@ def canonical_sha256(doc: dict) -> str:
 
 
 def order_run(*, session: Session, participant: Participant, order: TestRunCreate, secret: str, max_datasets: int,
-              max_points: int) -> TestRun:
-    """Generate the blind datasets and store the run with them, in one transaction."""
+              max_points: int, pool: FitPool, timeout_s: float) -> TestRun:
+    """Generate the blind datasets (in the fit workers, one at a time) and store the run with them, in one transaction."""
     features = list(dict.fromkeys(order.features))
     for f in features:
         if f not in FEATURES:
@@ -59,8 +59,8 @@ def order_run(*, session: Session, participant: Participant, order: TestRunCreat
     docs = []
     for f in features:
         for j in range(1, order.datasets_per_feature + 1):
-            docs.append(blind_dataset(
-                feature=f, criterion=criteria[f], difficulty=order.difficulty,
+            docs.append(run_blind(
+                pool=pool, timeout_s=timeout_s, feature=f, criterion=criteria[f], difficulty=order.difficulty,
                 seed=seed_for(secret, run_id, f, j), dataset_id=f"{run_id}-{f}-{j:02d}", max_points=max_points,
                 data=order.data,
             ))

@@ -195,3 +195,41 @@ def test_scanned_runs_are_for_spheres_and_within_the_point_limit(client, make_pa
     assert e["detail"] == "scanned data are simulated for sphere targets only, and the run asks for 'cylinder'"
     e = error_of(_order(client, key, data="nope"), 422)
     assert e["error"] == "ValidationFailed"
+
+
+def test_blind_datasets_are_certified_in_the_fit_workers_not_under_the_servers_precision_lock(client, make_participant):
+    """While another thread of the server process holds the library's precision lock, a run is still generated."""
+    import threading
+
+    from reference.arith import PRECISION_LOCK
+
+    _, key = make_participant("locked-out")
+    answer = []
+    with PRECISION_LOCK:              # held by this thread: in-process certification would wait for it
+        t = threading.Thread(target=lambda: answer.append(_order(client, key)), daemon=True)
+        t.start()
+        t.join(120)
+    assert answer and answer[0].status_code == 201, answer and answer[0].text
+
+
+@pytest.mark.parametrize("msg,error,status", [
+    ({"status": "error", "source": "reference", "kind": "GenerationError", "message": "every design was refused"},
+     "GenerationFailed", 503),
+    ({"status": "error", "source": "service", "kind": "LimitExceeded", "message": "too many points"},
+     "LimitExceeded", 422),
+    ({"status": "error", "source": "reference", "kind": "DegenerateDataError", "message": "collinear"},
+     "DegenerateDataError", None),
+])
+def test_a_workers_refusal_comes_back_as_the_services_error(msg, error, status):
+    from service.services.fitting import run_blind
+
+    class Pool:
+        def run(self, request, timeout_s):
+            assert request["task"] == "blind" and request["arguments"]["feature"] == "sphere"
+            return msg
+
+    with pytest.raises(Exception) as info:
+        run_blind(pool=Pool(), timeout_s=5, feature="sphere")
+    assert type(info.value).__name__ == error
+    if status is not None:
+        assert info.value.status_code == status

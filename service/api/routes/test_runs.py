@@ -18,7 +18,7 @@ router = APIRouter(prefix="/test-runs", tags=["test-runs"], route_class=DecimalR
 
 
 @router.post("", operation_id="create_test_run", status_code=201, response_model=TestRunPublic,
-             summary="Order a test run", responses=error_responses(400, 401, 413))
+             summary="Order a test run", responses=error_responses(400, 401, 413, 503))
 def create_test_run(body: TestRunCreate, participant: ParticipantDep, session: SessionDep, settings: SettingsDep,
                     request: Request):
     """Generate fresh blind datasets (from the service's secret seed) for the features asked for.
@@ -27,7 +27,8 @@ def create_test_run(body: TestRunCreate, participant: ParticipantDep, session: S
     """
     run = order_run(session=session, participant=participant, order=body, secret=request.app.state.secret_key,
                     max_datasets=settings.run_max_datasets,
-                    max_points=settings.run_max_scan_points if body.data == "scanned" else settings.run_max_points)
+                    max_points=settings.run_max_scan_points if body.data == "scanned" else settings.run_max_points,
+                    pool=request.app.state.fit_pool, timeout_s=settings.fit_timeout_s)
     view = run_view(session=session, run=crud.get_test_run(session=session, run_id=run.id))
     return JSONResponse(view, status_code=201, headers={"Location": f"/v1/test-runs/{run.id}"})
 

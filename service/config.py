@@ -43,9 +43,11 @@ class Settings(BaseSettings):
     max_body_bytes: int = Field(default=32 * 1024 * 1024, description="Largest request body accepted, in bytes.")
     max_batch: int = Field(default=1000, description="Most evaluations in one POST /v1/evaluations.")
     fit_max_points: int = Field(default=2000, description="Most points in one POST /v1/fits.")
-    fit_timeout_s: float = Field(default=30.0, description="Wall-clock limit of one POST /v1/fits, in seconds.")
+    fit_timeout_s: float = Field(default=30.0, description="Wall-clock limit of one POST /v1/fits, and of one blind "
+                                                           "dataset of a test run, in seconds.")
     fit_max_digits: int = Field(default=50, description="Most significant digits a POST /v1/fits may ask for.")
-    fit_concurrency: int = Field(default=1, description="Reference fits run at the same time (each in its own process).")
+    fit_concurrency: int = Field(default=1, description="Reference fits and blind datasets certified at the same time "
+                                                        "(each in its own process).")
     evaluation_concurrency: int = Field(
         default=2, description="Evaluations scored at the same time in one worker process (threads; scoring holds the GIL).")
     run_max_datasets: int = Field(default=24, description="Most blind datasets in one test run.")

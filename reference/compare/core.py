@@ -652,22 +652,10 @@ def _dd_objective(feature, criterion, P, G, origin):
     if criterion == "directional":
         d, undecided = F.directional_errors(Gd, P.columns(), [dd(o) for o in origin])
         if undecided.size:
-            d = _patched(d, undecided, G, P.mp_points(undecided.tolist()), origin)
+            d = F.patched_rays(d, undecided, P.mp_points(undecided.tolist()), origin, G)
         return [d]
     d = M.distances(feature, Gd, [P.columns()], B, criterion)
     return [x[0] for x in d] if isinstance(d, tuple) else [d[0]]
-
-
-def _patched(d, idx, G, pts, origin):
-    """``d`` with the directional errors at ``idx`` evaluated in mpmath (bounded by the magnitudes involved)."""
-    hi, lo, err = d.hi.copy(), d.lo.copy(), d.err.copy()
-    rel = mp.mpf(2) ** (20 - mp.prec)
-    scale = mp.fsum(abs(a - o) for a, o in zip(G["pos"], origin)) + abs(G["r"])
-    for i, x, e in zip(idx.tolist(), pts, M.distances("sphere", G, pts, M.Arith(mp), "directional", origin)):
-        reach = mp.fsum(abs(a - o) for a, o in zip(x, origin))
-        v = F.DD.from_mpf(e, abs_err=float(rel * (scale + reach + abs(e))))
-        hi[i], lo[i], err[i] = v.hi, v.lo, v.err
-    return F.DD(hi, lo, err)
 
 
 def _excess(ET, ER):

@@ -50,6 +50,7 @@ import numpy as np
 from mpmath import mp
 
 from . import fast as F
+from .measures import Arith
 
 __all__ = ["FEATURES", "distance_differences"]
 
@@ -58,16 +59,8 @@ _MOVABLE = ("cylinder", "cone")      # the axis point is any point on the axis
 _ORIENTED = ("cone",)                # the direction's sign is part of the feature
 
 
-def _dot(u, v):
-    s = u[0] * v[0]
-    for a, b in zip(u[1:], v[1:]):
-        s = s + a * b
-    return s
-
-
-def _unit(v):
-    n = mp.sqrt(mp.fsum(x * x for x in v))
-    return [x / n for x in v]
+# the measures' vector algebra: in mpmath for the geometry, and (dot products) over double-double columns
+_V = Arith(mp)
 
 
 def _reference_side(feature, Rm, cols, rel):
@@ -75,10 +68,10 @@ def _reference_side(feature, Rm, cols, rel):
     dd = F.DDArith(rel_err=rel)
     aR = [F.DD.from_mpf(x, rel) for x in Rm["pos"]]
     u = [x - a for x, a in zip(cols, aR)]
-    side = {"u": u, "uu": _dot(u, u)}
+    side = {"u": u, "uu": _V.dot(u, u)}
     if Rm["dir"] is not None:
-        nR = [F.DD.from_mpf(x, rel) for x in _unit(Rm["dir"])]
-        side["h"] = _dot(u, nR)
+        nR = [F.DD.from_mpf(x, rel) for x in _V.unit(Rm["dir"])]
+        side["h"] = _V.dot(u, nR)
         side["rho"] = dd.cross_norm(u, nR)
         if feature in ("circle3d", "torus"):
             side["e"] = side["rho"] - F.DD.from_mpf(Rm["r"], rel)
@@ -113,10 +106,10 @@ def distance_differences(feature, criterion, Rm, Tm, P, memo_key, rel, origin=No
     big = mp.fsum(abs(x) for x in aR) + mp.fsum(abs(x) for x in aT) + 1
     if Rm["dir"] is None:
         da = [_small(t - r, big, rel) for t, r in zip(aT, aR)]
-        duu = _dot(da, da) - 2 * _dot(u, da)
+        duu = _V.dot(da, da) - 2 * _V.dot(u, da)
         norm_T = (side["uu"] + duu).sqrt()
         return [duu / (norm_T + side["uu"].sqrt()) - _small(rT - Rm["r"], abs(rT) + abs(Rm["r"]), rel)]
-    nR, nT = _unit(Rm["dir"]), _unit(Tm["dir"])
+    nR, nT = _V.unit(Rm["dir"]), _V.unit(Tm["dir"])
     if feature not in _ORIENTED and mp.fsum(a * b for a, b in zip(nR, nT)) < 0:
         nT = [-x for x in nT]
     r_scale = abs(rT) + abs(Rm["r"]) if rT is not None else None
@@ -131,9 +124,9 @@ def distance_differences(feature, criterion, Rm, Tm, P, memo_key, rel, origin=No
     da = [_small(t - r, big, rel) for t, r in zip(aT, aR)]
     dn = [_small(t - r, 2, rel) for t, r in zip(nT, nR)]
     nTd = [F.DD.from_mpf(x, rel) for x in nT]
-    dh = _dot(u, dn) - _dot(da, nTd)
+    dh = _V.dot(u, dn) - _V.dot(da, nTd)
     h, rho = side["h"], side["rho"]
-    drho2 = _dot(da, da) - 2 * _dot(u, da) - dh * (2 * h + dh)
+    drho2 = _V.dot(da, da) - 2 * _V.dot(u, da) - dh * (2 * h + dh)
     rho_T = (rho * rho + drho2).sqrt()
     drho = drho2 / (rho_T + rho)
     dr = _small(rT - Rm["r"], r_scale, rel) if rT is not None else None
@@ -158,25 +151,6 @@ def distance_differences(feature, criterion, Rm, Tm, P, memo_key, rel, origin=No
     return [dd]
 
 
-def _ray_side(Rm, cols, rel, origin):
-    """Per ray (reference-free): the unit ray A and the range d; per reference: p, V, q, the branch pieces."""
-    o = [F.DD.from_mpf(x, rel) for x in origin]
-    w = [x - c for x, c in zip(cols, o)]
-    d = _dot(w, w).sqrt()
-    A = [x / d for x in w]
-    U = [F.DD.from_mpf(c - x, rel, abs_err=float(rel * (abs(c) + abs(x)))) for c, x in zip(Rm["pos"], origin)]
-    R = F.DD.from_mpf(Rm["r"], rel)
-    p = _dot(U, A)
-    V = [u - p * a for u, a in zip(U, A)]
-    q = _dot(V, V).sqrt()
-    gap = R - q
-    hit, miss = F.certainly_positive(gap), F.certainly_positive(-gap)
-    inside = F.where(hit, (R + q) * gap, F.DD(np.ones_like(gap.hi), np.zeros_like(gap.hi), np.zeros_like(gap.hi)))
-    f, g = p - d, q - R
-    return {"A": A, "p": p, "V": V, "q": q, "gap": gap, "hit": hit, "miss": miss, "S": inside.sqrt(),
-            "f": f, "g": g, "e_miss": (f * f + g * g).sqrt()}
-
-
 def _directional(Rm, Tm, P, memo_key, rel, origin):
     """e_T − e_R along every scan ray (the formulas of :func:`reference.compare.fast.directional_errors`).
 
@@ -188,16 +162,18 @@ def _directional(Rm, Tm, P, memo_key, rel, origin):
     whose branch differs between the two, or is not certain for either, is
     evaluated in mpmath for both and subtracted there.
     """
-    side = P._memoised(("difference-rays",) + memo_key, lambda: _ray_side(Rm, P.columns(), rel, origin))
+    side = P._memoised(("difference-rays",) + memo_key, lambda: F.scan_rays(
+        {"pos": [F.DD.from_mpf(x, rel) for x in Rm["pos"]], "r": F.DD.from_mpf(Rm["r"], rel)}, P.columns(),
+        [F.DD.from_mpf(x, rel) for x in origin]))
     big = mp.fsum(abs(x) for x in Rm["pos"]) + mp.fsum(abs(x) for x in Tm["pos"]) + 1
     dU = [_small(t - r, big, rel) for t, r in zip(Tm["pos"], Rm["pos"])]
     dR = _small(Tm["r"] - Rm["r"], abs(Tm["r"]) + abs(Rm["r"]), rel)
     RR = F.DD.from_mpf(Rm["r"], rel)
     A, V, q = side["A"], side["V"], side["q"]
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        dp = _dot(dU, A)
+        dp = _V.dot(dU, A)
         dV = [a - dp * b for a, b in zip(dU, A)]
-        dq2 = _dot(dV, [2 * v + x for v, x in zip(V, dV)])
+        dq2 = _V.dot(dV, [2 * v + x for v, x in zip(V, dV)])
         q_T = (q * q + dq2).sqrt()
         dq = dq2 / (q_T + q)
         gap_T = side["gap"] + dR - dq
@@ -221,22 +197,5 @@ def _directional(Rm, Tm, P, memo_key, rel, origin):
             F.put(out, idx, de2 / (e_T + e_R))
     mixed = np.flatnonzero(~(hit | miss))
     if mixed.size:
-        out = _patched_rays(out, mixed, Rm, Tm, P, rel, origin)
+        out = F.patched_rays(out, mixed, P.mp_points(mixed.tolist()), origin, Tm, minus=Rm)
     return out
-
-
-def _patched_rays(out, idx, Rm, Tm, P, rel, origin):
-    """``out`` with e_T − e_R at the rays ``idx`` evaluated in mpmath (bounded by the magnitudes involved)."""
-    from . import measures as M
-
-    hi, lo, err = out.hi.copy(), out.lo.copy(), out.err.copy()
-    pts = P.mp_points(idx.tolist())
-    B = M.Arith(mp)
-    eT = M.distances("sphere", Tm, pts, B, "directional", origin)
-    eR = M.distances("sphere", Rm, pts, B, "directional", origin)
-    scale = sum((mp.fsum(abs(a - o) for a, o in zip(G["pos"], origin)) + abs(G["r"]) for G in (Rm, Tm)), mp.zero)
-    for i, x, t, r in zip(idx.tolist(), pts, eT, eR):
-        reach = mp.fsum(abs(a - o) for a, o in zip(x, origin))
-        v = F.DD.from_mpf(t - r, abs_err=float(mp.mpf(2) ** (20 - mp.prec) * (scale + 2 * reach + abs(t) + abs(r))))
-        hi[i], lo[i], err[i] = v.hi, v.lo, v.err
-    return F.DD(hi, lo, err)

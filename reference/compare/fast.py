@@ -55,7 +55,7 @@ from mpmath import mp
 from .measures import VectorAlgebra
 
 __all__ = ["U", "DD", "DDArith", "ball", "gamma", "decimals_to_dd", "mp_value", "where", "take", "put",
-           "certainly_positive", "directional_errors"]
+           "certainly_positive", "scan_rays", "directional_errors", "patched_rays"]
 
 U = 2.0**-53
 _U2 = U * U
@@ -246,17 +246,15 @@ def certainly_positive(x: DD):
     return x.hi > 2 * (np.abs(x.lo) + x.err)
 
 
-def directional_errors(G: dict, cols, origin):
-    """A sphere's errors along the scan rays, in double-double, and the rays whose branch is not certain.
+def scan_rays(G: dict, cols, origin) -> dict:
+    """A sphere against every scan ray, in double-double: the pieces of the directional errors.
 
-    The formulas of :func:`reference.compare.measures.distances` for the
-    ``directional`` criterion (seed 000, eq. 3.1.3–3.1.4), over every point at
-    once: with the unit ray A toward the point, its range d, p = U·A and
-    q = ‖U − pA‖ for the centre U seen from the scanner, a ray with q < R has
-    the error p − √(R² − q²) − d and one with q ≥ R the distance
-    √((p − d)² + (q − R)²).  A ray takes a branch only when the error bounds
-    of R − q show its sign; the rest are returned by index, for the caller to
-    evaluate otherwise (their entries here are meaningless).
+    With the unit ray A toward the point, its range d, p = U·A and
+    V = U − pA, q = ‖V‖ for the centre U seen from the scanner (seed 000,
+    eq. 3.1.3–3.1.4): ``hit`` and ``miss`` mark the rays the error bounds of
+    R − q (``gap``) show to pass inside or outside the sphere; ``S`` is
+    √(R² − q²) on the hits (meaningless elsewhere), ``f`` = p − d,
+    ``g`` = q − R, and ``e_miss`` = √(f² + g²) the error of a missing ray.
 
     Parameters
     ----------
@@ -266,28 +264,72 @@ def directional_errors(G: dict, cols, origin):
         The points' three coordinate columns, centred frame.
     origin : list of DD
         The scanner's position, centred frame.
+    """
+    U = [c - o for c, o in zip(G["pos"], origin)]
+    R = G["r"]
+    w = [x - o for x, o in zip(cols, origin)]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        d = VectorAlgebra.dot(w, w).sqrt()
+        A = [c / d for c in w]
+        p = VectorAlgebra.dot(U, A)
+        V = [u - p * a for u, a in zip(U, A)]
+        q = VectorAlgebra.dot(V, V).sqrt()
+        gap = R - q
+        hit, miss = certainly_positive(gap), certainly_positive(-gap)
+        one = DD(np.ones_like(gap.hi), np.zeros_like(gap.hi), np.zeros_like(gap.hi))
+        S = where(hit, (R + q) * gap, one).sqrt()     # √(R² − q²), R² − q² > 0 on the hits (a stand-in elsewhere)
+        f, g = p - d, q - R
+        e_miss = (f * f + g * g).sqrt()
+    return {"d": d, "A": A, "p": p, "V": V, "q": q, "gap": gap, "hit": hit, "miss": miss, "S": S, "f": f, "g": g,
+            "e_miss": e_miss}
+
+
+def directional_errors(G: dict, cols, origin):
+    """A sphere's errors along the scan rays, in double-double, and the rays whose branch is not certain.
+
+    The formulas of :func:`reference.compare.measures.distances` for the
+    ``directional`` criterion over every point at once (:func:`scan_rays`): a
+    ray with q < R has the error p − √(R² − q²) − d and one with q ≥ R the
+    distance √((p − d)² + (q − R)²).  A ray takes a branch only when the error
+    bounds of R − q show its sign; the rest are returned by index, for the
+    caller to evaluate otherwise (their entries here are meaningless).
 
     Returns
     -------
     (DD, numpy.ndarray)
         The errors, and the indices of the rays whose branch is undecided.
     """
-    Ua = [c - o for c, o in zip(G["pos"], origin)]
-    R = G["r"]
-    w = [x - o for x, o in zip(cols, origin)]
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        d = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt()
-        A = [c / d for c in w]
-        p = Ua[0] * A[0] + Ua[1] * A[1] + Ua[2] * A[2]
-        V = [u - p * a for u, a in zip(Ua, A)]
-        q = (V[0] * V[0] + V[1] * V[1] + V[2] * V[2]).sqrt()
-        gap = R - q
-        hit, miss = certainly_positive(gap), certainly_positive(-gap)
-        one = DD(np.ones_like(gap.hi), np.zeros_like(gap.hi), np.zeros_like(gap.hi))
-        inside = where(hit, (R + q) * gap, one)     # R² − q², > 0 on the hits (a stand-in elsewhere)
-        e_hit = p - inside.sqrt() - d
-        e_miss = ((p - d) * (p - d) + gap * gap).sqrt()
-    return where(hit, e_hit, e_miss), np.flatnonzero(~(hit | miss))
+    r = scan_rays(G, cols, origin)
+    with np.errstate(invalid="ignore", over="ignore"):
+        e_hit = r["p"] - r["S"] - r["d"]
+    return where(r["hit"], e_hit, r["e_miss"]), np.flatnonzero(~(r["hit"] | r["miss"]))
+
+
+def patched_rays(out: DD, idx, pts, origin, G, minus=None) -> DD:
+    """``out`` with the scan-ray errors of sphere G (less those of ``minus``) at the rays ``idx``, in mpmath.
+
+    For the rays whose branch the double-double bounds leave undecided: each
+    is evaluated as :func:`reference.compare.measures.distances` does, at the
+    working precision, and bounded by 2^(20 − prec) times the magnitudes in
+    its formula (the centres and radii seen from the scanner, the point's
+    reach, the errors themselves).  ``pts`` are those rays' points in mpmath.
+    """
+    from .measures import Arith, distances
+
+    geometries = (G,) if minus is None else (G, minus)
+    B = Arith(mpmath.mp)
+    errors = [distances("sphere", g, pts, B, "directional", origin) for g in geometries]
+    scale = sum((mpmath.fsum(abs(a - o) for a, o in zip(g["pos"], origin)) + abs(g["r"]) for g in geometries),
+                mpmath.mpf(0))
+    rel = mpmath.mpf(2) ** (20 - mp.prec)
+    hi, lo, err = out.hi.copy(), out.lo.copy(), out.err.copy()
+    for k, (i, x) in enumerate(zip(idx.tolist(), pts)):
+        reach = mpmath.fsum(abs(a - o) for a, o in zip(x, origin))
+        es = [e[k] for e in errors]
+        value = es[0] - es[1] if minus is not None else es[0]
+        v = DD.from_mpf(value, abs_err=float(rel * (scale + len(es) * reach + sum(abs(e) for e in es))))
+        hi[i], lo[i], err[i] = v.hi, v.lo, v.err
+    return DD(hi, lo, err)
 
 
 def mp_value(x: DD):

@@ -334,10 +334,11 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
                 f"with the guaranteed bound {_up(G)} it would be {by_bound!r}")
 
     # objective excess
+    same = R.names == T.names and R.values == T.values and T.convention == "fitref"
     stages, start = (None, WORKING_DIGITS) if exhaustive else _objectives_fast(feature, criterion, P, R, T, Rm, Tm,
-                                                                                  rkey, origin)
+                                                                                  rkey, origin, same)
     if stages is None:
-        stages, settled = _objectives_mp(feature, criterion, P, R, T, start)
+        stages, settled = _objectives_mp(feature, criterion, P, R, T, same, start)
         if not settled:
             warnings.append(f"the result equals the reference so closely that {_MP_DIGITS[-1]}-digit sums do not "
                             f"settle the objective excess: its printed digits are not significant")
@@ -461,7 +462,7 @@ def _digits_known(v, e) -> bool:
     return _num(v - e) == _num(v) == _num(v + e)
 
 
-def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin):
+def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin, same):
     """([(E_T, E_R, excess)] per stage, None) from sums with error bounds; or (None, digits) when not resolved.
 
     ``digits`` is where the mpmath sums should start: above the working
@@ -473,9 +474,9 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin):
     moments (:mod:`.quadratic`), with no pass over the points; when that does
     not settle the printed digits, from the double-double sum over the points.
     """
-    same = R.names == T.names and R.values == T.values and T.convention == "fitref"
     key = (feature, criterion) + rkey
     tiny = mp.mpf(2) ** (8 - mp.prec)
+    rel = float(mp.mpf(2) ** (12 - mp.prec))    # the relative rounding of the mpmath geometry
 
     def reference_stages():
         # per stage: R's distances, E_R ± er_e, and whether E_R is known well enough to go on
@@ -498,37 +499,31 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin):
         stage = dv = None
         delta = _sphere_delta(R, T) if feature in TY.FEATURES and criterion == "orthogonal" else None
         if delta is not None:
-            rel = float(mp.mpf(2) ** (12 - mp.prec))
             moments = P._memoised(("moments",) + key, lambda: TY.sphere_moments(P.columns(), Rm["pos"], Rm["r"], rel))
             dv = TY.sphere_excess(moments, *delta)
-            if dv is not None:
-                stage = _resolved(er, er_e, *dv, tiny)
+            stage = _resolved(er, er_e, dv, tiny)
             if stage is None and dv is not None:
                 # T equal to R to more digits than the double-double gradient resolves: the gradient, exactly
                 precise = P._memoised(("moments-precise",) + key, lambda: TY.precise_gradient(
                     moments, P.exact_points(), _centred(R.values["center"], P.c0), R.values["radius"]))
                 dv = TY.sphere_excess(precise, *delta)
-                if dv is not None:
-                    stage = _resolved(er, er_e, *dv, tiny)
+                stage = _resolved(er, er_e, dv, tiny)
         elif feature in Q.FEATURES:
             moments = P._memoised(("second-moments",), lambda: Q.second_moments(P.rows))
             dv = Q.objective_difference(moments, feature, R.values, T.values, P.c0)
-            if dv is not None:
-                stage = _resolved(er, er_e, *dv, tiny)
+            stage = _resolved(er, er_e, dv, tiny)
         if stage is None:
             if diffs is None:
-                diffs = D.distance_differences(feature, criterion, Rm, Tm, P, key, float(mp.mpf(2) ** (12 - mp.prec)),
-                                               origin)
+                diffs = D.distance_differences(feature, criterion, Rm, Tm, P, key, rel, origin)
             if diffs:
                 delta = diffs[j]       # d_T − d_R, without the cancellation of subtracting them
                 dv = F.mp_value((delta * (2 * dR + delta)).sum())
-                stage = _resolved(er, er_e, *dv, tiny)
             else:
                 if test is None:
                     test = _dd_objective(feature, criterion, P, Tm, origin)
                 dT = test[j]
                 dv = F.mp_value(((dT - dR) * (dT + dR)).sum())
-                stage = _resolved(er, er_e, *dv, tiny)
+            stage = _resolved(er, er_e, dv, tiny)
         if stage is None:
             return None, _start_digits(er, er_e, dv)
         out.append(stage)
@@ -540,7 +535,7 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin):
 _MP_DIGITS = (WORKING_DIGITS, 100, 200)
 
 
-def _objectives_mp(feature, criterion, P, R, T, start=WORKING_DIGITS):
+def _objectives_mp(feature, criterion, P, R, T, same, start=WORKING_DIGITS):
     """[(E_T, E_R, excess)] per stage, every distance in mpmath, and whether the precision settled the excess.
 
     Each distance is a few operations on numbers no larger than S (the
@@ -551,7 +546,6 @@ def _objectives_mp(feature, criterion, P, R, T, start=WORKING_DIGITS):
     the working precision) the sums are made again at a higher precision, up
     to :data:`_MP_DIGITS`; past that the last sums are returned, unsettled.
     """
-    same = R.names == T.names and R.values == T.values and T.convention == "fitref"
     reach = P._memoised(("reach",), lambda: max(sum(abs(float(x)) for x in row) for row in P.rows) + 1.0)
     for digits in (d for d in _MP_DIGITS if d >= start):
         with mp.workdps(digits):
@@ -600,8 +594,12 @@ def _start_digits(er, er_e, dv):
     return WORKING_DIGITS
 
 
-def _resolved(er, er_e, dv, dv_e, tiny):
-    """(E_T, E_R, excess) from E_R ± er_e and E_T − E_R = dv ± dv_e, or None when the printed digits are not settled."""
+def _resolved(er, er_e, diff, tiny):
+    """(E_T, E_R, excess) from E_R ± er_e and E_T − E_R = dv ± dv_e (``diff``), or None when the printed digits are
+    not settled (or ``diff`` is None: no enclosure)."""
+    if diff is None:
+        return None
+    dv, dv_e = diff
     et, et_e = er + dv, er_e + dv_e + tiny * (abs(er) + abs(dv))
     x = dv / er
     x_e = (dv_e + abs(x) * er_e) / (er - er_e) + tiny * abs(x)

@@ -16,9 +16,11 @@ from __future__ import annotations
 import threading
 from decimal import Decimal, Inexact, localcontext
 
+import flint
 import numpy as np
 from mpmath import iv, mp
 
+from ..arith import arb_precision
 from ..errors import InputError
 from ..fit import prepare_points
 from .fast import DD, decimals_to_dd
@@ -94,19 +96,13 @@ class PreparedPoints:
             return self.rows
 
         def make():
-            import flint
-
-            saved = flint.ctx.prec
-            flint.ctx.prec = 240
-            try:
-                out = []
+            out = []
+            with arb_precision(240):
                 for d, phi, theta in self.rows:
                     d, phi, theta = (flint.arb(flint.fmpq(*x.as_integer_ratio())) for x in (d, phi, theta))
                     ct = theta.cos()
                     out.append([d * phi.cos() * ct, d * phi.sin() * ct, d * theta.sin()])
-                return out
-            finally:
-                flint.ctx.prec = saved
+            return out
         return self._memoised(("arb-polar",), make)
 
     def centroid(self, B):

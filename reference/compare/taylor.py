@@ -72,7 +72,7 @@ from decimal import Decimal
 
 import flint
 import numpy as np
-from ..arith import arb_mid_rad
+from ..arith import arb_mid_rad, arb_precision
 from . import fast as F
 
 __all__ = ["SphereMoments", "sphere_moments", "precise_gradient", "sphere_excess", "FEATURES"]
@@ -109,12 +109,8 @@ def sphere_moments(cols, center, radius, rel_err: float) -> SphereMoments:
     (``PreparedPoints.columns()``), ``center`` and ``radius`` mpmath numbers
     of the reference's decimals (taken as exact up to ``rel_err`` relative).
     """
-    saved = flint.ctx.prec
-    flint.ctx.prec = _ARB_PREC
-    try:
+    with arb_precision(_ARB_PREC):
         return _sphere_moments(cols, center, radius, rel_err)
-    finally:
-        flint.ctx.prec = saved
 
 
 def _sphere_moments(cols, center, radius, rel_err):
@@ -151,9 +147,7 @@ def precise_gradient(M: SphereMoments, points, center, radius) -> SphereMoments:
     of Arb balls (points converted from range readings); ``center`` and
     ``radius`` the reference's exact decimals in that frame.
     """
-    saved = flint.ctx.prec
-    flint.ctx.prec = _ARB_PREC
-    try:
+    with arb_precision(_ARB_PREC):
         a = [_exact(x) for x in center]
         r = _exact(radius)
         G0 = flint.arb(0)
@@ -166,8 +160,6 @@ def precise_gradient(M: SphereMoments, points, center, radius) -> SphereMoments:
             w = d / rho
             G1 = [g + w * x for g, x in zip(G1, u)]
         return replace(M, G0=G0, G1=tuple(G1))
-    finally:
-        flint.ctx.prec = saved
 
 
 def _ball(m: tuple):
@@ -185,9 +177,7 @@ def sphere_excess(M: SphereMoments, alpha, beta):
     ``alpha`` (k exact decimals) is a_T − a_R, ``beta`` (an exact decimal)
     r_T − r_R.
     """
-    saved = flint.ctx.prec
-    flint.ctx.prec = _ARB_PREC
-    try:
+    with arb_precision(_ARB_PREC):
         al = [_exact(x) for x in alpha]
         be = _exact(beta)
         k = M.k
@@ -210,5 +200,3 @@ def sphere_excess(M: SphereMoments, alpha, beta):
         if not total.is_finite():
             return None
         return arb_mid_rad(total)     # exact conversions (no rounding to mpmath's precision)
-    finally:
-        flint.ctx.prec = saved

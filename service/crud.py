@@ -18,7 +18,8 @@ from .models import Dataset, Evaluation, Participant, TestRun
 
 __all__ = [
     "hash_key", "new_api_key", "create_participant", "participant_by_key", "participant_id_by_key", "list_participants",
-    "get_dataset", "list_datasets", "get_evaluation", "add_evaluation", "evaluation_text", "insert_evaluations", "list_participant_evaluations",
+    "get_dataset", "list_datasets", "get_evaluation", "evaluation_text", "insert_evaluations",
+    "list_participant_evaluations",
     "get_test_run", "new_id",
 ]
 
@@ -113,37 +114,25 @@ def get_evaluation(*, session: Session, evaluation_id: str) -> Evaluation:
     return row
 
 
-def add_evaluation(*, session: Session, document: dict, participant_id=None, test_run_id=None) -> Evaluation:
-    """Append one evaluation (its document already carries id and created_at)."""
-    from datetime import datetime
-
-    row = Evaluation(
-        id=document["id"],
-        dataset_id=document["dataset_id"],
-        participant_id=participant_id,
-        test_run_id=test_run_id,
-        verdict=document["verdict"],
-        created_at=datetime.fromisoformat(document["created_at"]),
-        document=json.dumps(document, separators=(",", ":")),
-    )
-    session.add(row)
-    return row
-
-
 def evaluation_text(document: dict) -> str:
     """The stored (and served) JSON text of an evaluation document."""
     return json.dumps(document, separators=(",", ":"))
 
 
-def insert_evaluations(*, session, documents: list[dict], texts: list[str], participant_id=None) -> None:
-    """Append evaluations whose JSON text is already made, in one INSERT (Core: no unit of work to flush).
+def insert_evaluations(*, session, documents: list[dict], texts: list[str] | None = None, participant_id=None,
+                       test_run_id=None) -> None:
+    """Append evaluations (their documents already carry id and created_at) in one INSERT (Core: no unit of work).
 
-    ``session`` is a Session or a Core connection, inside the caller's transaction.
+    ``texts`` are the documents' JSON texts when already made (default:
+    :func:`evaluation_text`).  ``session`` is a Session or a Core connection,
+    inside the caller's transaction.
     """
     from datetime import datetime
 
+    if texts is None:
+        texts = [evaluation_text(d) for d in documents]
     session.execute(Evaluation.__table__.insert(), [
-        {"id": d["id"], "dataset_id": d["dataset_id"], "participant_id": participant_id, "test_run_id": None,
+        {"id": d["id"], "dataset_id": d["dataset_id"], "participant_id": participant_id, "test_run_id": test_run_id,
          "verdict": d["verdict"], "created_at": datetime.fromisoformat(d["created_at"]), "document": t}
         for d, t in zip(documents, texts)
     ])

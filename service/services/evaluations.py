@@ -13,7 +13,7 @@ from ..schemas import EvaluationCreate
 from .datasets import dataset_info
 from .scoring import evaluation_document
 
-__all__ = ["create", "submit", "prefixed"]
+__all__ = ["create", "prefixed"]
 
 
 def prefixed(exc: Exception, prefix: str) -> Exception:
@@ -52,15 +52,6 @@ def _score_all(*, session: Session, items: list[EvaluationCreate], batch: bool) 
                 raise
             raise prefixed(exc, f"item {i} of the batch: ") from exc
     session.rollback()  # end the read transaction before writing
-    return docs
-
-
-def submit(*, session: Session, items: list[EvaluationCreate], participant_id: int | None, batch: bool) -> list[dict]:
-    """Score every item, then store them all in one transaction; returns the stored documents."""
-    docs = _score_all(session=session, items=items, batch=batch)
-    with session.begin():
-        for doc in docs:
-            crud.add_evaluation(session=session, document=doc, participant_id=participant_id)
     return docs
 
 

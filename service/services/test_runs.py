@@ -180,8 +180,7 @@ def submit_results(*, session: Session, run: TestRun, participant: Participant, 
         )
         if res.rowcount != 1:
             raise AlreadySubmitted(f"the results of test run {run_id!r} were already submitted; a run takes them once")
-        for d in docs:
-            crud.add_evaluation(session=session, document=d, participant_id=participant.id, test_run_id=run_id)
+        crud.insert_evaluations(session=session, documents=docs, participant_id=participant.id, test_run_id=run_id)
     return report
 
 

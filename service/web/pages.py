@@ -20,7 +20,7 @@ from ..errors import ServiceError
 from ..models import Dataset
 from ..schemas import EvaluationCreate
 from ..services.datasets import dataset_info, public_document
-from ..services.evaluations import stored_document, submit
+from ..services.evaluations import create, stored_document
 from .pictures import chart_svg, dataset_svg
 from .templating import templates
 
@@ -115,11 +115,12 @@ async def submit_post(
         item = _evaluation_from_form(dataset_id.strip(), text, mpe_length.strip(), mpe_angle.strip(), software.strip())
         from starlette.concurrency import run_in_threadpool
 
-        docs = await run_in_threadpool(lambda: submit(session=session, items=[item], participant_id=None, batch=False))
+        ids, _ = await run_in_threadpool(lambda: create(engine=request.app.state.engine, items=[item],
+                                                        participant_id=None, batch=False))
     except (FitrefError, ServiceError) as exc:
         return _form_page(request, session, form, getattr(exc, "message", None) or str(exc),
                           getattr(exc, "status_code", 422))
-    return RedirectResponse(f"/evaluations/{docs[0]['id']}", status_code=303)
+    return RedirectResponse(f"/evaluations/{ids[0]}", status_code=303)
 
 
 def _evaluation_from_form(dataset_id, text, mpe_length, mpe_angle, software) -> EvaluationCreate:

@@ -6,7 +6,8 @@ sentence and exits with status 2.
 """
 from __future__ import annotations
 
-__all__ = ["FitrefError", "InputError", "DegenerateDataError", "UnknownFeatureError", "NotFoundError"]
+__all__ = ["FitrefError", "InputError", "DegenerateDataError", "UnknownFeatureError", "NotFoundError",
+           "GenerationError"]
 
 
 class FitrefError(Exception):
@@ -27,3 +28,7 @@ class UnknownFeatureError(InputError):
 
 class NotFoundError(FitrefError):
     """A named thing (dataset id, file) does not exist."""
+
+
+class GenerationError(FitrefError):
+    """A design could not be turned into a certified dataset."""

@@ -64,7 +64,7 @@ from mpmath import mp
 
 from . import sensitivity
 from .arith import F64, MP, exclusive_precision
-from .errors import FitrefError, InputError
+from .errors import GenerationError, InputError
 from .geometry import CRITERIA, FEATURES, get_feature
 from .fit import fit, prepare_points
 from .numbers import decimals_for, fixed
@@ -105,10 +105,6 @@ ORIENTATIONS_2D = ("x", "y", "xy45", "random")
 GENERATED_PAIRS = tuple((f, c) for f in FEATURES for c in CRITERIA[f])
 
 _SURFACE_FEATURES = {"sphere", "cylinder", "cone", "plane", "torus"}
-
-
-class GenerationError(FitrefError):
-    """A design could not be turned into a certified dataset."""
 
 
 @dataclass(frozen=True)

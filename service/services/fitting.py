@@ -126,9 +126,7 @@ def run_blind(*, pool: FitPool, timeout_s: float, **arguments) -> dict:
         return _answer(pool, {"task": "blind", "arguments": arguments}, timeout_s,
                        f"a blind dataset was not certified within the {timeout_s:g} s limit; ask for fewer datasets "
                        f"or try again")
-    except ref_errors.InputError:
-        raise
-    except ref_errors.FitrefError as exc:      # the generator's refusals (GenerationError): the service's failing
+    except ref_errors.GenerationError as exc:   # the generator refused every design: the service's failing
         raise GenerationFailed(f"a blind dataset could not be certified ({exc}); please try again") from None
 
 
@@ -147,9 +145,7 @@ def _answer(pool: FitPool, req: dict, timeout_s: float, too_slow: str) -> dict:
             if isinstance(cls, type) and issubclass(cls, service_errors.ServiceError):
                 raise cls(msg["message"])
         cls = getattr(ref_errors, msg["kind"], None)
-        if msg["kind"] == "GenerationError":
-            cls = ref_errors.FitrefError
-        elif not (isinstance(cls, type) and issubclass(cls, ref_errors.FitrefError)):
+        if not (isinstance(cls, type) and issubclass(cls, ref_errors.FitrefError)):
             cls = ref_errors.InputError
         raise cls(msg["message"])
     raise RuntimeError(f"the fit worker failed: {msg.get('kind')}: {msg.get('message')}")

@@ -77,9 +77,14 @@ def build_suite(n_points: int) -> Path:
            "units": "mm", "difficulty": "average", "n_points": n_points, "points_sha256": points_sha256(pts),
            "reference": ref, "design": {"made_by": "benchmarks/load.py"}, "points": pts}
     write_document(doc, root / "d.json")
+    _write_manifest(root, doc)
+    return root
+
+
+def _write_manifest(root: Path, doc: dict) -> None:
+    """The manifest of a suite directory whose one dataset, ``doc``, is in d.json."""
     (root / "manifest.json").write_text(json.dumps({"datasets": [{"id": doc["id"], "file": "d.json",
                                                                    "points_sha256": doc["points_sha256"]}]}))
-    return root
 
 
 async def _client(port, method, path, bodies, run, budget, lat, delay, connected):
@@ -214,12 +219,11 @@ def submissions(doc: dict, n: int) -> list[bytes]:
 
 
 def committed_suite(path: Path) -> Path:
-    """A one-dataset suite directory holding a committed dataset file (its blind flag and points as published)."""
-    doc = json.loads(path.read_text())
+    """A one-dataset suite directory (a temporary one) holding a copy of a committed dataset file."""
+    text = path.read_text()
     root = Path(tempfile.mkdtemp(prefix="fitref-bench-suite-"))
-    (root / "d.json").write_text(path.read_text())
-    (root / "manifest.json").write_text(json.dumps({"datasets": [{"id": doc["id"], "file": "d.json",
-                                                                   "points_sha256": doc["points_sha256"]}]}))
+    (root / "d.json").write_text(text)
+    _write_manifest(root, json.loads(text))
     return root
 
 

@@ -27,8 +27,10 @@ from reference.compare import compare_dataset
 from reference.dataset_file import points_sha256
 from reference.fit import fit
 
-skspatial_objects = pytest.importorskip("skspatial.objects")
-circle_fit = pytest.importorskip("circle_fit")
+from ..resources import require_module
+
+skspatial_objects = require_module("skspatial.objects", "the thirdparty extra")
+circle_fit = require_module("circle_fit", "the thirdparty extra")
 
 
 def _dataset(feature, points):
@@ -54,35 +56,60 @@ def _circle_arc(center, r, arc_deg, n, noise, seed):
     return [[f"{x:.5f}" for x in row] for row in p]
 
 
+def _residuals_and_jacobian(Y, q):
+    dim = Y.shape[1]
+    D = Y - q[:dim]
+    rho = np.linalg.norm(D, axis=1)
+    return rho - q[dim], np.hstack([-D / rho[:, None], -np.ones((len(Y), 1))])
+
+
 def _scipy_fit(points):
-    """Orthogonal residuals ‖y − c‖ − r in centred coordinates, analytic Jacobian, algebraic start."""
+    """A good float64 orthogonal fit: scipy's LM from the algebraic start, then Gauss–Newton to float64's floor.
+
+    Centred coordinates, analytic Jacobian.  scipy's stopping rule is not
+    float64's limit (scipy 1.17's LM stops 1.6e-12 mm short on ``sphere_near``),
+    so float64 Gauss–Newton steps follow until they stop shrinking.
+    """
     X = np.array(points, float)
     c0 = X.mean(axis=0)
     Y = X - c0
     dim = Y.shape[1]
-
-    def residuals(q):
-        return np.linalg.norm(Y - q[:dim], axis=1) - q[dim]
-
-    def jacobian(q):
-        D = Y - q[:dim]
-        rho = np.linalg.norm(D, axis=1)
-        return np.hstack([-D / rho[:, None], -np.ones((len(Y), 1))])
-
     A = np.hstack([2 * Y, np.ones((len(Y), 1))])
     s, *_ = np.linalg.lstsq(A, (Y**2).sum(axis=1), rcond=None)
     q0 = np.r_[s[:dim], np.sqrt(s[:dim] @ s[:dim] + s[dim])]
-    q = least_squares(residuals, q0, jac=jacobian, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15).x
+    q = least_squares(lambda q: _residuals_and_jacobian(Y, q)[0], q0, jac=lambda q: _residuals_and_jacobian(Y, q)[1],
+                      method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15).x
+    last = np.inf
+    for _ in range(20):
+        r, J = _residuals_and_jacobian(Y, q)
+        step, *_ = np.linalg.lstsq(J, -r, rcond=None)
+        size = np.linalg.norm(step)
+        if not size < last:
+            break
+        q, last = q + step, size
     return q[:dim] + c0, q[dim]
+
+
+def _float64_limit(points, center, radius):
+    """How far from the exact minimiser float64 may leave a fit of these points: (centre, radius) in mm.
+
+    The points themselves are rounded to doubles (each coordinate by up to u|x|,
+    u = 2⁻⁵³), which moves residual i by up to u‖x_i‖₁ and the Gauss–Newton
+    solution by (JᵀJ)⁻¹Jᵀ of that; the residuals' own evaluation adds errors of
+    the same order, hence the factor 4.  This is the problem's float64
+    conditioning, whatever solver or release computed the fit.
+    """
+    X = np.array(points, float)
+    c0 = X.mean(axis=0)
+    _, J = _residuals_and_jacobian(X - c0, np.r_[np.asarray(center, float) - c0, radius])
+    gain = np.abs(np.linalg.solve(J.T @ J, J.T))                # ∂q/∂r, p × n
+    limit = 4 * 2.0**-53 * gain @ np.abs(X).sum(axis=1)
+    return float(np.linalg.norm(limit[:-1])), float(limit[-1])
 
 
 def _score(ds, center, radius):
     sub = {"feature": ds["feature"], "parameters": {"center": [float(x) for x in center], "radius": float(radius)}}
     return compare_dataset(ds, sub)
-
-
-def _ulps(ds):
-    return 4 * np.spacing(np.max(np.abs(np.array(ds["points"], float))))
 
 
 @pytest.fixture(scope="module")
@@ -101,17 +128,23 @@ def test_scikit_spatial_algebraic_sphere_fails_on_a_small_cap_far_from_the_origi
     assert res.measures["separation"].value > 1e-4            # measured 3.1e-3 mm
     assert res.measures["separation"].value > 1e6 * res.measures["separation"].bound
     assert res.objective_excess > 1e-5                        # not a minimiser (measured 1.2e-4)
-    good = _score(cap_far, *_scipy_fit(cap_far["points"]))
-    assert good.measures["separation"].value < _ulps(cap_far)
-    assert abs(good.measures["radius_difference"].value) < _ulps(cap_far)
+    center, radius = _scipy_fit(cap_far["points"])
+    good = _score(cap_far, center, radius)
+    limit_c, limit_r = _float64_limit(cap_far["points"], center, radius)   # 2.9e-10 mm, 2.9e-10 mm
+    assert good.measures["separation"].value < limit_c                  # measured 2.1e-13 mm
+    assert abs(good.measures["radius_difference"].value) < limit_r      # measured 1.9e-13 mm
+    assert res.measures["separation"].value > 1e5 * limit_c
 
 
 def test_scikit_spatial_algebraic_sphere_is_biased_by_noise_even_near_the_origin(sphere_near):
     sk = skspatial_objects.Sphere.best_fit(np.array(sphere_near["points"], float))
     res = _score(sphere_near, sk.point, sk.radius)
     assert res.measures["separation"].value > 1e-8            # measured 3.0e-7 mm
-    good = _score(sphere_near, *_scipy_fit(sphere_near["points"]))
-    assert good.measures["separation"].value < _ulps(sphere_near)
+    center, radius = _scipy_fit(sphere_near["points"])
+    good = _score(sphere_near, center, radius)
+    limit_c, _ = _float64_limit(sphere_near["points"], center, radius)   # 6.1e-14 mm
+    assert good.measures["separation"].value < limit_c                  # measured 5.8e-16 mm
+    assert res.measures["separation"].value > 1e5 * limit_c
     assert min(float(d) for d in good.digits["center"]) > 14
 
 
@@ -130,6 +163,8 @@ def test_circle_fit_lm_stops_early_far_from_the_origin():
     assert res.measures["separation"].value > 1e-3
     assert res.measures["separation"].value > 10 * centred.measures["separation"].value
     assert res.objective_excess > 0.1                         # far from a minimiser
-    good = _score(far, *_scipy_fit(far["points"]))
-    assert good.measures["separation"].value < _ulps(far)
+    center, radius = _scipy_fit(far["points"])
+    good = _score(far, center, radius)
+    limit_c, _ = _float64_limit(far["points"], center, radius)            # 1.1e-11 mm
+    assert good.measures["separation"].value < limit_c                  # measured 4.1e-13 mm
     assert abs(good.objective_excess) < 1e-12

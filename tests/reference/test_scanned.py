@@ -171,7 +171,6 @@ ROWS = [r for r in read_manifest(DATASETS_DIR)["datasets"] if r["suite"] == "sca
     if (DATASETS_DIR / "manifest.json").exists() else []
 
 
-@pytest.mark.skipif(not ROWS, reason="no scanned suite committed")
 def test_the_committed_scanned_suite_spans_the_stated_targets_ranges_and_noise():
     docs = [json.loads((DATASETS_DIR / r["file"]).read_text()) for r in ROWS]
     scans = {}
@@ -196,7 +195,6 @@ def test_the_committed_scanned_suite_spans_the_stated_targets_ranges_and_noise()
     assert 0.7 < np.median(devs) < 2.0
 
 
-@pytest.mark.skipif(not ROWS, reason="no scanned suite committed")
 @pytest.mark.parametrize("criterion", ["directional", "orthogonal"])
 def test_monte_carlo_refits_of_a_committed_scan_agree_with_its_published_covariance(criterion):
     """Fresh range noise on the smallest committed scan, 400 float64 refits: their covariance is the published one."""

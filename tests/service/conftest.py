@@ -12,6 +12,7 @@ from service import crud
 from service.config import Settings
 from service.main import create_app
 
+from ..resources import unavailable
 from .factories import dataset_document, write_suite
 
 PG_ADMIN_URL = os.environ.get("FITREF_TEST_POSTGRES_URL", "postgresql+psycopg://postgres@127.0.0.1:5432/test")
@@ -47,7 +48,7 @@ def suite_dir(tmp_path_factory, suite_docs):
 def pg_schema():
     """One fresh PostgreSQL schema for this test run, dropped at the end."""
     if not PG:
-        pytest.skip("PostgreSQL is not reachable at 127.0.0.1:5432")
+        unavailable("PostgreSQL is not reachable at 127.0.0.1:5432")
     name = f"fitref_test_{os.getpid()}_{secrets.token_hex(3)}"
     eng = create_engine(PG_ADMIN_URL)
     with eng.begin() as c:

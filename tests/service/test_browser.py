@@ -7,6 +7,7 @@ import shutil
 
 import pytest
 
+from ..resources import unavailable
 from .factories import exact_parameters
 from .test_persistence import Server
 
@@ -19,8 +20,8 @@ pytestmark = pytest.mark.browser
 
 @pytest.fixture
 def server(tmp_path, suite_dir):
-    if not shutil.which(CHROMIUM) and not os.environ.get("CI"):
-        pytest.skip("Debian's chromium is not installed (apt-get install -y chromium)")
+    if not shutil.which(CHROMIUM):
+        unavailable("Debian's chromium is not installed (apt-get install -y chromium)")
     env = {**os.environ, "FITREF_DATA_DIR": str(tmp_path / "data"), "FITREF_DATASETS_DIR": str(suite_dir),
            "FITREF_SECRET_KEY": "k"}
     env.pop("FITREF_DATABASE_URL", None)

@@ -15,7 +15,6 @@ from service.web.pictures import cartesian_points
 from .factories import dataset_document, scipy_range_sphere_fit, write_suite
 
 ROWS = [r for r in read_manifest(DATASETS_DIR)["datasets"] if r["suite"] == "scanned"]
-pytestmark = pytest.mark.skipif(not ROWS, reason="no scanned suite committed")
 
 
 @pytest.fixture(scope="module")

@@ -31,9 +31,9 @@ TOLERANCE_ULPS = 5.0
 
 
 def find_root(explicit=None) -> Path | None:
-    """The pairs folder: --root, ../shared/nist-reference-pairs beside the repo, or /work/shared/..."""
+    """The pairs folder: --root, or the copy shipped in ``datasets/nist-pairs``."""
     cands = [Path(explicit)] if explicit else []
-    cands += [HERE.parent.parent / "shared" / "nist-reference-pairs", Path("/work/shared/nist-reference-pairs")]
+    cands += [HERE.parent / "datasets" / "nist-pairs"]
     for c in cands:
         if c.is_dir():
             return c

@@ -1,7 +1,7 @@
 """Hopp's singularity-free minimal representation of axes and directions.
 
 An oriented axis is given by two angles and two location coordinates
-(``../shared/seeds/001_*``, section "A Better Representation"):
+(seed 001, Hopp, section "A Better Representation"):
 
 * **φ-θ mode** (pole +z), eq. (6), (10)–(12):
 

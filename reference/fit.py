@@ -337,11 +337,16 @@ def fit(
     q_final = result.pop("q")
     certificate = result.pop("certificate")
     # --- sensitivities and covariance ---------------------------------------
-    q_f = np.array([float(x) for x in q_final])
-    cov, names, sig, src = sensitivity.canonical_covariance(feat, q_f, chart, X, sigma, q_final)
     # the conditioning reported is that of the certified minimiser, in the chart it
-    # was certified in: it does not depend on which float64 start got there
-    cond = _scaled_condition(np.asarray(feat.condition_matrix(q_f, chart, X), dtype=float))
+    # was certified in: it does not depend on which float64 start got there; it and
+    # the covariance are computed in extended precision, so no BLAS decides a digit
+    bounds = [float(b) for v in result["bounds"].values() for b in (v if isinstance(v, list) else [v])]
+    resolution = max(bounds, default=0.0) * max(float(np.max(np.abs(X))), 1.0)
+    cov, names, sig, src, cond = sensitivity.canonical_covariance(feat, q_final, chart, centred, sigma,
+                                                                  mp.mpf(result["objective"]), resolution)
+    if src == "residuals" and sig == 0:
+        warnings.append("the residuals vanish within the certified precision, so the noise estimated from them "
+                        "and the covariance are 0; state a coordinate uncertainty (sigma) for a covariance")
     ill = not (cond < 1e8)
     if ill:
         warnings.append(f"the problem is ill-conditioned (scaled condition number {cond:.1e})")

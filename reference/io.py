@@ -21,7 +21,7 @@ cannot be confused).
 
 References
 ----------
-NIST's reference pairs, ``../shared/nist-reference-pairs/README.md`` (".ds format").
+NIST's reference pairs, ``datasets/nist-pairs/README.md`` (".ds format").
 """
 from __future__ import annotations
 

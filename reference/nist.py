@@ -1,7 +1,7 @@
 """NIST's conventions for reference fits (``.fit`` files) and conformance checks.
 
 A NIST ``.fit`` file holds one number per line (about 20 significant digits);
-its layout depends on the feature (``../shared/nist-reference-pairs/README.md``):
+its layout depends on the feature (``datasets/nist-pairs/README.md``):
 
 =========  ==============================================================
 sphere     centre (3), **diameter**
@@ -32,7 +32,7 @@ NIST printed.
 
 References
 ----------
-NIST's reference pairs, ``../shared/nist-reference-pairs/README.md`` (".fit format");
+NIST's reference pairs, ``datasets/nist-pairs/README.md`` (".fit format");
 DESIGN.md, "Features and their canonical parameters".
 """
 from __future__ import annotations

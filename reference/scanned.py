@@ -197,19 +197,18 @@ def simulate(design: ScanDesign):
 
 
 def _sensitivity_rows(result, rows) -> dict:
-    """∂(centre, radius)/∂(d_i, φ_i, θ_i) at the reference, per point (float64, 6 significant digits)."""
+    """∂(centre, radius)/∂(d_i, φ_i, θ_i) at the reference, per point (computed in MPFR, 6 significant digits)."""
     feat = result.internal["feature"]
     chart = result.internal["chart"]
     q_mp = result.internal["q"]
-    q = np.array([float(x) for x in q_mp])
-    _, _, _, X = prepare_points(rows, feat.dim, centre=False)
-    Sc = sensitivity.canonical_sensitivities(feat, q, chart, X, q_mp)      # n × c × 3
+    _, _, exact_rows, _ = prepare_points(rows, feat.dim, centre=False)
+    Sc = sensitivity.canonical_sensitivities(feat, q_mp, chart, exact_rows)      # n × c × 3
     fmt = f"{{:.{SENSITIVITY_DIGITS - 1}e}}"
     return {
         "parameters": list(sensitivity.canonical_names(feat)),
         "with_respect_to": ["d", "phi", "theta"],
         "units": "mm per mm for d; mm per radian for phi and theta",
-        "note": "float64 implicit differentiation at the reference (seed 000 §2.2), not certified",
+        "note": "implicit differentiation at the reference (seed 000 §2.2) in 128-bit arithmetic, rounded; not certified",
         "rows": [[[fmt.format(x) for x in Sc[i, c]] for c in range(Sc.shape[1])] for i in range(Sc.shape[0])],
     }
 

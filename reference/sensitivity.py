@@ -21,22 +21,82 @@ When no σ is stated the feature estimates it from the residuals
 (``Feature.residual_sigma``): σ̂² = E/(k n − p), k the feature's codimension
 (2 for space curves, whose squared distances each hold two components of the
 coordinate noise, 1 otherwise).
+
+Everything published from here (the covariance, σ̂, the scanned suite's
+sensitivities, the condition number) is computed at :data:`WORK_BITS` bits
+(MPFR, or mpmath for a feature whose formulas need it) from the certified
+minimiser and the exact decimals, and only then rounded: float64 sums and
+LAPACK kernels round differently from one BLAS build, CPU and thread count to
+the next, and a 7-digit entry would then change between machines (float64 gave
+4.328705e-12 for an entry of plane-higher-003's covariance that is
+4.328704009e-12).  The float64 :func:`sensitivities` remain for the
+generator's first-order rounding budget, a publication gate with a margin
+that prints nothing.
 """
+
 from __future__ import annotations
+
+import math
+from contextlib import contextmanager
 
 import numpy as np
 from mpmath import mp
 
-from .arith import F64, MP
+from .arith import F64, GM, MP, gm_precision, to_mp
 
-__all__ = ["sensitivities", "canonical_sensitivities", "canonical_jacobian", "canonical_covariance", "canonical_names"]
+__all__ = ["WORK_BITS", "sensitivities", "canonical_sensitivities", "canonical_jacobian", "canonical_covariance",
+           "canonical_names", "scaled_condition"]
+
+#: MPFR precision of the published sensitivities, covariance and condition number: far beyond the
+#: 7 digits printed, so that every machine rounds the same value
+WORK_BITS = 128
 
 
-def sensitivities(feat, q, chart, X) -> np.ndarray:
-    """∂q/∂x_i for every point: an (n, p, d) float64 array."""
-    _, _, J = feat.system(np.asarray(q, float), chart, X, F64, 2)
-    Bm = feat.mixed(np.asarray(q, float), chart, X)
-    return -np.einsum("pq,nqd->npd", np.linalg.inv(J), Bm)
+def _extended(feat):
+    """The backend the feature's formulas run in at :data:`WORK_BITS`: MPFR when they allow it, else mpmath."""
+    return GM if feat.fast_intervals else MP
+
+
+@contextmanager
+def _working_precision():
+    """mpmath and MPFR at :data:`WORK_BITS` bits (within the caller's precision lock)."""
+    with mp.workprec(WORK_BITS), gm_precision(WORK_BITS):
+        yield
+
+
+def _extended_inputs(feat, q_mp, rows):
+    """(backend, minimiser, points) in the feature's extended backend at the current precision."""
+    B = _extended(feat)
+    return B, [B.number(x) for x in q_mp], B.array(rows)
+
+
+def _extended_jacobian(feat, q_mp, chart, B) -> np.ndarray:
+    return np.array([[B.number(x) for x in row] for row in _canonical_jacobian_mp(feat, q_mp, chart)], dtype=object)
+
+
+def _mp_matrix(A):
+    return mp.matrix([[to_mp(x) for x in row] for row in A])
+
+
+def _backend_array(M, B):
+    return np.array([[B.number(x) for x in row] for row in M.tolist()], dtype=object)
+
+
+def sensitivities(feat, q, chart, X, B=F64) -> np.ndarray:
+    """∂q/∂x_i for every point: an (n, p, d) array in backend ``B``.
+
+    With ``B = F64`` (the default) ``q`` and ``X`` are float64 arrays and the
+    matrix is inverted by LAPACK; with an extended backend they are that
+    backend's numbers and the p×p inverse is taken in mpmath.
+    """
+    if B is F64:
+        _, _, J = feat.system(np.asarray(q, float), chart, X, F64, 2)
+        Bm = feat.mixed(np.asarray(q, float), chart, X)
+        return -np.einsum("pq,nqd->npd", np.linalg.inv(J), Bm)
+    _, _, J = feat.system(q, chart, X, B, 2)
+    Bm = feat.mixed(q, chart, X, B)
+    Jinv = _backend_array(mp.inverse(_mp_matrix(J)), B)
+    return -np.einsum("pq,nqd->npd", Jinv, Bm)
 
 
 def canonical_names(feat) -> tuple:
@@ -54,8 +114,8 @@ def _flat(feat, canon):
     return out
 
 
-def canonical_jacobian(feat, q_mp, chart) -> np.ndarray:
-    """G = ∂c/∂q by central differences at 40 digits (the map has no data)."""
+def _canonical_jacobian_mp(feat, q_mp, chart) -> list:
+    """G = ∂c/∂q by central differences at 40 digits (the map has no data), as rows of mpf."""
     with mp.workdps(40):
         q = [mp.mpf(x) for x in q_mp]
         h = mp.mpf(10) ** -15
@@ -67,29 +127,75 @@ def canonical_jacobian(feat, q_mp, chart) -> np.ndarray:
             qm[j] -= h
             fp = _flat(feat, feat.canonical(qp, chart, MP))
             fm = _flat(feat, feat.canonical(qm, chart, MP))
-            cols.append([float((a - b) / (2 * h)) for a, b in zip(fp, fm)])
-    return np.array(cols).T
+            cols.append([(a - b) / (2 * h) for a, b in zip(fp, fm)])
+    return [list(r) for r in zip(*cols)]
 
 
-def canonical_sensitivities(feat, q, chart, X, q_mp) -> np.ndarray:
-    """∂c/∂x_i of the canonical parameters (flattened as ``canonical_names``): (n, c, d)."""
-    S = sensitivities(feat, q, chart, X)
-    G = canonical_jacobian(feat, q_mp, chart)
-    return np.einsum("cp,npd->ncd", G, S)
+def canonical_jacobian(feat, q_mp, chart) -> np.ndarray:
+    """G = ∂c/∂q (float64) by central differences at 40 digits."""
+    return np.array([[float(x) for x in row] for row in _canonical_jacobian_mp(feat, q_mp, chart)])
 
 
-def canonical_covariance(feat, q, chart, X, sigma, q_mp):
-    """(covariance as nested lists, names, σ used, 'stated' | 'residuals')."""
-    if sigma is None:
-        sigma = feat.residual_sigma(q, chart, X)
-        source = "residuals"
-    else:
-        source = "stated"
-    S = sensitivities(feat, q, chart, X)
-    if feat.noise_coordinates is not None:
-        # only these data coordinates are random (range data: the ranges, seed 000 §2.3)
-        S = S[:, :, list(feat.noise_coordinates)]
-    cov_q = sigma**2 * np.einsum("npd,nrd->pr", S, S)
-    G = canonical_jacobian(feat, q_mp, chart)
-    cov = G @ cov_q @ G.T
-    return cov.tolist(), canonical_names(feat), float(sigma), source
+def canonical_sensitivities(feat, q_mp, chart, rows) -> np.ndarray:
+    """∂c/∂x_i of the canonical parameters (flattened as ``canonical_names``): (n, c, d) float64.
+
+    Computed at :data:`WORK_BITS` bits from the mpf minimiser ``q_mp`` and the
+    decimal ``rows`` (in the minimiser's frame), then rounded once to float64.
+    """
+    with _working_precision():
+        B, q, X = _extended_inputs(feat, q_mp, rows)
+        S = sensitivities(feat, q, chart, X, B)
+        Sc = np.einsum("cp,npd->ncd", _extended_jacobian(feat, q_mp, chart, B), S)
+        return np.vectorize(float, otypes=[float])(Sc)
+
+
+def canonical_covariance(feat, q_mp, chart, rows, sigma, objective=None, resolution: float = 0.0):
+    """(covariance as nested float lists, names, σ used, 'stated' | 'residuals', condition number).
+
+    cov(c) = σ² G (Σ_i S_i S_iᵀ) Gᵀ, every step at :data:`WORK_BITS` bits; with
+    no σ stated it is estimated from the residuals (``Feature.residual_sigma``,
+    from ``objective``, the fit's Σ at the minimiser, when given).  An estimate below ``resolution`` (how far a residual can move while the
+    parameters stay within their certified bounds) is noise of the minimiser's
+    last digits, not of the data, and would differ from one solver path to the
+    next: the residuals vanish to the certified precision, and σ̂ is 0.
+    The scaled condition number of ``Feature.condition_matrix`` comes from the
+    same extended evaluation.
+    """
+    with _working_precision():
+        B, q, X = _extended_inputs(feat, q_mp, rows)
+        if sigma is None:
+            sigma = feat.residual_sigma(q, chart, X, B, objective)
+            if sigma < resolution:
+                sigma = 0.0
+            source = "residuals"
+        else:
+            source = "stated"
+        S = sensitivities(feat, q, chart, X, B)
+        if feat.noise_coordinates is not None:
+            # only these data coordinates are random (range data: the ranges, seed 000 §2.3)
+            S = S[:, :, list(feat.noise_coordinates)]
+        cov_q = np.einsum("npd,nrd->pr", S, S)
+        G = _extended_jacobian(feat, q_mp, chart, B)
+        s2 = mp.mpf(sigma) ** 2
+        matrix = [[float(to_mp(x) * s2) for x in row] for row in G @ cov_q @ G.T]
+        cond = scaled_condition(feat.condition_matrix(q, chart, X, B))
+        return matrix, canonical_names(feat), float(sigma), source, cond
+
+
+def scaled_condition(H) -> float:
+    """Condition number of H scaled to a unit diagonal, from mpmath's SVD at the current precision.
+
+    ``H`` is a square matrix of numbers of any backend (nested lists or an array).
+    """
+    Hm = _mp_matrix(H if isinstance(H, list) else np.asarray(H).tolist())
+    n = Hm.rows
+    d = [mp.sqrt(max(abs(Hm[i, i]), mp.mpf("1e-300"))) for i in range(n)]
+    Hs = mp.matrix(n, n)
+    for i in range(n):
+        for j in range(n):
+            Hs[i, j] = Hm[i, j] / (d[i] * d[j])
+    if not all(mp.isfinite(Hs[i, j]) for i in range(n) for j in range(n)):
+        return math.inf
+    s = mp.svd_r(Hs, compute_uv=False)
+    lo, hi = min(s), max(s)
+    return float(hi / lo) if lo > 0 else math.inf

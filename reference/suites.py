@@ -67,8 +67,8 @@ __all__ = ["example_design", "NistPair", "nist_document", "NIST_DIR", "LEVELS", 
 LEVELS = ("lower", "average", "higher")
 PER_LEVEL = 12
 SUITES = ("open", "stress", "scale", "scanned", "nist")
-#: NIST's public reference pairs, beside the repository (``../shared``), read by the ``nist`` suite
-NIST_DIR = DATASETS_DIR.parent.parent / "shared" / "nist-reference-pairs"
+#: NIST's public reference pairs, shipped with the datasets (``datasets/nist-pairs``), read by the ``nist`` suite
+NIST_DIR = DATASETS_DIR / "nist-pairs"
 STRESS_POSITIONS = (1e4, 1e5, 1e6)
 SCALE_POINTS = 10_000
 SCALE_LARGE = {("sphere", "orthogonal"): 100_000}
@@ -387,7 +387,7 @@ def nist_document(entry: Entry, *, digits: int = 30) -> dict:
     ref["frame_origin"] = [str(c) for c in result.internal["c0"]]
     decimals = max(len(x.split(".")[1]) if "." in x else 0 for r in rows for x in r)
     design = {
-        "source": "NIST algorithm-testing least-squares reference pairs (shared/nist-reference-pairs/README.md)",
+        "source": "NIST algorithm-testing least-squares reference pairs (datasets/nist-pairs/README.md)",
         **pair.to_dict(),
         "ds_sha256": hashlib.sha256(ds_path.read_bytes()).hexdigest(),
         "fit_sha256": hashlib.sha256(fit_path.read_bytes()).hexdigest(),

@@ -13,7 +13,7 @@ __all__ = ["generate_command"]
 def generate_command(
     suite: Annotated[
         Optional[list[str]],
-        typer.Option("--suite", help="Suite to generate: open, stress or scale (repeatable; default: all three)."),
+        typer.Option("--suite", help="Suite to generate: open, stress, scale, scanned or nist (repeatable; default: all five)."),
     ] = None,
     out: Annotated[
         Optional[Path],
@@ -39,11 +39,18 @@ def generate_command(
         raise typer.Exit(2)
     try:
         counts = {}
+        known = set()
         for name in names:
             entries = suite_entries(name)
+            known.update(e.id for e in entries)
             counts[name] = len(entries) if not only else sum(e.id in set(only) for e in entries)
     except FitrefError as exc:
         typer.echo(f"fitref: {exc}", err=True)
+        raise typer.Exit(2)
+    unknown = [i for i in only or [] if i not in known]
+    if unknown:
+        typer.echo(f"fitref: no dataset {unknown[0]!r} in the suite{'s' if len(names) > 1 else ''} "
+                   f"{', '.join(names)}", err=True)
         raise typer.Exit(2)
     root.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()

@@ -36,7 +36,7 @@ nonzero length are accepted.
 References
 ----------
 DESIGN.md, "Features and their canonical parameters" and "Comparison";
-shared/nist-reference-pairs/README.md (the ``.fit`` layouts).
+datasets/nist-pairs/README.md (the ``.fit`` layouts).
 """
 from __future__ import annotations
 
@@ -217,7 +217,7 @@ def submission_from_nist(feature: str, lines) -> dict:
 
     References
     ----------
-    shared/nist-reference-pairs/README.md, ".fit format".
+    datasets/nist-pairs/README.md, ".fit format".
     """
     from ..nist import FIT_LAYOUTS, n_lines
 

@@ -31,6 +31,7 @@ for sensitivities are ``∂²φ_i/∂v∂x_i = −∂²φ_i/∂v∂a`` (seed 000
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -150,14 +151,20 @@ class Feature:
         """Canonical entries held at known values, as decimal strings (none by default)."""
         return {}
 
-    def residual_sigma(self, q, chart: Chart, X) -> float:
-        """Noise standard deviation estimated from the residuals, √(E/(k n − p)), k the codimension."""
+    def residual_sigma(self, q, chart: Chart, X, B=F64, E=None):
+        """Noise standard deviation estimated from the residuals, √(E/(k n − p)), k the codimension.
+
+        ``q`` and ``X`` are numbers of backend ``B``; ``E``, when given, is the
+        objective at the minimiser already evaluated (the fit's, at its working
+        precision); the result is a float.
+        """
         dof = self.codimension * X.shape[0] - self.n_params
         if dof <= 0:
             return float("nan")
-        E, _, _ = self.system(np.asarray(q, float), chart, X, F64, 0)
-        # a float64 sum that cancels (line3d's P = |x−a|² − h²) can round below 0 on exact data
-        return float(np.sqrt(max(float(E), 0.0) / dof))
+        if E is None:
+            E, _, _ = self.system(q if B is not F64 else np.asarray(q, float), chart, X, B, 0)
+        # a sum that cancels (line3d's P = |x−a|² − h²) can round below 0 on exact data
+        return math.sqrt(max(float(E), 0.0) / dof)
 
     # -- generic machinery -----------------------------------------------------
     def canonical_f64(self, q, chart: Chart) -> dict:
@@ -458,9 +465,9 @@ class Feature:
 
         return E_new <= E_old * (1 + 1000 * mp.eps) + mp.eps**4
 
-    def condition_matrix(self, q, chart: Chart, X) -> np.ndarray:
-        """The float64 matrix whose scaled condition number is reported: the Hessian of E."""
-        return self.system(q, chart, X, F64, 2)[2]
+    def condition_matrix(self, q, chart: Chart, X, B=F64) -> np.ndarray:
+        """The matrix whose scaled condition number is reported: the Hessian of E (in backend ``B``)."""
+        return self.system(q, chart, X, B, 2)[2]
 
     def cusp_variant(self, q, chart: Chart, X):
         """(feature, float64 start) of a system that certifies a minimum on a kink of E near float64 ``q``, or None.
@@ -484,12 +491,12 @@ class Feature:
         """Index sets of J that must be positive definite at a minimiser."""
         return [list(range(self.n_params))]
 
-    def mixed(self, q, chart: Chart, X) -> np.ndarray:
-        """∂²φ_i/∂q∂x_i for every point, float64 (n×p×d): seed 000 eq. (2.2.7) rhs."""
-        v, M, _ = self.naive(q, chart, F64, 1)
+    def mixed(self, q, chart: Chart, X, B=F64) -> np.ndarray:
+        """∂²φ_i/∂q∂x_i for every point (n×p×d) in backend ``B``: seed 000 eq. (2.2.7) rhs."""
+        v, M, _ = self.naive(q, chart, B, 1)
         out = []
         for start in range(0, X.shape[0], CHUNK):
-            _, _, H = self.point_terms(v, X[start : start + CHUNK], F64, 2)
+            _, _, H = self.point_terms(v, X[start : start + CHUNK], B, 2)
             Hva = -H[:, :, : self.dim]           # ∂²φ/∂v∂x = −∂²φ/∂v∂a
             out.append(np.einsum("kp,nkd->npd", M, Hva))
         return np.concatenate(out, axis=0)

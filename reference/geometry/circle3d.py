@@ -363,10 +363,11 @@ class Circle3dProjected(Circle3d):
     def pd_blocks(self):
         return [[0, 1, 2], [3, 4, 5]]
 
-    def mixed(self, q, chart, X):
+    def mixed(self, q, chart, X, B=F64):
         """∂F/∂x_i (n×6×3): the plane's and the circle stage's mixed derivatives, row-stacked."""
-        B1 = _PLANE.mixed(np.asarray(q[0:3], float), chart, X)
-        B2 = _RADIAL.mixed(np.asarray([q[i] for i in _RADIAL_IDX], float), chart, X)
+        q = np.asarray(q, float) if B is F64 else list(q)
+        B1 = _PLANE.mixed(q[0:3], chart, X, B)
+        B2 = _RADIAL.mixed([q[i] for i in _RADIAL_IDX], chart, X, B)
         return np.concatenate([B1, B2[:, 2:5, :]], axis=1)
 
     def plane_estimate(self, X, near=None):

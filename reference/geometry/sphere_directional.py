@@ -79,9 +79,9 @@ Franaszek et al. (seed 000, ref. [21]).
 from __future__ import annotations
 
 import numpy as np
-from mpmath import iv
+from mpmath import iv, mp
 
-from ..arith import F64, IV, iv_hi, iv_lo
+from ..arith import F64, IV, iv_hi, iv_lo, to_mp
 from .sphere_range import Coefficients, RangeSphere
 
 __all__ = ["SphereDirectional", "SphereDirectionalCusp", "UndecidedBranch", "FEATURE", "FEATURE_POLAR"]
@@ -298,24 +298,27 @@ class SphereDirectional(RangeSphere):
             e[i] = iv.mpf([min(iv_lo(f), iv_lo(e[i])), max(iv_hi(f), iv_hi(e[i]))])
         return e
 
-    def residual_derivatives(self, p, V, Q, d, A, R):
+    def residual_derivatives(self, p, V, Q, d, A, R, B=F64):
         n = len(p)
-        gU = np.empty((n, 3))
-        gR = np.empty(n)
-        De = np.empty(n)
-        hit = Q < R**2
-        s = np.sqrt(np.where(hit, R**2 - Q, 1.0))
-        gU[hit] = A[hit] + V[hit] / s[hit, None]
-        gR[hit] = -R / s[hit]
-        De[hit] = -1.0
+        gU = B.zeros((n, 3))
+        gR = B.zeros(n)
+        De = B.zeros(n)
+        one = B.number(1)
+        hit = np.asarray(Q < R**2, dtype=bool)
+        if hit.any():
+            s = B.sqrt(R**2 - Q[hit])
+            gU[hit] = A[hit] + V[hit] / s[:, None]
+            gR[hit] = -R / s
+            De[hit] = -one
         m = ~hit
-        qq = np.sqrt(Q[m])
-        pd = p[m] - d[m]
-        g = np.sqrt(pd**2 + (qq - R) ** 2)
-        g = np.where(g > 0, g, 1.0)
-        gU[m] = ((1 - R / qq)[:, None] * V[m] + pd[:, None] * A[m]) / g[:, None]
-        gR[m] = (R - qq) / g
-        De[m] = -pd / g
+        if m.any():
+            qq = B.sqrt(Q[m])
+            pd = p[m] - d[m]
+            g = B.sqrt(pd**2 + (qq - R) ** 2)
+            g = np.where(np.asarray(g > 0, dtype=bool), g, one)
+            gU[m] = ((1 - R / qq)[:, None] * V[m] + pd[:, None] * A[m]) / g[:, None]
+            gR[m] = (R - qq) / g
+            De[m] = -pd / g
         return gU, gR, De
 
 
@@ -447,14 +450,25 @@ class SphereDirectionalCusp(SphereDirectional):
                 out[k, nb + j, col] = -2 * p[k] * tau
         return out
 
-    def condition_matrix(self, qa, chart, X):
-        """The Lagrangian's Hessian on the limb's tangent space (the Lagrange system itself is indefinite)."""
+    def condition_matrix(self, qa, chart, X, B=F64):
+        """The Lagrangian's Hessian on the limb's tangent space (the Lagrange system itself is indefinite).
+
+        In an extended backend the tangent basis comes from mpmath's SVD and the
+        result is an mpmath matrix as nested lists.
+        """
         nb = self.n_base
-        J = np.asarray(self.system(list(qa), chart, X, F64, 2)[2], dtype=float)
-        G = J[nb:, :nb]
-        _, sv, vt = np.linalg.svd(G)
-        Z = vt[len(sv):].T            # a basis of the tangent space {v: ∇c_k·v = 0}
-        return Z.T @ J[:nb, :nb] @ Z
+        J = self.system(list(qa), chart, X, B, 2)[2]
+        if B is F64:
+            J = np.asarray(J, dtype=float)
+            G = J[nb:, :nb]
+            _, sv, vt = np.linalg.svd(G)
+            Z = vt[len(sv):].T            # a basis of the tangent space {v: ∇c_k·v = 0}
+            return Z.T @ J[:nb, :nb] @ Z
+        Jm = mp.matrix([[to_mp(x) for x in row] for row in J])
+        G = Jm[nb:, :nb]
+        _, sv, vt = mp.svd_r(G, full_matrices=True)
+        Z = vt[G.rows:, :].T
+        return (Z.T * Jm[:nb, :nb] * Z).tolist()
 
     def verify_minimum(self, box, chart, points_iv):
         nb = self.n_base

@@ -54,8 +54,9 @@ from dataclasses import dataclass, fields
 from decimal import Decimal
 
 import numpy as np
+from mpmath import mp
 
-from ..arith import F64
+from ..arith import F64, to_mp
 from ..errors import InputError
 from ..numbers import to_decimal
 from .base import Chart, Feature
@@ -154,8 +155,8 @@ class RangeSphere(Feature):
         """Signed errors e_i (positive outside the sphere)."""
         raise NotImplementedError
 
-    def residual_derivatives(self, p, V, Q, d, A, R):
-        """Float64 (∇_U e_i (n×3), ∂e_i/∂R, ∂e_i/∂d_i) for the residual-based σ."""
+    def residual_derivatives(self, p, V, Q, d, A, R, B=F64):
+        """(∇_U e_i (n×3), ∂e_i/∂R, ∂e_i/∂d_i) in backend ``B``, for the residual-based σ."""
         raise NotImplementedError
 
     # -- configuration ---------------------------------------------------------
@@ -288,7 +289,7 @@ class RangeSphere(Feature):
         d, A, U, p, V, Q, R = self._geometry(q, X, B)
         return self.point_residuals(p, Q, d, R, B)
 
-    def residual_sigma(self, q, chart: Chart, X) -> float:
+    def residual_sigma(self, q, chart: Chart, X, B=F64, E=None) -> float:
         """σ_d estimated from the residuals: σ̂² = E / Σ_i D_i² (1 − λ_i).
 
         To first order the residuals are r = (I − J(JᵀJ)⁻¹Jᵀ) D δ for range errors
@@ -296,21 +297,31 @@ class RangeSphere(Feature):
         of J, so E[Σ r_i²] = σ_d² Σ_i D_i²(1 − λ_i).  For directional hits D_i = −1
         and this is E/(n − p); orthogonal residuals are range errors shortened by
         the cosine of the angle of incidence, which the weights D_i² restore.
+        The leverages are λ_i = J_i (JᵀJ)⁻¹ J_iᵀ, with the small inverse taken in
+        mpmath when ``B`` is an extended backend; ``E``, when given, is Σ e_i²
+        already evaluated (the fit's objective).
         """
-        X = np.asarray(X, dtype=float)
-        d, A, U, p, V, Q, R = self._geometry(np.asarray(q, float), X, F64)
-        e = self.point_residuals(p, Q, d, R, F64)
-        gU, gR, De = self.residual_derivatives(p, V, Q, d, A, R)
+        if B is F64:
+            q = np.asarray(q, float)
+            X = np.asarray(X, dtype=float)
+        d, A, U, p, V, Q, R = self._geometry(q, X, B)
+        e = self.point_residuals(p, Q, d, R, B)
+        gU, gR, De = self.residual_derivatives(p, V, Q, d, A, R, B)
         J = gU if self.known_radius is not None else np.hstack([gU, gR[:, None]])
         n, m = J.shape
         if n <= m:
             return math.nan
-        Qj, _ = np.linalg.qr(J)
-        lev = (Qj**2).sum(axis=1)
-        dof = float(np.sum(De**2 * (1 - lev)))
+        if B is F64:
+            Qj, _ = np.linalg.qr(J)
+            lev = (Qj**2).sum(axis=1)
+        else:
+            N = mp.matrix([[to_mp(x) for x in row] for row in J.T @ J])
+            Ninv = np.array([[B.number(N_inv_ij) for N_inv_ij in row] for row in mp.inverse(N).tolist()], dtype=object)
+            lev = np.einsum("ni,ij,nj->n", J, Ninv, J)
+        dof = float((De**2 * (1 - lev)).sum())
         if not dof > 0:
             return math.nan
-        return math.sqrt(float(np.sum(e**2)) / dof)
+        return math.sqrt(float((e**2).sum() if E is None else E) / dof)
 
     # -- parameters ----------------------------------------------------------------
     def naive(self, q, chart, B, order):
@@ -441,11 +452,11 @@ class RangeSphereOrthogonal(RangeSphere):
     def point_residuals(self, p, Q, d, R, B):
         return B.sqrt(Q + (p - d) ** 2) - R
 
-    def residual_derivatives(self, p, V, Q, d, A, R):
+    def residual_derivatives(self, p, V, Q, d, A, R, B=F64):
         delta = p - d
-        w = np.sqrt(Q + delta**2)
+        w = B.sqrt(Q + delta**2)
         W = V + delta[:, None] * A
-        return W / w[:, None], -np.ones_like(w), -delta / w
+        return W / w[:, None], 0 * w - 1, -delta / w
 
 
 FEATURE_POLAR = RangeSphereOrthogonal(polar=True)

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import math
 from decimal import Decimal
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +14,7 @@ from reference.errors import DegenerateDataError, InputError
 from reference.fit import fit
 from reference.geometry import get_feature
 from reference.geometry.base import Chart
+from reference.suites import NIST_DIR
 
 from .construct import frame, quaternion_matrix
 
@@ -195,15 +195,7 @@ def test_projected_fit_is_the_least_squares_plane_then_the_planar_circle():
             assert abs(a - mp.mpf(b)) < mp.mpf(10) ** -27
 
 
-def _shared_dir():
-    here = Path(__file__).resolve()
-    for cand in (here.parents[2].parent / "shared", Path("/work/shared")):
-        if (cand / "nist-reference-pairs" / "Circle3d").is_dir():
-            return cand / "nist-reference-pairs" / "Circle3d"
-    return None
-
-
-NIST = _shared_dir()
+NIST = NIST_DIR / "Circle3d"
 
 
 def _last_digit_unit(s):
@@ -211,7 +203,6 @@ def _last_digit_unit(s):
     return mp.mpf(10) ** -(len(s.split(".")[1]) if "." in s else 0)
 
 
-@pytest.mark.skipif(NIST is None, reason="../shared/nist-reference-pairs is not present")
 @pytest.mark.parametrize("stem", ["cir5", "cir7", "cir10", "cir20", "cir22", "cir25"])
 def test_nist_circle3d_pairs_agree_with_the_projected_fit(stem):
     lines = (NIST / f"{stem}.ds").read_text().split("\n")

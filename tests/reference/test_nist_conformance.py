@@ -1,36 +1,29 @@
-"""Conformance with NIST's public reference pairs (``../shared/nist-reference-pairs``).
+"""Conformance with NIST's public reference pairs (``datasets/nist-pairs``, shipped with fitref).
 
 Every pair is fitted under NIST's criterion (projected for 3D circles) and
 compared with NIST's ``.fit`` line by line after converting conventions
 (:func:`reference.nist.compare`).  NIST printed about 20 significant digits
 of a 60-digit computation; their README found their values within half a unit
 (lines, planes, circles) to a few units (spheres, cones) of the last printed
-digit, so fitref must agree to within a few units of that digit.  Skipped when
-the pairs are absent; a pair whose feature is not registered yet is skipped by
-name, so the test covers every registered feature and every pair folder.
+digit, so fitref must agree to within a few units of that digit.  A pair whose
+feature is not registered yet is skipped by name, so the test covers every
+registered feature and every pair folder.
 """
 from __future__ import annotations
-
-from pathlib import Path
 
 import pytest
 
 from reference.geometry import CRITERIA
 from reference.io import read_fit, read_points
 from reference.nist import FOLDERS, NIST_CRITERION, check_pair
+from reference.suites import NIST_DIR
 
-REPO = Path(__file__).resolve().parents[2]
-ROOT = next(
-    (p for p in (REPO.parent / "shared" / "nist-reference-pairs", Path("/work/shared/nist-reference-pairs")) if p.is_dir()),
-    None,
-)
+ROOT = NIST_DIR
 TOLERANCE_ULPS = 5  # "a few units in the last digit NIST printed"
 DIGITS = 26
 
 
 def _pairs():
-    if ROOT is None:
-        return []
     out = []
     for folder in sorted(p for p in ROOT.iterdir() if p.is_dir()):
         for ds in sorted(folder.glob("*.ds")):
@@ -40,7 +33,10 @@ def _pairs():
 
 
 PAIRS = _pairs()
-pytestmark = pytest.mark.skipif(ROOT is None, reason="NIST reference pairs (../shared) not present")
+
+
+def test_the_pairs_ship_with_the_repository():
+    assert len(PAIRS) == 37, f"expected NIST's 37 pairs in {ROOT}, found {len(PAIRS)}"
 
 
 def test_every_pair_folder_is_a_known_feature():

@@ -5,11 +5,15 @@ Checked from two sides: against finite differences of refits, and by Monte Carlo
 """
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
+from mpmath import mp
 
 from reference import sensitivity
-from reference.fit import fit
+from reference.dataset_file import DATASETS_DIR
+from reference.fit import fit, prepare_points
 from reference.geometry import get_feature
 
 
@@ -108,3 +112,26 @@ def test_covariance_from_residuals_when_sigma_is_not_stated():
     stated = fit("sphere", [[repr(float(x)) for x in p] for p in X], digits=15, sigma=0.5)
     assert stated.sigma_source == "stated"
     np.testing.assert_allclose(np.array(stated.covariance) / 0.25, np.array(res.covariance) / res.sigma**2, rtol=1e-9)
+
+
+def test_the_published_covariance_is_the_exact_one_rounded():
+    """At WORK_BITS the covariance agrees with the same formulas at 256 bits to far beyond its 7 printed digits.
+
+    plane-higher-003 holds the entry float64 GEMM got wrong in the 7th digit (4.328705e-12 for 4.328704009e-12).
+    """
+    doc = json.loads((DATASETS_DIR / "open" / "plane-higher-003.json").read_text())
+    res = fit("plane", doc["points"])
+    feat, chart, q = res.internal["feature"], res.internal["chart"], res.internal["q"]
+    _, _, centred, _ = prepare_points(doc["points"], feat.dim)
+    objective = mp.mpf(res.objective)
+    got = sensitivity.canonical_covariance(feat, q, chart, centred, None, objective)[0]
+    saved = sensitivity.WORK_BITS
+    try:
+        sensitivity.WORK_BITS = 256
+        fine = sensitivity.canonical_covariance(feat, q, chart, centred, None, objective)[0]
+    finally:
+        sensitivity.WORK_BITS = saved
+    for row, frow in zip(got, fine):
+        for a, b in zip(row, frow):
+            assert abs(a - b) <= 1e-15 * abs(b), (a, b)
+    assert f"{got[1][5]:.6e}" == "4.328704e-12" == doc["reference"]["covariance"]["matrix"][1][5]

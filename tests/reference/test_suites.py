@@ -6,6 +6,7 @@ import json
 import re
 from collections import defaultdict
 
+import jsonschema
 import numpy as np
 import pytest
 from mpmath import mp
@@ -16,16 +17,12 @@ from reference.fit import fit, prepare_points
 from reference.generate import Design, canonical_at, cartesian_sensitivities, internal_from_canonical
 from reference.geometry import CRITERIA, FEATURES, get_feature
 from reference.scanned import ScanDesign
-from reference.suites import NIST_DIR, SUITES, build_entry, suite_entries, write_suite
-
-jsonschema = pytest.importorskip("jsonschema")
+from reference.suites import SUITES, build_entry, suite_entries, write_suite
 
 ROOT = DATASETS_DIR
-MANIFEST = read_manifest(ROOT) if (ROOT / "manifest.json").exists() else {"datasets": []}
+MANIFEST = read_manifest(ROOT)
 ROWS = MANIFEST["datasets"]
 DECIMAL = re.compile(r"-?[0-9]+(\.[0-9]+)?([eE][-+]?[0-9]+)?")
-
-pytestmark = pytest.mark.skipif(not ROWS, reason="no committed datasets")
 
 
 def _doc(row):
@@ -58,8 +55,7 @@ def _sample():
 
 SAMPLE = _sample()
 NIST_ROWS = [r for r in ROWS if r["suite"] == "nist"]
-if NIST_ROWS and NIST_DIR.is_dir():
-    SAMPLE.append(min(NIST_ROWS, key=lambda r: r["n_points"]))
+SAMPLE.append(min(NIST_ROWS, key=lambda r: r["n_points"]))
 SCANNED_ROWS = [r for r in ROWS if r["suite"] == "scanned"]
 if SCANNED_ROWS:
     # the smallest scan, by both criteria
@@ -115,7 +111,8 @@ def test_the_manifest_holds_exactly_what_the_suite_definitions_say():
     by_suite = defaultdict(list)
     for r in ROWS:
         by_suite[r["suite"]].append(r)
-    names = [n for n in SUITES if n in by_suite and (n != "nist" or NIST_DIR.is_dir())]
+    assert set(by_suite) == set(SUITES), "every suite is committed"
+    names = list(SUITES)
     for name in names:
         entries = suite_entries(name)
         assert {e.id for e in entries} == {r["id"] for r in by_suite[name]}, name
@@ -158,6 +155,17 @@ def test_the_command_line_rejects_an_unknown_suite(tmp_path):
     out = CliRunner().invoke(app, ["generate", "--suite", "nope", "--out", str(tmp_path)])
     assert out.exit_code == 2
     assert "unknown suite 'nope'; known suites: open, stress, scale" in out.output
+
+
+def test_the_command_line_rejects_an_unknown_id_and_writes_nothing(tmp_path):
+    from typer.testing import CliRunner
+
+    from service.cli import app
+
+    out = CliRunner().invoke(app, ["generate", "--suite", "open", "--id", "nosuch", "--out", str(tmp_path / "out")])
+    assert out.exit_code == 2
+    assert "no dataset 'nosuch' in the suite open" in out.output
+    assert not (tmp_path / "out").exists()
 
 
 def test_writing_one_dataset_keeps_the_other_manifest_rows(tmp_path):
@@ -226,7 +234,17 @@ def test_rounding_explains_how_far_each_reference_is_from_its_construction():
         assert 0.2 < np.median(rs) < 3, (key, np.median(rs))
 
 
-@pytest.mark.skipif(not NIST_ROWS, reason="no nist suite committed")
+def test_nist_datasets_name_the_shipped_pair_files_by_their_hashes():
+    from reference.suites import NIST_DIR
+
+    assert len(NIST_ROWS) == 37
+    for row in NIST_ROWS:
+        design = _doc(row)["design"]
+        for kind in ("ds", "fit"):
+            data = (NIST_DIR / design[f"{kind}_file"]).read_bytes()
+            assert hashlib.sha256(data).hexdigest() == design[f"{kind}_sha256"], (row["id"], kind)
+
+
 def test_nist_datasets_keep_nist_values_and_agree_with_them():
     """The nist suite: NIST's .fit lines kept, our re-certified reference agreeing to ≥ 15 digits on each line."""
     from reference.nist import compare, fit_to_canonical
@@ -248,3 +266,32 @@ def test_nist_datasets_keep_nist_values_and_agree_with_them():
             for k, v in params.items():
                 for x, y in zip(_flat(v), _flat(nist["parameters"][k])):
                     assert abs(x - mp.mpf(y)) <= mp.mpf("1e-20") * max(abs(x), 1), (row["id"], k)
+
+
+#: the BLAS settings a regeneration must not notice: OpenBLAS's kernel for another CPU
+#: generation (Prescott: SSE3 only) and two thread counts
+BLAS_SETTINGS = [{}, {"OPENBLAS_CORETYPE": "Prescott"}, {"OPENBLAS_NUM_THREADS": "2"}]
+#: plane-higher-003's covariance holds 4.328704009e-12, which float64 GEMM printed as 4.328705e-12
+#: with the kernel chosen on some machines; a scan and a NIST pair cover the other two generators
+BLAS_SAMPLE = ["plane-higher-003", "cylinder-higher-001",
+               min(SCANNED_ROWS, key=lambda r: r["n_points"])["id"], min(NIST_ROWS, key=lambda r: r["n_points"])["id"]]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("blas", BLAS_SETTINGS, ids=lambda b: ",".join(f"{k}={v}" for k, v in b.items()) or "default")
+def test_regeneration_does_not_depend_on_the_blas(tmp_path, blas):
+    import os
+    import subprocess
+    import sys
+
+    rows = {r["id"]: r for r in ROWS}
+    env = {k: v for k, v in os.environ.items() if not k.startswith("OPENBLAS_")}
+    env.update({"OPENBLAS_NUM_THREADS": "1", **blas})
+    args = [sys.executable, "-m", "service.cli", "generate", "--out", str(tmp_path)]
+    for id_ in BLAS_SAMPLE:
+        args += ["--suite", rows[id_]["suite"], "--id", id_]
+    done = subprocess.run(args, env=env, cwd=ROOT.parent, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    for id_ in BLAS_SAMPLE:
+        f = rows[id_]["file"]
+        assert (tmp_path / f).read_bytes() == (ROOT / f).read_bytes(), (id_, blas)

@@ -1,13 +1,12 @@
 """``fitref compare`` with NIST ``.fit`` results: NIST's own reference fits scored against fitref's.
 
-One small public pair per NIST feature that fitref fits (``../shared/nist-reference-pairs``);
-skipped where the pairs are absent or the feature is not registered yet.  The result must agree
+One small public pair per NIST feature that fitref fits (``datasets/nist-pairs``);
+skipped by name where the feature is not registered yet.  The result must agree
 with fitref's reference within the digits NIST printed.
 """
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
@@ -17,12 +16,10 @@ from reference.fit import fit
 from reference.geometry import CRITERIA
 from reference.io import read_points, select_columns
 from reference.nist import NIST_CRITERION
+from reference.suites import NIST_DIR
 from service.cli import app
 
-REPO = Path(__file__).resolve().parents[2]
-ROOT = next((p for p in (REPO.parent / "shared" / "nist-reference-pairs", Path("/work/shared/nist-reference-pairs"))
-             if p.is_dir()), None)
-pytestmark = pytest.mark.skipif(ROOT is None, reason="NIST reference pairs (../shared) not present")
+ROOT = NIST_DIR
 
 # the smallest pair of each kind
 PAIRS = [("Sphere", "sph20", "sphere"), ("Circle3d", "cir20", "circle3d"), ("Plane", "pla7", "plane"),

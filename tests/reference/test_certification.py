@@ -125,7 +125,6 @@ def test_true_error_never_exceeds_the_bound(feature, criterion, kind):
             # with min_points + 1 points the constructed stationary point need not be the lowest
             # minimum; a fit that finds a lower one is right, and the truth says nothing of its bound
             continue
-        checked += 1
         minimiser, offset = _exact_minimiser(res, pts, con.truth)
         errs = truth_errors(res, minimiser)
         far = max(max(_flat(e)) / max(abs(x) for x in _flat(minimiser[k]) + [mp.mpf(design.size)])
@@ -143,7 +142,8 @@ def test_true_error_never_exceeds_the_bound(feature, criterion, kind):
                 assert o < mp.mpf("1e-3") * scale, (k, o, scale, design)
                 # ... and the true error of every published value is within its bound
                 assert e <= mp.mpf(b), (k, mp.nstr(e, 5), b, design)
-    assert checked == 2, "too few designs whose constructed truth is the lowest minimum"
+        checked += 1     # counted only once every published value's bound was compared with its true error
+    assert checked == 2, f"only {checked} of the designs had their bounds checked against the truth"
 
 
 def _rotation(quat):

@@ -2,8 +2,7 @@ import io
 
 import pytest
 
-# blind datasets come from the null-space generator (issue 3); these tests run once it is in main
-pytest.importorskip("reference.suites")
+import reference.suites  # noqa: F401  (blind datasets come from the null-space generator: a broken import must fail)
 
 from .conftest import error_of
 

@@ -51,7 +51,31 @@ def test_unknown_dataset_and_format(client):
     assert e["detail"].startswith("query field 'format' is invalid")
 
 
-def test_open_suite_reload_is_idempotent_and_follows_changes(app, client, suite_dir):
+def test_open_suite_reload_is_idempotent_and_follows_changes(app, client, suite_dir, suite_docs, tmp_path):
+    import json
+    import shutil
+
     from service.db import load_open_suite
 
-    assert load_open_suite(app.state.engine, suite_dir) == 0   # unchanged hashes: nothing reloaded
+    from .factories import dataset_document, write_suite
+
+    engine = app.state.engine
+    assert load_open_suite(engine, suite_dir) == 0   # unchanged hashes: nothing reloaded
+    # a copy of the suite, then changed as a regeneration would change it: one dataset gets new points
+    # (same id, new hash in the manifest) and one dataset is added
+    copy = shutil.copytree(suite_dir, tmp_path / "suite")
+    assert load_open_suite(engine, copy) == 0
+    changed = dataset_document("sphere", "sphere-test-002", 26, "average")
+    added = dataset_document("circle2d", "circle2d-test-002", 12, "upper")
+    assert changed["points_sha256"] != suite_docs[1]["points_sha256"]
+    write_suite(copy, [suite_docs[0], changed, suite_docs[2], added])
+    assert json.loads((copy / "manifest.json").read_text())["datasets"][1]["points_sha256"] == changed["points_sha256"]
+    assert load_open_suite(engine, copy) == 2        # exactly the changed and the added dataset
+    assert client.get("/v1/datasets/sphere-test-002").json() == changed
+    assert client.get("/v1/datasets/sphere-test-002/points").json()["points"] == changed["points"]
+    assert client.get("/v1/datasets/circle2d-test-002").json() == added
+    catalogue = client.get("/v1/datasets").json()
+    assert catalogue["count"] == 4
+    assert next(d for d in catalogue["data"] if d["id"] == "sphere-test-002")["n_points"] == 26
+    assert client.get(f"/v1/datasets/{suite_docs[0]['id']}").json() == suite_docs[0]   # the others untouched
+    assert load_open_suite(engine, copy) == 0        # and the changed suite reloads to nothing again

@@ -17,13 +17,103 @@ def fit_client(tmp_path, suite_dir):
         yield c
 
 
+# Antipodal pairs of rational unit directions (a, b, c)/m, m = 1, 5, 25, so that every constructed
+# coordinate is an exact decimal.
+_DIRECTIONS = [(1, 0, 0, 1), (0, 1, 0, 1), (0, 0, 1, 1), (0, 3, 4, 5), (3, 0, 4, 5), (4, 3, 0, 5),
+                     (12, 15, 16, 25), (-12, 15, 16, 25), (9, -12, 20, 25), (20, 0, 15, 25)]
+
+
+def _known_sphere():
+    """Points whose exact least-squares sphere is known: centre C, radius R, residuals e_k ≠ 0.
+
+    Point ±u_k at distance R + e_k from C along ±u_k: the orthogonal residual of each point is
+    exactly e_k, and the gradient of Σd² at (C, R), −2 Σ e_i u_i and −2 Σ e_i, vanishes because
+    each pair's two terms in u cancel and the e_k sum to zero.  (C, R) is the exact minimiser.
+    """
+    from decimal import Decimal
+
+    C = [Decimal("10.5"), Decimal("-4.25"), Decimal("2.125")]
+    R = Decimal(5)
+    e = [Decimal(x) for x in ("0.003", "-0.002", "0.0015", "-0.004", "0.0025", "-0.001", "0.0005",
+                              "0.002", "-0.0035", "0.001")]
+    assert sum(e) == 0
+    pts = []
+    for (a, b, c, m), ek in zip(_DIRECTIONS, e):
+        for sign in (1, -1):
+            u = [Decimal(sign * a) / m, Decimal(sign * b) / m, Decimal(sign * c) / m]
+            pts.append([str(ci + (R + ek) * ui) for ci, ui in zip(C, u)])
+    return C, R, e, pts
+
+
+def _known_plane():
+    """A 5 × 4 grid on the plane through X0 with unit normal N, each point off by e = δ(s² − 2).
+
+    With in-plane coordinates s (in −2..2) and t (in −1.5..1.5) along A and B, the gradient of
+    Σ((p − X0)·N)² in the offset and in the two tilts is 2Σe, 2Σe·s, 2Σe·t: all zero by symmetry
+    (Σ(s² − 2) = 0 over s = −2..2; e·s and e·t odd).  The centroid is X0, so X0 is also the foot of
+    the fit's origin on the plane.
+    """
+    from decimal import Decimal
+
+    X0 = [Decimal("100.25"), Decimal("-20.5"), Decimal("7.75")]
+    N = [Decimal(0), Decimal("0.6"), Decimal("0.8")]
+    A = [Decimal(1), Decimal(0), Decimal(0)]
+    B = [Decimal(0), Decimal("0.8"), Decimal("-0.6")]
+    delta = Decimal("0.0007")
+    pts, e = [], []
+    for s in range(-2, 3):
+        for t in (Decimal("-1.5"), Decimal("-0.5"), Decimal("0.5"), Decimal("1.5")):
+            ei = delta * (s * s - 2)
+            pts.append([str(x + 3 * s * a + 4 * t * b + ei * n) for x, a, b, n in zip(X0, A, B, N)])
+            e.append(ei)
+    return X0, N, e, pts
+
+
+def _within_bounds(got, bounds, exact, digits):
+    """Every published value is within its certified bound of the exact one, and the bound is tiny."""
+    from mpmath import mp
+
+    with mp.workdps(60):
+        for g, b, x in zip(got, bounds, exact):
+            err = abs(mp.mpf(g) - mp.mpf(str(x)))
+            assert err <= mp.mpf(b), (g, x, b)
+            assert mp.mpf(b) <= mp.mpf(10) ** -digits * max(1, abs(mp.mpf(str(x)))), (g, b)
+
+
 def test_fit_returns_the_certified_reference(fit_client):
+    from mpmath import mp
+
     from reference.fit import fit
 
     pts = sphere_points(20)
     r = fit_client.post("/v1/fits", json={"feature": "sphere", "points": pts, "digits": 25})
     assert r.status_code == 200, r.text
     assert r.json() == fit("sphere", pts, digits=25).to_dict()
+
+    # the exact answer, independent of the fitter: a sphere constructed with residuals orthogonal
+    # to the Jacobian (see _known_sphere)
+    C, R, e, pts = _known_sphere()
+    r = fit_client.post("/v1/fits", json={"feature": "sphere", "points": pts, "digits": 25})
+    assert r.status_code == 200, r.text
+    got = r.json()
+    assert got["status"] == "certified" and got["certified_digits"] >= 25
+    _within_bounds(got["parameters"]["center"], got["bounds"]["center"], C, 25)
+    _within_bounds([got["parameters"]["radius"]], [got["bounds"]["radius"]], [R], 25)
+    with mp.workdps(60):
+        # Σd² at the minimiser is Σe² over both points of every pair, to its printed digits
+        E = 2 * sum(mp.mpf(str(x)) ** 2 for x in e)
+        assert abs(mp.mpf(got["objective"]) - E) <= mp.mpf(10) ** -25 * E
+
+    X0, N, e, pts = _known_plane()
+    r = fit_client.post("/v1/fits", json={"feature": "plane", "points": pts, "digits": 25})
+    assert r.status_code == 200, r.text
+    got = r.json()
+    assert got["status"] == "certified" and got["certified_digits"] >= 25
+    _within_bounds(got["parameters"]["normal"], got["bounds"]["normal"], N, 25)
+    _within_bounds(got["parameters"]["point"], got["bounds"]["point"], X0, 25)
+    with mp.workdps(60):
+        E = sum(mp.mpf(str(x)) ** 2 for x in e)
+        assert abs(mp.mpf(got["objective"]) - E) <= mp.mpf(10) ** -25 * E
 
 
 @pytest.mark.parametrize("body, status, sentence", [

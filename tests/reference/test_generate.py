@@ -27,13 +27,163 @@ def _flat(x):
     return list(x) if isinstance(x, list) else [x]
 
 
+# --- the objectives, written here from the definitions, independently of reference.geometry ----------
+
+def _dot(a, b):
+    return mp.fsum(x * y for x, y in zip(a, b))
+
+
+def _sub(a, b):
+    return [x - y for x, y in zip(a, b)]
+
+
+def _unit(a):
+    n = mp.sqrt(_dot(a, a))
+    return [x / n for x in a]
+
+
+def _cross(a, b):
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _frame(n):
+    """Two unit vectors completing the unit n to an orthonormal frame (3D), or the normal (2D)."""
+    if len(n) == 2:
+        return [[-n[1], n[0]]]
+    k = min(range(3), key=lambda i: abs(n[i]))
+    e = [mp.mpf(int(i == k)) for i in range(3)]
+    a = _unit(_sub(e, [_dot(e, n) * x for x in n]))
+    return [a, _cross(n, a)]
+
+
+def _tilted(n, frame, t):
+    return _unit([x + mp.fsum(ti * f[i] for ti, f in zip(t, frame)) for i, x in enumerate(n)])
+
+
+def _radial(pts, c, r):
+    return [mp.sqrt(_dot(_sub(p, c), _sub(p, c))) - r for p in pts]
+
+
+def _objective_terms(feature, criterion, truth, pts):
+    """(E, scales): E(t) = Σ d_i² for a local chart t of the feature around the truth (t = 0 is the
+    truth), with d the orthogonal distance (the range error along the ray for the directional sphere;
+    for the projected circle, the two stages' objectives), and the lever arm of every entry of t.
+
+    Angles are tilts in radians; their lever arm is the largest distance of a point from the
+    feature's reference point.
+    """
+    pos = truth.get("center", truth.get("point"))
+    lever = max(mp.sqrt(_dot(_sub(p, pos), _sub(p, pos))) for p in pts)
+    one = mp.mpf(1)
+    if feature in ("sphere", "circle2d") and criterion == "orthogonal":
+        dim = len(pos)
+        r = truth["radius"]
+        return [(lambda t: _radial(pts, [c + ti for c, ti in zip(pos, t)], r + t[dim]), [one] * (dim + 1))]
+    if feature == "sphere":    # directional: the error along each point's own ray from the scanner at 0
+        def ranges(t):
+            U, R = [c + ti for c, ti in zip(pos, t)], truth["radius"] + t[3]
+            out = []
+            for x in pts:
+                d = mp.sqrt(_dot(x, x))
+                p = _dot(U, x) / d
+                q2 = _dot(U, U) - p * p
+                assert q2 < R * R       # every constructed point is a hit
+                out.append(p - mp.sqrt(R * R - q2) - d)
+            return out
+        return [(ranges, [one] * 4)]
+    u = truth.get("direction", truth.get("normal"))
+    frame = _frame(u)
+    if feature == "plane":
+        return [(lambda t: [_dot(_sub(p, pos), _tilted(u, frame, t[1:])) - t[0] for p in pts], [one, lever, lever])]
+    if feature == "line2d":
+        def line2d(t):
+            x0 = [c + t[0] * m for c, m in zip(pos, frame[0])]
+            v = _tilted(u, frame, t[1:])
+            return [(p[0] - x0[0]) * v[1] - (p[1] - x0[1]) * v[0] for p in pts]
+        return [(line2d, [one, lever])]
+    if feature in ("line3d", "cylinder", "cone"):
+        def axial(t):
+            x0 = [c + t[0] * a + t[1] * b for c, a, b in zip(pos, *frame)]
+            v = _tilted(u, frame, t[2:4])
+            out = []
+            for p in pts:
+                w = _sub(p, x0)
+                rho = mp.sqrt(_dot(_cross(w, v), _cross(w, v)))
+                if feature == "line3d":
+                    out.append(rho)
+                elif feature == "cylinder":
+                    out.append(rho - truth["radius"] - t[4])
+                else:
+                    # the cone's radius grows as r + s·tan β along its direction (β the half apex angle);
+                    # the distance to the nappe is (ρ − r − s tan β) cos β
+                    beta = mp.radians(truth["apex_angle_deg"]) / 2 + t[5]
+                    out.append((rho - truth["radius"] - t[4] - _dot(w, v) * mp.tan(beta)) * mp.cos(beta))
+            return out
+        return [(axial, [one, one, lever, lever] + [one] * (1 if feature == "cylinder" else 2 if feature == "cone" else 0))]
+    if feature in ("circle3d", "torus") and criterion == "orthogonal":
+        def ring(t):
+            c = [x + ti for x, ti in zip(pos, t)]
+            v = _tilted(u, frame, t[3:5])
+            R = truth.get("radius", truth.get("major_radius")) + t[5]
+            out = []
+            for p in pts:
+                w = _sub(p, c)
+                h = _dot(w, v)
+                g = mp.sqrt((mp.sqrt(_dot(w, w) - h * h) - R) ** 2 + h * h)
+                out.append(g if feature == "circle3d" else g - truth["minor_radius"] - t[6])
+            return out
+        return [(ring, [one] * 3 + [lever, lever] + [one] * (1 if feature == "circle3d" else 2))]
+    if feature == "circle3d":   # projected: the least-squares plane, then the 2D circle of the projections
+        def plane(t):
+            return [_dot(_sub(p, pos), _tilted(u, frame, t[1:])) - t[0] for p in pts]
+
+        def circle(t):
+            c = [x + t[0] * a + t[1] * b for x, a, b in zip(pos, *frame)]
+            proj = [_sub(p, [_dot(_sub(p, pos), u) * x for x in u]) for p in pts]
+            return _radial(proj, c, truth["radius"] + t[2])
+        return [(plane, [one, lever, lever]), (circle, [one, one, one])]
+    raise AssertionError(f"no objective written for {feature} ({criterion})")
+
+
+def _gradient(dist, k, h):
+    """∂(Σd²)/∂t_j at t = 0 by central differences of step h·(lever arm) (error ~h², at the working precision)."""
+    def E(t):
+        return mp.fsum(d * d for d in dist(t))
+    out = []
+    for j in range(k):
+        tp = [mp.zero] * k
+        tm = [mp.zero] * k
+        tp[j], tm[j] = h, -h
+        out.append((E(tp) - E(tm)) / (2 * h))
+    return out
+
+
 @pytest.mark.parametrize("feature,criterion", PAIRS)
 @pytest.mark.parametrize("extent", [360.0, 20.0])
 def test_construction_is_an_exact_stationary_point(feature, criterion, extent):
+    """The gradient of Σd², with d written in this test from the feature's definition, vanishes at the truth."""
     design = example_design(feature, criterion, extent_deg=extent, residual=0.01, n_points=25, position=1234.5)
     con = construct(design)
+    with mp.workdps(120):
+        truth = {k: ([mp.mpf(x) for x in v] if isinstance(v, list) else mp.mpf(v)) for k, v in con.truth.items()}
+        pts = [[mp.mpf(x) for x in p] for p in con.points]
+        for dist, levers in _objective_terms(feature, criterion, truth, pts):
+            d0 = dist([mp.zero] * len(levers))
+            # the natural size of a gradient entry: 2‖d‖·√n·(lever arm of the entry)
+            size = [2 * mp.sqrt(mp.fsum(x * x for x in d0)) * mp.sqrt(len(pts)) * L for L in levers]
+            g = _gradient(dist, len(levers), mp.mpf(10) ** -40)
+            # measured: at most 7e-57 of that size (circle3d, 20°), 1e-57 (line3d), 7e-82 (projected
+            # circle); the construction promises a Newton step below 1e-50 of the size
+            for j, (gj, sj) in enumerate(zip(g, size)):
+                assert abs(gj) < mp.mpf(10) ** -50 * sj, (j, mp.nstr(gj, 5), mp.nstr(sj, 5))
+            # and the check can see a truth off by 1e-30 of the size: every entry's gradient is then far
+            # above it (measured: at least 4e-30 of its size)
+            for j, L in enumerate(levers):
+                off = [mp.zero] * len(levers)
+                off[j] = mp.mpf(10) ** -30 * (1 if L == 1 else 1 / L) * design.size
+                moved = _gradient(lambda t: dist([a + b for a, b in zip(t, off)]), len(levers), mp.mpf(10) ** -40)
+                assert abs(moved[j]) > mp.mpf(10) ** -40 * size[j], (j, mp.nstr(moved[j], 5))
     with mp.workdps(con.dps):
-        assert con.stationarity < mp.mpf(10) ** -50
         rms = mp.sqrt(mp.fsum(r**2 for r in con.residuals) / len(con.residuals))
         level = design.size * (design.minor_ratio if feature == "torus" else 1) * design.residual
         # the residuals are scaled to the design's rms level exactly

@@ -210,6 +210,10 @@ def test_points_lie_at_their_residuals_from_the_true_feature(feature, criterion)
         d = feat.residuals(q, chart, X, MP)
         for di, ri in zip(d, con.residuals):
             assert abs(di - ri) < mp.mpf(10) ** -60 * design.size
+        # and by the distance written in this test (its sign conventions aside)
+        (dist, levers), = _objective_terms(feature, criterion, con.truth, con.points)
+        for di, ri in zip(dist([mp.zero] * len(levers)), con.residuals):
+            assert abs(abs(di) - abs(ri)) < mp.mpf(10) ** -60 * design.size
 
 
 def test_zero_residual_puts_the_points_on_the_feature():

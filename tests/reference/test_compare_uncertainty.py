@@ -1,6 +1,8 @@
 """Guaranteed bounds enclose the exact measure; standard uncertainty; verdicts (issue 4, items 3–4)."""
 from __future__ import annotations
 
+from decimal import Decimal
+
 import numpy as np
 import pytest
 from mpmath import mp
@@ -62,25 +64,158 @@ def _rounded(p, k):
     return {n: ([_sig(x, k) for x in v] if isinstance(v, list) else _sig(v, k)) for n, v in p.items()}
 
 
+# --- the measures written here from their definitions (DESIGN.md, "Comparison"), not from reference.compare ---
+
+def _dot(a, b):
+    return mp.fsum(x * y for x, y in zip(a, b))
+
+
+def _unit(a):
+    n = mp.sqrt(_dot(a, a))
+    return [x / n for x in a]
+
+
+def _dist_to_line(x, a, n):
+    """Distance from x to the line through a along unit n: the length of the perpendicular part of x − a."""
+    w = [xi - ai for xi, ai in zip(x, a)]
+    h = _dot(w, n)
+    perp = [wi - h * ni for wi, ni in zip(w, n)]
+    return mp.sqrt(_dot(perp, perp))
+
+
+def _angle(u, v, oriented):
+    """The angle between unit u and v: 2·asin(‖u − v‖/2), v turned towards u when the sign is free."""
+    if not oriented and _dot(u, v) < 0:
+        v = [-x for x in v]
+    d = [a - b for a, b in zip(u, v)]
+    return 2 * mp.asin(mp.sqrt(_dot(d, d)) / 2)
+
+
+def _exact_measures(feature, R, T, pts):
+    """The comparison measures of T against R over the points, written from their definitions."""
+    out = {}
+    if feature in ("sphere", "circle2d", "circle3d", "torus"):
+        d = [a - b for a, b in zip(T["center"], R["center"])]
+        out["separation"] = mp.sqrt(_dot(d, d))
+    axis = {k: R[k] for k in ("direction", "normal") if k in R}
+    if feature in ("line2d", "line3d", "cylinder", "cone"):
+        nR, nT = _unit(R["direction"]), _unit(T["direction"])
+        ts = [_dot([p - a for p, a in zip(x, R["point"])], nR) for x in pts]
+        ends = [[a + t * n for a, n in zip(R["point"], nR)] for t in (min(ts), max(ts))]
+        # the distance to axis T of a point moving along axis R is convex: its maximum is at an end
+        out["separation"] = max(_dist_to_line(e, T["point"], nT) for e in ends)
+    if feature == "plane":
+        nR, nT = _unit(R["normal"]), _unit(T["normal"])
+        seps = []
+        for x in pts:
+            h = _dot([p - a for p, a in zip(x, R["point"])], nR)
+            f = [p - h * n for p, n in zip(x, nR)]
+            # f + s·nR on plane T: (f + s nR − aT)·nT = 0
+            s = -_dot([a - b for a, b in zip(f, T["point"])], nT) / _dot(nR, nT)
+            seps.append(abs(s))
+        out["separation"] = max(seps)
+    if axis:
+        k = next(iter(axis))
+        out["tilt"] = _angle(_unit(R[k]), _unit(T[k]), oriented=feature == "cone")
+    if feature == "cone":
+        g = [mp.fsum(x[i] for x in pts) / len(pts) for i in range(3)]
+
+        def r_at(G):
+            n = _unit(G["direction"])
+            return G["radius"] + _dot([a - b for a, b in zip(g, G["point"])], n) * mp.tan(mp.radians(G["apex_angle_deg"]) / 2)
+        out["radius_difference"] = r_at(T) - r_at(R)
+        out["apex_angle_difference"] = mp.radians(T["apex_angle_deg"] - R["apex_angle_deg"])
+    elif "radius" in R:
+        out["radius_difference"] = T["radius"] - R["radius"]
+    if feature == "torus":
+        out["radius_difference"] = T["major_radius"] - R["major_radius"]
+        out["minor_radius_difference"] = T["minor_radius"] - R["minor_radius"]
+    return out
+
+
+def _entries(p):
+    """The scalar entries of a parameter set: (name, index or None)."""
+    return [(k, i) for k, v in p.items() for i in (range(len(v)) if isinstance(v, list) else [None])]
+
+
+def _with(p, key, value):
+    k, i = key
+    q = {n: (list(v) if isinstance(v, list) else v) for n, v in p.items()}
+    if i is None:
+        q[k] = value
+    else:
+        q[k][i] = value
+    return q
+
+
+def _value(p, key):
+    k, i = key
+    return p[k] if i is None else p[k][i]
+
+
+def _first_order_worst_case(feature, R, T, pts, hR, hT):
+    """Σ_j |∂m/∂x_j|·h_j over every entry of R and of T (80-digit central differences of _exact_measures)."""
+    h = mp.mpf(10) ** -30
+    W = None
+    for side, P, half in (("R", R, hR), ("T", T, hT)):
+        for key in _entries(P):
+            x = _value(P, key)
+            up, down = (_with(P, key, x + h), _with(P, key, x - h))
+            mu = _exact_measures(feature, up, T, pts) if side == "R" else _exact_measures(feature, R, up, pts)
+            md = _exact_measures(feature, down, T, pts) if side == "R" else _exact_measures(feature, R, down, pts)
+            if W is None:
+                W = {n: mp.zero for n in mu}
+            for n in W:
+                W[n] += abs(mu[n] - md[n]) / (2 * h) * half(key)
+    return W
+
+
+def _mpf_params(p):
+    return {n: ([mp.mpf(x) for x in v] if isinstance(v, list) else mp.mpf(v)) for n, v in p.items()}
+
+
 @pytest.mark.parametrize("feature", FEATURES)
 def test_bound_encloses_the_exact_measure(feature):
-    """Reference published with stated bounds, submission rounded to k digits: exact value inside the bound."""
+    """Reference published with stated bounds, submission rounded to k digits: exact value inside the bound.
+
+    The exact measure is computed in this test from the definitions (_exact_measures, 80 digits) at
+    the unrounded reference and submission; the bound must enclose the reported value's distance to
+    it, must not be below the first-order worst case over the two boxes (which a guaranteed bound
+    cannot be), and not far above it.
+    """
     rng = np.random.default_rng(FEATURES.index(feature))
     for trial in range(4):
         Rx, pts = _random_feature(feature, rng)
         Tx = _perturb(Rx, rng, mp.mpf(10) ** -int(rng.integers(2, 8)))
-        exact = compare(feature, ref_block(Rx), sub(feature, Tx), pts)
+        at_exact = compare(feature, ref_block(Rx), sub(feature, Tx), pts)
         # the reference as published: off the exact values by up to b (here 1e-12), bounds stated as 1e-12
         b = mp.mpf("1e-12")
         Rpub = {n: ([x + b * mp.mpf(float(rng.uniform(-1, 1))) for x in v] if isinstance(v, list)
                     else v + b * mp.mpf(float(rng.uniform(-1, 1)))) for n, v in Rx.items()}
         ref = ref_block(Rpub, bound="1e-12")
         k = int(rng.integers(6, 13))
-        got = compare(feature, ref, {"feature": feature, "parameters": _rounded(Tx, k)}, pts)
+        Tk = _rounded(Tx, k)
+        got = compare(feature, ref, {"feature": feature, "parameters": Tk}, pts)
+        with mp.workdps(80):
+            P = [[mp.mpf(x) for x in p] for p in pts]
+            exact = _exact_measures(feature, Rx, Tx, P)
+            Rw, Tw = _mpf_params(ref["parameters"]), _mpf_params(Tk)
+            written = _exact_measures(feature, Rw, Tw, P)
+            W = _first_order_worst_case(feature, Rw, Tw, P, lambda key: b,
+                                        lambda key: mp.mpf(10) ** Decimal(_value(Tk, key)).as_tuple().exponent / 2)
+        assert set(got.measures) == set(exact)
         for name, m in got.measures.items():
-            e = exact.measures[name]
-            assert e.bound < mp.mpf(10) ** -35
-            assert abs(m.value - e.value) <= m.bound, (feature, trial, name, k)
+            where = (feature, trial, name, k)
+            # compare() evaluates the definitions: at the exact inputs (written with 45 decimals) and at
+            # the published ones (measured: within 6e-44 and 1.1e-49)
+            assert at_exact.measures[name].bound < mp.mpf(10) ** -35
+            assert abs(at_exact.measures[name].value - exact[name]) <= mp.mpf(10) ** -40, where
+            assert abs(m.value - written[name]) <= mp.mpf(10) ** -45, where
+            # the guaranteed bound encloses the exact measure ...
+            assert abs(m.value - exact[name]) <= m.bound, where
+            # ... covers the first-order worst case over the boxes, and is not much wider
+            # (measured: bound / worst case from 1.000 to 1.37)
+            assert W[name] * (1 - mp.mpf(10) ** -6) <= m.bound <= mp.mpf("1.5") * W[name], (where, m.bound, W[name])
             # the guaranteed bound is not wildly pessimistic: within 3× the sum of the one-source bounds
             assert m.bound <= 3 * (m.bound_reference + m.bound_quantization) + mp.mpf(10) ** -40
             assert m.bound_reference > 0 and m.bound_quantization > 0

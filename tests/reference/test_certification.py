@@ -172,7 +172,7 @@ PAIRS_3D = [(f, c) for f, c in PAIRS if get_feature(f, c).dim == 3]
 
 
 @pytest.mark.parametrize("feature,criterion", PAIRS_3D)
-@settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     quat=st.tuples(*[st.floats(-1, 1, allow_nan=False) for _ in range(4)]).filter(lambda q: sum(v * v for v in q) > 0.1),
     shift=st.tuples(*[st.integers(-20000, 20000) for _ in range(3)]),
@@ -233,7 +233,7 @@ ORTHOGONAL = [(f, c) for f, c in PAIRS if c == "orthogonal"]
 
 
 @pytest.mark.parametrize("feature,criterion", ORTHOGONAL)
-@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     seed=st.integers(0, 2**16),
     exponent=st.floats(-25, -2),

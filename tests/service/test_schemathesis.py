@@ -41,7 +41,7 @@ def test_no_server_errors(fuzz_schema, operation_id):
     op = fuzz_schema.find_operation_by_id(operation_id)
 
     @given(case=op.as_strategy())
-    @hsettings(max_examples=20, deadline=None, suppress_health_check=list(HealthCheck), database=None)
+    @hsettings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck), database=None)
     def check(case):
         response = case.call(headers={"X-API-Key": fuzz_schema.key})
         case.validate_response(response, checks=[not_a_server_error])

@@ -37,4 +37,9 @@ def cloud(name, n=12, seed=0):
 
 
 def available():
-    return [f for f in SAMPLES if f in FEATURES]
+    """Every registered feature; one without sample parameters is skipped with a reason, not left out."""
+    import pytest
+
+    return [f if f in SAMPLES else pytest.param(f, marks=pytest.mark.skip(reason=f"no sample parameters for {f} in "
+                                                                                    "tests/reference/samples.py"))
+            for f in FEATURES]

@@ -44,7 +44,9 @@ def _cone(t, z):
     return np.array([r * np.cos(t), r * np.sin(t), z])
 
 
-CASES = [(f, c) for f in FEATURES for c in CRITERIA[f] if f in SHAPES]
+# every registered pair; one without a shape here is skipped with a reason, not left out
+CASES = [(f, c) if f in SHAPES else pytest.param(f, c, marks=pytest.mark.skip(reason=f"no SHAPES entry for {f}"))
+         for f in FEATURES for c in CRITERIA[f]]
 
 
 def _scan_cap(rng, n=30):

@@ -302,15 +302,15 @@ def test_impossible_designs_are_rejected_with_one_sentence(kw, sentence):
     assert sentence in str(exc.value)
 
 
-def test_cone_and_torus_designs_need_their_shape():
-    if "cone" in FEATURES:
-        with pytest.raises(InputError, match=r"a cone's apex angle must be in \(0, 170\) degrees, got None"):
-            Design(feature="cone").validate()
-    if "torus" in FEATURES:
-        with pytest.raises(InputError, match=r"a torus's minor ratio must be in \(0, 0.9\), got 0.95"):
-            Design(feature="torus", minor_ratio=0.95).validate()
-    if "cone" not in FEATURES and "torus" not in FEATURES:
-        pytest.skip("neither cone nor torus is registered yet")
+@pytest.mark.parametrize("kw,sentence", [
+    pytest.param({"feature": "cone"}, r"a cone's apex angle must be in \(0, 170\) degrees, got None",
+                 marks=pytest.mark.skipif("cone" not in FEATURES, reason="cone not registered"), id="cone"),
+    pytest.param({"feature": "torus", "minor_ratio": 0.95}, r"a torus's minor ratio must be in \(0, 0.9\), got 0.95",
+                 marks=pytest.mark.skipif("torus" not in FEATURES, reason="torus not registered"), id="torus"),
+])
+def test_cone_and_torus_designs_need_their_shape(kw, sentence):
+    with pytest.raises(InputError, match=sentence):
+        Design(**kw).validate()
 
 
 def test_design_round_trips_through_its_json_form():

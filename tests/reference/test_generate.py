@@ -330,7 +330,8 @@ def test_a_cone_whose_solve_passes_a_right_half_angle_is_published_with_its_own_
     assert res.status == "certified"
     assert 0 < float(res.parameters["apex_angle_deg"]) < 180
     errs = truth_errors(res, con.truth)
-    assert max(errs["direction"]) < 1e-4 and errs["apex_angle_deg"] < 1e-3
+    # the data are rounded to 5 decimals (measured: direction 1.5e-7 off the truth, apex angle 3.7e-6°)
+    assert max(errs["direction"]) < 1e-6 and errs["apex_angle_deg"] < 2e-5
 
 
 def test_cone_orientation_identities():

@@ -301,9 +301,10 @@ def test_noise_free_scan_recovers_the_sphere_and_the_bound_is_honest(criterion, 
     res = fit("sphere", decimal_rows(P), criterion=criterion, coordinates="polar", radius=radius, digits=30)
     assert res.status == "certified" and res.certified_digits >= 30
     c = np.array([float(x) for x in res.parameters["center"]])
-    # rounding the data to 1e-6 mm and 1e-10 rad moves the fit by far less than a micrometre
-    assert np.max(np.abs(c - CENTRE)) < 1e-4
-    assert abs(float(res.parameters["radius"]) - RADIUS) < 1e-4
+    # rounding the data to 1e-6 mm and 1e-10 rad (5e-7 mm at 5 m) moves the fit by less than a micrometre
+    # (measured: centre 2.7e-7 mm, radius 1.1e-7 mm)
+    assert np.max(np.abs(c - CENTRE)) < 1e-6
+    assert abs(float(res.parameters["radius"]) - RADIUS) < 1e-6
     assert res.coordinates == "polar"
     assert res.known == ({} if radius is None else {"radius": "100"})
     doc = res.to_dict()

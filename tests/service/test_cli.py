@@ -52,7 +52,21 @@ def test_fit_prints_one_json_document(tmp_path):
     for v, b in zip(doc["parameters"]["center"], doc["bounds"]["center"]):
         Decimal(v), Decimal(b)  # decimal strings
         assert Decimal(b) < Decimal("1e-15")
-    assert abs(float(doc["parameters"]["radius"]) - 2.0) < 0.02
+    # ten points 0.01 mm off a radius-2 sphere (measured: the radius 0.0072 off 2; its σ from the covariance 0.0048)
+    assert abs(float(doc["parameters"]["radius"]) - 2.0) < 0.01
+    # the printed sphere satisfies the least-squares conditions, written here: with d_i = ‖p_i − c‖ − r and
+    # u_i = (p_i − c)/‖p_i − c‖, Σ d_i = 0 and Σ d_i u_i = 0, to the 25 printed digits (measured, 50 digits: 1.1e-24)
+    from mpmath import mp
+
+    with mp.workdps(50):
+        c = [mp.mpf(x) for x in doc["parameters"]["center"]]
+        rad = mp.mpf(doc["parameters"]["radius"])
+        P = [[mp.mpf(x) for x in row] for row in _sphere_points()]
+        dist = [mp.sqrt(mp.fsum((a - b) ** 2 for a, b in zip(p, c))) for p in P]
+        d = [x - rad for x in dist]
+        assert abs(mp.fsum(d)) < mp.mpf(10) ** -22
+        for j in range(3):
+            assert abs(mp.fsum(di * (p[j] - c[j]) / x for di, p, x in zip(d, P, dist))) < mp.mpf(10) ** -22
     assert doc["input"] == {"file": f, "format": "table", "columns": ["x", "y", "z"], "fixed": {}}
     assert r.stderr == ""
 

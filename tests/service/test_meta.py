@@ -59,7 +59,13 @@ def test_app_import_has_no_side_effects(tmp_path):
     import subprocess
     import sys
 
-    env = {"PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "FITREF_DATA_DIR": str(tmp_path / "data")}
-    subprocess.run([sys.executable, "-c", "from service.main import app; app.openapi()"], cwd=tmp_path, env=env,
-                   check=True)
+    from pathlib import Path
+
+    # PYTHONPATH: the checkout under test, not whatever copy the environment's editable install points at
+    root = Path(__file__).resolve().parents[2]
+    env = {"PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "FITREF_DATA_DIR": str(tmp_path / "data"),
+           "PYTHONPATH": str(root)}
+    out = subprocess.run([sys.executable, "-c", "import service; from service.main import app; app.openapi(); "
+                          "print(service.__file__)"], cwd=tmp_path, env=env, check=True, capture_output=True, text=True)
+    assert Path(out.stdout.strip()).resolve() == root / "service" / "__init__.py"
     assert list(tmp_path.iterdir()) == []

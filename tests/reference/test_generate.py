@@ -184,6 +184,7 @@ def test_construction_is_an_exact_stationary_point(feature, criterion, extent):
                 moved = _gradient(lambda t: dist([a + b for a, b in zip(t, off)]), len(levers), mp.mpf(10) ** -40)
                 assert abs(moved[j]) > mp.mpf(10) ** -40 * size[j], (j, mp.nstr(moved[j], 5))
     with mp.workdps(con.dps):
+        assert con.stationarity < mp.mpf(10) ** -50     # and the generator's own Newton-step measure agrees
         rms = mp.sqrt(mp.fsum(r**2 for r in con.residuals) / len(con.residuals))
         level = design.size * (design.minor_ratio if feature == "torus" else 1) * design.residual
         # the residuals are scaled to the design's rms level exactly

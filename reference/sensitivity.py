@@ -44,7 +44,7 @@ from mpmath import mp
 
 from .arith import F64, GM, MP, gm_precision, to_mp
 
-__all__ = ["WORK_BITS", "sensitivities", "canonical_sensitivities", "canonical_jacobian", "canonical_covariance",
+__all__ = ["WORK_BITS", "CORRELATION_FLOOR", "sensitivities", "canonical_sensitivities", "canonical_jacobian", "canonical_covariance",
            "canonical_names", "scaled_condition"]
 
 #: MPFR precision of the published sensitivities, covariance and condition number: far beyond the
@@ -115,10 +115,14 @@ def _flat(feat, canon):
 
 
 def _canonical_jacobian_mp(feat, q_mp, chart) -> list:
-    """G = ∂c/∂q by central differences at 40 digits (the map has no data), as rows of mpf."""
-    with mp.workdps(40):
+    """G = ∂c/∂q by central differences at 60 digits (the map has no data), as rows of mpf.
+
+    With h = 1e-20 the truncation (h² times the third derivative) and the rounding
+    (1e-60/h) are both about 1e-40, far below what :data:`WORK_BITS` resolves.
+    """
+    with mp.workdps(60):
         q = [mp.mpf(x) for x in q_mp]
-        h = mp.mpf(10) ** -15
+        h = mp.mpf(10) ** -20
         cols = []
         for j in range(len(q)):
             qp = list(q)
@@ -132,7 +136,7 @@ def _canonical_jacobian_mp(feat, q_mp, chart) -> list:
 
 
 def canonical_jacobian(feat, q_mp, chart) -> np.ndarray:
-    """G = ∂c/∂q (float64) by central differences at 40 digits."""
+    """G = ∂c/∂q (float64) by central differences at 60 digits."""
     return np.array([[float(x) for x in row] for row in _canonical_jacobian_mp(feat, q_mp, chart)])
 
 
@@ -154,12 +158,15 @@ def canonical_covariance(feat, q_mp, chart, rows, sigma, objective=None, resolut
 
     cov(c) = σ² G (Σ_i S_i S_iᵀ) Gᵀ, every step at :data:`WORK_BITS` bits; with
     no σ stated it is estimated from the residuals (``Feature.residual_sigma``,
-    from ``objective``, the fit's Σ at the minimiser, when given).  An estimate below ``resolution`` (how far a residual can move while the
-    parameters stay within their certified bounds) is noise of the minimiser's
-    last digits, not of the data, and would differ from one solver path to the
-    next: the residuals vanish to the certified precision, and σ̂ is 0.
-    The scaled condition number of ``Feature.condition_matrix`` comes from the
-    same extended evaluation.
+    from ``objective``, the fit's Σ at the minimiser, when given).  An estimate
+    below ``resolution`` (how far a residual can move while the parameters stay
+    within their certified bounds) is noise of the minimiser's last digits, not
+    of the data, and would differ from one solver path to the next: the
+    residuals vanish to the certified precision, and σ̂ is 0.  Correlations
+    below :data:`CORRELATION_FLOOR` are 0 (a point at the centroid and the
+    direction of a line, exactly uncorrelated, came out as ±6e-46).  The scaled
+    condition number of ``Feature.condition_matrix`` comes from the same
+    extended evaluation.
     """
     with _working_precision():
         B, q, X = _extended_inputs(feat, q_mp, rows)
@@ -170,16 +177,32 @@ def canonical_covariance(feat, q_mp, chart, rows, sigma, objective=None, resolut
             source = "residuals"
         else:
             source = "stated"
-        S = sensitivities(feat, q, chart, X, B)
+        # Σ_i S_i S_iᵀ = J⁻¹ (Σ_i B_i B_iᵀ) J⁻ᵀ with B_i = ∂F/∂x_i: one pass over the points
+        _, _, J = feat.system(q, chart, X, B, 2)
+        Bm = feat.mixed(q, chart, X, B)
         if feat.noise_coordinates is not None:
             # only these data coordinates are random (range data: the ranges, seed 000 §2.3)
-            S = S[:, :, list(feat.noise_coordinates)]
-        cov_q = np.einsum("npd,nrd->pr", S, S)
-        G = _extended_jacobian(feat, q_mp, chart, B)
+            Bm = Bm[:, :, list(feat.noise_coordinates)]
+        Jinv = mp.inverse(_mp_matrix(J))
+        G = _mp_matrix(_canonical_jacobian_mp(feat, q_mp, chart)) * Jinv
+        cov = G * _mp_matrix(np.einsum("npd,nrd->pr", Bm, Bm)) * G.T
         s2 = mp.mpf(sigma) ** 2
-        matrix = [[float(to_mp(x) * s2) for x in row] for row in G @ cov_q @ G.T]
-        cond = scaled_condition(feat.condition_matrix(q, chart, X, B))
+        matrix = [[float(_resolved(cov, i, j) * s2) for j in range(cov.cols)] for i in range(cov.rows)]
+        cond = scaled_condition(feat.condition_matrix(q, chart, X, B, J))
         return matrix, canonical_names(feat), float(sigma), source, cond
+
+
+#: a correlation below this is 0 within what the WORK_BITS evaluation resolves (its rounding over 10⁵
+#: points is about 1e-33 of √(C_ii C_jj)); printing it would print rounding noise
+CORRELATION_FLOOR = mp.mpf("1e-24")
+
+
+def _resolved(cov, i, j):
+    """cov[i, j], or 0 for an off-diagonal entry below :data:`CORRELATION_FLOOR` of √(C_ii C_jj)."""
+    c = cov[i, j]
+    if i != j and abs(c) <= CORRELATION_FLOOR * mp.sqrt(abs(cov[i, i] * cov[j, j])):
+        return mp.zero
+    return c
 
 
 def scaled_condition(H) -> float:

@@ -465,9 +465,12 @@ class Feature:
 
         return E_new <= E_old * (1 + 1000 * mp.eps) + mp.eps**4
 
-    def condition_matrix(self, q, chart: Chart, X, B=F64) -> np.ndarray:
-        """The matrix whose scaled condition number is reported: the Hessian of E (in backend ``B``)."""
-        return self.system(q, chart, X, B, 2)[2]
+    def condition_matrix(self, q, chart: Chart, X, B=F64, J=None) -> np.ndarray:
+        """The matrix whose scaled condition number is reported: the Hessian of E (in backend ``B``).
+
+        ``J``, when given, is ``system``'s matrix at ``q`` already evaluated.
+        """
+        return self.system(q, chart, X, B, 2)[2] if J is None else J
 
     def cusp_variant(self, q, chart: Chart, X):
         """(feature, float64 start) of a system that certifies a minimum on a kink of E near float64 ``q``, or None.

@@ -450,14 +450,15 @@ class SphereDirectionalCusp(SphereDirectional):
                 out[k, nb + j, col] = -2 * p[k] * tau
         return out
 
-    def condition_matrix(self, qa, chart, X, B=F64):
+    def condition_matrix(self, qa, chart, X, B=F64, J=None):
         """The Lagrangian's Hessian on the limb's tangent space (the Lagrange system itself is indefinite).
 
         In an extended backend the tangent basis comes from mpmath's SVD and the
         result is an mpmath matrix as nested lists.
         """
         nb = self.n_base
-        J = self.system(list(qa), chart, X, B, 2)[2]
+        if J is None:
+            J = self.system(list(qa), chart, X, B, 2)[2]
         if B is F64:
             J = np.asarray(J, dtype=float)
             G = J[nb:, :nb]

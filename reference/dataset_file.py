@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from importlib import resources
 from pathlib import Path
 
 from .errors import InputError, NotFoundError
@@ -33,7 +34,30 @@ __all__ = [
     "validate_document",
 ]
 
-DATASETS_DIR = Path(__file__).resolve().parents[1] / "datasets"
+
+
+def _datasets_dir() -> Path:
+    """Where the committed suite is: inside the installed package, else beside it in a checkout.
+
+    A wheel carries ``datasets/`` as the package data of ``reference._datasets``
+    (``pyproject.toml``), found through :mod:`importlib.resources`; a source
+    checkout (editable install, or ``python -m`` from the repository) has no such
+    package, and its ``datasets/`` sits next to ``reference/``.
+    """
+    try:
+        packaged = resources.files("reference._datasets")
+    except ModuleNotFoundError:
+        packaged = None
+    if packaged is not None:
+        manifest = packaged.joinpath("manifest.json")
+        if manifest.is_file():
+            # an installed wheel is unpacked on disk, so its resources are ordinary files
+            return Path(str(manifest)).parent
+    return Path(__file__).resolve().parents[1] / "datasets"
+
+
+#: the committed datasets and their manifest (package data when installed, ``datasets/`` in a checkout)
+DATASETS_DIR = _datasets_dir()
 
 # top-level keys in the order they are written
 KEY_ORDER = (

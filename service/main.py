@@ -15,6 +15,7 @@ from contextlib import asynccontextmanager
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from fastapi_offline import FastAPIOffline
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from reference.errors import FitrefError, InputError, NotFoundError
@@ -158,7 +159,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             app.state.fit_pool.close()
             engine.dispose()
 
-    app = FastAPI(
+    # Swagger UI from the assets fastapi-offline ships, served by this app: /docs works with no internet and
+    # sends no request to another host (ReDoc is left out: its page loads its logo from redoc.ly)
+    app = FastAPIOffline(
+        redoc_url=None,
+        static_url="/static/api-docs",
+        favicon_url="/favicon.svg",
+        swagger_ui_parameters={"validatorUrl": None},
         title="fitref",
         version=__version__,
         summary="Certified reference fits, test datasets and scoring for geometric fitting software.",

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from typing import Annotated
 from urllib.parse import urlencode
 
@@ -27,6 +28,15 @@ from .templating import templates
 router = APIRouter(include_in_schema=False)
 
 SVG = "image/svg+xml"
+STATIC_DIR = Path(__file__).resolve().parents[1] / "static"
+
+
+@router.get("/favicon.svg")
+@router.get("/favicon.ico")
+def favicon():
+    """The site's icon (browsers ask for /favicon.ico on every page that names none)."""
+    return Response((STATIC_DIR / "favicon.svg").read_bytes(), media_type=SVG,
+                    headers={"Cache-Control": "public, max-age=86400"})
 
 
 @router.get("/", response_class=HTMLResponse)

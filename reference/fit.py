@@ -1,6 +1,6 @@
 """The certified reference fit: ``fit(feature, points, ...) -> FitResult``.
 
-Pipeline (DESIGN.md, "The reference fitter"):
+Pipeline (docs/architecture.md; the reference's bound: docs/conventions.md, "The reference and its bound"):
 
 1. the points are taken as exact decimals and shifted to an exact decimal
    origin near their centroid;

@@ -1,6 +1,6 @@
 """Certified test datasets by the null-space method.
 
-A dataset is built backwards from its answer (DESIGN.md, "Datasets"):
+A dataset is built backwards from its answer (README.md, "Datasets"):
 
 1. choose the true feature (canonical parameters ``v*``), foot points ``y_i``
    on it spread over the design's extent, and at each foot point an
@@ -46,7 +46,7 @@ seed and :data:`GENERATOR_VERSION` give a byte-identical document.
 
 References
 ----------
-DESIGN.md, section "Datasets" (the null-space construction and design axes).
+README.md, section "Datasets" (the null-space construction and design axes).
 M. G. Cox, A. B. Forbes, P. M. Harris, I. M. Smith, "The design and use of
 reference data sets for testing scientific software", Analytica Chimica Acta
 380 (1999) 339–351 (null-space generation of least-squares test data).
@@ -109,7 +109,7 @@ _SURFACE_FEATURES = {"sphere", "cylinder", "cone", "plane", "torus"}
 
 @dataclass(frozen=True)
 class Design:
-    """The generator's inputs for one dataset (every design axis of DESIGN.md).
+    """The generator's inputs for one dataset (every design axis of README.md, "Datasets").
 
     Lengths are in the data's units (mm).  ``size`` is the feature's
     characteristic size: the radius (sphere, circles, cylinder), the radius at

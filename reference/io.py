@@ -1,7 +1,7 @@
 """Reading point files: plain ``x y [z]`` tables and NIST ``.ds`` data sets.
 
 The coordinates are kept as the exact decimal strings of the file, so that the
-reference fit is the fit of the data as published (DESIGN.md, "Certification":
+reference fit is the fit of the data as published (docs/conventions.md, "The reference and its bound":
 the decimal coordinates are taken as exact).  Nothing here prints; every
 failure is an :class:`~reference.errors.InputError` with one sentence that
 names the line (and column) at fault.

@@ -19,7 +19,7 @@ plane      a point on the plane (the centroid) (3), unit normal (3)
 With d the orthogonal distance, ρ the distance from the axis and h the
 position along it, NIST's cone is ρ cos(θ/2) − h sin(θ/2) − s = 0, so its
 direction points toward increasing radius, as fitref's canonical cone does
-(DESIGN.md).  The conversion to canonical parameters is then
+(docs/conventions.md).  The conversion to canonical parameters is then
 
 .. math::
    r = D/2, \\qquad r_{\\text{cone}} = s / \\cos(θ/2).
@@ -33,7 +33,7 @@ NIST printed.
 References
 ----------
 NIST's reference pairs, ``../shared/nist-reference-pairs/README.md`` (".fit format");
-DESIGN.md, "Features and their canonical parameters".
+docs/conventions.md, "Features and their canonical parameters" and "NIST conventions".
 """
 from __future__ import annotations
 

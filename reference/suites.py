@@ -34,7 +34,7 @@ Suites
 
 References
 ----------
-DESIGN.md, section "Datasets" (design axes after ASME B89.4.10 / ISO 10360-6,
+README.md, section "Datasets" (design axes after ASME B89.4.10 / ISO 10360-6,
 difficulty levels after NIST StRD).
 """
 from __future__ import annotations

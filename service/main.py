@@ -173,7 +173,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             "Download certified test datasets, submit your software's fitted parameters and get them scored "
             "against extended-precision reference fits, with uncertainty bounds and ISO 14253-1 verdicts. "
             "Every error answers `{\"error\": <type>, \"detail\": <sentence>}`. Numbers may be JSON numbers or "
-            "decimal strings; the service always writes decimal strings."
+            "decimal strings; the service always writes decimal strings.\n\n"
+            "Canonical parameters, the accepted alternative forms (diameter, a cone's apex or NIST distance, the "
+            "TraCIM cone convention), the definition of every measure, what a submitted number's quantization is, "
+            "the verdict rule and the relative objective excess (E_T − E_R)/E_R are in the conventions: "
+            "[/conventions](/conventions) (docs/conventions.md in the repository)."
         ),
         lifespan=lifespan,
         openapi_tags=[

@@ -41,12 +41,21 @@ class ParameterSpec(BaseModel):
     description: str = Field(description="What the parameter means, with its conventions.")
 
 
+class FeatureForm(BaseModel):
+    names: list[str] = Field(description="The parameter names that together give the feature, e.g. ['center', 'diameter'].")
+    description: str = Field(description="What this form is and how it maps to the canonical parameters.")
+
+
 class FeaturePublic(BaseModel):
     name: str = Field(description="Feature name, e.g. 'sphere'.")
     dim: int = Field(description="Coordinates per point (2 or 3).")
     min_points: int = Field(description="Fewest points that determine the feature.")
     criteria: list[str] = Field(description="Fit criteria with a certified reference for this feature.")
-    parameters: list[ParameterSpec] = Field(description="The canonical parameters a result must give.")
+    parameters: list[ParameterSpec] = Field(description="The canonical parameters (the form references are published in).")
+    forms: list[FeatureForm] = Field(description="Every accepted set of parameter names for a result, the canonical one "
+                                                 "first (docs/conventions.md, 'Accepted alternative forms').")
+    conventions: list[str] = Field(description="Values a result's 'convention' may take for this feature: 'fitref', "
+                                               "and 'tracim' for a cone whose direction points toward the apex.")
     measures: list[str] = Field(description="The comparison measures reported for this feature.")
 
 

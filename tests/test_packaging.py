@@ -32,7 +32,7 @@ def test_every_package_is_listed_in_pyproject():
     listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
     found = set(find_packages(str(ROOT), include=["reference*", "service*"]))
     assert found - listed == set(), "packages missing from pyproject.toml's [tool.setuptools] packages"
-    assert listed - found == {"reference._datasets"}
+    assert listed - found == {"reference._datasets", "service._docs"}
 
 
 @pytest.fixture(scope="module")
@@ -124,7 +124,10 @@ def test_installed_serve_lists_every_dataset(installed):
         manifest = json.loads((ROOT / "datasets" / "manifest.json").read_text())
         assert sorted(listed) == sorted(e["id"] for e in manifest["datasets"])
         docs = urllib.request.urlopen(f"{url}/docs", timeout=10).read().decode()
-        assert "swagger" in docs.lower()
+        assert "/static/api-docs/swagger-ui-bundle.js" in docs
+        assert urllib.request.urlopen(f"{url}/static/api-docs/swagger-ui-bundle.js", timeout=10).status == 200
+        conventions = urllib.request.urlopen(f"{url}/conventions", timeout=10).read().decode()
+        assert 'id="accepted-alternative-forms"' in conventions
     finally:
         proc.terminate()
         proc.wait(20)

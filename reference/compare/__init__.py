@@ -1,4 +1,4 @@
-"""Scoring a submitted fit against the certified reference (DESIGN.md, "Comparison").
+"""Scoring a submitted fit against the certified reference (docs/conventions.md, "Comparison measures").
 
 * :mod:`.submission` — reading submissions (and references) into exact decimals
   with their quantization boxes, in any accepted representation;

@@ -244,7 +244,7 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
 
     References
     ----------
-    DESIGN.md, "Comparison"; NIST StRD, "Certification Method & Definitions"
+    docs/conventions.md, "Digits of agreement" and "Objective excess"; NIST StRD, "Certification Method & Definitions"
     (LRE); ISO 14253-1:2017.
     """
     if feature not in M.MEASURES:

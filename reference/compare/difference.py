@@ -41,7 +41,7 @@ error bounds (:mod:`reference.compare.fast`), so the sum's bound is rigorous.
 
 References
 ----------
-DESIGN.md, "Comparison" (the objective excess); seed 002, §4 and §7–8
+docs/conventions.md, "Objective excess"; seed 002, §4 and §7–8
 (orthogonal distances to cylinders, cones and circles).
 """
 from __future__ import annotations

@@ -9,7 +9,7 @@ data centroid (the shift is done exactly, in decimals, before any rounding), so
 that the interval evaluation does not lose width to cancellation far from the
 origin.
 
-Measures (DESIGN.md, "Comparison"), with unit directions
+Measures (docs/conventions.md, "Comparison measures"), with unit directions
 :math:`\\hat n = n/\\lVert n\\rVert`:
 
 * ``separation`` of centres: :math:`\\lVert c_T - c_R\\rVert`.
@@ -37,7 +37,7 @@ Measures (DESIGN.md, "Comparison"), with unit directions
 
 References
 ----------
-DESIGN.md, "Comparison"; seed 001, §2 (an axis as a point and a direction, any
+docs/conventions.md, "Comparison measures"; seed 001, §2 (an axis as a point and a direction, any
 point on it serving); seed 002, §4 and §7–8 (orthogonal distances to lines,
 planes, cylinders, cones).
 """

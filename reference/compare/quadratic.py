@@ -27,7 +27,7 @@ R.
 
 References
 ----------
-DESIGN.md, "Comparison" (the objective excess); seed 002, §4 and §7
+docs/conventions.md, "Objective excess"; seed 002, §4 and §7
 (orthogonal distances to lines and planes).
 """
 from __future__ import annotations

@@ -42,7 +42,7 @@ width (else every candidate is evaluated).
 References
 ----------
 N. J. Higham, *Accuracy and Stability of Numerical Algorithms*, 2nd ed., SIAM
-2002, §3.1; DESIGN.md, "Comparison" (the separations).
+2002, §3.1; docs/conventions.md, "Comparison measures" (the separations).
 """
 from __future__ import annotations
 

@@ -35,7 +35,7 @@ nonzero length are accepted.
 
 References
 ----------
-DESIGN.md, "Features and their canonical parameters" and "Comparison";
+docs/conventions.md, "Features and their canonical parameters" and "Accepted alternative forms";
 shared/nist-reference-pairs/README.md (the ``.fit`` layouts).
 """
 from __future__ import annotations
@@ -69,7 +69,7 @@ FEATURE_SPECS = {
     "torus": (3, [("center", "normal", "major_radius", "minor_radius")]),
 }
 
-# The canonical names (DESIGN.md) are each feature's first alternative.
+# The canonical names (docs/conventions.md) are each feature's first alternative.
 CANONICAL = {f: spec[1][0] for f, spec in FEATURE_SPECS.items()}
 
 _NONNEGATIVE = ("radius", "diameter", "distance", "major_radius", "minor_radius")

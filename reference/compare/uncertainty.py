@@ -31,7 +31,7 @@ non-conformance if |m| − U > MPE, undecided otherwise.
 
 References
 ----------
-DESIGN.md, "Comparison"; ISO 14253-1:2017, 5.2–5.3 (decision rules);
+docs/conventions.md, "Uncertainty and the verdict"; ISO 14253-1:2017, 5.2–5.3 (decision rules);
 JCGM 100:2008 (GUM) 4.3.7 and 5.1.2.
 """
 from __future__ import annotations

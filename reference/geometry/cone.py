@@ -24,7 +24,7 @@ With d_α = −(ρσ + hc) and the partial derivatives of ρ = √P (ρ_P = 1/(2
    F_{ss} &= 2, \\qquad F_{sα} = 2(ρσ + hc), \\qquad
    F_{αα} = 2(ρσ + hc)^2 + 2d(hσ - ρc) .
 
-Canonical parameters (DESIGN.md): ``point`` = a, ``direction`` = n oriented
+Canonical parameters (docs/conventions.md): ``point`` = a, ``direction`` = n oriented
 toward increasing radius, ``radius`` = s / cos α (the cross-section radius at
 ``point``) and ``apex_angle_deg`` = 2α in degrees.  NIST's ``.fit`` line 7 is
 s itself.

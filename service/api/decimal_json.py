@@ -2,7 +2,7 @@
 
 A submitted ``"radius": 12.34567890123456789`` carries 19 significant digits;
 read as a float it would keep 17 and its quantization (half a unit in the
-last written place, DESIGN.md "Comparison") would be misjudged.  ``NaN`` and
+last written place, docs/conventions.md, "What a submitted number means") would be misjudged.  ``NaN`` and
 ``Infinity``, which Python's json accepts but JSON does not, are refused as
 malformed JSON.
 """

@@ -3,13 +3,14 @@ from __future__ import annotations
 
 from functools import lru_cache
 
+from reference.compare.submission import CONVENTIONS, FEATURE_SPECS
 from reference.geometry import CRITERIA, FEATURES, get_feature
 
-from ..schemas import FeaturePublic, ParameterSpec
+from ..schemas import FeatureForm, FeaturePublic, ParameterSpec
 
 __all__ = ["feature_list", "PARAMETER_TEXT", "measures_for"]
 
-# (kind, description) per canonical parameter name (DESIGN.md, "Features and their canonical parameters")
+# (kind, description) per canonical parameter name (docs/conventions.md, "Features and their canonical parameters")
 PARAMETER_TEXT = {
     "center": ("position", "Centre; any units, those of the data."),
     "point": ("position", "Any point on the axis (or line, or plane)."),
@@ -20,6 +21,20 @@ PARAMETER_TEXT = {
     "minor_radius": ("length", "Radius of the torus tube."),
     "apex_angle_deg": ("angle", "Full apex angle of the cone, in degrees."),
 }
+
+
+def _form_text(feature: str, names: tuple) -> str:
+    """One sentence per accepted form (docs/conventions.md, 'Accepted alternative forms')."""
+    if names == FEATURE_SPECS[feature][1][0]:
+        return "The canonical parameters."
+    if "diameter" in names:
+        return "The diameter instead of the radius: r = diameter / 2."
+    if "distance" in names:
+        return ("NIST's cone (.fit line 7): the orthogonal distance s from 'point' to the surface instead of the "
+                "radius there: r = s / cos(apex_angle_deg / 2).")
+    if "apex" in names:
+        return "The cone by its apex, its direction and its full apex angle (radius 0 at the apex)."
+    return "An alternative form of the same geometry."
 
 
 def measures_for(feature: str) -> list[str]:
@@ -41,7 +56,10 @@ def _features() -> tuple[FeaturePublic, ...]:
             params.append(ParameterSpec(name=pname, length=length, kind=kind, description=text))
         out.append(FeaturePublic(
             name=name, dim=feat.dim, min_points=feat.min_points, criteria=list(crits),
-            parameters=params, measures=measures_for(name),
+            parameters=params,
+            forms=[FeatureForm(names=list(f), description=_form_text(name, f)) for f in FEATURE_SPECS[name][1]],
+            conventions=list(CONVENTIONS) if name == "cone" else ["fitref"],
+            measures=measures_for(name),
         ))
     return tuple(out)
 

@@ -65,7 +65,9 @@ def pdf(report: dict) -> bytes:
     doc.ln(4)
     doc.set_font("Helvetica", "", 8)
     doc.multi_cell(0, 4, _t(
-        "Measures compare the submitted fit with the certified reference over the dataset's points. Uncertainty "
-        "from the reference's certified bounds and the submission's quantization; verdicts after ISO 14253-1 with "
+        "Measures compare the submitted fit with the certified reference over the dataset's points; each measure, "
+        "the quantization of a submitted number and the verdict rule are defined in fitref's docs/conventions.md "
+        "(served at /conventions). Uncertainty from the reference's certified bounds and the submission's "
+        "quantization; verdicts after ISO 14253-1 with "
         f"k = 2. Verify with GET /v1/test-runs/{report['test_run_id']}/report."), new_x="LMARGIN", new_y="NEXT")
     return bytes(doc.output())

@@ -46,6 +46,15 @@ def home(request: Request, session: SessionDep):
     return templates.TemplateResponse(request, "home.html", {"counts": counts})
 
 
+@router.get("/conventions", response_class=HTMLResponse)
+def conventions(request: Request):
+    """docs/conventions.md: canonical parameters, accepted forms, measures, quantization, verdicts."""
+    from .docs import conventions_html
+
+    title, body = conventions_html()
+    return templates.TemplateResponse(request, "conventions.html", {"title": title, "body": body})
+
+
 @router.get("/datasets", response_class=HTMLResponse)
 def catalogue(
     request: Request, session: SessionDep,

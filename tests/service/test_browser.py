@@ -108,7 +108,7 @@ def _site(server):
     pages = [("home", "/"), ("catalogue", "/datasets"), ("catalogue-filtered", "/datasets?feature=sphere"),
              ("dataset", f"/datasets/{doc['id']}"), ("submit", f"/submit?dataset_id={doc['id']}"),
              ("report", f"/evaluations/{ev['id']}"), ("certificate", f"/v1/test-runs/{run['id']}/certificate"),
-             ("not-found", "/datasets/nosuch"), ("docs", "/docs"),
+             ("not-found", "/datasets/nosuch"), ("docs", "/docs"), ("conventions", "/conventions"),
              ("dataset-nist", f"/datasets/{nist['id']}"), ("dataset-cylinder", f"/datasets/{cyl['id']}"),
              ("dataset-scanned", f"/datasets/{scanned['id']}")]
     return pages

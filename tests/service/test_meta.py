@@ -18,6 +18,29 @@ def test_features_describe_every_registered_feature(client):
         assert f["dim"] == feat.dim and f["min_points"] == feat.min_points and f["measures"]
 
 
+def test_features_list_the_accepted_forms(client, suite_docs):
+    body = {f["name"]: f for f in client.get("/v1/features").json()["data"]}
+    for name, f in body.items():
+        assert f["forms"][0]["names"] == [p["name"] for p in f["parameters"]], name
+        assert f["forms"][0]["description"] == "The canonical parameters."
+    assert ["center", "diameter"] in [x["names"] for x in body["sphere"]["forms"]]
+    cone = [x["names"] for x in body["cone"]["forms"]]
+    assert ["point", "direction", "distance", "apex_angle_deg"] in cone and ["apex", "direction", "apex_angle_deg"] in cone
+    assert body["cone"]["conventions"] == ["fitref", "tracim"] and body["plane"]["conventions"] == ["fitref"]
+    # a listed alternative form is scored as the same geometry
+    doc = next(d for d in suite_docs if d["feature"] == "sphere")
+    ref = doc["reference"]["parameters"]
+    from decimal import Decimal, localcontext
+
+    with localcontext() as ctx:
+        ctx.prec = 200  # doubling exactly, whatever the reference's digits
+        as_diameter = {"center": ref["center"], "diameter": str(2 * Decimal(ref["radius"]))}
+    a = client.post("/v1/evaluations", json={"dataset_id": doc["id"], "parameters": ref}).json()
+    b = client.post("/v1/evaluations", json={"dataset_id": doc["id"], "parameters": as_diameter}).json()
+    assert a["measures"]["separation"] == b["measures"]["separation"]
+    assert b["measures"]["radius_difference"]["value"] == a["measures"]["radius_difference"]["value"]
+
+
 def test_published_openapi_document_is_current():
     from service.main import app
 

@@ -43,3 +43,21 @@ def test_form_errors_are_shown_on_the_form(client):
 def test_html_clients_get_an_error_page(client):
     r = client.get("/datasets/nope", headers={"accept": "text/html"})
     assert r.status_code == 404 and "<html" in r.text and "there is no dataset with id" in r.text
+
+
+def test_conventions_page_renders_the_repository_doc(client):
+    from pathlib import Path
+
+    html = client.get("/conventions").text
+    for anchor in ("features-and-their-canonical-parameters", "accepted-alternative-forms", "nist-conventions",
+                   "tracim-conventions", "comparison-measures", "what-a-submitted-number-means-quantization",
+                   "uncertainty-and-the-verdict", "objective-excess"):
+        assert f'id="{anchor}"' in html, anchor
+    assert "(E_T − E_R)/E_R" in html and "<table>" in html
+    # every page links it; the certificate does too (tests/service/test_test_runs.py makes one)
+    assert 'href="/conventions"' in client.get("/").text
+    root = Path(__file__).resolve().parents[2]
+    for doc in [root / "README.md", *sorted((root / "docs").glob("*.md"))]:
+        text = doc.read_text()
+        for outside in ("../shared", "shared/", "DESIGN.md", "CONVENTIONS.md"):
+            assert outside not in text, f"{doc.name} names {outside!r}, which users do not have"

@@ -16,6 +16,9 @@ def get_health() -> HealthPublic:
 
 @router.get("/features", operation_id="list_features", response_model=FeaturesPublic, summary="Features and criteria")
 def list_features() -> FeaturesPublic:
-    """Every feature with its fit criteria, canonical parameters and comparison measures."""
+    """Every feature with its fit criteria, canonical parameters, accepted alternative forms and comparison measures.
+
+    The forms and measures are defined in [the conventions](/conventions#accepted-alternative-forms).
+    """
     data = feature_list()
     return FeaturesPublic(data=data, count=len(data))

@@ -16,6 +16,7 @@ from reference.errors import FitrefError, InputError
 from reference.geometry import FEATURES, get_feature
 from reference.io import AXIS_NAMES, POLAR_NAMES, read_points, select_columns
 
+from .cli_client import register as _register_client
 from .cli_generate import generate_command
 from .cli_service import register as _register_service
 
@@ -180,6 +181,7 @@ def compare_command(
 
 app.command("generate")(generate_command)
 _register_service(app)
+_register_client(app)
 
 
 def main() -> None:

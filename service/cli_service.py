@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import typer
 
@@ -31,17 +32,53 @@ def serve(
     uvicorn.run("service.main:create_app", factory=True, host=host, port=port, workers=workers, log_level="info")
 
 
+CreateOpt = typer.Option(False, "--create", help="Make the database if it does not exist yet (else: refuse).")
+
+
+def _participants_database(create: bool):
+    """The engine of the database the settings name, said on stderr; refused if absent unless ``create``.
+
+    Without the server's ``FITREF_DATA_DIR`` / ``FITREF_DATABASE_URL`` these commands would otherwise make a
+    fresh database in the home directory, and a key added there is unknown to the server.
+    """
+    from sqlalchemy import inspect
+    from sqlalchemy.engine import make_url
+    from sqlalchemy.exc import SQLAlchemyError
+
+    from .config import Settings
+    from .db import init_database, make_engine
+
+    settings = Settings()
+    shown = make_url(settings.url).render_as_string(hide_password=True)
+    if settings.url.startswith("sqlite:///") and ":memory:" not in settings.url:
+        exists = Path(settings.url[len("sqlite:///"):]).is_file()
+    else:
+        try:
+            probe = make_engine(settings)
+            with probe.connect() as c:
+                exists = inspect(c).has_table("participants")
+            probe.dispose()
+        except SQLAlchemyError as exc:
+            typer.echo(f"fitref: cannot open the database {shown} ({type(exc.orig or exc).__name__})", err=True)
+            raise typer.Exit(2)
+    if not exists and not create:
+        typer.echo(f"fitref: there is no fitref database at {shown}; set FITREF_DATA_DIR or FITREF_DATABASE_URL as the "
+                   "server has them to use its database, or give --create to make a new one there", err=True)
+        raise typer.Exit(2)
+    typer.echo(f"fitref: database {shown}{'' if exists else ' (created)'}", err=True)
+    return init_database(settings)
+
+
 @participants_app.command("add")
-def participants_add(name: str = typer.Argument(..., help="The participant's name (unique).")) -> None:
+def participants_add(name: str = typer.Argument(..., help="The participant's name (unique)."),
+                     create: bool = CreateOpt) -> None:
     """Register a participant and print its API key, once (only its hash is kept)."""
     from sqlalchemy.orm import Session
 
     from . import crud
-    from .config import Settings
-    from .db import init_database
     from .errors import ServiceError
 
-    engine = init_database(Settings())
+    engine = _participants_database(create)
     try:
         with Session(engine) as s, s.begin():
             p, key = crud.create_participant(session=s, name=name)
@@ -57,15 +94,13 @@ def participants_add(name: str = typer.Argument(..., help="The participant's nam
 
 
 @participants_app.command("list")
-def participants_list() -> None:
+def participants_list(create: bool = CreateOpt) -> None:
     """List the registered participants (never their keys)."""
     from sqlalchemy.orm import Session
 
     from . import crud
-    from .config import Settings
-    from .db import init_database
 
-    engine = init_database(Settings())
+    engine = _participants_database(create)
     with Session(engine) as s:
         for p in crud.list_participants(session=s):
             typer.echo(f"{p.id}\t{p.name}\t{p.created_at.isoformat()}")

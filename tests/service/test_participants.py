@@ -41,3 +41,22 @@ def test_an_unknown_key_is_refused_before_the_body_is_judged(client, suite_docs)
     good = {"dataset_id": suite_docs[0]["id"], "parameters": dict(suite_docs[0]["reference"]["parameters"])}
     assert error_of(client.post("/v1/evaluations", json=good, headers={"X-API-Key": "fr_x"}), 401)["error"] == "InvalidAPIKey"
     assert error_of(client.post("/v1/evaluations", json=bad_body), 422)["error"] != "InvalidAPIKey"
+
+
+def test_cli_says_which_database_and_refuses_to_make_one_silently(tmp_path, monkeypatch):
+    monkeypatch.delenv("FITREF_DATABASE_URL", raising=False)
+    monkeypatch.setenv("FITREF_DATA_DIR", str(tmp_path / "elsewhere"))
+    res = CliRunner().invoke(cli_app, ["participants", "add", "ACME"])
+    db = tmp_path / "elsewhere" / "fitref.db"
+    assert res.exit_code == 2 and not db.exists()
+    assert f"there is no fitref database at sqlite:///{db}" in res.stderr and "--create" in res.stderr
+    assert res.stdout == ""
+    listed = CliRunner().invoke(cli_app, ["participants", "list"])
+    assert listed.exit_code == 2 and not db.exists()
+    monkeypatch.setenv("FITREF_LOAD_OPEN_SUITE", "false")
+    made = CliRunner().invoke(cli_app, ["participants", "add", "ACME", "--create"])
+    assert made.exit_code == 0 and db.exists()
+    assert f"fitref: database sqlite:///{db} (created)" in made.stderr
+    listed = CliRunner().invoke(cli_app, ["participants", "list"])
+    assert listed.exit_code == 0 and f"fitref: database sqlite:///{db}\n" in listed.stderr
+    assert "\tACME\t" in listed.stdout

@@ -8,7 +8,9 @@ from reference.geometry import CRITERIA, FEATURES, get_feature
 
 from ..schemas import FeatureForm, FeaturePublic, ParameterSpec
 
-__all__ = ["feature_list", "PARAMETER_TEXT", "measures_for"]
+__all__ = ["feature_list", "PARAMETER_TEXT", "measures_for", "check_filters", "DIFFICULTIES"]
+
+DIFFICULTIES = ("lower", "average", "higher")
 
 # (kind, description) per canonical parameter name (docs/conventions.md, "Features and their canonical parameters")
 PARAMETER_TEXT = {
@@ -67,3 +69,25 @@ def _features() -> tuple[FeaturePublic, ...]:
 def feature_list() -> list[FeaturePublic]:
     """Every feature the reference library registers."""
     return list(_features())
+
+
+def check_filters(*, session, feature=None, criterion=None, difficulty=None, suite=None) -> None:
+    """Refuse a catalogue filter that no dataset can match (a misspelt ``?feature=cilinder`` is a 422, not [])."""
+    from sqlalchemy import select
+
+    from reference.suites import SUITES
+
+    from ..errors import ValidationFailed
+    from ..models import Dataset
+
+    criteria = sorted({c for cs in CRITERIA.values() for c in cs})
+    for what, plural, value, known in (("feature", "features", feature, list(FEATURES)),
+                                       ("criterion", "criteria", criterion, criteria),
+                                       ("difficulty", "difficulties", difficulty, list(DIFFICULTIES))):
+        if value is not None and value not in known:
+            raise ValidationFailed(f"unknown {what} {value!r}; known {plural}: {', '.join(known)}")
+    if suite is not None and suite not in SUITES:
+        loaded = set(session.scalars(select(Dataset.suite).where(Dataset.blind.is_(False)).distinct()))
+        if suite not in loaded:
+            known = sorted(set(SUITES) | loaded)
+            raise ValidationFailed(f"unknown suite {suite!r}; known suites: {', '.join(known)}")

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from fpdf import FPDF
 
-from ..web.templating import templates
+from ..web.templating import templates, when
 
 __all__ = ["html", "pdf"]
 
@@ -35,8 +35,8 @@ def pdf(report: dict) -> bytes:
         ("test run", report["test_run_id"]),
         ("participant", report.get("participant")),
         ("software", f"{sw.get('name', '')} {sw.get('version', '')}".strip()),
-        ("ordered", report.get("created_at")),
-        ("results received", report.get("completed_at")),
+        ("ordered", when(report.get("created_at"))),
+        ("results received", when(report.get("completed_at"))),
         ("difficulty", report.get("difficulty")),
         ("data", {"scanned": "simulated scans of sphere targets (polar range readings)"}.get(
             report.get("data"), "designed by the null-space method")),

@@ -62,10 +62,18 @@ def catalogue(
     criterion: Annotated[str | None, Query(max_length=40)] = None,
     difficulty: Annotated[str | None, Query(max_length=40)] = None,
     suite: Annotated[str | None, Query(max_length=60)] = None,
+    coordinates: Annotated[str | None, Query(max_length=20)] = None,
     offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
 ):
+    from ..errors import ValidationFailed
+    from ..services.catalogue import check_filters
+
     filters = {"feature": feature or None, "criterion": criterion or None, "difficulty": difficulty or None,
-               "suite": suite or None}
+               "suite": suite or None, "coordinates": coordinates or None}
+    check_filters(session=session, feature=filters["feature"], criterion=filters["criterion"],
+                  difficulty=filters["difficulty"], suite=filters["suite"])
+    if filters["coordinates"] not in (None, "cartesian", "polar"):
+        raise ValidationFailed(f"unknown coordinates {coordinates!r}; known coordinates: cartesian, polar")
     limit = 100
     rows, count = crud.list_datasets(session=session, limit=limit, offset=offset, **filters)
     base = {k: v for k, v in filters.items() if v}

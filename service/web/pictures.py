@@ -165,34 +165,54 @@ def _f(x):
     return v if math.isfinite(v) else None
 
 
+UNIT_NAMES = {"mm": "lengths", "rad": "angles"}
+
+
 def chart_svg(*, measures: dict, title: str) -> bytes:
-    """|deviation| of each measure with its guaranteed bound, against its MPE (log scale, one panel per unit)."""
+    """|deviation| of each measure with its guaranteed bound, against its MPE (log scale, one panel per unit).
+
+    The whisker spans |value| ± bound (clipped at the panel's floor), the x-range takes in every whisker
+    and MPE, each bar is labelled with its value, and the legend sits below the panels, off the data.
+    """
     groups: dict = {}
     for name, m in measures.items():
         groups.setdefault(m.get("unit") or "", []).append((name, m))
     with _LOCK:
-        fig = Figure(figsize=(6.4, 1.0 + 0.55 * len(measures) + 0.6 * len(groups)))
+        fig = Figure(figsize=(6.4, 1.3 + 0.6 * len(measures) + 0.7 * len(groups)), layout="constrained")
         axes = fig.subplots(len(groups), 1, squeeze=False)[:, 0]
+        handles = {}
         for ax, (unit, items) in zip(axes, groups.items()):
             ys = np.arange(len(items))
             vals = [abs(_f(m.get("value")) or 0.0) for _, m in items]
             bounds = [_f(m.get("bound")) or 0.0 for _, m in items]
             mpes = [_f(m.get("mpe")) for _, m in items]
-            positive = [v for v in vals + [v + b for v, b in zip(vals, bounds)] + [m for m in mpes if m] if v > 0]
+            positive = [v for v in vals + bounds + [m for m in mpes if m] if v > 0]
             floor = min(positive) / 10 if positive else 1e-16
+            top = max([v + b for v, b in zip(vals, bounds)] + [m for m in mpes if m] + [floor * 10])
             shown = [max(v, floor) for v in vals]
-            ax.barh(ys, shown, left=0, height=0.5, color="C0", alpha=0.8, label="|deviation|")
-            ax.errorbar([v + b / 2 for v, b in zip(shown, bounds)], ys, xerr=[b / 2 for b in bounds], fmt="none",
-                        ecolor="k", capsize=3, lw=1, label="guaranteed bound")
+            # a bar from the floor to |value| (none for an exact 0, whose whisker alone shows the bound)
+            bars = ax.barh(ys, vals, left=floor, height=0.5, color="C0", alpha=0.8)
+            handles["|deviation|"] = bars
+            lo = [max(v - b, floor) for v, b in zip(vals, bounds)]
+            hi = [max(v + b, floor) for v, b in zip(vals, bounds)]
+            err = ax.errorbar(shown, ys, xerr=[np.subtract(shown, lo), np.subtract(hi, shown)], fmt="none",
+                              ecolor="k", capsize=4, lw=1)
+            handles["guaranteed bound (|value| ± bound)"] = err
             for y, mpe in zip(ys, mpes):
                 if mpe:
-                    ax.plot([mpe, mpe], [y - 0.4, y + 0.4], color="C3", lw=2,
-                            label="MPE" if y == next(i for i, m in enumerate(mpes) if m) else None)
+                    (line,) = ax.plot([mpe, mpe], [y - 0.4, y + 0.4], color="C3", lw=2)
+                    handles["MPE"] = line
+            for y, v, h, (_, m) in zip(ys, vals, hi, items):
+                ax.annotate(f"{v:.2g}" if v else "0", (h, y), xytext=(4, 0), textcoords="offset points",
+                            va="center", fontsize=7, color="#333")
             ax.set_xscale("log")
-            ax.set_xlim(left=floor)
+            ax.set_xlim(floor, top * 30)
+            ax.set_ylim(len(items) - 0.5, -0.5)
             ax.set_yticks(ys, [n for n, _ in items])
-            ax.invert_yaxis()
+            label = UNIT_NAMES.get(unit, "measures")
+            ax.set_title(f"{label} ({unit})" if unit else label, fontsize=9, loc="left")
             ax.set_xlabel(f"|deviation| ({unit})" if unit else "|deviation|")
-            ax.legend(fontsize=7, loc="lower right")
-        axes[0].set_title(title, fontsize=10)
+        fig.suptitle(title, fontsize=10)
+        fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncol=len(handles), fontsize=7,
+                   frameon=False)
         return _svg(fig)

@@ -61,3 +61,19 @@ def test_conventions_page_renders_the_repository_doc(client):
         text = doc.read_text()
         for outside in ("../shared", "shared/", "DESIGN.md", "CONVENTIONS.md"):
             assert outside not in text, f"{doc.name} names {outside!r}, which users do not have"
+
+
+def test_unknown_filter_values_are_refused_not_empty(client):
+    from .conftest import error_of
+
+    e = error_of(client.get("/v1/datasets?feature=cilinder"), 422)
+    assert e["detail"].startswith("unknown feature 'cilinder'; known features: circle2d")
+    assert "known criteria" in error_of(client.get("/v1/datasets?criterion=gauss"), 422)["detail"]
+    assert "known difficulties: lower, average, higher" in error_of(client.get("/v1/datasets?difficulty=easy"), 422)["detail"]
+    assert "known suites" in error_of(client.get("/v1/datasets?suite=opn"), 422)["detail"]
+    assert client.get("/v1/datasets?feature=cylinder").json()["count"] == 0   # known, just none loaded here
+    page = client.get("/datasets?feature=cilinder", headers={"Accept": "text/html"})
+    assert page.status_code == 422 and "unknown feature" in page.text
+    polar = client.get("/datasets?coordinates=polar")
+    assert polar.status_code == 200 and "0 datasets" in polar.text
+    assert client.get("/datasets?coordinates=cartesian").text.count('href="/datasets/') >= 3

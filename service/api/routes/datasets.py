@@ -11,6 +11,7 @@ from reference.io import AXIS_NAMES, POLAR_NAMES
 from ... import crud
 from ...errors import FormatUnavailable, error_responses
 from ...schemas import DatasetDocumentPublic, DatasetPublic, DatasetsPublic, PointsPublic, ReferencePublic
+from ...services.catalogue import check_filters
 from ...services.datasets import dataset_info, points_csv, points_ds, public_document, reference_of
 from ..deps import SessionDep
 
@@ -30,7 +31,12 @@ def list_datasets(
     limit: Annotated[int, Query(ge=1, le=1000, description="Page size, at most 1000.")] = 100,
     offset: Annotated[int, Query(ge=0, le=10**9, description="Entries to skip.")] = 0,
 ) -> DatasetsPublic:
-    """Open datasets (blind ones are never listed), ordered by id, a page at a time."""
+    """Open datasets (blind ones are never listed), ordered by id, a page at a time.
+
+    A filter value that names no feature, criterion, difficulty or suite is refused (422), so that a
+    misspelling is not mistaken for an empty catalogue.
+    """
+    check_filters(session=session, feature=feature, criterion=criterion, difficulty=difficulty, suite=suite)
     rows, count = crud.list_datasets(session=session, feature=feature, criterion=criterion, difficulty=difficulty,
                                      suite=suite, coordinates=coordinates, limit=limit, offset=offset)
     return DatasetsPublic(data=[DatasetPublic(**r._asdict()) for r in rows], count=count, limit=limit, offset=offset)

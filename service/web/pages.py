@@ -94,7 +94,28 @@ def catalogue(
 def dataset_page(dataset_id: str, request: Request, session: SessionDep):
     info = dataset_info(session=session, dataset_id=dataset_id)
     doc = public_document(info)
-    return templates.TemplateResponse(request, "dataset.html", {"d": info, "reference": doc.get("reference")})
+    ref = doc.get("reference")
+    return templates.TemplateResponse(request, "dataset.html", {
+        "d": info, "reference": ref, "noise_u": _noise_uncertainties(ref), "nist": doc.get("nist") if ref else None})
+
+
+def _noise_uncertainties(ref) -> dict:
+    """Each canonical entry's standard uncertainty from the data's noise: √ of the covariance's diagonal."""
+    cov = (ref or {}).get("covariance") or {}
+    names, matrix = cov.get("parameters") or [], cov.get("matrix") or []
+    out: dict = {}
+    for i, label in enumerate(names):
+        name, _, index = label.partition("[")
+        try:
+            var = float(matrix[i][i])
+        except (IndexError, TypeError, ValueError):
+            var = float("nan")
+        text = f"{var ** 0.5:.2g}" if var == var and var >= 0 else "—"
+        if index:
+            out.setdefault(name, []).append(text)
+        else:
+            out[name] = text
+    return out
 
 
 @router.get("/datasets/{dataset_id}/picture.svg")

@@ -111,7 +111,7 @@ def _site(server):
              ("not-found", "/datasets/nosuch"), ("docs", "/docs"), ("conventions", "/conventions"),
              ("dataset-nist", f"/datasets/{nist['id']}"), ("dataset-cylinder", f"/datasets/{cyl['id']}"),
              ("dataset-scanned", f"/datasets/{scanned['id']}")]
-    return pages
+    return pages, {"dataset-nist": 1 + len(nist["nist"]["agreement"])}
 
 
 def test_every_page_loads_from_this_server_alone(site_server, tmp_path):
@@ -122,7 +122,7 @@ def test_every_page_loads_from_this_server_alone(site_server, tmp_path):
     shots = os.environ.get("FITREF_SCREENSHOTS") or str(tmp_path / "shots")
     os.makedirs(shots, exist_ok=True)
     server = site_server
-    pages = _site(server)
+    pages, nist_rows = _site(server)
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
         try:
@@ -140,6 +140,8 @@ def test_every_page_loads_from_this_server_alone(site_server, tmp_path):
                     assert resp is not None and resp.status == (404 if name == "not-found" else 200), (path, resp and resp.status)
                     if name == "docs":
                         page.wait_for_selector(".opblock", timeout=20000)  # Swagger UI rendered the operations
+                    if name in nist_rows:  # NIST's values, line by line, beside fitref's
+                        assert page.locator("#nist tr").count() == nist_rows[name]
                     page.screenshot(path=os.path.join(shots, f"{name}-{width}.png"), full_page=True)
                     if width_name == "phone" and name != "docs":
                         # nothing wider than the screen: a table scrolls inside its own box, not the page

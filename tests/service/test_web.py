@@ -77,3 +77,13 @@ def test_unknown_filter_values_are_refused_not_empty(client):
     polar = client.get("/datasets?coordinates=polar")
     assert polar.status_code == 200 and "0 datasets" in polar.text
     assert client.get("/datasets?coordinates=cartesian").text.count('href="/datasets/') >= 3
+
+
+def test_dataset_page_shows_uncertainties_and_statistics(client, suite_docs):
+    doc = suite_docs[0]
+    html = client.get(f"/datasets/{doc['id']}").text
+    cov = doc["reference"]["covariance"]
+    i = cov["parameters"].index("radius")
+    assert f"{float(cov['matrix'][i][i]) ** 0.5:.2g}" in html
+    assert doc["reference"]["rms_residual"] in html and doc["reference"]["condition"] in html
+    assert 'id="nist"' not in html

@@ -128,9 +128,30 @@ def dataset_picture(dataset_id: str, session: SessionDep):
     return Response(svg, media_type=SVG, headers={"Cache-Control": "public, max-age=3600"})
 
 
+def example_parameters(feature: str) -> str:
+    """A placeholder result in the feature's canonical parameters (the form's hint follows the dataset)."""
+    from reference.geometry import get_feature
+
+    feat = get_feature(feature, CRITERIA[feature][0])
+    values = {"position": ["1.23456", "2.34567", "3.45678"], "direction": ["0.0", "0.0", "1.0"]}
+    out = {}
+    for name, length in feat.canonical_shape.items():
+        if name == "apex_angle_deg":
+            out[name] = "30.0"
+        elif length:
+            kind = "position" if name in ("center", "point") else "direction"
+            out[name] = values[kind][:length] if kind == "position" or length == 3 else ["1.0", "0.0"]
+        else:
+            out[name] = "10.00001"
+    return json.dumps(out)
+
+
 def _form_page(request, session, form, error=None, status=200):
     ids = list(session.scalars(select(Dataset.id).where(Dataset.blind.is_(False)).order_by(Dataset.id).limit(1000)))
-    return templates.TemplateResponse(request, "submit.html", {"form": form, "error": error, "dataset_ids": ids},
+    feature = session.scalar(select(Dataset.feature).where(Dataset.id == (form.get("dataset_id") or "").strip()))
+    placeholder = example_parameters(feature or "sphere")
+    return templates.TemplateResponse(request, "submit.html", {"form": form, "error": error, "dataset_ids": ids,
+                                                               "feature": feature, "placeholder": placeholder},
                                       status_code=status)
 
 
@@ -201,7 +222,12 @@ def _evaluation_from_form(dataset_id, text, mpe_length, mpe_angle, software) -> 
 def report_page(evaluation_id: str, request: Request, session: SessionDep):
     e = json.loads(stored_document(session=session, evaluation_id=evaluation_id))
     submitted = json.dumps(e.get("submission", {}).get("parameters"))
-    return templates.TemplateResponse(request, "report.html", {"e": e, "submitted": submitted})
+    measures = e.get("measures", {}).values()
+    # what each "—" of the tables stands for, said under them
+    missing_mpe = sorted({"angles" if m.get("unit") == "rad" else "lengths" for m in measures if not m.get("mpe")})
+    missing_noise = bool(e.get("measurement_noise")) and any(not m.get("noise_uncertainty") for m in measures)
+    return templates.TemplateResponse(request, "report.html", {"e": e, "submitted": submitted,
+                                                               "missing_mpe": missing_mpe, "missing_noise": missing_noise})
 
 
 @router.get("/evaluations/{evaluation_id}/chart.svg")

@@ -148,11 +148,29 @@ def dataset_svg(*, points, feature: str, reference: dict | None, title: str, coo
             except (KeyError, TypeError, ValueError):
                 pass  # a representation this picture does not know: show the points alone
         if P.shape[1] == 3:
+            from matplotlib.ticker import MaxNLocator
+
             lo, hi = P.min(axis=0), P.max(axis=0)
             mid, half = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 1e-12)
+            if coordinates == "polar" or reference and feature == "sphere" and "radius" in reference:
+                # the whole sphere, not only the scanned cap
+                half = max(half, float(reference["radius"]) * 1.05) if reference else half
             ax.set_xlim(mid[0] - half, mid[0] + half)
             ax.set_ylim(mid[1] - half, mid[1] + half)
             ax.set_zlim(mid[2] - half, mid[2] + half)
+            for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # large coordinates: few ticks, so labels never collide
+                axis.set_major_locator(MaxNLocator(4))
+            ax.tick_params(labelsize=8)
+            if coordinates == "polar":
+                # the scanner sits at the origin, far outside the picture: an arrow toward it, with its distance
+                c = P.mean(axis=0)
+                dist = float(np.linalg.norm(c))
+                if dist > 0:
+                    toward = -c / dist * half * 0.9
+                    ax.quiver(*c, *toward, color="k", lw=1.2, arrow_length_ratio=0.15)
+                    away = f"{dist / 1000:.1f} m" if dist >= 1000 else f"{dist:.0f} mm"
+                    ax.text2D(0.0, 1.0, f"arrow: toward the scanner at the origin, {away} away", fontsize=8,
+                              transform=ax.transAxes, va="top")
         ax.set_title(title, fontsize=10)
         return _svg(fig)
 

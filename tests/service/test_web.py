@@ -87,3 +87,19 @@ def test_dataset_page_shows_uncertainties_and_statistics(client, suite_docs):
     assert f"{float(cov['matrix'][i][i]) ** 0.5:.2g}" in html
     assert doc["reference"]["rms_residual"] in html and doc["reference"]["condition"] in html
     assert 'id="nist"' not in html
+
+
+def test_submit_form_hint_follows_the_dataset_and_report_explains_its_dashes(client, suite_docs):
+    import html as html_lib
+
+    circle = next(d for d in suite_docs if d["feature"] == "circle2d")
+    page = html_lib.unescape(client.get(f"/submit?dataset_id={circle['id']}").text)
+    assert '"center": ["1.23456", "2.34567"], "radius": "10.00001"' in page and "a circle2d" in page
+    assert '"center": ["1.23456", "2.34567", "3.45678"]' in html_lib.unescape(client.get("/submit").text)
+    doc = next(d for d in suite_docs if d["feature"] == "sphere")
+    r = client.post("/v1/evaluations", json={"dataset_id": doc["id"], "parameters": doc["reference"]["parameters"]})
+    report = client.get(f"/evaluations/{r.json()['id']}").text
+    assert "no MPE was given for lengths" in report
+    r = client.post("/v1/evaluations", json={"dataset_id": doc["id"], "parameters": doc["reference"]["parameters"],
+                                             "mpe": {"length": "0.01"}})
+    assert 'id="no-mpe"' not in client.get(f"/evaluations/{r.json()['id']}").text

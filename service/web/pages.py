@@ -146,6 +146,25 @@ def example_parameters(feature: str) -> str:
     return json.dumps(out)
 
 
+@router.get("/datasets/{dataset_id}/residuals.svg")
+def dataset_residuals(dataset_id: str, session: SessionDep):
+    """Each point's orthogonal distance to the reference (open datasets of the orthogonal criterion)."""
+    from ..errors import FormatUnavailable
+    from .pictures import residuals_svg, signed_distances
+
+    info = dataset_info(session=session, dataset_id=dataset_id)
+    ref = public_document(info).get("reference")
+    d = None
+    if ref and info.coordinates == "cartesian" and info.criterion == "orthogonal":
+        d = signed_distances(info.feature, ref["parameters"], info.document["points"], ref.get("frame_origin"))
+    if d is None:
+        raise FormatUnavailable(f"dataset {info.id!r} has no residual plot (only open datasets fitted by orthogonal "
+                                "least squares to Cartesian points have one)")
+    svg = residuals_svg(residuals=d, units=info.units, title=f"{info.id}: residuals of the reference",
+                        signed=info.feature not in ("line2d", "line3d", "circle3d"))
+    return Response(svg, media_type=SVG, headers={"Cache-Control": "public, max-age=3600"})
+
+
 def _form_page(request, session, form, error=None, status=200):
     ids = list(session.scalars(select(Dataset.id).where(Dataset.blind.is_(False)).order_by(Dataset.id).limit(1000)))
     feature = session.scalar(select(Dataset.feature).where(Dataset.id == (form.get("dataset_id") or "").strip()))

@@ -12,7 +12,7 @@ import threading
 
 import numpy as np
 
-__all__ = ["dataset_svg", "chart_svg"]
+__all__ = ["dataset_svg", "chart_svg", "residuals_svg", "signed_distances"]
 
 _LOCK = threading.Lock()
 MAX_DRAWN = 5000  # points drawn; larger datasets are thinned evenly
@@ -233,4 +233,60 @@ def chart_svg(*, measures: dict, title: str) -> bytes:
         fig.suptitle(title, fontsize=10)
         fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncol=len(handles), fontsize=7,
                    frameon=False)
+        return _svg(fig)
+
+
+def signed_distances(feature: str, p: dict, points, origin=None) -> np.ndarray | None:
+    """Orthogonal distances of the points to the feature ``p`` (canonical), float64, signed where the feature
+    has an outside (spheres, circles in their plane, cylinders, cones, tori, planes); None for a feature not
+    drawn here.  Everything is shifted by ``origin`` exactly (in decimals) first, so that far-off data keep
+    their small residuals."""
+    from decimal import Decimal
+
+    if feature not in ("sphere", "circle2d", "circle3d", "plane", "line2d", "line3d", "cylinder", "cone", "torus"):
+        return None
+    o = [Decimal(x) for x in origin] if origin else [Decimal(0)] * len(points[0])
+    P = np.array([[float(Decimal(x) - c) for x, c in zip(row, o)] for row in points], float)
+
+    def pos(name):
+        return np.array([float(Decimal(x) - c) for x, c in zip(p[name], o)], float)
+
+    if feature in ("sphere", "circle2d"):
+        return np.linalg.norm(P - pos("center"), axis=1) - float(p["radius"])
+    if feature == "plane":
+        return (P - pos("point")) @ _unit(_vec(p["normal"]))
+    if feature in ("line2d", "line3d"):
+        a, n = pos("point"), _unit(_vec(p["direction"]))
+        d = P - a
+        return np.linalg.norm(d - np.outer(d @ n, n), axis=1)
+    centre = pos("center") if feature in ("circle3d", "torus") else pos("point")
+    n = _unit(_vec(p["normal"] if feature in ("circle3d", "torus") else p["direction"]))
+    d = P - centre
+    h = d @ n
+    rho = np.linalg.norm(d - np.outer(h, n), axis=1)
+    if feature == "cylinder":
+        return rho - float(p["radius"])
+    if feature == "cone":
+        half = math.radians(float(p["apex_angle_deg"])) / 2
+        return (rho - float(p["radius"]) - h * math.tan(half)) * math.cos(half)
+    if feature == "circle3d":
+        return np.hypot(h, rho - float(p["radius"]))
+    return np.hypot(h, rho - float(p["major_radius"])) - float(p["minor_radius"])
+
+
+def residuals_svg(*, residuals: np.ndarray, units: str, title: str, signed: bool) -> bytes:
+    """The reference's residual of every point, in point order, with ± the rms."""
+    with _LOCK:
+        fig = Figure(figsize=(6.4, 2.6), layout="constrained")
+        ax = fig.add_subplot()
+        idx = np.arange(1, len(residuals) + 1)
+        ax.scatter(idx, residuals, s=6 if len(residuals) < 2000 else 1, color="C0")
+        rms = float(np.sqrt(np.mean(residuals ** 2))) if len(residuals) else 0.0
+        for y in ((rms, -rms) if signed else (rms,)):
+            ax.axhline(y, color="C3", lw=0.8, ls="--")
+        ax.axhline(0, color="k", lw=0.6)
+        ax.set_xlabel("point")
+        ax.set_ylabel(f"{'signed ' if signed else ''}distance ({units})")
+        ax.set_title(title + f" (dashed: {'±' if signed else ''}rms = {rms:.3g} {units})", fontsize=9)
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4))
         return _svg(fig)

@@ -103,3 +103,30 @@ def test_submit_form_hint_follows_the_dataset_and_report_explains_its_dashes(cli
     r = client.post("/v1/evaluations", json={"dataset_id": doc["id"], "parameters": doc["reference"]["parameters"],
                                              "mpe": {"length": "0.01"}})
     assert 'id="no-mpe"' not in client.get(f"/evaluations/{r.json()['id']}").text
+
+
+def test_residual_plot_distances_reproduce_the_references_rms():
+    """The residuals drawn on dataset pages: their rms is the reference's rms_residual, for every feature."""
+    import math
+
+    from reference.dataset_file import load_dataset, read_manifest
+    from service.web.pictures import signed_distances
+
+    seen = set()
+    for e in read_manifest()["datasets"]:
+        if e["suite"] not in ("open", "stress") or e["criterion"] != "orthogonal" or (e["feature"], e["suite"]) in seen:
+            continue
+        seen.add((e["feature"], e["suite"]))
+        d = load_dataset(e["id"])
+        ref = d["reference"]
+        res = signed_distances(d["feature"], ref["parameters"], d["points"], ref.get("frame_origin"))
+        rms = math.sqrt(sum(x * x for x in res) / len(res))
+        assert math.isclose(rms, float(ref["rms_residual"]), rel_tol=1e-6), e["id"]
+    assert len({f for f, _ in seen}) == 9
+
+
+def test_residual_plot_is_an_svg_on_the_dataset_page(client, suite_docs):
+    doc = suite_docs[0]
+    r = client.get(f"/datasets/{doc['id']}/residuals.svg")
+    assert r.status_code == 200 and r.headers["content-type"].startswith("image/svg+xml")
+    assert 'id="residuals"' in client.get(f"/datasets/{doc['id']}").text

@@ -227,9 +227,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     from .api.main import api_router
     from .web.pages import router as web_router
+    from .web.runs import router as runs_router
 
     app.include_router(api_router)
     app.include_router(web_router)
+    app.include_router(runs_router)
     return app
 
 

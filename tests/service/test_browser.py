@@ -105,13 +105,18 @@ def _site(server):
     results = [{"dataset_id": d["id"], "parameters": fit("sphere", d["points"]).parameters} for d in run["datasets"]]
     _post(f"{server.url}/v1/test-runs/{run['id']}/results", {"software": {"name": "MyFit", "version": "2.1"},
                                                               "results": results}, key)
+    _post(f"{server.url}/v1/evaluations", {"dataset_id": cyl["id"], "parameters": exact_parameters(cyl),
+                                           "mpe": {"length": "1e-40", "angle": "1e-40"}}, key)
+    still_open = _post(f"{server.url}/v1/test-runs", {"features": ["circle2d"], "datasets_per_feature": 2,
+                                                       "difficulty": "lower"}, key)
     pages = [("home", "/"), ("catalogue", "/datasets"), ("catalogue-filtered", "/datasets?feature=sphere"),
              ("dataset", f"/datasets/{doc['id']}"), ("submit", f"/submit?dataset_id={doc['id']}"),
              ("report", f"/evaluations/{ev['id']}"), ("certificate", f"/v1/test-runs/{run['id']}/certificate"),
              ("not-found", "/datasets/nosuch"), ("docs", "/docs"), ("conventions", "/conventions"),
              ("dataset-nist", f"/datasets/{nist['id']}"), ("dataset-cylinder", f"/datasets/{cyl['id']}"),
-             ("dataset-scanned", f"/datasets/{scanned['id']}")]
-    return pages, {"dataset-nist": 1 + len(nist["nist"]["agreement"])}
+             ("dataset-scanned", f"/datasets/{scanned['id']}"), ("me", "/me"),
+             ("test-run-open", f"/test-runs/{still_open['id']}"), ("test-run-report", f"/test-runs/{run['id']}")]
+    return pages, {"dataset-nist": 1 + len(nist["nist"]["agreement"])}, key
 
 
 def test_every_page_loads_from_this_server_alone(site_server, tmp_path):
@@ -122,7 +127,7 @@ def test_every_page_loads_from_this_server_alone(site_server, tmp_path):
     shots = os.environ.get("FITREF_SCREENSHOTS") or str(tmp_path / "shots")
     os.makedirs(shots, exist_ok=True)
     server = site_server
-    pages, nist_rows = _site(server)
+    pages, nist_rows, key = _site(server)
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
         try:
@@ -134,6 +139,13 @@ def test_every_page_loads_from_this_server_alone(site_server, tmp_path):
                 ctx.on("requestfailed", lambda r: failed.append(f"{r.url} ({r.failure})"))
                 ctx.on("response", lambda r: failed.append(f"{r.url} ({r.status})")
                        if r.status >= 400 and not r.url.endswith("/datasets/nosuch") else None)
+                page = ctx.new_page()  # sign in first: the run pages and the history are the participant's
+                page.goto(f"{server.url}/sign-in", wait_until="networkidle")
+                page.screenshot(path=os.path.join(shots, f"sign-in-{width}.png"), full_page=True)
+                page.fill("#api_key", key)
+                page.click("#sign-in")
+                page.wait_for_url("**/me")
+                page.close()
                 for name, path in pages:
                     page = ctx.new_page()
                     resp = page.goto(server.url + path, wait_until="networkidle")

@@ -41,6 +41,46 @@ def test_features_list_the_accepted_forms(client, suite_docs):
     assert b["measures"]["radius_difference"]["value"] == a["measures"]["radius_difference"]["value"]
 
 
+def test_openapi_has_examples_path_descriptions_and_media_types():
+    from service.api import examples
+    from service.main import app
+    from service.schemas import EvaluationCreate, FitCreate, TestRunCreate, TestRunResultsCreate
+
+    doc = app.openapi()
+    for path, ops in doc["paths"].items():
+        for method, op in ops.items():
+            body = op.get("requestBody")
+            if body:
+                assert body["content"]["application/json"].get("examples"), f"{method} {path} has no example"
+            for prm in op.get("parameters", []):
+                if prm["in"] == "path":
+                    assert prm.get("description"), f"{path}: path parameter {prm['name']} has no description"
+    cert = doc["paths"]["/v1/test-runs/{run_id}/certificate"]["get"]["responses"]["200"]["content"]
+    assert set(cert) == {"text/html", "application/pdf"} and cert["application/pdf"]["schema"]["format"] == "binary"
+    # every example is a request the service takes
+    from reference.compare.submission import parse_submission
+
+    for ex in examples.EVALUATION_EXAMPLES.values():
+        for item in ex["value"] if isinstance(ex["value"], list) else [ex["value"]]:
+            body = EvaluationCreate.model_validate(item)
+            parse_submission(body.dataset_id.split("-")[0], {"parameters": item["parameters"],
+                                                             "convention": body.convention})
+    for ex in examples.TEST_RUN_EXAMPLES.values():
+        TestRunCreate.model_validate(ex["value"])
+    for ex in examples.RESULTS_EXAMPLES.values():
+        TestRunResultsCreate.model_validate(ex["value"])
+    for ex in examples.FIT_EXAMPLES.values():
+        FitCreate.model_validate(ex["value"])
+
+
+def test_fit_examples_are_fitted(client):
+    from service.api.examples import FIT_EXAMPLES
+
+    for name, ex in FIT_EXAMPLES.items():
+        r = client.post("/v1/fits", json=ex["value"])
+        assert r.status_code == 200, (name, r.text)
+
+
 def test_published_openapi_document_is_current():
     from service.main import app
 

@@ -14,6 +14,7 @@ from ...schemas import DatasetDocumentPublic, DatasetPublic, DatasetsPublic, Poi
 from ...services.catalogue import check_filters
 from ...services.datasets import dataset_info, points_csv, points_ds, public_document, reference_of
 from ..deps import SessionDep
+from ..examples import DatasetIdPath
 
 router = APIRouter(prefix="/datasets", tags=["datasets"])
 
@@ -44,7 +45,7 @@ def list_datasets(
 
 @router.get("/{dataset_id}", operation_id="get_dataset", summary="A dataset document",
             response_model=DatasetDocumentPublic, responses=error_responses(404))
-def get_dataset(dataset_id: str, session: SessionDep):
+def get_dataset(dataset_id: DatasetIdPath, session: SessionDep):
     """The dataset file as published: points, reference (open datasets), design and hash."""
     info = dataset_info(session=session, dataset_id=dataset_id)
     return JSONResponse(public_document(info))
@@ -57,7 +58,7 @@ def get_dataset(dataset_id: str, session: SessionDep):
                                              "description": "JSON, CSV (no header) or NIST .ds."}},
 )
 def get_dataset_points(
-    dataset_id: str, session: SessionDep,
+    dataset_id: DatasetIdPath, session: SessionDep,
     format: Annotated[Literal["json", "csv", "ds"], Query(description="json, csv (no header; its SHA-256 is points_sha256) or ds (NIST).")] = "json",
 ):
     """The points alone, in the format asked for."""
@@ -81,7 +82,7 @@ def get_dataset_points(
 
 @router.get("/{dataset_id}/reference", operation_id="get_dataset_reference", summary="A dataset's reference fit",
             response_model=ReferencePublic, responses=error_responses(403, 404))
-def get_dataset_reference(dataset_id: str, session: SessionDep):
+def get_dataset_reference(dataset_id: DatasetIdPath, session: SessionDep):
     """The certified reference of an open dataset (403 for a blind dataset whose run is still open)."""
     info = dataset_info(session=session, dataset_id=dataset_id)
     return JSONResponse(reference_of(info))

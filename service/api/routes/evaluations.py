@@ -13,6 +13,7 @@ from ...schemas import EvaluationCreate, EvaluationPublic
 from ...services.evaluations import create, stored_document
 from ..decimal_json import DecimalRoute
 from ..deps import SessionDep, get_optional_participant_id
+from ..examples import EVALUATION_EXAMPLES, EvaluationIdPath
 
 router = APIRouter(prefix="/evaluations", tags=["evaluations"], route_class=DecimalRoute)
 
@@ -24,7 +25,7 @@ router = APIRouter(prefix="/evaluations", tags=["evaluations"], route_class=Deci
 )
 async def create_evaluations(
     request: Request,
-    body: Annotated[Union[EvaluationCreate, list[EvaluationCreate]], Body(description="One result, or a list of them.")],
+    body: Annotated[Union[EvaluationCreate, list[EvaluationCreate]], Body(description="One result, or a list of them.", openapi_examples=EVALUATION_EXAMPLES)],
     participant_id: Annotated[int | None, Depends(get_optional_participant_id)] = None,
 ):
     """Score each result against its dataset's reference, store it, and return the report(s) with their id.
@@ -54,6 +55,6 @@ async def create_evaluations(
 
 @router.get("/{evaluation_id}", operation_id="get_evaluation", response_model=EvaluationPublic,
             summary="A stored evaluation", responses=error_responses(404))
-def get_evaluation(evaluation_id: str, session: SessionDep):
+def get_evaluation(evaluation_id: EvaluationIdPath, session: SessionDep):
     """The evaluation exactly as it was acknowledged (reports never change)."""
     return Response(stored_document(session=session, evaluation_id=evaluation_id), media_type="application/json")

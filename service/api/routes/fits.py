@@ -1,8 +1,10 @@
 """POST /v1/fits: a certified reference fit of the caller's own points."""
 from __future__ import annotations
 
+from typing import Annotated
+
 import anyio
-from fastapi import APIRouter, Request
+from fastapi import APIRouter, Body, Request
 from fastapi.responses import JSONResponse
 
 from ...errors import LimitExceeded, error_responses
@@ -10,12 +12,14 @@ from ...schemas import FitCreate, FitPublic
 from ...services.fitting import run_fit
 from ..decimal_json import DecimalRoute
 from ..deps import SettingsDep
+from ..examples import FIT_EXAMPLES
 
 router = APIRouter(prefix="/fits", tags=["fits"], route_class=DecimalRoute)
 
 @router.post("", operation_id="create_fit", response_model=FitPublic, summary="Fit your own points",
              responses=error_responses(400, 413))
-async def create_fit(body: FitCreate, settings: SettingsDep, request: Request):
+async def create_fit(body: Annotated[FitCreate, Body(openapi_examples=FIT_EXAMPLES)], settings: SettingsDep,
+                     request: Request):
     """Certified least-squares reference fit of the points sent, within the service's size and time limits.
 
     The fit runs in a separate process; it is stopped, and the request answered

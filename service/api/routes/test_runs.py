@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Query, Request
+from fastapi import APIRouter, Body, Query, Request
 from fastapi.responses import HTMLResponse, JSONResponse, Response
 
 from ... import crud
@@ -13,13 +13,14 @@ from ...services import certificate
 from ...services.test_runs import order_run, owned_run, report_of, run_view, submit_results
 from ..decimal_json import DecimalRoute
 from ..deps import ParticipantDep, SessionDep, SettingsDep
+from ..examples import RESULTS_EXAMPLES, TEST_RUN_EXAMPLES, RunIdPath
 
 router = APIRouter(prefix="/test-runs", tags=["test-runs"], route_class=DecimalRoute)
 
 
 @router.post("", operation_id="create_test_run", status_code=201, response_model=TestRunPublic,
              summary="Order a test run", responses=error_responses(400, 401, 413, 503))
-def create_test_run(body: TestRunCreate, participant: ParticipantDep, session: SessionDep, settings: SettingsDep,
+def create_test_run(body: Annotated[TestRunCreate, Body(openapi_examples=TEST_RUN_EXAMPLES)], participant: ParticipantDep, session: SessionDep, settings: SettingsDep,
                     request: Request):
     """Generate fresh blind datasets (from the service's secret seed) for the features asked for.
 
@@ -35,7 +36,7 @@ def create_test_run(body: TestRunCreate, participant: ParticipantDep, session: S
 
 @router.get("/{run_id}", operation_id="get_test_run", response_model=TestRunPublic, summary="A test run's datasets",
             responses=error_responses(401, 403, 404))
-def get_test_run(run_id: str, participant: ParticipantDep, session: SessionDep):
+def get_test_run(run_id: RunIdPath, participant: ParticipantDep, session: SessionDep):
     """The run's blind datasets, points only (the participant who ordered it)."""
     run = owned_run(session=session, run_id=run_id, participant=participant)
     return JSONResponse(run_view(session=session, run=run))
@@ -44,7 +45,9 @@ def get_test_run(run_id: str, participant: ParticipantDep, session: SessionDep):
 @router.post("/{run_id}/results", operation_id="submit_test_run_results", status_code=201,
              response_model=TestRunReportPublic, summary="Submit a run's results (once)",
              responses=error_responses(400, 401, 403, 404, 409, 413))
-def submit_test_run_results(run_id: str, body: TestRunResultsCreate, participant: ParticipantDep, session: SessionDep):
+def submit_test_run_results(run_id: RunIdPath,
+                            body: Annotated[TestRunResultsCreate, Body(openapi_examples=RESULTS_EXAMPLES)],
+                            participant: ParticipantDep, session: SessionDep):
     """Score all results of the run at once and return the run report; a second submission is refused (409)."""
     run = owned_run(session=session, run_id=run_id, participant=participant)
     report = submit_results(session=session, run=run, participant=participant, body=body)
@@ -53,7 +56,7 @@ def submit_test_run_results(run_id: str, body: TestRunResultsCreate, participant
 
 @router.get("/{run_id}/report", operation_id="get_test_run_report", response_model=TestRunReportPublic,
             summary="A completed run's report", responses=error_responses(404, 409))
-def get_test_run_report(run_id: str, session: SessionDep):
+def get_test_run_report(run_id: RunIdPath, session: SessionDep):
     """The run report, as returned when the results were submitted (public, so that it can be verified)."""
     report = report_of(crud.get_test_run(session=session, run_id=run_id))
     if report is None:
@@ -63,11 +66,14 @@ def get_test_run_report(run_id: str, session: SessionDep):
 
 @router.get(
     "/{run_id}/certificate", operation_id="get_test_run_certificate", summary="A completed run's certificate",
-    responses={**error_responses(404, 409), 200: {"content": {"text/html": {}, "application/pdf": {}},
-                                                  "description": "The certificate as HTML or PDF."}},
+    response_class=Response,  # no media type of its own: the 200 lists exactly HTML and PDF, errors stay JSON
+    responses={**error_responses(404, 409), 200: {
+        "content": {"text/html": {"schema": {"type": "string"}},
+                    "application/pdf": {"schema": {"type": "string", "format": "binary"}}},
+        "description": "The certificate as an HTML page (default) or a PDF document (format=pdf, or Accept: application/pdf)."}},
 )
 def get_test_run_certificate(
-    run_id: str, session: SessionDep, request: Request,
+    run_id: RunIdPath, session: SessionDep, request: Request,
     format: Annotated[Literal["html", "pdf"] | None, Query(description="html or pdf; default from the Accept header, else html.")] = None,
 ):
     """The run certificate with dataset hashes, software, measures and verdicts (public, like the report)."""

@@ -37,6 +37,11 @@ def generate_command(
     if jobs < 1:
         typer.echo(f"fitref: jobs must be at least 1, got {jobs}", err=True)
         raise typer.Exit(2)
+    if out is None and DATASETS_DIR.name == "_datasets":
+        # an installed wheel's suite is the package's data, read by the service: regenerate elsewhere
+        typer.echo(f"fitref: the datasets of an installed fitref are part of the package ({DATASETS_DIR}); "
+                   "give --out DIR to write the regenerated files there", err=True)
+        raise typer.Exit(2)
     try:
         counts = {}
         known = set()

@@ -95,6 +95,10 @@ def test_installed_generate_reproduces_a_committed_file(installed):
     made = out / entry["file"]
     assert made.read_bytes() == (ROOT / "datasets" / entry["file"]).read_bytes()
     assert not (purelib / "shared").exists() and not (work.parent / "shared").exists()
+    # without --out it would write into the installed package: refused, with the way out
+    r = subprocess.run([str(bindir / "fitref"), "generate", "--suite", "open", "--id", entry["id"]],
+                       capture_output=True, text=True, cwd=work, env=env, timeout=300)
+    assert r.returncode == 2 and "give --out DIR" in r.stderr and r.stderr.count("\n") == 1
 
 
 @pytest.mark.slow

@@ -82,12 +82,52 @@ def catalogue(
         return "/datasets?" + urlencode({**base, "offset": o})
 
     return templates.TemplateResponse(request, "catalogue.html", {
-        "rows": rows, "count": count, "offset": offset, "filters": filters, "features": FEATURES,
+        "rows": rows, "count": count, "sizes": {r.id: _size_text(session, r.id, r.points_sha256) for r in rows}, "offset": offset, "filters": filters, "features": FEATURES,
         "criteria": sorted({c for cs in CRITERIA.values() for c in cs}),
         "suites": list(session.scalars(select(Dataset.suite).where(Dataset.blind.is_(False)).distinct().order_by(Dataset.suite))),
         "prev_url": page(max(0, offset - limit)) if offset > 0 else None,
         "next_url": page(offset + limit) if offset + limit < count else None,
     })
+
+
+def _size_text(session, dataset_id: str, points_sha256: str) -> str:
+    """The catalogue's size column, computed once per dataset version (the document is parsed only then)."""
+    hit = _SIZES.get((dataset_id, points_sha256))
+    if hit is None:
+        doc = json.loads(session.scalar(select(Dataset.document).where(Dataset.id == dataset_id)) or "{}")
+        hit = _SIZES[(dataset_id, points_sha256)] = size_text(doc)
+    return hit
+
+
+_SIZES: dict = {}
+
+
+def _short(x: float) -> str:
+    """Whole units from 100 up (1,214 rather than 1.21e+03), three significant digits below."""
+    return f"{x:,.0f}" if 100 <= abs(x) < 1e9 else f"{x:.3g}"
+
+
+def size_text(doc: dict) -> str:
+    """'r 3.84 · 200° · 14.2 across': the feature's size, the arc, cap or sector the points cover (designed
+    datasets), and the diagonal of the points' bounding box, in the data's units."""
+    from .pictures import cartesian_points
+
+    parts = []
+    params = (doc.get("reference") or {}).get("parameters") or {}
+    for name, label in (("radius", "r"), ("major_radius", "R")):
+        if isinstance(params.get(name), str):
+            parts.append(f"{label} {_short(float(params[name]))}")
+            break
+    extent = (doc.get("design") or {}).get("extent_deg")
+    if extent is not None:
+        parts.append(f"{float(extent):g}°")
+    try:
+        P = cartesian_points(doc.get("points") or [], doc.get("coordinates", "cartesian"))
+        if len(P):
+            parts.append(f"{_short(float(((P.max(axis=0) - P.min(axis=0)) ** 2).sum() ** 0.5))} across")
+    except (TypeError, ValueError):
+        pass
+    return " · ".join(parts) or "—"
 
 
 @router.get("/datasets/{dataset_id}", response_class=HTMLResponse)

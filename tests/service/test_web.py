@@ -130,3 +130,22 @@ def test_residual_plot_is_an_svg_on_the_dataset_page(client, suite_docs):
     r = client.get(f"/datasets/{doc['id']}/residuals.svg")
     assert r.status_code == 200 and r.headers["content-type"].startswith("image/svg+xml")
     assert 'id="residuals"' in client.get(f"/datasets/{doc['id']}").text
+
+
+def test_catalogue_shows_each_datasets_size():
+    from reference.dataset_file import load_dataset
+    from service.web.pages import size_text
+
+    cyl = load_dataset("cylinder-average-001")   # radius 3.84 mm, a 200° sector (its design)
+    text = size_text(cyl)
+    assert text.startswith("r 3.84 · 200° · ") and text.endswith(" across")
+    assert size_text({"points": [["0", "0"], ["3", "4"]]}) == "5 across"
+    scan = load_dataset("sphere-directional-scan-average-001")  # polar rows measured where they are in space
+    assert size_text(scan).startswith("r 111 · ")
+
+
+def test_catalogue_page_has_the_size_column(client, suite_docs):
+    from service.web.pages import size_text
+
+    page = client.get("/datasets").text
+    assert "size (mm)" in page and size_text(suite_docs[0]) in page

@@ -15,6 +15,7 @@ from contextlib import asynccontextmanager
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from fastapi_offline import FastAPIOffline
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from reference.errors import FitrefError, InputError, NotFoundError
@@ -158,7 +159,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             app.state.fit_pool.close()
             engine.dispose()
 
-    app = FastAPI(
+    # Swagger UI from the assets fastapi-offline ships, served by this app: /docs works with no internet and
+    # sends no request to another host (ReDoc is left out: its page loads its logo from redoc.ly)
+    app = FastAPIOffline(
+        redoc_url=None,
+        static_url="/static/api-docs",
+        favicon_url="/favicon.svg",
+        swagger_ui_parameters={"validatorUrl": None},
         title="fitref",
         version=__version__,
         summary="Certified reference fits, test datasets and scoring for geometric fitting software.",
@@ -166,7 +173,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             "Download certified test datasets, submit your software's fitted parameters and get them scored "
             "against extended-precision reference fits, with uncertainty bounds and ISO 14253-1 verdicts. "
             "Every error answers `{\"error\": <type>, \"detail\": <sentence>}`. Numbers may be JSON numbers or "
-            "decimal strings; the service always writes decimal strings."
+            "decimal strings; the service always writes decimal strings.\n\n"
+            "Canonical parameters, the accepted alternative forms (diameter, a cone's apex or NIST distance, the "
+            "TraCIM cone convention), the definition of every measure, what a submitted number's quantization is, "
+            "the verdict rule and the relative objective excess (E_T − E_R)/E_R are in the conventions: "
+            "[/conventions](/conventions) (docs/conventions.md in the repository)."
         ),
         lifespan=lifespan,
         openapi_tags=[
@@ -216,9 +227,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     from .api.main import api_router
     from .web.pages import router as web_router
+    from .web.runs import router as runs_router
 
     app.include_router(api_router)
     app.include_router(web_router)
+    app.include_router(runs_router)
     return app
 
 

@@ -3,13 +3,16 @@ from __future__ import annotations
 
 from functools import lru_cache
 
+from reference.compare.submission import CONVENTIONS, FEATURE_SPECS
 from reference.geometry import CRITERIA, FEATURES, get_feature
 
-from ..schemas import FeaturePublic, ParameterSpec
+from ..schemas import FeatureForm, FeaturePublic, ParameterSpec
 
-__all__ = ["feature_list", "PARAMETER_TEXT", "measures_for"]
+__all__ = ["feature_list", "PARAMETER_TEXT", "measures_for", "check_filters", "DIFFICULTIES"]
 
-# (kind, description) per canonical parameter name (DESIGN.md, "Features and their canonical parameters")
+DIFFICULTIES = ("lower", "average", "higher")
+
+# (kind, description) per canonical parameter name (docs/conventions.md, "Features and their canonical parameters")
 PARAMETER_TEXT = {
     "center": ("position", "Centre; any units, those of the data."),
     "point": ("position", "Any point on the axis (or line, or plane)."),
@@ -20,6 +23,20 @@ PARAMETER_TEXT = {
     "minor_radius": ("length", "Radius of the torus tube."),
     "apex_angle_deg": ("angle", "Full apex angle of the cone, in degrees."),
 }
+
+
+def _form_text(feature: str, names: tuple) -> str:
+    """One sentence per accepted form (docs/conventions.md, 'Accepted alternative forms')."""
+    if names == FEATURE_SPECS[feature][1][0]:
+        return "The canonical parameters."
+    if "diameter" in names:
+        return "The diameter instead of the radius: r = diameter / 2."
+    if "distance" in names:
+        return ("NIST's cone (.fit line 7): the orthogonal distance s from 'point' to the surface instead of the "
+                "radius there: r = s / cos(apex_angle_deg / 2).")
+    if "apex" in names:
+        return "The cone by its apex, its direction and its full apex angle (radius 0 at the apex)."
+    return "An alternative form of the same geometry."
 
 
 def measures_for(feature: str) -> list[str]:
@@ -41,7 +58,10 @@ def _features() -> tuple[FeaturePublic, ...]:
             params.append(ParameterSpec(name=pname, length=length, kind=kind, description=text))
         out.append(FeaturePublic(
             name=name, dim=feat.dim, min_points=feat.min_points, criteria=list(crits),
-            parameters=params, measures=measures_for(name),
+            parameters=params,
+            forms=[FeatureForm(names=list(f), description=_form_text(name, f)) for f in FEATURE_SPECS[name][1]],
+            conventions=list(CONVENTIONS) if name == "cone" else ["fitref"],
+            measures=measures_for(name),
         ))
     return tuple(out)
 
@@ -49,3 +69,25 @@ def _features() -> tuple[FeaturePublic, ...]:
 def feature_list() -> list[FeaturePublic]:
     """Every feature the reference library registers."""
     return list(_features())
+
+
+def check_filters(*, session, feature=None, criterion=None, difficulty=None, suite=None) -> None:
+    """Refuse a catalogue filter that no dataset can match (a misspelt ``?feature=cilinder`` is a 422, not [])."""
+    from sqlalchemy import select
+
+    from reference.suites import SUITES
+
+    from ..errors import ValidationFailed
+    from ..models import Dataset
+
+    criteria = sorted({c for cs in CRITERIA.values() for c in cs})
+    for what, plural, value, known in (("feature", "features", feature, list(FEATURES)),
+                                       ("criterion", "criteria", criterion, criteria),
+                                       ("difficulty", "difficulties", difficulty, list(DIFFICULTIES))):
+        if value is not None and value not in known:
+            raise ValidationFailed(f"unknown {what} {value!r}; known {plural}: {', '.join(known)}")
+    if suite is not None and suite not in SUITES:
+        loaded = set(session.scalars(select(Dataset.suite).where(Dataset.blind.is_(False)).distinct()))
+        if suite not in loaded:
+            known = sorted(set(SUITES) | loaded)
+            raise ValidationFailed(f"unknown suite {suite!r}; known suites: {', '.join(known)}")

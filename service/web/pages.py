@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from typing import Annotated
 from urllib.parse import urlencode
 
@@ -27,6 +28,15 @@ from .templating import templates
 router = APIRouter(include_in_schema=False)
 
 SVG = "image/svg+xml"
+STATIC_DIR = Path(__file__).resolve().parents[1] / "static"
+
+
+@router.get("/favicon.svg")
+@router.get("/favicon.ico")
+def favicon():
+    """The site's icon (browsers ask for /favicon.ico on every page that names none)."""
+    return Response((STATIC_DIR / "favicon.svg").read_bytes(), media_type=SVG,
+                    headers={"Cache-Control": "public, max-age=86400"})
 
 
 @router.get("/", response_class=HTMLResponse)
@@ -36,6 +46,15 @@ def home(request: Request, session: SessionDep):
     return templates.TemplateResponse(request, "home.html", {"counts": counts})
 
 
+@router.get("/conventions", response_class=HTMLResponse)
+def conventions(request: Request):
+    """docs/conventions.md: canonical parameters, accepted forms, measures, quantization, verdicts."""
+    from .docs import conventions_html
+
+    title, body = conventions_html()
+    return templates.TemplateResponse(request, "conventions.html", {"title": title, "body": body})
+
+
 @router.get("/datasets", response_class=HTMLResponse)
 def catalogue(
     request: Request, session: SessionDep,
@@ -43,10 +62,18 @@ def catalogue(
     criterion: Annotated[str | None, Query(max_length=40)] = None,
     difficulty: Annotated[str | None, Query(max_length=40)] = None,
     suite: Annotated[str | None, Query(max_length=60)] = None,
+    coordinates: Annotated[str | None, Query(max_length=20)] = None,
     offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
 ):
+    from ..errors import ValidationFailed
+    from ..services.catalogue import check_filters
+
     filters = {"feature": feature or None, "criterion": criterion or None, "difficulty": difficulty or None,
-               "suite": suite or None}
+               "suite": suite or None, "coordinates": coordinates or None}
+    check_filters(session=session, feature=filters["feature"], criterion=filters["criterion"],
+                  difficulty=filters["difficulty"], suite=filters["suite"])
+    if filters["coordinates"] not in (None, "cartesian", "polar"):
+        raise ValidationFailed(f"unknown coordinates {coordinates!r}; known coordinates: cartesian, polar")
     limit = 100
     rows, count = crud.list_datasets(session=session, limit=limit, offset=offset, **filters)
     base = {k: v for k, v in filters.items() if v}
@@ -55,7 +82,7 @@ def catalogue(
         return "/datasets?" + urlencode({**base, "offset": o})
 
     return templates.TemplateResponse(request, "catalogue.html", {
-        "rows": rows, "count": count, "offset": offset, "filters": filters, "features": FEATURES,
+        "rows": rows, "count": count, "sizes": {r.id: _size_text(session, r.id, r.points_sha256) for r in rows}, "offset": offset, "filters": filters, "features": FEATURES,
         "criteria": sorted({c for cs in CRITERIA.values() for c in cs}),
         "suites": list(session.scalars(select(Dataset.suite).where(Dataset.blind.is_(False)).distinct().order_by(Dataset.suite))),
         "prev_url": page(max(0, offset - limit)) if offset > 0 else None,
@@ -63,11 +90,72 @@ def catalogue(
     })
 
 
+def _size_text(session, dataset_id: str, points_sha256: str) -> str:
+    """The catalogue's size column, computed once per dataset version (the document is parsed only then)."""
+    hit = _SIZES.get((dataset_id, points_sha256))
+    if hit is None:
+        doc = json.loads(session.scalar(select(Dataset.document).where(Dataset.id == dataset_id)) or "{}")
+        hit = _SIZES[(dataset_id, points_sha256)] = size_text(doc)
+    return hit
+
+
+_SIZES: dict = {}
+
+
+def _short(x: float) -> str:
+    """Whole units from 100 up (1,214 rather than 1.21e+03), three significant digits below."""
+    return f"{x:,.0f}" if 100 <= abs(x) < 1e9 else f"{x:.3g}"
+
+
+def size_text(doc: dict) -> str:
+    """'r 3.84 · 200° · 14.2 across': the feature's size, the arc, cap or sector the points cover (designed
+    datasets), and the diagonal of the points' bounding box, in the data's units."""
+    from .pictures import cartesian_points
+
+    parts = []
+    params = (doc.get("reference") or {}).get("parameters") or {}
+    for name, label in (("radius", "r"), ("major_radius", "R")):
+        if isinstance(params.get(name), str):
+            parts.append(f"{label} {_short(float(params[name]))}")
+            break
+    extent = (doc.get("design") or {}).get("extent_deg")
+    if extent is not None:
+        parts.append(f"{float(extent):g}°")
+    try:
+        P = cartesian_points(doc.get("points") or [], doc.get("coordinates", "cartesian"))
+        if len(P):
+            parts.append(f"{_short(float(((P.max(axis=0) - P.min(axis=0)) ** 2).sum() ** 0.5))} across")
+    except (TypeError, ValueError):
+        pass
+    return " · ".join(parts) or "—"
+
+
 @router.get("/datasets/{dataset_id}", response_class=HTMLResponse)
 def dataset_page(dataset_id: str, request: Request, session: SessionDep):
     info = dataset_info(session=session, dataset_id=dataset_id)
     doc = public_document(info)
-    return templates.TemplateResponse(request, "dataset.html", {"d": info, "reference": doc.get("reference")})
+    ref = doc.get("reference")
+    return templates.TemplateResponse(request, "dataset.html", {
+        "d": info, "reference": ref, "noise_u": _noise_uncertainties(ref), "nist": doc.get("nist") if ref else None})
+
+
+def _noise_uncertainties(ref) -> dict:
+    """Each canonical entry's standard uncertainty from the data's noise: √ of the covariance's diagonal."""
+    cov = (ref or {}).get("covariance") or {}
+    names, matrix = cov.get("parameters") or [], cov.get("matrix") or []
+    out: dict = {}
+    for i, label in enumerate(names):
+        name, _, index = label.partition("[")
+        try:
+            var = float(matrix[i][i])
+        except (IndexError, TypeError, ValueError):
+            var = float("nan")
+        text = f"{var ** 0.5:.2g}" if var == var and var >= 0 else "—"
+        if index:
+            out.setdefault(name, []).append(text)
+        else:
+            out[name] = text
+    return out
 
 
 @router.get("/datasets/{dataset_id}/picture.svg")
@@ -80,9 +168,49 @@ def dataset_picture(dataset_id: str, session: SessionDep):
     return Response(svg, media_type=SVG, headers={"Cache-Control": "public, max-age=3600"})
 
 
+def example_parameters(feature: str) -> str:
+    """A placeholder result in the feature's canonical parameters (the form's hint follows the dataset)."""
+    from reference.geometry import get_feature
+
+    feat = get_feature(feature, CRITERIA[feature][0])
+    values = {"position": ["1.23456", "2.34567", "3.45678"], "direction": ["0.0", "0.0", "1.0"]}
+    out = {}
+    for name, length in feat.canonical_shape.items():
+        if name == "apex_angle_deg":
+            out[name] = "30.0"
+        elif length:
+            kind = "position" if name in ("center", "point") else "direction"
+            out[name] = values[kind][:length] if kind == "position" or length == 3 else ["1.0", "0.0"]
+        else:
+            out[name] = "10.00001"
+    return json.dumps(out)
+
+
+@router.get("/datasets/{dataset_id}/residuals.svg")
+def dataset_residuals(dataset_id: str, session: SessionDep):
+    """Each point's orthogonal distance to the reference (open datasets of the orthogonal criterion)."""
+    from ..errors import FormatUnavailable
+    from .pictures import residuals_svg, signed_distances
+
+    info = dataset_info(session=session, dataset_id=dataset_id)
+    ref = public_document(info).get("reference")
+    d = None
+    if ref and info.coordinates == "cartesian" and info.criterion == "orthogonal":
+        d = signed_distances(info.feature, ref["parameters"], info.document["points"], ref.get("frame_origin"))
+    if d is None:
+        raise FormatUnavailable(f"dataset {info.id!r} has no residual plot (only open datasets fitted by orthogonal "
+                                "least squares to Cartesian points have one)")
+    svg = residuals_svg(residuals=d, units=info.units, title=f"{info.id}: residuals of the reference",
+                        signed=info.feature not in ("line2d", "line3d", "circle3d"))
+    return Response(svg, media_type=SVG, headers={"Cache-Control": "public, max-age=3600"})
+
+
 def _form_page(request, session, form, error=None, status=200):
     ids = list(session.scalars(select(Dataset.id).where(Dataset.blind.is_(False)).order_by(Dataset.id).limit(1000)))
-    return templates.TemplateResponse(request, "submit.html", {"form": form, "error": error, "dataset_ids": ids},
+    feature = session.scalar(select(Dataset.feature).where(Dataset.id == (form.get("dataset_id") or "").strip()))
+    placeholder = example_parameters(feature or "sphere")
+    return templates.TemplateResponse(request, "submit.html", {"form": form, "error": error, "dataset_ids": ids,
+                                                               "feature": feature, "placeholder": placeholder},
                                       status_code=status)
 
 
@@ -153,7 +281,12 @@ def _evaluation_from_form(dataset_id, text, mpe_length, mpe_angle, software) -> 
 def report_page(evaluation_id: str, request: Request, session: SessionDep):
     e = json.loads(stored_document(session=session, evaluation_id=evaluation_id))
     submitted = json.dumps(e.get("submission", {}).get("parameters"))
-    return templates.TemplateResponse(request, "report.html", {"e": e, "submitted": submitted})
+    measures = e.get("measures", {}).values()
+    # what each "—" of the tables stands for, said under them
+    missing_mpe = sorted({"angles" if m.get("unit") == "rad" else "lengths" for m in measures if not m.get("mpe")})
+    missing_noise = bool(e.get("measurement_noise")) and any(not m.get("noise_uncertainty") for m in measures)
+    return templates.TemplateResponse(request, "report.html", {"e": e, "submitted": submitted,
+                                                               "missing_mpe": missing_mpe, "missing_noise": missing_noise})
 
 
 @router.get("/evaluations/{evaluation_id}/chart.svg")

@@ -12,7 +12,7 @@ import threading
 
 import numpy as np
 
-__all__ = ["dataset_svg", "chart_svg"]
+__all__ = ["dataset_svg", "chart_svg", "residuals_svg", "signed_distances"]
 
 _LOCK = threading.Lock()
 MAX_DRAWN = 5000  # points drawn; larger datasets are thinned evenly
@@ -148,11 +148,29 @@ def dataset_svg(*, points, feature: str, reference: dict | None, title: str, coo
             except (KeyError, TypeError, ValueError):
                 pass  # a representation this picture does not know: show the points alone
         if P.shape[1] == 3:
+            from matplotlib.ticker import MaxNLocator
+
             lo, hi = P.min(axis=0), P.max(axis=0)
             mid, half = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 1e-12)
+            if coordinates == "polar" or reference and feature == "sphere" and "radius" in reference:
+                # the whole sphere, not only the scanned cap
+                half = max(half, float(reference["radius"]) * 1.05) if reference else half
             ax.set_xlim(mid[0] - half, mid[0] + half)
             ax.set_ylim(mid[1] - half, mid[1] + half)
             ax.set_zlim(mid[2] - half, mid[2] + half)
+            for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # large coordinates: few ticks, so labels never collide
+                axis.set_major_locator(MaxNLocator(4))
+            ax.tick_params(labelsize=8)
+            if coordinates == "polar":
+                # the scanner sits at the origin, far outside the picture: an arrow toward it, with its distance
+                c = P.mean(axis=0)
+                dist = float(np.linalg.norm(c))
+                if dist > 0:
+                    toward = -c / dist * half * 0.9
+                    ax.quiver(*c, *toward, color="k", lw=1.2, arrow_length_ratio=0.15)
+                    away = f"{dist / 1000:.1f} m" if dist >= 1000 else f"{dist:.0f} mm"
+                    ax.text2D(0.0, 1.0, f"arrow: toward the scanner at the origin, {away} away", fontsize=8,
+                              transform=ax.transAxes, va="top")
         ax.set_title(title, fontsize=10)
         return _svg(fig)
 
@@ -165,34 +183,110 @@ def _f(x):
     return v if math.isfinite(v) else None
 
 
+UNIT_NAMES = {"mm": "lengths", "rad": "angles"}
+
+
 def chart_svg(*, measures: dict, title: str) -> bytes:
-    """|deviation| of each measure with its guaranteed bound, against its MPE (log scale, one panel per unit)."""
+    """|deviation| of each measure with its guaranteed bound, against its MPE (log scale, one panel per unit).
+
+    The whisker spans |value| ± bound (clipped at the panel's floor), the x-range takes in every whisker
+    and MPE, each bar is labelled with its value, and the legend sits below the panels, off the data.
+    """
     groups: dict = {}
     for name, m in measures.items():
         groups.setdefault(m.get("unit") or "", []).append((name, m))
     with _LOCK:
-        fig = Figure(figsize=(6.4, 1.0 + 0.55 * len(measures) + 0.6 * len(groups)))
+        fig = Figure(figsize=(6.4, 1.3 + 0.6 * len(measures) + 0.7 * len(groups)), layout="constrained")
         axes = fig.subplots(len(groups), 1, squeeze=False)[:, 0]
+        handles = {}
         for ax, (unit, items) in zip(axes, groups.items()):
             ys = np.arange(len(items))
             vals = [abs(_f(m.get("value")) or 0.0) for _, m in items]
             bounds = [_f(m.get("bound")) or 0.0 for _, m in items]
             mpes = [_f(m.get("mpe")) for _, m in items]
-            positive = [v for v in vals + [v + b for v, b in zip(vals, bounds)] + [m for m in mpes if m] if v > 0]
+            positive = [v for v in vals + bounds + [m for m in mpes if m] if v > 0]
             floor = min(positive) / 10 if positive else 1e-16
+            top = max([v + b for v, b in zip(vals, bounds)] + [m for m in mpes if m] + [floor * 10])
             shown = [max(v, floor) for v in vals]
-            ax.barh(ys, shown, left=0, height=0.5, color="C0", alpha=0.8, label="|deviation|")
-            ax.errorbar([v + b / 2 for v, b in zip(shown, bounds)], ys, xerr=[b / 2 for b in bounds], fmt="none",
-                        ecolor="k", capsize=3, lw=1, label="guaranteed bound")
+            # a bar from the floor to |value| (none for an exact 0, whose whisker alone shows the bound)
+            bars = ax.barh(ys, vals, left=floor, height=0.5, color="C0", alpha=0.8)
+            handles["|deviation|"] = bars
+            lo = [max(v - b, floor) for v, b in zip(vals, bounds)]
+            hi = [max(v + b, floor) for v, b in zip(vals, bounds)]
+            err = ax.errorbar(shown, ys, xerr=[np.subtract(shown, lo), np.subtract(hi, shown)], fmt="none",
+                              ecolor="k", capsize=4, lw=1)
+            handles["guaranteed bound (|value| ± bound)"] = err
             for y, mpe in zip(ys, mpes):
                 if mpe:
-                    ax.plot([mpe, mpe], [y - 0.4, y + 0.4], color="C3", lw=2,
-                            label="MPE" if y == next(i for i, m in enumerate(mpes) if m) else None)
+                    (line,) = ax.plot([mpe, mpe], [y - 0.4, y + 0.4], color="C3", lw=2)
+                    handles["MPE"] = line
+            for y, v, h, (_, m) in zip(ys, vals, hi, items):
+                ax.annotate(f"{v:.2g}" if v else "0", (h, y), xytext=(4, 0), textcoords="offset points",
+                            va="center", fontsize=7, color="#333")
             ax.set_xscale("log")
-            ax.set_xlim(left=floor)
+            ax.set_xlim(floor, top * 30)
+            ax.set_ylim(len(items) - 0.5, -0.5)
             ax.set_yticks(ys, [n for n, _ in items])
-            ax.invert_yaxis()
+            label = UNIT_NAMES.get(unit, "measures")
+            ax.set_title(f"{label} ({unit})" if unit else label, fontsize=9, loc="left")
             ax.set_xlabel(f"|deviation| ({unit})" if unit else "|deviation|")
-            ax.legend(fontsize=7, loc="lower right")
-        axes[0].set_title(title, fontsize=10)
+        fig.suptitle(title, fontsize=10)
+        fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncol=len(handles), fontsize=7,
+                   frameon=False)
+        return _svg(fig)
+
+
+def signed_distances(feature: str, p: dict, points, origin=None) -> np.ndarray | None:
+    """Orthogonal distances of the points to the feature ``p`` (canonical), float64, signed where the feature
+    has an outside (spheres, circles in their plane, cylinders, cones, tori, planes); None for a feature not
+    drawn here.  Everything is shifted by ``origin`` exactly (in decimals) first, so that far-off data keep
+    their small residuals."""
+    from decimal import Decimal
+
+    if feature not in ("sphere", "circle2d", "circle3d", "plane", "line2d", "line3d", "cylinder", "cone", "torus"):
+        return None
+    o = [Decimal(x) for x in origin] if origin else [Decimal(0)] * len(points[0])
+    P = np.array([[float(Decimal(x) - c) for x, c in zip(row, o)] for row in points], float)
+
+    def pos(name):
+        return np.array([float(Decimal(x) - c) for x, c in zip(p[name], o)], float)
+
+    if feature in ("sphere", "circle2d"):
+        return np.linalg.norm(P - pos("center"), axis=1) - float(p["radius"])
+    if feature == "plane":
+        return (P - pos("point")) @ _unit(_vec(p["normal"]))
+    if feature in ("line2d", "line3d"):
+        a, n = pos("point"), _unit(_vec(p["direction"]))
+        d = P - a
+        return np.linalg.norm(d - np.outer(d @ n, n), axis=1)
+    centre = pos("center") if feature in ("circle3d", "torus") else pos("point")
+    n = _unit(_vec(p["normal"] if feature in ("circle3d", "torus") else p["direction"]))
+    d = P - centre
+    h = d @ n
+    rho = np.linalg.norm(d - np.outer(h, n), axis=1)
+    if feature == "cylinder":
+        return rho - float(p["radius"])
+    if feature == "cone":
+        half = math.radians(float(p["apex_angle_deg"])) / 2
+        return (rho - float(p["radius"]) - h * math.tan(half)) * math.cos(half)
+    if feature == "circle3d":
+        return np.hypot(h, rho - float(p["radius"]))
+    return np.hypot(h, rho - float(p["major_radius"])) - float(p["minor_radius"])
+
+
+def residuals_svg(*, residuals: np.ndarray, units: str, title: str, signed: bool) -> bytes:
+    """The reference's residual of every point, in point order, with ± the rms."""
+    with _LOCK:
+        fig = Figure(figsize=(6.4, 2.6), layout="constrained")
+        ax = fig.add_subplot()
+        idx = np.arange(1, len(residuals) + 1)
+        ax.scatter(idx, residuals, s=6 if len(residuals) < 2000 else 1, color="C0")
+        rms = float(np.sqrt(np.mean(residuals ** 2))) if len(residuals) else 0.0
+        for y in ((rms, -rms) if signed else (rms,)):
+            ax.axhline(y, color="C3", lw=0.8, ls="--")
+        ax.axhline(0, color="k", lw=0.6)
+        ax.set_xlabel("point")
+        ax.set_ylabel(f"{'signed ' if signed else ''}distance ({units})")
+        ax.set_title(title + f" (dashed: {'±' if signed else ''}rms = {rms:.3g} {units})", fontsize=9)
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4))
         return _svg(fig)

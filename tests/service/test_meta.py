@@ -18,6 +18,69 @@ def test_features_describe_every_registered_feature(client):
         assert f["dim"] == feat.dim and f["min_points"] == feat.min_points and f["measures"]
 
 
+def test_features_list_the_accepted_forms(client, suite_docs):
+    body = {f["name"]: f for f in client.get("/v1/features").json()["data"]}
+    for name, f in body.items():
+        assert f["forms"][0]["names"] == [p["name"] for p in f["parameters"]], name
+        assert f["forms"][0]["description"] == "The canonical parameters."
+    assert ["center", "diameter"] in [x["names"] for x in body["sphere"]["forms"]]
+    cone = [x["names"] for x in body["cone"]["forms"]]
+    assert ["point", "direction", "distance", "apex_angle_deg"] in cone and ["apex", "direction", "apex_angle_deg"] in cone
+    assert body["cone"]["conventions"] == ["fitref", "tracim"] and body["plane"]["conventions"] == ["fitref"]
+    # a listed alternative form is scored as the same geometry
+    doc = next(d for d in suite_docs if d["feature"] == "sphere")
+    ref = doc["reference"]["parameters"]
+    from decimal import Decimal, localcontext
+
+    with localcontext() as ctx:
+        ctx.prec = 200  # doubling exactly, whatever the reference's digits
+        as_diameter = {"center": ref["center"], "diameter": str(2 * Decimal(ref["radius"]))}
+    a = client.post("/v1/evaluations", json={"dataset_id": doc["id"], "parameters": ref}).json()
+    b = client.post("/v1/evaluations", json={"dataset_id": doc["id"], "parameters": as_diameter}).json()
+    assert a["measures"]["separation"] == b["measures"]["separation"]
+    assert b["measures"]["radius_difference"]["value"] == a["measures"]["radius_difference"]["value"]
+
+
+def test_openapi_has_examples_path_descriptions_and_media_types():
+    from service.api import examples
+    from service.main import app
+    from service.schemas import EvaluationCreate, FitCreate, TestRunCreate, TestRunResultsCreate
+
+    doc = app.openapi()
+    for path, ops in doc["paths"].items():
+        for method, op in ops.items():
+            body = op.get("requestBody")
+            if body:
+                assert body["content"]["application/json"].get("examples"), f"{method} {path} has no example"
+            for prm in op.get("parameters", []):
+                if prm["in"] == "path":
+                    assert prm.get("description"), f"{path}: path parameter {prm['name']} has no description"
+    cert = doc["paths"]["/v1/test-runs/{run_id}/certificate"]["get"]["responses"]["200"]["content"]
+    assert set(cert) == {"text/html", "application/pdf"} and cert["application/pdf"]["schema"]["format"] == "binary"
+    # every example is a request the service takes
+    from reference.compare.submission import parse_submission
+
+    for ex in examples.EVALUATION_EXAMPLES.values():
+        for item in ex["value"] if isinstance(ex["value"], list) else [ex["value"]]:
+            body = EvaluationCreate.model_validate(item)
+            parse_submission(body.dataset_id.split("-")[0], {"parameters": item["parameters"],
+                                                             "convention": body.convention})
+    for ex in examples.TEST_RUN_EXAMPLES.values():
+        TestRunCreate.model_validate(ex["value"])
+    for ex in examples.RESULTS_EXAMPLES.values():
+        TestRunResultsCreate.model_validate(ex["value"])
+    for ex in examples.FIT_EXAMPLES.values():
+        FitCreate.model_validate(ex["value"])
+
+
+def test_fit_examples_are_fitted(client):
+    from service.api.examples import FIT_EXAMPLES
+
+    for name, ex in FIT_EXAMPLES.items():
+        r = client.post("/v1/fits", json=ex["value"])
+        assert r.status_code == 200, (name, r.text)
+
+
 def test_published_openapi_document_is_current():
     from service.main import app
 

@@ -78,7 +78,12 @@ class DatasetsPublic(BaseModel):
 
 
 class DatasetDocumentPublic(BaseModel):
-    """The dataset file as published (blind datasets without reference and design until their run is complete)."""
+    """The dataset file as published.
+
+    A blind dataset whose test run is still open shows only id, suite, feature, criterion, coordinates, units,
+    difficulty, n_points, points_sha256 and points: its description, design and reference come once the run's
+    results are in.
+    """
 
     model_config = ConfigDict(extra="allow")
     id: str = Field(description="Dataset identifier.")

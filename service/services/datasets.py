@@ -17,8 +17,11 @@ from ..models import Dataset, TestRun
 
 __all__ = ["DatasetInfo", "dataset_info", "public_document", "reference_of", "points_csv", "points_ds", "DocumentCache"]
 
-# Secrets of a blind dataset: everything that tells the answer or how it was made.
-BLIND_KEYS = ("reference", "design")
+# What anyone may read of a blind dataset whose run is still open: what to fit, the points and their hash. Nothing
+# else: the description, the design and the reference all carry numbers of the answer (a radius, an apex angle, a
+# distance from the origin, the residual level), and they come with the reveal.
+BLIND_PUBLIC_KEYS = ("id", "suite", "feature", "criterion", "coordinates", "units", "difficulty", "n_points",
+                     "points_sha256", "points")
 
 
 class DocumentCache:
@@ -95,7 +98,9 @@ def public_document(info: DatasetInfo) -> dict:
     """The document as anyone may see it now (a blind one loses its answer until its run is complete)."""
     if info.revealed:
         return info.document
-    return {k: v for k, v in info.document.items() if k not in BLIND_KEYS}
+    doc = {k: info.document[k] for k in BLIND_PUBLIC_KEYS if k in info.document}
+    doc.setdefault("coordinates", info.coordinates)
+    return doc
 
 
 def reference_of(info: DatasetInfo) -> dict:

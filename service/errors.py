@@ -11,7 +11,7 @@ from pydantic import BaseModel, Field
 __all__ = [
     "ServiceError", "ErrorPublic", "DatasetNotFound", "EvaluationNotFound", "TestRunNotFound",
     "SubmissionRejected", "ReferenceWithheld", "AuthenticationRequired", "InvalidAPIKey", "NotYourTestRun",
-    "AlreadySubmitted", "ResultsPending", "LimitExceeded", "BodyTooLarge", "MalformedJSON", "ValidationFailed",
+    "AlreadySubmitted", "BlindDataRefused", "ResultsPending", "LimitExceeded", "BodyTooLarge", "MalformedJSON", "ValidationFailed",
     "error_responses",
 ]
 
@@ -79,6 +79,12 @@ class NotYourTestRun(ServiceError):
 
 
 class AlreadySubmitted(ServiceError):
+    status_code = 409
+
+
+class BlindDataRefused(ServiceError):
+    """POST /v1/fits on the points of a blind dataset still in play (or near copies of them)."""
+
     status_code = 409
 
 

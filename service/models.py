@@ -13,7 +13,7 @@ from sqlalchemy import Boolean, DateTime, ForeignKey, Index, Integer, String, Te
 from sqlalchemy.types import TypeDecorator
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
-__all__ = ["Base", "Dataset", "Participant", "Evaluation", "TestRun", "utcnow"]
+__all__ = ["Base", "Dataset", "Participant", "Evaluation", "TestRun", "BlindFingerprint", "utcnow"]
 
 
 def utcnow() -> datetime:
@@ -103,3 +103,15 @@ class Evaluation(Base):
 
 
 Index("ix_evaluations_participant_created", Evaluation.participant_id, Evaluation.created_at)
+
+
+class BlindFingerprint(Base):
+    """One distinct point signature of a blind dataset (``service.services.fingerprint``): POST /v1/fits refuses
+    points that share enough of them with a blind dataset of a run still open."""
+
+    __tablename__ = "blind_fingerprints"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    dataset_id: Mapped[str] = mapped_column(ForeignKey("datasets.id"), index=True)
+    test_run_id: Mapped[str] = mapped_column(ForeignKey("test_runs.id"), index=True)
+    signature: Mapped[str] = mapped_column(String(16), index=True)

@@ -11,7 +11,7 @@ import hmac
 import json
 from datetime import datetime, timezone
 
-from sqlalchemy import update
+from sqlalchemy import bindparam, func, select, update
 from sqlalchemy.orm import Session
 
 from reference.compare.uncertainty import overall
@@ -21,13 +21,15 @@ from reference.geometry import CRITERIA, FEATURES
 
 from .. import crud
 from ..db import dataset_row
-from ..errors import AlreadySubmitted, LimitExceeded, NotYourTestRun, SubmissionRejected
-from ..models import Participant, TestRun
+from ..errors import AlreadySubmitted, BlindDataRefused, LimitExceeded, NotYourTestRun, SubmissionRejected
+from ..models import BlindFingerprint, Participant, TestRun
 from ..schemas import EvaluationCreate, TestRunCreate, TestRunResultsCreate
+from . import fingerprint
 from .fitting import FitPool, run_blind
 from .evaluations import prefixed, score_one
 
-__all__ = ["seed_for", "order_run", "run_view", "submit_results", "owned_run", "report_of", "canonical_sha256"]
+__all__ = ["seed_for", "order_run", "run_view", "submit_results", "owned_run", "report_of", "canonical_sha256",
+           "refuse_open_blind_points"]
 
 
 def seed_for(secret: str, run_id: str, feature: str, index: int) -> int:
@@ -64,6 +66,7 @@ def order_run(*, session: Session, participant: Participant, order: TestRunCreat
                 seed=seed_for(secret, run_id, f, j), dataset_id=f"{run_id}-{f}-{j:02d}", max_points=max_points,
                 data=order.data,
             ))
+    prints = {d["id"]: sorted(fingerprint.signatures(d["points"], d.get("coordinates", "cartesian"))) for d in docs}
     session.rollback()
     with session.begin():
         run = TestRun(
@@ -77,7 +80,43 @@ def order_run(*, session: Session, participant: Participant, order: TestRunCreat
         session.flush()
         for d in docs:
             session.add(dataset_row(d, blind=True, test_run_id=run_id))
+        session.flush()
+        session.add_all([BlindFingerprint(dataset_id=i, test_run_id=run_id, signature=sig)
+                         for i, sigs in prints.items() for sig in sigs])
     return run
+
+
+_SHARED = (
+    select(BlindFingerprint.dataset_id, func.count(func.distinct(BlindFingerprint.signature)))
+    .join(TestRun, TestRun.id == BlindFingerprint.test_run_id)
+    .where(TestRun.status == "open", BlindFingerprint.signature.in_(bindparam("sigs", expanding=True)))
+    .group_by(BlindFingerprint.dataset_id)
+)
+_SIZES = (
+    select(BlindFingerprint.dataset_id, func.count(func.distinct(BlindFingerprint.signature)))
+    .where(BlindFingerprint.dataset_id.in_(bindparam("ids", expanding=True)))
+    .group_by(BlindFingerprint.dataset_id)
+)
+
+
+def refuse_open_blind_points(*, connection, points, coordinates: str) -> None:
+    """BlindDataRefused when the points are a blind dataset of an open run, or within rounding of one.
+
+    ``connection`` is a Core connection.  The sentence names no dataset and no number: it tells only that the
+    points are in play.
+    """
+    sigs = fingerprint.signatures(points, coordinates)
+    if not sigs:
+        return
+    shared = dict(connection.execute(_SHARED, {"sigs": sorted(sigs)}).all())
+    if not shared:
+        return
+    sizes = dict(connection.execute(_SIZES, {"ids": sorted(shared)}).all())
+    if any(fingerprint.same_data(n, len(sigs), sizes.get(i, n)) for i, n in shared.items()):
+        raise BlindDataRefused(
+            "these points are those of a blind dataset of a test run still open (or within rounding of them), "
+            "and the service fits them only after that run's results are in"
+        )
 
 
 def _criteria(features: list[str], asked: dict[str, str]) -> dict[str, str]:

@@ -131,3 +131,66 @@ def test_nothing_readable_about_an_open_runs_datasets_carries_a_number_of_the_an
             assert revealed["description"] not in text, name
             leaked = secrets_ & readable_numbers(text, points)
             assert not leaked, (name, sorted(leaked), d["id"])
+
+
+def _shifted(points, by="0.000000001"):
+    from decimal import Decimal
+
+    return [[str(Decimal(c) + Decimal(by)) for c in row] for row in points]
+
+
+def test_fingerprints_survive_a_shift_a_reordering_a_rotation_and_a_dropped_point():
+    import math
+    import random
+
+    from service.services.fingerprint import same_data, signatures
+    from tests.service.factories import sphere_points
+
+    pts = sphere_points(40)
+    base = signatures(pts)
+    assert len(base) >= 20          # the golden-spiral points repeat some neighbour distances
+
+    def shares(other):
+        s = signatures(other)
+        return same_data(len(base & s), len(s), len(base))
+
+    rng = random.Random(5)
+    shuffled = pts[:]
+    rng.shuffle(shuffled)
+    rotated = [[f"{-float(y):.5f}", f"{float(x):.5f}", z] for x, y, z in pts]
+    assert shares(pts) and shares(_shifted(pts)) and shares(shuffled) and shares(pts[1:]) and shares(rotated)
+    assert shares(_shifted(shuffled[:-1], "0.0000000013"))
+    assert not shares(sphere_points(40, center=(1.0, 2.0, 3.0), radius=7.0))
+    assert not shares(sphere_points(40, wobble=2e-2))
+    # polar range readings and the same points as x, y, z are the same data
+    polar = [[f"{1000 + i:.4f}", f"{0.01 * i:.10f}", f"{0.02 * i - 0.3:.10f}"] for i in range(30)]
+    cart = [[repr(d * math.cos(t) * math.cos(p)), repr(d * math.cos(t) * math.sin(p)), repr(d * math.sin(t))]
+            for d, p, t in ([float(v) for v in row] for row in polar)]
+    assert signatures(polar, "polar") == signatures(cart)
+
+
+def test_fits_refuse_an_open_runs_points_and_near_copies_until_the_results_are_in(client, make_participant, suite_docs):
+    from reference.fit import fit
+
+    _, key = make_participant("oracle")
+    r = client.post("/v1/test-runs", json={"features": ["sphere", "circle2d"], "datasets_per_feature": 1,
+                                           "difficulty": "lower"}, headers={"X-API-Key": key})
+    assert r.status_code == 201, r.text
+    view = r.json()
+    for d in view["datasets"]:
+        pts = d["points"]
+        variants = {"exact": pts, "shifted 1e-9": _shifted(pts), "reversed": pts[::-1], "one dropped": pts[1:],
+                    "shifted, reordered and one dropped": _shifted(pts[::-1][:-1])}
+        for name, variant in variants.items():
+            e = error_of(client.post("/v1/fits", json={"feature": d["feature"], "points": variant}), 409)
+            assert e["error"] == "BlindDataRefused", name
+            assert e["detail"] == ("these points are those of a blind dataset of a test run still open (or within "
+                                   "rounding of them), and the service fits them only after that run's results are in")
+    # other points are fitted as before
+    assert client.post("/v1/fits", json={"feature": "sphere", "points": suite_docs[0]["points"]}).status_code == 200
+    results = [{"dataset_id": d["id"], "parameters": fit(d["feature"], d["points"]).parameters} for d in view["datasets"]]
+    rep = client.post(f"/v1/test-runs/{view['id']}/results", headers={"X-API-Key": key},
+                      json={"software": {"name": "honest", "version": "1"}, "results": results})
+    assert rep.status_code == 201, rep.text
+    d = view["datasets"][0]
+    assert client.post("/v1/fits", json={"feature": d["feature"], "points": d["points"]}).status_code == 200

@@ -18,6 +18,7 @@ from reference.io import AXIS_NAMES, POLAR_NAMES, read_points, select_columns
 
 from .cli_generate import generate_command
 from .cli_service import register as _register_service
+from .cli_trust import register as _register_trust
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help="Certified reference fits for geometric fitting software.")
 
@@ -180,6 +181,7 @@ def compare_command(
 
 app.command("generate")(generate_command)
 _register_service(app)
+_register_trust(app)
 
 
 def main() -> None:

@@ -19,11 +19,18 @@ def serve(
     import uvicorn
 
     from .config import Settings
-    from .db import init_database
+    from .db import init_database, register_signing_key, secret_fingerprint, secret_key
 
     settings = Settings()
     engine = init_database(settings)  # migrate and load the suite once, before any worker starts
-    engine.dispose()
+    try:
+        # the secrets too, before any worker starts (each is created race-free should several serve start at once)
+        secret = secret_fingerprint(secret_key(settings))
+        key_id = register_signing_key(engine, settings).key_id
+    finally:
+        engine.dispose()
+    typer.echo(f"fitref: blind data seeded from secret {secret} (a hash of it); certificates signed with key {key_id}",
+               err=True)
     if workers > 1 and settings.url.startswith("sqlite"):
         typer.echo("note: several workers share one SQLite file; PostgreSQL (FITREF_DATABASE_URL) suits them better", err=True)
     typer.echo(f"fitref: database {settings.url.split('@')[-1]}; serving on http://{host}:{port}/", err=True)

@@ -40,6 +40,9 @@ class Settings(BaseSettings):
     secret_key: str | None = Field(
         default=None, description="Secret from which blind datasets are seeded; default a key kept in data_dir/secret_key."
     )
+    public_url: str | None = Field(
+        default=None, description="The service's public address, named on certificates for their verification; "
+                                  "default the address each request came to.")
     max_body_bytes: int = Field(default=32 * 1024 * 1024, description="Largest request body accepted, in bytes.")
     max_batch: int = Field(default=1000, description="Most evaluations in one POST /v1/evaluations.")
     fit_max_points: int = Field(default=2000, description="Most points in one POST /v1/fits.")

@@ -11,7 +11,7 @@ from pydantic import BaseModel, Field
 __all__ = [
     "ServiceError", "ErrorPublic", "DatasetNotFound", "EvaluationNotFound", "TestRunNotFound",
     "SubmissionRejected", "ReferenceWithheld", "AuthenticationRequired", "InvalidAPIKey", "NotYourTestRun",
-    "AlreadySubmitted", "BlindDataRefused", "ResultsPending", "LimitExceeded", "BodyTooLarge", "MalformedJSON", "ValidationFailed",
+    "AlreadySubmitted", "BlindDataRefused", "CertificateNotFound", "ResultsPending", "LimitExceeded", "BodyTooLarge", "MalformedJSON", "ValidationFailed",
     "error_responses",
 ]
 
@@ -86,6 +86,10 @@ class BlindDataRefused(ServiceError):
     """POST /v1/fits on the points of a blind dataset still in play (or near copies of them)."""
 
     status_code = 409
+
+
+class CertificateNotFound(ServiceError):
+    status_code = 404
 
 
 class ResultsPending(ServiceError):

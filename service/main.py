@@ -21,7 +21,7 @@ from reference.errors import FitrefError, InputError, NotFoundError
 
 from . import __version__
 from .config import Settings, get_settings
-from .db import init_database, make_engine, secret_key, session_factory
+from .db import init_database, make_engine, register_signing_key, secret_key, session_factory
 from .errors import BodyTooLarge, ServiceError
 from .services.fitting import FitPool
 
@@ -149,6 +149,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.engine = engine
         app.state.sessionmaker = session_factory(engine)
         app.state.secret_key = secret_key(s)
+        app.state.signing_key_id = register_signing_key(engine, s).key_id
         app.state.fit_semaphore = anyio.Semaphore(max(1, s.fit_concurrency))
         app.state.fit_pool = FitPool(s.fit_concurrency)
         app.state.evaluation_limiter = anyio.CapacityLimiter(max(1, s.evaluation_concurrency))
@@ -176,6 +177,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             {"name": "participants", "description": "Participants identified by API key, and their history."},
             {"name": "test-runs", "description": "Blind test runs in the TraCIM manner, with certificates."},
             {"name": "fits", "description": "Certified reference fits of your own points."},
+            {"name": "keys", "description": "The public keys that verify the service's signed certificates."},
         ],
     )
     app.state.settings = settings or get_settings()

@@ -3,7 +3,8 @@
 Documents (dataset files, reports) are stored as JSON text exactly as served,
 so that what was acknowledged is what is returned, byte for byte.  The
 ``evaluations`` table is append-only: a trigger created by the migration
-refuses every UPDATE, and :mod:`service.crud` never issues one.
+refuses every UPDATE, DELETE and replacing INSERT, as it does for completed test runs, blind datasets and the
+ledger (migration 0004), and :mod:`service.crud` never issues one.
 """
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from sqlalchemy import Boolean, DateTime, ForeignKey, Index, Integer, String, Te
 from sqlalchemy.types import TypeDecorator
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
-__all__ = ["Base", "Dataset", "Participant", "Evaluation", "TestRun", "BlindFingerprint", "utcnow"]
+__all__ = ["Base", "Dataset", "Participant", "Evaluation", "TestRun", "BlindFingerprint", "LedgerEntry", "SigningKeyRecord", "utcnow"]
 
 
 def utcnow() -> datetime:
@@ -86,6 +87,8 @@ class TestRun(Base):
     completed_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
     software: Mapped[str | None] = mapped_column(Text, nullable=True)   # JSON {name, version}
     report: Mapped[str | None] = mapped_column(Text, nullable=True)     # JSON run report
+    serial: Mapped[str | None] = mapped_column(String(40), nullable=True)  # the certificate's (unique index)
+    certificate: Mapped[str | None] = mapped_column(Text, nullable=True)  # JSON: the signed certificate, as served
 
 
 class Evaluation(Base):
@@ -102,6 +105,7 @@ class Evaluation(Base):
     document: Mapped[str] = mapped_column(Text)          # JSON: the EvaluationPublic body
 
 
+Index("ix_test_runs_serial", TestRun.serial, unique=True)
 Index("ix_evaluations_participant_created", Evaluation.participant_id, Evaluation.created_at)
 
 
@@ -115,3 +119,31 @@ class BlindFingerprint(Base):
     dataset_id: Mapped[str] = mapped_column(ForeignKey("datasets.id"), index=True)
     test_run_id: Mapped[str] = mapped_column(ForeignKey("test_runs.id"), index=True)
     signature: Mapped[str] = mapped_column(String(16), index=True)
+
+
+class LedgerEntry(Base):
+    """One link of the hash chain over every evaluation and certificate (``service.ledger``); append-only."""
+
+    __tablename__ = "ledger"
+
+    seq: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    kind: Mapped[str] = mapped_column(String(20))               # 'evaluation', 'certificate' ('report': before 0004)
+    record_id: Mapped[str] = mapped_column(String(40))
+    record_sha256: Mapped[str] = mapped_column(String(64))      # SHA-256 of the record's stored text
+    prev_sha256: Mapped[str] = mapped_column(String(64))        # the previous entry's entry_sha256
+    entry_sha256: Mapped[str] = mapped_column(String(64), unique=True)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)
+
+
+Index("ix_ledger_record", LedgerEntry.kind, LedgerEntry.record_id, unique=True)
+
+
+class SigningKeyRecord(Base):
+    """A public key the service has signed certificates with (``GET /v1/keys``); append-only."""
+
+    __tablename__ = "signing_keys"
+
+    key_id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    algorithm: Mapped[str] = mapped_column(String(20))
+    public_key: Mapped[str] = mapped_column(String(200))        # base64 of the raw 32-byte Ed25519 key
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime(), default=utcnow)

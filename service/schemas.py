@@ -17,7 +17,8 @@ __all__ = [
     "DatasetPublic", "DatasetsPublic", "DatasetDocumentPublic", "PointsPublic", "ReferencePublic",
     "SoftwareInfo", "MPECreate", "EvaluationCreate", "MeasurePublic", "EvaluationPublic", "EvaluationsPublic",
     "ParticipantPublic", "TestRunCreate", "TestRunDatasetPublic", "TestRunPublic", "ResultCreate",
-    "TestRunResultsCreate", "TestRunReportPublic", "FitCreate", "FitPublic",
+    "TestRunResultsCreate", "TestRunReportPublic", "FitCreate", "FitPublic", "SignatureInfo", "SignedCertificatePublic",
+    "KeyPublic", "KeysPublic",
 ]
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
@@ -299,4 +300,37 @@ class TestRunReportPublic(BaseModel):
     mpe: dict[str, Any] | None = Field(description="The tolerances claimed.")
     verdict: str | None = Field(description="Overall verdict over every dataset, or null without MPEs.")
     evaluations: list[EvaluationPublic] = Field(description="The evaluation of each result, with references now revealed.")
-    certificate_sha256: str = Field(description="SHA-256 of this report's canonical JSON without this field: quote it to verify a certificate.")
+    certificate_sha256: str = Field(description="SHA-256 of the RFC 8785 (JSON Canonicalization Scheme) form, UTF-8, of "
+                                                "this report without this field.")
+
+
+class SignatureInfo(BaseModel):
+    algorithm: Literal["Ed25519"] = Field(description="The signature algorithm.")
+    key_id: str = Field(description="The signing key: first 16 hex digits of the SHA-256 of its raw public key (GET /v1/keys).")
+    signed: str = Field(description="What the signature covers: the RFC 8785 canonical form of the 'certificate' member, UTF-8.")
+    value: str = Field(description="The detached Ed25519 signature, base64.")
+
+
+class SignedCertificatePublic(BaseModel):
+    """A signed test-run certificate: verify it offline with ``fitref verify CERT.json --key KEY`` or ``--server URL``."""
+
+    certificate: dict[str, Any] = Field(
+        description="The signed content: format, serial, issued_at, issuer (service, version, url, key_id), "
+                    "test_run_id, participant, software, difficulty, data, mpe, verdict, attests, datasets (each with "
+                    "points_sha256, reference and submitted values, verdict), report, chain (previous_sha256), "
+                    "signature_scheme.")
+    signature: SignatureInfo = Field(description="The detached signature over the certificate's canonical form.")
+
+
+class KeyPublic(BaseModel):
+    key_id: str = Field(description="Key identifier, as certificates name it.")
+    algorithm: Literal["Ed25519"] = Field(description="The signature algorithm.")
+    public_key: str = Field(description="The raw 32-byte Ed25519 public key, base64.")
+    public_key_pem: str = Field(description="The same key as PEM (SubjectPublicKeyInfo), for `fitref verify --key`.")
+    created_at: datetime = Field(description="When the service first recorded the key.")
+    current: bool = Field(description="True for the key this service signs new certificates with.")
+
+
+class KeysPublic(BaseModel):
+    data: list[KeyPublic] = Field(description="Every key the service has signed certificates with, oldest first.")
+    count: int = Field(description="How many.")

@@ -10,6 +10,7 @@ import hashlib
 import hmac
 import json
 from datetime import datetime, timezone
+from pathlib import Path
 
 from sqlalchemy import bindparam, func, select, update
 from sqlalchemy.orm import Session
@@ -19,17 +20,19 @@ from reference.errors import FitrefError, UnknownFeatureError
 from reference.generate import GENERATED_PAIRS
 from reference.geometry import CRITERIA, FEATURES
 
-from .. import crud
-from ..db import dataset_row
+from .. import crud, ledger
+from ..db import dataset_row, record_signing_key
+from ..signing import canonical, sign_document, signing_key
 from ..errors import AlreadySubmitted, BlindDataRefused, LimitExceeded, NotYourTestRun, SubmissionRejected
 from ..models import BlindFingerprint, Participant, TestRun
 from ..schemas import EvaluationCreate, TestRunCreate, TestRunResultsCreate
-from . import fingerprint
+from . import certificate, fingerprint
+from .datasets import dataset_info
 from .fitting import FitPool, run_blind
 from .evaluations import prefixed, score_one
 
 __all__ = ["seed_for", "order_run", "run_view", "submit_results", "owned_run", "report_of", "canonical_sha256",
-           "refuse_open_blind_points"]
+           "refuse_open_blind_points", "certificate_text"]
 
 
 def seed_for(secret: str, run_id: str, feature: str, index: int) -> int:
@@ -39,8 +42,8 @@ def seed_for(secret: str, run_id: str, feature: str, index: int) -> int:
 
 
 def canonical_sha256(doc: dict) -> str:
-    """SHA-256 of a document's canonical JSON (sorted keys, no spaces)."""
-    return hashlib.sha256(json.dumps(doc, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+    """SHA-256 of a document's RFC 8785 canonical JSON (JCS: sorted keys, no spaces, UTF-8, ECMAScript numbers)."""
+    return hashlib.sha256(canonical(doc)).hexdigest()
 
 
 def order_run(*, session: Session, participant: Participant, order: TestRunCreate, secret: str, max_datasets: int,
@@ -164,8 +167,10 @@ def run_view(*, session: Session, run: TestRun) -> dict:
             "difficulty": order["difficulty"], "mpe": order.get("mpe"), "datasets": datasets}
 
 
-def submit_results(*, session: Session, run: TestRun, participant: Participant, body: TestRunResultsCreate) -> dict:
-    """Score every result, then complete the run and store its evaluations atomically (once: 409 after)."""
+def submit_results(*, session: Session, run: TestRun, participant: Participant, body: TestRunResultsCreate,
+                   data_dir: Path, issuer_url: str) -> dict:
+    """Score every result, then complete the run, store its evaluations and its signed certificate atomically (once:
+    409 after), all chained in the ledger."""
     from sqlalchemy import select
 
     from ..models import Dataset
@@ -210,17 +215,40 @@ def submit_results(*, session: Session, run: TestRun, participant: Participant, 
     }
     report["certificate_sha256"] = canonical_sha256(report)
     run_id = run.id
+    references = {d["dataset_id"]: dataset_info(session=session, dataset_id=d["dataset_id"]).document["reference"]
+                  for d in docs}
     session.rollback()
     with session.begin():
+        conn = session.connection()
+        # the evaluations first: on SQLite their INSERT takes the write lock, so the chain head and the serial read
+        # next are the newest; on PostgreSQL insert_evaluations takes the chain's advisory lock
+        crud.insert_evaluations(session=session, documents=docs, participant_id=participant.id, test_run_id=run_id)
+        serial = _next_serial(conn)
+        key = signing_key(data_dir)
+        record_signing_key(conn, key)
+        content = certificate.content(report=report, references=references, serial=serial, issuer_url=issuer_url,
+                                      previous_sha256=ledger.head(conn), key_id=key.key_id)
+        cert_text = json.dumps(sign_document(content, key), separators=(",", ":"), ensure_ascii=False)
         res = session.execute(
             update(TestRun).where(TestRun.id == run_id, TestRun.status == "open").values(
                 status="completed", completed_at=completed, software=json.dumps(software),
-                report=json.dumps(report, separators=(",", ":")))
+                report=json.dumps(report, separators=(",", ":")), serial=serial, certificate=cert_text)
         )
         if res.rowcount != 1:
             raise AlreadySubmitted(f"the results of test run {run_id!r} were already submitted; a run takes them once")
-        crud.insert_evaluations(session=session, documents=docs, participant_id=participant.id, test_run_id=run_id)
+        ledger.append(conn, [("certificate", run_id, cert_text)])
     return report
+
+
+def _next_serial(conn) -> str:
+    """The next certificate serial number (read under the chain's lock; a unique index guards it)."""
+    n = conn.execute(select(func.count()).select_from(TestRun).where(TestRun.serial.is_not(None))).scalar()
+    return f"FR-{n + 1:06d}"
+
+
+def certificate_text(run: TestRun) -> str | None:
+    """The stored signed certificate (JSON), or None while the run is open."""
+    return run.certificate
 
 
 def report_of(run: TestRun) -> dict | None:

@@ -64,6 +64,8 @@ def _truncate(url):
         tables = [r[0] for r in c.execute(text("select tablename from pg_tables where schemaname = current_schema()"))]
         tables = [t for t in tables if t != "alembic_version"]
         if tables:
+            # the append-only triggers refuse TRUNCATE; a replica session (superuser) fires no triggers
+            c.execute(text("SET LOCAL session_replication_role = replica"))
             c.execute(text("TRUNCATE " + ", ".join(f'"{t}"' for t in tables) + " RESTART IDENTITY CASCADE"))
     eng.dispose()
 

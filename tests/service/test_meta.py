@@ -28,7 +28,7 @@ def test_published_openapi_document_is_current():
 EXPECTED_OPERATIONS = {
     "get_health", "list_features", "list_datasets", "get_dataset", "get_dataset_points", "get_dataset_reference",
     "create_evaluations", "get_evaluation", "get_current_participant", "list_my_evaluations", "create_test_run",
-    "get_test_run", "submit_test_run_results", "get_test_run_report", "get_test_run_certificate", "create_fit",
+    "get_test_run", "submit_test_run_results", "get_test_run_report", "get_test_run_certificate", "create_fit", "list_keys",
 }
 
 

@@ -1,16 +1,17 @@
 """Blind test runs: order, fetch the datasets, submit the results once, get the certificate."""
 from __future__ import annotations
 
+import json
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Query, Request
 from fastapi.responses import HTMLResponse, JSONResponse, Response
 
 from ... import crud
-from ...errors import ResultsPending, error_responses
-from ...schemas import TestRunCreate, TestRunPublic, TestRunReportPublic, TestRunResultsCreate
+from ...errors import CertificateNotFound, ResultsPending, error_responses
+from ...schemas import SignedCertificatePublic, TestRunCreate, TestRunPublic, TestRunReportPublic, TestRunResultsCreate
 from ...services import certificate
-from ...services.test_runs import order_run, owned_run, report_of, run_view, submit_results
+from ...services.test_runs import certificate_text, order_run, owned_run, report_of, run_view, submit_results
 from ..decimal_json import DecimalRoute
 from ..deps import ParticipantDep, SessionDep, SettingsDep
 
@@ -44,10 +45,15 @@ def get_test_run(run_id: str, participant: ParticipantDep, session: SessionDep):
 @router.post("/{run_id}/results", operation_id="submit_test_run_results", status_code=201,
              response_model=TestRunReportPublic, summary="Submit a run's results (once)",
              responses=error_responses(400, 401, 403, 404, 409, 413))
-def submit_test_run_results(run_id: str, body: TestRunResultsCreate, participant: ParticipantDep, session: SessionDep):
-    """Score all results of the run at once and return the run report; a second submission is refused (409)."""
+def submit_test_run_results(run_id: str, body: TestRunResultsCreate, participant: ParticipantDep, session: SessionDep,
+                            settings: SettingsDep, request: Request):
+    """Score all results of the run at once and return the run report; a second submission is refused (409).
+
+    The signed certificate is issued in the same transaction (GET .../certificate?format=json).
+    """
     run = owned_run(session=session, run_id=run_id, participant=participant)
-    report = submit_results(session=session, run=run, participant=participant, body=body)
+    report = submit_results(session=session, run=run, participant=participant, body=body,
+                            data_dir=settings.data_dir, issuer_url=issuer_url(settings, request))
     return JSONResponse(report, status_code=201)
 
 
@@ -63,20 +69,44 @@ def get_test_run_report(run_id: str, session: SessionDep):
 
 @router.get(
     "/{run_id}/certificate", operation_id="get_test_run_certificate", summary="A completed run's certificate",
-    responses={**error_responses(404, 409), 200: {"content": {"text/html": {}, "application/pdf": {}},
-                                                  "description": "The certificate as HTML or PDF."}},
+    response_model=SignedCertificatePublic,
+    responses={**error_responses(404, 409), 200: {
+        "content": {"application/json": {}, "text/html": {}, "application/pdf": {}},
+        "description": "The signed certificate as JSON (verify it with `fitref verify`), or its HTML or PDF rendering."}},
 )
 def get_test_run_certificate(
     run_id: str, session: SessionDep, request: Request,
-    format: Annotated[Literal["html", "pdf"] | None, Query(description="html or pdf; default from the Accept header, else html.")] = None,
+    format: Annotated[Literal["json", "html", "pdf"] | None,
+                      Query(description="json (signed), html or pdf; default from the Accept header, else html.")] = None,
 ):
-    """The run certificate with dataset hashes, software, measures and verdicts (public, like the report)."""
-    report = report_of(crud.get_test_run(session=session, run_id=run_id))
+    """The run certificate with dataset hashes, software, measures and verdicts (public, like the report).
+
+    As JSON it is the signed record: the report, the software, the participant, the fitref version, per dataset
+    the points hash, the reference and the submitted values, a serial number and the issue date, and an Ed25519
+    signature over the RFC 8785 (JSON Canonicalization Scheme) form of its ``certificate`` member, checked by
+    ``fitref verify`` with a public key of GET /v1/keys.
+    """
+    run = crud.get_test_run(session=session, run_id=run_id)
+    report = report_of(run)
     if report is None:
         raise ResultsPending(f"test run {run_id!r} has no results yet, so it has no certificate")
+    text = certificate_text(run)
+    signed = json.loads(text) if text else None
     if format is None:
-        format = "pdf" if "application/pdf" in request.headers.get("accept", "") else "html"
+        accept = request.headers.get("accept", "")
+        format = "pdf" if "application/pdf" in accept else "json" if accept.startswith("application/json") else "html"
+    if format == "json":
+        if text is None:
+            raise CertificateNotFound(f"test run {run_id!r} was completed before certificates were signed, so it "
+                                      "has its report but no signed certificate")
+        return Response(text, media_type="application/json",
+                        headers={"Content-Disposition": f'inline; filename="fitref-certificate-{run_id}.json"'})
     if format == "pdf":
-        return Response(certificate.pdf(report), media_type="application/pdf",
+        return Response(certificate.pdf(report, signed), media_type="application/pdf",
                         headers={"Content-Disposition": f'inline; filename="fitref-certificate-{run_id}.pdf"'})
-    return HTMLResponse(certificate.html(report))
+    return HTMLResponse(certificate.html(report, signed))
+
+
+def issuer_url(settings, request: Request) -> str:
+    """The address certificates name for verification: the setting, else the one the request came to."""
+    return (settings.public_url or str(request.base_url)).rstrip("/")

@@ -53,6 +53,10 @@ class Settings(BaseSettings):
                                                         "(each in its own process).")
     evaluation_concurrency: int = Field(
         default=2, description="Evaluations scored at the same time in one worker process (threads; scoring holds the GIL).")
+    run_max_open: int = Field(default=3, description="Most test runs one participant may have open at once (ordered, "
+                                                     "results not yet in); more are answered 429.")
+    runs_per_hour: int = Field(default=10, description="Most test runs one participant may order in an hour; more are "
+                                                       "answered 429 with Retry-After.")
     run_max_datasets: int = Field(default=24, description="Most blind datasets in one test run.")
     run_max_points: int = Field(default=200, description="Most points in each blind dataset of a test run.")
     run_max_scan_points: int = Field(

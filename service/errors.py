@@ -11,7 +11,7 @@ from pydantic import BaseModel, Field
 __all__ = [
     "ServiceError", "ErrorPublic", "DatasetNotFound", "EvaluationNotFound", "TestRunNotFound",
     "SubmissionRejected", "ReferenceWithheld", "AuthenticationRequired", "InvalidAPIKey", "NotYourTestRun",
-    "AlreadySubmitted", "BlindDataRefused", "CertificateNotFound", "ResultsPending", "LimitExceeded", "BodyTooLarge", "MalformedJSON", "ValidationFailed",
+    "AlreadySubmitted", "BlindDataRefused", "CertificateNotFound", "ResultsPending", "LimitExceeded", "TooManyRequests", "BodyTooLarge", "MalformedJSON", "ValidationFailed",
     "error_responses",
 ]
 
@@ -100,6 +100,16 @@ class LimitExceeded(ServiceError):
     status_code = 422
 
 
+class TooManyRequests(ServiceError):
+    """A participant's quota is used up; ``retry_after`` (seconds) goes out as the Retry-After header."""
+
+    status_code = 429
+
+    def __init__(self, message: str, status_code: int | None = None, retry_after: int = 60):
+        super().__init__(message, status_code)
+        self.retry_after = max(1, int(retry_after))
+
+
 class BodyTooLarge(ServiceError):
     status_code = 413
 
@@ -126,6 +136,7 @@ _DESCRIPTIONS = {
     409: "Conflicts with what is already stored.",
     413: "The request body is larger than the service accepts.",
     422: "The request is well-formed but its content is invalid.",
+    429: "A participant's quota is used up (open test runs, runs per hour); the Retry-After header says when to ask again.",
     503: "The service could not do it this time (e.g. certify a blind dataset); try again.",
 }
 

@@ -185,7 +185,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @app.exception_handler(ServiceError)
     async def _service_error(request: Request, exc: ServiceError):
-        return _error(exc.status_code, exc.kind, exc.message, request=request)
+        retry = getattr(exc, "retry_after", None)
+        return _error(exc.status_code, exc.kind, exc.message, request=request,
+                      headers={"Retry-After": str(retry)} if retry else None)
 
     @app.exception_handler(FitrefError)
     async def _reference_error(request: Request, exc: FitrefError):

@@ -9,10 +9,12 @@ from __future__ import annotations
 import hashlib
 import hmac
 import json
-from datetime import datetime, timezone
+import math
+from dataclasses import dataclass
+from datetime import datetime, timedelta, timezone
 from pathlib import Path
 
-from sqlalchemy import bindparam, func, select, update
+from sqlalchemy import bindparam, delete, func, select, text, update
 from sqlalchemy.orm import Session
 
 from reference.compare.uncertainty import overall
@@ -23,7 +25,8 @@ from reference.geometry import CRITERIA, FEATURES
 from .. import crud, ledger
 from ..db import dataset_row, record_signing_key
 from ..signing import canonical, sign_document, signing_key
-from ..errors import AlreadySubmitted, BlindDataRefused, LimitExceeded, NotYourTestRun, SubmissionRejected
+from ..errors import (AlreadySubmitted, BlindDataRefused, LimitExceeded, NotYourTestRun, SubmissionRejected,
+                      TooManyRequests)
 from ..models import BlindFingerprint, Participant, TestRun
 from ..schemas import EvaluationCreate, TestRunCreate, TestRunResultsCreate
 from . import certificate, fingerprint
@@ -32,7 +35,7 @@ from .fitting import FitPool, run_blind
 from .evaluations import prefixed, score_one
 
 __all__ = ["seed_for", "order_run", "run_view", "submit_results", "owned_run", "report_of", "canonical_sha256",
-           "refuse_open_blind_points", "certificate_text"]
+           "refuse_open_blind_points", "certificate_text", "Quota"]
 
 
 def seed_for(secret: str, run_id: str, feature: str, index: int) -> int:
@@ -47,8 +50,9 @@ def canonical_sha256(doc: dict) -> str:
 
 
 def order_run(*, session: Session, participant: Participant, order: TestRunCreate, secret: str, max_datasets: int,
-              max_points: int, pool: FitPool, timeout_s: float) -> TestRun:
-    """Generate the blind datasets (in the fit workers, one at a time) and store the run with them, in one transaction."""
+              max_points: int, pool: FitPool, timeout_s: float, quota: Quota | None = None) -> TestRun:
+    """Reserve the run within the participant's quota, generate its blind datasets (in the fit workers, one at a
+    time), then store them with it in one transaction."""
     features = list(dict.fromkeys(order.features))
     for f in features:
         if f not in FEATURES:
@@ -61,32 +65,83 @@ def order_run(*, session: Session, participant: Participant, order: TestRunCreat
     if total > max_datasets:
         raise LimitExceeded(f"a test run holds at most {max_datasets} datasets, asked for {total}")
     run_id = crud.new_id("run")
-    docs = []
-    for f in features:
-        for j in range(1, order.datasets_per_feature + 1):
-            docs.append(run_blind(
-                pool=pool, timeout_s=timeout_s, feature=f, criterion=criteria[f], difficulty=order.difficulty,
-                seed=seed_for(secret, run_id, f, j), dataset_id=f"{run_id}-{f}-{j:02d}", max_points=max_points,
-                data=order.data,
-            ))
-    prints = {d["id"]: sorted(fingerprint.signatures(d["points"], d.get("coordinates", "cartesian"))) for d in docs}
+    order_text = json.dumps({"features": features, "criteria": criteria,
+                             "datasets_per_feature": order.datasets_per_feature,
+                             "difficulty": order.difficulty, "data": order.data,
+                             "mpe": order.mpe.model_dump(mode="json", exclude_none=True) if order.mpe else None})
+    _reserve(session=session, participant_id=participant.id, run_id=run_id, order_text=order_text, quota=quota)
+    try:
+        docs = []
+        for f in features:
+            for j in range(1, order.datasets_per_feature + 1):
+                docs.append(run_blind(
+                    pool=pool, timeout_s=timeout_s, feature=f, criterion=criteria[f], difficulty=order.difficulty,
+                    seed=seed_for(secret, run_id, f, j), dataset_id=f"{run_id}-{f}-{j:02d}", max_points=max_points,
+                    data=order.data,
+                ))
+        prints = {d["id"]: sorted(fingerprint.signatures(d["points"], d.get("coordinates", "cartesian")))
+                  for d in docs}
+        session.rollback()
+        with session.begin():
+            for d in docs:
+                session.add(dataset_row(d, blind=True, test_run_id=run_id))
+            session.flush()
+            session.add_all([BlindFingerprint(dataset_id=i, test_run_id=run_id, signature=sig)
+                             for i, sigs in prints.items() for sig in sigs])
+            session.execute(update(TestRun).where(TestRun.id == run_id).values(status="open"))
+    except BaseException:
+        session.rollback()
+        with session.begin():     # give the reserved slot back
+            session.execute(delete(TestRun).where(TestRun.id == run_id, TestRun.status == "generating"))
+        raise
+    return session.get(TestRun, run_id, populate_existing=True)
+
+
+@dataclass(frozen=True)
+class Quota:
+    """Per participant: test runs open at once (ordered, results not yet in), and runs ordered per hour."""
+
+    max_open: int
+    per_hour: int
+
+
+# a run whose generation was cut short by a crash stops holding its slot after this long
+_GENERATING_HOLDS_S = 600
+
+
+def _reserve(*, session: Session, participant_id: int, run_id: str, order_text: str, quota: Quota | None) -> None:
+    """Store the run as 'generating' if the participant's quota allows it, else TooManyRequests (429).
+
+    One transaction per participant at a time: PostgreSQL takes an advisory lock on the participant; SQLite's
+    INSERT, first, takes the database's write lock.  So concurrent orders cannot all pass the count.
+    """
     session.rollback()
+    now = datetime.now(timezone.utc)
     with session.begin():
-        run = TestRun(
-            id=run_id, participant_id=participant.id, status="open",
-            order=json.dumps({"features": features, "criteria": criteria,
-                              "datasets_per_feature": order.datasets_per_feature,
-                              "difficulty": order.difficulty, "data": order.data,
-                              "mpe": order.mpe.model_dump(mode="json", exclude_none=True) if order.mpe else None}),
-        )
-        session.add(run)
+        conn = session.connection()
+        if conn.dialect.name == "postgresql":
+            conn.execute(text("SELECT pg_advisory_xact_lock(:a, :b)"), {"a": 0x6672, "b": participant_id})
+        session.add(TestRun(id=run_id, participant_id=participant_id, status="generating", order=order_text,
+                            created_at=now))
         session.flush()
-        for d in docs:
-            session.add(dataset_row(d, blind=True, test_run_id=run_id))
-        session.flush()
-        session.add_all([BlindFingerprint(dataset_id=i, test_run_id=run_id, signature=sig)
-                         for i, sigs in prints.items() for sig in sigs])
-    return run
+        if quota is None:
+            return
+        mine = TestRun.participant_id == participant_id
+        open_runs = session.scalar(select(func.count()).select_from(TestRun).where(
+            mine, (TestRun.status == "open") | ((TestRun.status == "generating")
+                                                & (TestRun.created_at > now - timedelta(seconds=_GENERATING_HOLDS_S)))))
+        if open_runs > quota.max_open:
+            raise TooManyRequests(
+                f"a participant may have at most {quota.max_open} test runs open at once: submit the results of "
+                f"one first", retry_after=60)
+        since = now - timedelta(hours=1)
+        times = session.scalars(select(TestRun.created_at).where(mine, TestRun.created_at > since)
+                                .order_by(TestRun.created_at)).all()
+        if len(times) > quota.per_hour:
+            wait = times[len(times) - 1 - quota.per_hour] + timedelta(hours=1) - now
+            raise TooManyRequests(
+                f"a participant may order at most {quota.per_hour} test runs per hour: the next one can be "
+                f"ordered in {max(1, math.ceil(wait.total_seconds()))} s", retry_after=math.ceil(wait.total_seconds()))
 
 
 _SHARED = (

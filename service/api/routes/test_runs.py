@@ -11,7 +11,7 @@ from ... import crud
 from ...errors import CertificateNotFound, ResultsPending, error_responses
 from ...schemas import SignedCertificatePublic, TestRunCreate, TestRunPublic, TestRunReportPublic, TestRunResultsCreate
 from ...services import certificate
-from ...services.test_runs import certificate_text, order_run, owned_run, report_of, run_view, submit_results
+from ...services.test_runs import Quota, certificate_text, order_run, owned_run, report_of, run_view, submit_results
 from ..decimal_json import DecimalRoute
 from ..deps import ParticipantDep, SessionDep, SettingsDep
 
@@ -19,17 +19,19 @@ router = APIRouter(prefix="/test-runs", tags=["test-runs"], route_class=DecimalR
 
 
 @router.post("", operation_id="create_test_run", status_code=201, response_model=TestRunPublic,
-             summary="Order a test run", responses=error_responses(400, 401, 413, 503))
+             summary="Order a test run", responses=error_responses(400, 401, 413, 429, 503))
 def create_test_run(body: TestRunCreate, participant: ParticipantDep, session: SessionDep, settings: SettingsDep,
                     request: Request):
     """Generate fresh blind datasets (from the service's secret seed) for the features asked for.
 
-    Their references stay inside the service until the run's results are in.
+    Their references stay inside the service until the run's results are in.  A participant has at most
+    ``run_max_open`` runs open and orders at most ``runs_per_hour`` an hour (429 with Retry-After).
     """
     run = order_run(session=session, participant=participant, order=body, secret=request.app.state.secret_key,
                     max_datasets=settings.run_max_datasets,
                     max_points=settings.run_max_scan_points if body.data == "scanned" else settings.run_max_points,
-                    pool=request.app.state.fit_pool, timeout_s=settings.fit_timeout_s)
+                    pool=request.app.state.fit_pool, timeout_s=settings.fit_timeout_s,
+                    quota=Quota(max_open=settings.run_max_open, per_hour=settings.runs_per_hour))
     view = run_view(session=session, run=crud.get_test_run(session=session, run_id=run.id))
     return JSONResponse(view, status_code=201, headers={"Location": f"/v1/test-runs/{run.id}"})
 

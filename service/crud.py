@@ -15,6 +15,7 @@ from sqlalchemy.orm import Session
 
 from .errors import DatasetNotFound, EvaluationNotFound, InvalidAPIKey, SubmissionRejected, TestRunNotFound
 from .models import Dataset, Evaluation, Participant, TestRun
+from .security import name_problem
 
 __all__ = [
     "hash_key", "new_api_key", "create_participant", "participant_by_key", "participant_id_by_key", "list_participants",
@@ -48,6 +49,9 @@ def create_participant(*, session: Session, name: str) -> tuple[Participant, str
         raise SubmissionRejected("a participant needs a non-empty name")
     if len(name) > 200:
         raise SubmissionRejected(f"a participant's name has at most 200 characters, got {len(name)}")
+    problem = name_problem("a participant's name", name)
+    if problem:
+        raise SubmissionRejected(problem)
     key = new_api_key()
     p = Participant(name=name, key_hash=hash_key(key))
     session.add(p)
@@ -85,7 +89,7 @@ def list_participants(*, session: Session) -> list[Participant]:
 
 def get_dataset(*, session: Session, dataset_id: str) -> Dataset:
     """A dataset row by id."""
-    row = session.get(Dataset, dataset_id)
+    row = session.get(Dataset, dataset_id) if "\x00" not in dataset_id else None
     if row is None:
         raise DatasetNotFound(f"there is no dataset with id {dataset_id!r}")
     return row
@@ -108,7 +112,7 @@ def list_datasets(*, session: Session, feature=None, criterion=None, difficulty=
 
 def get_evaluation(*, session: Session, evaluation_id: str) -> Evaluation:
     """An evaluation row by id."""
-    row = session.get(Evaluation, evaluation_id)
+    row = session.get(Evaluation, evaluation_id) if "\x00" not in evaluation_id else None
     if row is None:
         raise EvaluationNotFound(f"there is no evaluation with id {evaluation_id!r}")
     return row
@@ -155,7 +159,7 @@ def list_participant_evaluations(*, session: Session, participant_id: int, limit
 
 def get_test_run(*, session: Session, run_id: str) -> TestRun:
     """A test run by id."""
-    row = session.get(TestRun, run_id)
+    row = session.get(TestRun, run_id) if "\x00" not in run_id else None
     if row is None:
         raise TestRunNotFound(f"there is no test run with id {run_id!r}")
     return row

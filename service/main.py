@@ -23,6 +23,7 @@ from . import __version__
 from .config import Settings, get_settings
 from .db import init_database, make_engine, register_signing_key, secret_key, session_factory
 from .errors import BodyTooLarge, ServiceError
+from .security import SecurityMiddleware
 from .services.fitting import FitPool
 
 __all__ = ["create_app", "app"]
@@ -182,6 +183,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.settings = settings or get_settings()
     app.add_middleware(BodyLimitMiddleware, max_bytes_getter=lambda: app.state.settings.max_body_bytes)
+    app.add_middleware(SecurityMiddleware)  # outermost: its headers go on every answer, the 413 included
 
     @app.exception_handler(ServiceError)
     async def _service_error(request: Request, exc: ServiceError):

@@ -10,7 +10,7 @@ from datetime import datetime
 from decimal import Decimal
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, StrictInt
+from pydantic import BaseModel, ConfigDict, Field, StrictInt, field_validator
 
 __all__ = [
     "Number", "ParameterValue", "HealthPublic", "ParameterSpec", "FeaturePublic", "FeaturesPublic",
@@ -119,6 +119,16 @@ class ReferencePublic(BaseModel):
 class SoftwareInfo(BaseModel):
     name: str = Field(min_length=1, max_length=200, description="Name of the fitting software tested.")
     version: str = Field(default="", max_length=100, description="Its version.")
+
+    @field_validator("name", "version")
+    @classmethod
+    def _shown_as_sent(cls, v: str, info):
+        from .security import name_problem
+
+        problem = name_problem(f"the software's {info.field_name}", v)
+        if problem:
+            raise ValueError(problem)
+        return v
 
 
 class ParticipantPublic(BaseModel):

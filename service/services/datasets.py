@@ -78,7 +78,8 @@ _ROW = select(Dataset.id, Dataset.suite, Dataset.feature, Dataset.criterion, Dat
 def dataset_info(*, session: Session | Connection, dataset_id: str) -> DatasetInfo:
     """Look a dataset up (document parsed once and cached); ``session`` may also be a Core connection."""
     conn = session.connection() if isinstance(session, Session) else session
-    row = conn.execute(_ROW, {"dataset_id": dataset_id}).first()
+    # a NUL cannot be in any id, and PostgreSQL refuses it in a query: not found, on every database
+    row = conn.execute(_ROW, {"dataset_id": dataset_id}).first() if "\x00" not in dataset_id else None
     if row is None:
         raise DatasetNotFound(f"there is no dataset with id {dataset_id!r}")
     key = (row.id, row.points_sha256)

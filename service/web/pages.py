@@ -19,6 +19,7 @@ from ..api.deps import SessionDep
 from ..errors import ServiceError
 from ..models import Dataset
 from ..schemas import EvaluationCreate
+from ..security import same_origin
 from ..services.datasets import dataset_info, public_document
 from ..services.evaluations import create, stored_document
 from .pictures import chart_svg, dataset_svg
@@ -103,6 +104,10 @@ async def submit_post(
 ):
     form = {"dataset_id": dataset_id, "parameters": parameters, "mpe_length": mpe_length, "mpe_angle": mpe_angle,
             "software": software}
+    if not same_origin(request.headers, request.app.state.settings.public_url):
+        # a strict Origin check instead of a CSRF token: browsers send Origin with every form POST
+        return _form_page(request, session, form, "the form must be sent from this service's own page (the "
+                                                  "request's Origin names another site, or none)", 403)
     text = parameters.strip()
     if file is not None and file.filename:
         raw = await file.read()

@@ -2,6 +2,8 @@ import re
 
 from .factories import exact_parameters
 
+SAME_ORIGIN = {"origin": "http://testserver"}   # what a browser sends with the form (service.security.same_origin)
+
 
 def test_pages_render(client, suite_docs):
     assert "Certified reference fits" in client.get("/").text
@@ -23,7 +25,8 @@ def test_form_submission_redirects_to_the_report(client, suite_docs):
 
     doc = suite_docs[0]
     r = client.post("/submit", data={"dataset_id": doc["id"], "parameters": json.dumps(exact_parameters(doc)),
-                                     "mpe_length": "0.001", "software": "MyFit 2.1"}, follow_redirects=False)
+                                     "mpe_length": "0.001", "software": "MyFit 2.1"}, follow_redirects=False,
+                    headers=SAME_ORIGIN)
     assert r.status_code == 303
     url = r.headers["location"]
     report = client.get(url).text
@@ -34,9 +37,9 @@ def test_form_submission_redirects_to_the_report(client, suite_docs):
 
 
 def test_form_errors_are_shown_on_the_form(client):
-    r = client.post("/submit", data={"dataset_id": "nope", "parameters": '{"radius": 1}'})
+    r = client.post("/submit", data={"dataset_id": "nope", "parameters": '{"radius": 1}'}, headers=SAME_ORIGIN)
     assert r.status_code == 404 and "there is no dataset with id &#39;nope&#39;" in r.text
-    r = client.post("/submit", data={"dataset_id": "sphere-test-001", "parameters": "{radius"})
+    r = client.post("/submit", data={"dataset_id": "sphere-test-001", "parameters": "{radius"}, headers=SAME_ORIGIN)
     assert r.status_code == 422 and "the parameters are not valid JSON" in r.text
 
 

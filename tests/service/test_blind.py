@@ -106,6 +106,15 @@ def test_nothing_readable_about_an_open_runs_datasets_carries_a_number_of_the_an
     seen["evaluation"] = r.text
     r = client.post("/v1/fits", json={"feature": d0["feature"], "points": d0["points"]})
     seen["fit"] = r.text
+    # refused results leave the run open: their sentences must not tell the answer either
+    for n, bad in enumerate(({"radius": "1"}, {"center": ["1", "2"], "radius": "1"},
+                             {"center": ["0", "0", "0"], "radius": "1" + "0" * 2000})):
+        r = client.post(f"/v1/test-runs/{run_id}/results", headers={"X-API-Key": key},
+                        json={"software": {"name": "probe"},
+                              "results": [{"dataset_id": d["id"], "parameters": bad} for d in view["datasets"]]})
+        assert r.status_code == 422, r.text
+        seen[f"refused-results-{n}"] = r.text
+    assert client.get(f"/v1/test-runs/{run_id}", headers={"X-API-Key": key}).json()["status"] == "open"
     picture = client.get(f"/datasets/{d0['id']}/picture.svg").text
     assert "reference fit" not in picture
 

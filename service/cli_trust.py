@@ -178,8 +178,55 @@ def keys_list() -> None:
         typer.echo(f"{kid}\t{pub}{chr(9) + 'current' if kid == current else ''}")
 
 
+db_app = typer.Typer(add_completion=False, no_args_is_help=True, help="Database roles (PostgreSQL).")
+
+APPEND_ONLY_TABLES = ("evaluations", "ledger", "signing_keys")
+
+
+@db_app.command("grant-service-role")
+def db_grant_service_role(
+    role: Annotated[str, typer.Argument(help="An existing PostgreSQL role the service will connect as.", show_default=False)],
+    database_url: Annotated[Optional[str], typer.Option(help="The database, as its owner (default FITREF_DATABASE_URL).")] = None,
+) -> None:
+    """Give ROLE what the service needs and no more: it may never UPDATE, DELETE or TRUNCATE evaluations or the ledger.
+
+    Run it as the schema's owner after migrating; then serve as ROLE with FITREF_AUTO_MIGRATE=false.  Completing a
+    run needs UPDATE on test_runs (the triggers still refuse it on completed runs).
+    """
+    import re
+
+    from sqlalchemy import text
+
+    from .config import Settings
+    from .db import make_engine
+
+    settings = Settings(**({"database_url": database_url} if database_url else {}))
+    if not settings.url.startswith("postgresql"):
+        _bad("roles are PostgreSQL's; on SQLite the triggers and the file's 0600 mode guard the records")
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,62}", role):
+        _bad(f"{role!r} is not a plain PostgreSQL role name (letters, digits, underscores)")
+    engine = make_engine(settings)
+    try:
+        with engine.begin() as c:
+            schema = c.execute(text("SELECT current_schema()")).scalar()
+            q = f'"{schema}"'
+            for stmt in (f"GRANT USAGE ON SCHEMA {q} TO {role}",
+                         f"GRANT SELECT, INSERT ON ALL TABLES IN SCHEMA {q} TO {role}",
+                         f"GRANT USAGE, SELECT ON ALL SEQUENCES IN SCHEMA {q} TO {role}",
+                         f"REVOKE UPDATE, DELETE, TRUNCATE ON {', '.join(APPEND_ONLY_TABLES)} FROM {role}",
+                         f"GRANT UPDATE ON test_runs, datasets TO {role}",
+                         f"GRANT DELETE ON test_runs, blind_fingerprints TO {role}"):
+                c.execute(text(stmt))
+    except Exception as exc:  # noqa: BLE001 - a database refusal, said in one sentence
+        _bad(f"the database refused the grants ({str(getattr(exc, 'orig', exc)).splitlines()[0]})")
+    finally:
+        engine.dispose()
+    typer.echo(f"role {role} may read and append, and never UPDATE, DELETE or TRUNCATE {', '.join(APPEND_ONLY_TABLES)}")
+
+
 def register(app: typer.Typer) -> None:
     """Add the trust commands to the ``fitref`` app."""
     app.command("verify")(verify)
     app.command("audit")(audit)
     app.add_typer(keys_app, name="keys")
+    app.add_typer(db_app, name="db")

@@ -304,3 +304,42 @@ def test_a_run_completed_without_results_has_no_certificate(client, make_partici
     r = client.post("/v1/test-runs", json={"features": ["sphere"], "datasets_per_feature": 1, "difficulty": "lower"},
                     headers={"X-API-Key": key}).json()
     assert error_of(client.get(f"/v1/test-runs/{r['id']}/certificate?format=json"), 409)["error"] == "ResultsPending"
+
+
+def test_on_postgresql_the_service_role_cannot_update_delete_or_truncate_the_records(client, completed, settings):
+    import secrets
+
+    if not settings.url.startswith("postgresql"):
+        res = runner.invoke(cli_app, ["db", "grant-service-role", "fitref_service", "--database-url", settings.url])
+        assert res.exit_code == 2 and "roles are PostgreSQL's" in res.output
+        return
+    role = f"fitref_service_{secrets.token_hex(3)}"
+    eng = _raw(settings)
+    with eng.begin() as c:
+        c.execute(text(f"CREATE ROLE {role} NOLOGIN"))
+    try:
+        res = runner.invoke(cli_app, ["db", "grant-service-role", role, "--database-url", settings.url])
+        assert res.exit_code == 0, res.output
+        # the triggers dropped too: the role alone still refuses
+        m = _migration_0004()
+        with eng.begin() as c:
+            for table in ("evaluations", "ledger"):
+                c.execute(text(f"DROP TRIGGER {table}_append_only ON {table}"))
+                c.execute(text(f"DROP TRIGGER {table}_no_truncate ON {table}"))
+        for sql in ("UPDATE evaluations SET verdict = NULL", "DELETE FROM evaluations", "TRUNCATE evaluations CASCADE",
+                    "UPDATE ledger SET kind = 'x'", "DELETE FROM ledger"):
+            with pytest.raises(DBAPIError, match="permission denied"):
+                with eng.begin() as c:
+                    c.execute(text(f"SET LOCAL ROLE {role}"))
+                    c.execute(text(sql))
+        with eng.begin() as c:
+            c.execute(text(f"SET LOCAL ROLE {role}"))
+            assert c.execute(text("SELECT count(*) FROM evaluations")).scalar() == 1
+    finally:
+        with eng.begin() as c:
+            for stmt in _migration_0004()._postgresql_triggers():
+                if " ON evaluations " in stmt or " ON ledger " in stmt:
+                    c.execute(text(stmt.replace("CREATE TRIGGER", "CREATE OR REPLACE TRIGGER")))
+            c.execute(text(f"DROP OWNED BY {role}"))
+            c.execute(text(f"DROP ROLE {role}"))
+        eng.dispose()

@@ -343,3 +343,41 @@ def test_on_postgresql_the_service_role_cannot_update_delete_or_truncate_the_rec
             c.execute(text(f"DROP OWNED BY {role}"))
             c.execute(text(f"DROP ROLE {role}"))
         eng.dispose()
+
+
+def test_records_stored_before_the_chain_are_chained_by_the_migration(tmp_path):
+    """A database (or a restored backup) from before migration 0004: its evaluations and completed runs get chained."""
+    from alembic import command
+
+    from service.config import Settings
+    from service.db import alembic_config, make_engine, migrate
+
+    settings = Settings(data_dir=tmp_path, load_open_suite=False)
+    engine = make_engine(settings)
+    command.upgrade(alembic_config(engine), "0003")
+    now = "2026-01-01 00:00:00+00:00"
+    with engine.begin() as c:
+        c.execute(text("INSERT INTO participants (id, name, key_hash, created_at) VALUES (1, 'old lab', 'h', :t)"),
+                  {"t": now})
+        c.execute(text("INSERT INTO test_runs (id, participant_id, status, \"order\", created_at, completed_at, "
+                       "software, report) VALUES ('run_old', 1, 'completed', '{}', :t, :t, '{}', :r)"),
+                  {"t": now, "r": json.dumps({"test_run_id": "run_old", "evaluations": []})})
+        c.execute(text("INSERT INTO datasets (id, suite, feature, criterion, units, n_points, points_sha256, blind, "
+                       "document, created_at, coordinates) VALUES ('d1', 'open', 'sphere', 'orthogonal', 'mm', 4, "
+                       "'x', false, '{}', :t, 'cartesian')"), {"t": now})
+        for i in range(3):
+            c.execute(text("INSERT INTO evaluations (id, dataset_id, participant_id, test_run_id, verdict, created_at, "
+                           "document) VALUES (:i, 'd1', 1, NULL, NULL, :t, :d)"),
+                      {"i": f"ev_old{i}", "t": now, "d": json.dumps({"id": f"ev_old{i}"})})
+    migrate(engine)
+    with engine.connect() as c:
+        assert [r[0] for r in c.execute(text("SELECT kind FROM ledger ORDER BY seq"))] == ["evaluation"] * 3 + ["report"]
+    engine.dispose()
+    res = runner.invoke(cli_app, ["audit", "--database-url", settings.url])
+    assert res.exit_code == 0 and "4 records chained" in res.output, res.output
+    with engine.begin() as c:
+        c.execute(text("DROP TRIGGER test_runs_no_update"))
+        c.execute(text("UPDATE test_runs SET report = '{}' WHERE id = 'run_old'"))
+    res = runner.invoke(cli_app, ["audit", "--database-url", settings.url])
+    assert res.exit_code == 1 and "ledger entry 4 (report run_old): the stored record was changed" in res.output
+    engine.dispose()

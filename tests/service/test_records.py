@@ -381,3 +381,35 @@ def test_records_stored_before_the_chain_are_chained_by_the_migration(tmp_path):
     res = runner.invoke(cli_app, ["audit", "--database-url", settings.url])
     assert res.exit_code == 1 and "ledger entry 4 (report run_old): the stored record was changed" in res.output
     engine.dispose()
+
+
+def test_concurrent_result_submissions_store_one_certificate_and_one_chain(client, make_participant, settings):
+    import threading
+
+    from reference.fit import fit
+
+    _, key = make_participant()
+    view = client.post("/v1/test-runs", json={"features": ["sphere"], "datasets_per_feature": 1,
+                                              "difficulty": "lower"}, headers={"X-API-Key": key}).json()
+    d = view["datasets"][0]
+    body = {"software": {"name": "racer"}, "results": [{"dataset_id": d["id"],
+                                                        "parameters": fit("sphere", d["points"]).parameters}]}
+    codes, lock = [], threading.Lock()
+
+    def submit():
+        r = client.post(f"/v1/test-runs/{view['id']}/results", json=body, headers={"X-API-Key": key})
+        with lock:
+            codes.append(r.status_code)
+
+    threads = [threading.Thread(target=submit) for _ in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(120)
+    assert sorted(codes) == [201] + [409] * 7
+    eng = _raw(settings)
+    with eng.connect() as c:
+        assert c.execute(text("SELECT count(*) FROM evaluations")).scalar() == 1
+        assert c.execute(text("SELECT kind FROM ledger ORDER BY seq")).scalars().all() == ["evaluation", "certificate"]
+    eng.dispose()
+    assert _audit(settings)[0] == 0

@@ -139,14 +139,14 @@ def insert_evaluations(*, session, documents: list[dict], texts: list[str] | Non
     if texts is None:
         texts = [evaluation_text(d) for d in documents]
     conn = session.connection() if isinstance(session, Session) else session
-    ledger.lock(conn)
     conn.execute(Evaluation.__table__.insert(), [
         {"id": d["id"], "dataset_id": d["dataset_id"], "participant_id": participant_id, "test_run_id": test_run_id,
          "verdict": d["verdict"], "created_at": datetime.fromisoformat(d["created_at"]), "document": t}
         for d, t in zip(documents, texts)
     ])
-    # after the INSERT, which holds SQLite's write lock: the head read next is the newest
-    ledger.append(conn, [("evaluation", d["id"], t) for d, t in zip(documents, texts)])
+    if not ledger.chains_evaluations_itself(conn):
+        # after the INSERT, which holds SQLite's write lock: the head read next is the newest
+        ledger.append(conn, [("evaluation", d["id"], t) for d, t in zip(documents, texts)])
 
 
 def list_participant_evaluations(*, session: Session, participant_id: int, limit: int, offset: int):

@@ -9,7 +9,8 @@ the previous entry's hash; its own hash is
 with :math:`h_0` 64 zeros.  A certificate also carries the chain's head when it was issued, under its signature,
 so that rewriting the chain before a certificate contradicts a signed document its holder keeps.  Appending holds
 one lock per database (PostgreSQL: an advisory transaction lock; SQLite: the write lock its first INSERT takes), so
-concurrent writers form one chain.
+concurrent writers form one chain.  On PostgreSQL an evaluation is chained by a trigger of its INSERT (migration
+0005), with the same hashes: the lock is then held for that statement and the commit only.
 """
 from __future__ import annotations
 
@@ -22,10 +23,11 @@ from sqlalchemy import select, text
 
 from .models import Evaluation, LedgerEntry, SigningKeyRecord, TestRun
 
-__all__ = ["GENESIS", "record_hash", "entry_hash", "lock", "head", "append", "AuditResult", "audit"]
+__all__ = ["GENESIS", "LOCK_KEY", "record_hash", "entry_hash", "lock", "head", "append", "chains_evaluations_itself",
+           "AuditResult", "audit"]
 
 GENESIS = "0" * 64
-_LOCK_KEY = 0x66697472_6566  # "fitref": the advisory lock of the chain (PostgreSQL)
+LOCK_KEY = 0x66697472_6566  # "fitref": the advisory lock of the chain (PostgreSQL)
 
 
 def record_hash(text_: str) -> str:
@@ -44,7 +46,12 @@ def lock(connection) -> None:
     On SQLite the caller must have written before it reads the head, so that it holds the write lock.
     """
     if connection.dialect.name == "postgresql":
-        connection.execute(text("SELECT pg_advisory_xact_lock(:k)"), {"k": _LOCK_KEY})
+        connection.execute(text("SELECT pg_advisory_xact_lock(:k)"), {"k": LOCK_KEY})
+
+
+def chains_evaluations_itself(connection) -> bool:
+    """Whether the database chains each inserted evaluation by itself (PostgreSQL, migration 0005)."""
+    return connection.dialect.name == "postgresql"
 
 
 def head(connection) -> str:

@@ -275,8 +275,12 @@ def submit_results(*, session: Session, run: TestRun, participant: Participant, 
     session.rollback()
     with session.begin():
         conn = session.connection()
-        # the evaluations first: on SQLite their INSERT takes the write lock, so the chain head and the serial read
-        # next are the newest; on PostgreSQL insert_evaluations takes the chain's advisory lock
+        # the evaluations first: on SQLite their INSERT takes the write lock, on PostgreSQL their chaining trigger the
+        # chain's advisory lock, so the chain head and the serial read next are the newest
+        # PostgreSQL: the chain's lock before the evaluations' INSERT (whose trigger takes it again), else two
+        # submissions deadlock: each INSERT key-share-locks the run's row, which the UPDATE below (of the uniquely
+        # indexed serial) must lock exclusively
+        ledger.lock(conn)
         crud.insert_evaluations(session=session, documents=docs, participant_id=participant.id, test_run_id=run_id)
         serial = _next_serial(conn)
         key = signing_key(data_dir)

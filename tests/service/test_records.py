@@ -125,11 +125,15 @@ def triggers_dropped(settings):
             else:
                 c.execute(text(f"DROP TRIGGER IF EXISTS {table}_append_only ON {table}"))
                 c.execute(text(f"DROP TRIGGER IF EXISTS {table}_no_truncate ON {table}"))
+        if eng.dialect.name == "postgresql":   # and the one that chains each inserted evaluation
+            c.execute(text("DROP TRIGGER IF EXISTS evaluations_chained ON evaluations"))
     yield eng
     if eng.dialect.name == "postgresql":
         with eng.begin() as c:
             for stmt in m._postgresql_triggers():
                 c.execute(text(stmt))
+            c.execute(text("CREATE TRIGGER evaluations_chained AFTER INSERT ON evaluations FOR EACH ROW "
+                           "EXECUTE FUNCTION fitref_chain_evaluation()"))
     eng.dispose()
 
 

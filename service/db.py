@@ -171,14 +171,28 @@ def _sqlite_path(url: str) -> Path | None:
 
 def register_signing_key(engine: Engine, settings: Settings) -> SigningKey:
     """The data directory's signing key, created on first use and recorded in the database's list of keys."""
+    from sqlalchemy.exc import IntegrityError
+
     key = signing_key(Path(settings.data_dir))
-    with engine.begin() as conn:
-        record_signing_key(conn, key)
+    try:
+        with engine.begin() as conn:
+            record_signing_key(conn, key)
+    except IntegrityError:
+        # SQLite: another process starting at the same moment recorded it between our look and our insert
+        with engine.connect() as conn:
+            if conn.execute(select(SigningKeyRecord.key_id).where(SigningKeyRecord.key_id == key.key_id)).scalar() is None:
+                raise
     return key
 
 
 def record_signing_key(connection, key: SigningKey) -> None:
-    """Add ``key`` to the signing_keys table unless it is there (inside the caller's transaction)."""
+    """Add ``key`` to the signing_keys table unless it is there (inside the caller's transaction).
+
+    On PostgreSQL under the chain's lock, so that two transactions do not both insert it.
+    """
+    from . import ledger
+
+    ledger.lock(connection)
     have = connection.execute(select(SigningKeyRecord.key_id).where(SigningKeyRecord.key_id == key.key_id)).scalar()
     if have is None:
         connection.execute(SigningKeyRecord.__table__.insert(), [

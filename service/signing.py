@@ -123,7 +123,7 @@ def signing_key(data_dir: Path) -> SigningKey:
 def rotate_signing_key(data_dir: Path) -> SigningKey:
     """Replace the current signing key by a new one (atomically); the old public key stays published."""
     data_dir = Path(data_dir)
-    old = signing_key(data_dir)
+    signing_key(data_dir)       # the current key exists and is published before it is replaced
     pem = _new_private_pem()
     new = _load(pem)
     _publish_public(data_dir, new)
@@ -134,7 +134,6 @@ def rotate_signing_key(data_dir: Path) -> SigningKey:
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, data_dir / SIGNING_KEY_FILE)
-    assert old.key_id != new.key_id
     return new
 
 

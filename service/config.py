@@ -40,6 +40,9 @@ class Settings(BaseSettings):
     secret_key: str | None = Field(
         default=None, description="Secret from which blind datasets are seeded; default a key kept in data_dir/secret_key."
     )
+    public_url: str | None = Field(
+        default=None, description="The service's public address, named on certificates for their verification; "
+                                  "default the address each request came to.")
     max_body_bytes: int = Field(default=32 * 1024 * 1024, description="Largest request body accepted, in bytes.")
     max_batch: int = Field(default=1000, description="Most evaluations in one POST /v1/evaluations.")
     fit_max_points: int = Field(default=2000, description="Most points in one POST /v1/fits.")
@@ -50,6 +53,10 @@ class Settings(BaseSettings):
                                                         "(each in its own process).")
     evaluation_concurrency: int = Field(
         default=2, description="Evaluations scored at the same time in one worker process (threads; scoring holds the GIL).")
+    run_max_open: int = Field(default=3, description="Most test runs one participant may have open at once (ordered, "
+                                                     "results not yet in); more are answered 429.")
+    runs_per_hour: int = Field(default=10, description="Most test runs one participant may order in an hour; more are "
+                                                       "answered 429 with Retry-After.")
     run_max_datasets: int = Field(default=24, description="Most blind datasets in one test run.")
     run_max_points: int = Field(default=200, description="Most points in each blind dataset of a test run.")
     run_max_scan_points: int = Field(

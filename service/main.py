@@ -22,8 +22,9 @@ from reference.errors import FitrefError, InputError, NotFoundError
 
 from . import __version__
 from .config import Settings, get_settings
-from .db import init_database, make_engine, secret_key, session_factory
+from .db import init_database, make_engine, register_signing_key, secret_key, session_factory
 from .errors import BodyTooLarge, ServiceError
+from .security import SecurityMiddleware
 from .services.fitting import FitPool
 
 __all__ = ["create_app", "app"]
@@ -150,6 +151,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.engine = engine
         app.state.sessionmaker = session_factory(engine)
         app.state.secret_key = secret_key(s)
+        app.state.signing_key_id = register_signing_key(engine, s).key_id
         app.state.fit_semaphore = anyio.Semaphore(max(1, s.fit_concurrency))
         app.state.fit_pool = FitPool(s.fit_concurrency)
         app.state.evaluation_limiter = anyio.CapacityLimiter(max(1, s.evaluation_concurrency))
@@ -187,14 +189,18 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             {"name": "participants", "description": "Participants identified by API key, and their history."},
             {"name": "test-runs", "description": "Blind test runs in the TraCIM manner, with certificates."},
             {"name": "fits", "description": "Certified reference fits of your own points."},
+            {"name": "keys", "description": "The public keys that verify the service's signed certificates."},
         ],
     )
     app.state.settings = settings or get_settings()
     app.add_middleware(BodyLimitMiddleware, max_bytes_getter=lambda: app.state.settings.max_body_bytes)
+    app.add_middleware(SecurityMiddleware)  # outermost: its headers go on every answer, the 413 included
 
     @app.exception_handler(ServiceError)
     async def _service_error(request: Request, exc: ServiceError):
-        return _error(exc.status_code, exc.kind, exc.message, request=request)
+        retry = getattr(exc, "retry_after", None)
+        return _error(exc.status_code, exc.kind, exc.message, request=request,
+                      headers={"Retry-After": str(retry)} if retry else None)
 
     @app.exception_handler(FitrefError)
     async def _reference_error(request: Request, exc: FitrefError):

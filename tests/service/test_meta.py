@@ -56,7 +56,9 @@ def test_openapi_has_examples_path_descriptions_and_media_types():
                 if prm["in"] == "path":
                     assert prm.get("description"), f"{path}: path parameter {prm['name']} has no description"
     cert = doc["paths"]["/v1/test-runs/{run_id}/certificate"]["get"]["responses"]["200"]["content"]
-    assert set(cert) == {"text/html", "application/pdf"} and cert["application/pdf"]["schema"]["format"] == "binary"
+    assert set(cert) == {"application/json", "text/html", "application/pdf"}
+    assert cert["application/pdf"]["schema"]["format"] == "binary" and cert["text/html"]["schema"]["type"] == "string"
+    assert cert["application/json"]["schema"]["$ref"].endswith("/SignedCertificatePublic")
     # every example is a request the service takes
     from reference.compare.submission import parse_submission
 
@@ -91,7 +93,7 @@ def test_published_openapi_document_is_current():
 EXPECTED_OPERATIONS = {
     "get_health", "list_features", "list_datasets", "get_dataset", "get_dataset_points", "get_dataset_reference",
     "create_evaluations", "get_evaluation", "get_current_participant", "list_my_evaluations", "create_test_run",
-    "get_test_run", "submit_test_run_results", "get_test_run_report", "get_test_run_certificate", "create_fit",
+    "get_test_run", "submit_test_run_results", "get_test_run_report", "get_test_run_certificate", "create_fit", "list_keys",
 }
 
 

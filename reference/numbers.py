@@ -9,16 +9,51 @@ from mpmath.libmp import libmpf
 
 from .errors import InputError
 
-__all__ = ["to_decimal", "fixed", "bound_string", "decimals_for", "centroid"]
+__all__ = ["JSONNumber", "MAX_DIGITS", "shown", "check_range", "to_decimal", "fixed", "bound_string", "decimals_for", "centroid"]
+
+
+#: Numbers are read with at most this many significant digits (a longer one is refused, not truncated).
+MAX_DIGITS = 1000
+#: Nonzero numbers are read from 1e-400 (below every binary64 subnormal) to below 1e100 in magnitude.
+MIN_EXPONENT, MAX_EXPONENT = -400, 100
+
+
+class JSONNumber(Decimal):
+    """A number that came as a JSON number, not as a string: it denotes a binary64 double (RFC 8259 §6).
+
+    Its digits are kept exactly as written (a Decimal); the type only records
+    where it came from, so that the comparison can read it as the double it
+    denotes (:func:`reference.compare.submission.quantization`).
+    """
+
+    __slots__ = ()
+
+
+def shown(x, limit: int = 40) -> str:
+    """``x`` as written, cut to ``limit`` characters with its length said: an error never echoes a 100 KB value."""
+    s = x if isinstance(x, str) else repr(x) if not isinstance(x, Decimal) else str(x)
+    if len(s) <= limit:
+        return repr(s) if isinstance(x, str) else s
+    cut = f"{s[:limit // 2]}…{s[-8:]}"
+    return f"{cut!r} ({len(s)} characters)" if isinstance(x, str) else f"{cut} ({len(s)} characters)"
 
 
 def to_decimal(x, what: str = "a coordinate") -> Decimal:
-    """An exact Decimal for a decimal string, an int or a float (at its shortest repr)."""
+    """An exact Decimal for a decimal string, an int or a float (at its shortest repr).
+
+    Refused with one sentence (:class:`InputError`): anything not a finite
+    number, more than :data:`MAX_DIGITS` significant digits, and a nonzero
+    magnitude outside [1e-400, 1e100) — far beyond any coordinate a fit or a
+    comparison can use, and where exact decimal arithmetic on them would need
+    unbounded precision.  A :class:`JSONNumber` stays one.
+    """
     if isinstance(x, bool):
         raise InputError(f"{what} must be a number, got {x!r}")
     if isinstance(x, Decimal):
         d = x
     elif isinstance(x, int):
+        if x.bit_length() > 4 * MAX_DIGITS:     # before the conversion, which is quadratic in the digits
+            raise InputError(f"{what} has more than {MAX_DIGITS} digits; fitref reads at most {MAX_DIGITS}")
         d = Decimal(x)
     elif isinstance(x, float):
         if not math.isfinite(x):
@@ -28,12 +63,28 @@ def to_decimal(x, what: str = "a coordinate") -> Decimal:
         try:
             d = Decimal(x.strip())
         except InvalidOperation:
-            raise InputError(f"{what} must be a number, got {x!r}") from None
+            raise InputError(f"{what} must be a number, got {shown(x)}") from None
     else:
         raise InputError(f"{what} must be a number or a decimal string, got {type(x).__name__}")
     if not d.is_finite():
-        raise InputError(f"{what} must be finite, got {x!r}")
+        raise InputError(f"{what} must be finite, got {shown(x)}")
+    check_range(d, what)
     return d
+
+
+def check_range(d: Decimal, what: str) -> None:
+    """Refuse a decimal with too many digits or a magnitude out of range (see :func:`to_decimal`)."""
+    sign, digits, exp = d.as_tuple()
+    if len(digits) > MAX_DIGITS:
+        raise InputError(f"{what} has {len(digits)} significant digits; fitref reads at most {MAX_DIGITS}")
+    if d.is_zero():
+        return
+    adjusted = len(digits) - 1 + exp        # the exponent of the leading digit
+    if adjusted >= MAX_EXPONENT:
+        raise InputError(f"{what} is too large ({shown(d)}): fitref reads magnitudes below 1e{MAX_EXPONENT}")
+    if adjusted < MIN_EXPONENT:
+        raise InputError(f"{what} is too small ({shown(d)}): fitref reads 0 and magnitudes from 1e{MIN_EXPONENT}; "
+                         f"write 0 for a value this close to it")
 
 
 def centroid(points: list[list[Decimal]]) -> list[Decimal]:
@@ -42,8 +93,10 @@ def centroid(points: list[list[Decimal]]) -> list[Decimal]:
     dim = len(points[0])
     exp = min(min(p[i].as_tuple().exponent for p in points) for i in range(dim))
     quantum = Decimal(1).scaleb(int(exp) - 2)
+    top = max((x.adjusted() for p in points for x in p if not x.is_zero()), default=0)
     with localcontext() as ctx:
-        ctx.prec = 200
+        # every digit from the sum's leading one down to the quantum (to_decimal bounds both ends)
+        ctx.prec = max(200, top + len(str(n)) - int(exp) + 10)
         return [(sum(p[i] for p in points) / n).quantize(quantum) for i in range(dim)]
 
 

@@ -10,6 +10,7 @@ import json
 from dataclasses import replace
 from typing import Annotated, Optional
 
+import numpy as np
 import typer
 
 from reference.errors import FitrefError, InputError
@@ -81,8 +82,12 @@ def fit_command(
         if polar and pts.n_columns != 3:
             raise InputError(f"polar range data need 3 values per line (d φ θ), but {points_file} has {pts.n_columns}")
         rows, used, dropped = select_columns(pts, feat.dim, columns)
-        result = fit(feature, rows, criterion=criterion, coordinates=coordinates, radius=radius, digits=digits,
-                     sigma=sigma)
+        # the float64 starts may divide by zero or overflow on a degenerate start (a point on a cone's axis):
+        # such a start gives a non-finite objective and is dropped, and the result is certified in intervals
+        # whatever the starts, so numpy's RuntimeWarnings say nothing to the user
+        with np.errstate(all="ignore"):
+            result = fit(feature, rows, criterion=criterion, coordinates=coordinates, radius=radius, digits=digits,
+                         sigma=sigma)
     except FitrefError as exc:
         _fail(str(exc))
     notes = []
@@ -110,8 +115,9 @@ def fit_command(
 
 def _read_result(path: str, feature: str) -> dict:
     """A result document from JSON (numbers kept as written) or a NIST ``.fit`` file."""
-    from decimal import Decimal
     from pathlib import Path
+
+    from reference.numbers import JSONNumber
 
     from reference.compare.submission import submission_from_nist
     from reference.io import read_fit, read_json
@@ -119,8 +125,8 @@ def _read_result(path: str, feature: str) -> dict:
     p = Path(path)
     if p.suffix.lower() == ".fit":
         return submission_from_nist(feature, read_fit(path, feature))
-    # Decimal keeps the digits as written: they set the quantization
-    return read_json(path, "result file", parse_float=Decimal, parse_int=Decimal)
+    # JSONNumber keeps the digits as written and says they came as a JSON number: the binary64 double it denotes
+    return read_json(path, "result file", parse_float=JSONNumber, parse_int=JSONNumber)
 
 
 def _compare_table(doc: dict, ref: dict) -> str:
@@ -157,6 +163,11 @@ def compare_command(
     mpe_length: str = typer.Option(None, "--mpe-length", help="MPE for separation and radii, in data units."),
     mpe_angle: str = typer.Option(None, "--mpe-angle", help="MPE for tilt and apex angle, in radians."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document instead of a table."),
+    numbers: str = typer.Option(
+        None, "--numbers",
+        help="How RESULT's numbers are read: 'binary64' (strings too, and a .fit file's numbers, are the doubles "
+             "they denote) or 'decimal' (every number at its written digits). Default: a JSON number is the "
+             "double it denotes, a string counts at its written digits."),
 ) -> None:
     """Score RESULT against the certified reference of DATASET.
 
@@ -169,6 +180,8 @@ def compare_command(
     try:
         ds = load_dataset(dataset)
         sub = _read_result(result, ds.get("feature"))
+        if numbers is not None and isinstance(sub, dict):
+            sub = {**sub, "numbers": numbers}
         cmp = compare_dataset(ds, sub, mpe_length=mpe_length, mpe_angle=mpe_angle)
     except FitrefError as exc:
         _fail(str(exc))

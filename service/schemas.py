@@ -10,7 +10,7 @@ from datetime import datetime
 from decimal import Decimal
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, StrictInt
+from pydantic import BaseModel, ConfigDict, Field, PlainValidator, StrictInt, WithJsonSchema
 
 __all__ = [
     "Number", "ParameterValue", "HealthPublic", "ParameterSpec", "FeaturePublic", "FeaturesPublic",
@@ -22,10 +22,29 @@ __all__ = [
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 FiniteDecimal = Annotated[Decimal, Field(allow_inf_nan=False)]
+
+
+def _kept_number(v):
+    # as parsed: a JSON number stays a reference.numbers.JSONNumber (the binary64 double it denotes), a string
+    # stays a string (its written digits); the reference library checks their values with one sentence each
+    if isinstance(v, bool) or not isinstance(v, (int, float, Decimal, str)):
+        raise ValueError("must be a JSON number or a decimal string")
+    return v
+
+
 Number = Annotated[
     Union[StrictInt, FiniteDecimal, str],
-    Field(description="A JSON number or a decimal string (strings keep every digit you give)."),
+    PlainValidator(_kept_number),
+    WithJsonSchema({"anyOf": [{"type": "number"}, {"type": "string"}],
+                    "description": "A JSON number (the binary64 double it denotes) or a decimal string (every digit "
+                                   "you give counts)."}),
 ]
+NumbersRule = Literal["binary64", "decimal"]
+_NUMBERS_DESCRIPTION = (
+    "How the parameters' numbers are read. Absent: a JSON number is the binary64 double it denotes (RFC 8259 §6), "
+    "known to half an ulp of that double however few digits it is written with, and a decimal string counts at its "
+    "written digits. 'binary64': strings too are read as the doubles they denote (for formats that force strings: "
+    "NIST .fit files, TraCIM XML, CSV exports of doubles). 'decimal': every number counts at its written digits.")
 ParameterValue = Union[Number, list[Number]]
 
 
@@ -159,8 +178,13 @@ class EvaluationCreate(BaseModel):
     dataset_id: str = Field(max_length=120, description="The dataset the result was computed on.")
     parameters: dict[str, ParameterValue] = Field(
         description="The fitted parameters: the canonical ones of GET /v1/features (or an accepted alternative such as "
-                    "'diameter'); numbers or decimal strings, every digit given counts."
+                    "'diameter'). What a number means: a JSON number is the binary64 double it denotes, known to "
+                    "half an ulp of that double (RFC 8259 §6; what json.dumps, JavaScript and serde write), so "
+                    "\"normal\": [0, 0, 1] is (0, 0, 1) to about 1e-16, not to ±0.5; a number with more than 17 "
+                    "significant digits, and a decimal string, count at their written digits (half a unit in the "
+                    "last place: \"1.0\" is 1 ± 0.05). 'numbers' changes the rule."
     )
+    numbers: NumbersRule | None = Field(default=None, description=_NUMBERS_DESCRIPTION)
     convention: Literal["fitref", "tracim"] = Field(
         default="fitref", description="'tracim' when a cone's direction points toward its apex."
     )
@@ -275,6 +299,7 @@ class ResultCreate(BaseModel):
     dataset_id: str = Field(max_length=120, description="A blind dataset of this run.")
     parameters: dict[str, ParameterValue] = Field(description="The fitted parameters, as for POST /v1/evaluations.")
     convention: Literal["fitref", "tracim"] = Field(default="fitref", description="'tracim' for cones given toward the apex.")
+    numbers: NumbersRule | None = Field(default=None, description=_NUMBERS_DESCRIPTION)
 
 
 class TestRunResultsCreate(BaseModel):

@@ -49,6 +49,7 @@ from mpmath import iv, libmp
 
 from ..arith import iv_hi, iv_lo
 from ..errors import InputError
+from ..numbers import shown
 
 __all__ = ["Arith", "MEASURES", "LENGTH", "ANGLE", "geometry", "measures", "distances", "objective", "polar_points",
            "centred_points", "axial_positions", "axis_separation", "plane_separations"]
@@ -227,12 +228,13 @@ def _exact_sub(x: Decimal, c: Decimal) -> Decimal:
     from decimal import Inexact, localcontext
 
     with localcontext() as ctx:
-        ctx.prec = 1000
+        # enough for any two numbers to_decimal accepts (1000 digits, magnitudes 1e-400 to 1e100) and their bounds
+        ctx.prec = 3000
         ctx.traps[Inexact] = True
         try:
             return x - c
         except Inexact:
-            raise InputError(f"the value {x} has too many digits to be compared exactly") from None
+            raise InputError(f"the value {shown(x)} has too many digits to be compared exactly") from None
 
 
 def centred_points(dec, c0, B: Arith):

@@ -4,10 +4,20 @@ A submission is ``{"feature": ..., "parameters": {...}, "convention": ...}``.
 Every number may be a JSON number, a Python ``Decimal`` (what ``json`` gives with
 ``parse_float=Decimal``, keeping the digits as written) or a decimal string.
 
-Quantization.  A value written with its last digit in the place ``10**e`` is
-known to ``±5·10**(e-1)`` (half a unit in the last place); a binary float is
-read at the digits of its shortest ``repr``.  The reference's own values carry
-their certified bounds instead.
+Quantization (:func:`quantization`).  **A JSON number is a binary64 value**
+(RFC 8259 §6: what every serializer means by it, written in its shortest
+round-trip form): it stands for the double d it denotes, and the unrounded
+result lies within half an ulp of d, however few digits the repr has — ``1.0``
+is 1 ± 2⁻⁵³, not 1 ± 0.05, and ``[0, 0, 1]`` is a normal known to about 1e-16.
+A JSON number (a :class:`reference.numbers.JSONNumber`), a Python ``float``
+and a Python ``int`` count so.  A number with more than 17 significant digits
+is not a double's repr, nor is one outside the doubles' range: it counts at
+its written digits, as a **decimal string** (or a plain ``Decimal``) does — a
+value written with its last digit in the place ``10**e`` is known to
+``±5·10**(e-1)``.  A submission says otherwise with ``"numbers"``:
+``"binary64"`` reads its strings as doubles too (NIST ``.fit`` files, CSV
+exports of doubles), ``"decimal"`` reads everything at its written digits.
+The reference's own values carry their certified bounds instead.
 
 Accepted representations (all give the same geometry, :func:`geometry`):
 
@@ -43,13 +53,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 from decimal import Decimal
 
-from ..errors import InputError
-from ..numbers import to_decimal
+import math
 
-__all__ = ["FEATURE_SPECS", "CANONICAL", "Parsed", "half_ulp", "parse_parameters", "parse_submission", "parse_reference",
+from ..errors import InputError
+from ..numbers import JSONNumber, shown, to_decimal
+
+__all__ = ["FEATURE_SPECS", "CANONICAL", "Parsed", "half_ulp", "quantization", "NUMBERS", "parse_parameters", "parse_submission", "parse_reference",
            "submission_from_nist"]
 
 CONVENTIONS = ("fitref", "tracim")
+#: How a submission's numbers are read: None (JSON numbers as binary64, strings at their written digits),
+#: "binary64" (strings too) or "decimal" (everything at its written digits).
+NUMBERS = ("binary64", "decimal")
+# the most significant digits of a double's repr (17 always suffice to round-trip)
+_DOUBLE_DIGITS = 17
 
 # feature -> (dimension, vector entries, alternatives: list of (required names, optional names))
 # Each alternative is a set of names that together give the geometry.
@@ -81,6 +98,49 @@ def half_ulp(d: Decimal) -> Decimal:
     return Decimal(5).scaleb(d.as_tuple().exponent - 1)
 
 
+def _up2(x: Decimal) -> Decimal:
+    """``x`` > 0 rounded up to two significant digits (a short, still rigorous half-width)."""
+    from decimal import ROUND_CEILING, localcontext
+
+    with localcontext() as ctx:
+        ctx.prec = 2
+        ctx.rounding = ROUND_CEILING
+        return +x
+
+
+def binary64_halfwidth(d: Decimal):
+    """The half-width of ``d`` read as the double it denotes, or None when ``d`` is no double's repr.
+
+    With f = float(d) (round to nearest), the unrounded value lies within
+    half an ulp of f; d itself is |d − f| from f.  So |x − d| ≤ |d − f| + ulp(f)/2
+    (the larger of the two half-gaps at a power of two; for f = 0 half the
+    smallest subnormal), rounded up to two digits.  None for more than 17
+    significant digits, an overflow, or a nonzero d that rounds to 0.
+    """
+    if len(d.as_tuple().digits) > _DOUBLE_DIGITS and not d.is_zero():
+        return None
+    f = float(d)
+    if not math.isfinite(f) or (f == 0 and not d.is_zero()):
+        return None
+    from decimal import localcontext
+
+    with localcontext() as ctx:
+        ctx.prec = 2000      # exact: both are short, or f's exact expansion (at most ~770 digits)
+        h = abs(d - Decimal(f)) + Decimal(math.ulp(f)) / 2
+    return _up2(h)
+
+
+def quantization(raw, d: Decimal, numbers=None) -> Decimal:
+    """The half-width of a submitted value ``raw`` (read as ``d``) under the submission's ``numbers`` rule."""
+    if numbers != "decimal" and (
+            isinstance(raw, (JSONNumber, float)) or (isinstance(raw, int) and not isinstance(raw, bool))
+            or (numbers == "binary64" and isinstance(raw, (str, Decimal)))):
+        h = binary64_halfwidth(d)
+        if h is not None:
+            return h
+    return half_ulp(d)
+
+
 @dataclass(frozen=True)
 class Parsed:
     """A feature's parameters as exact decimals, each with its half-width.
@@ -103,8 +163,11 @@ def _names_sentence(feature):
 
 
 def parse_parameters(feature: str, params, *, who: str = "the result", convention: str = "fitref",
-                     halfwidths=None) -> Parsed:
-    """Check and read one parameter set; ``halfwidths`` overrides the quantization (references)."""
+                     halfwidths=None, numbers=None) -> Parsed:
+    """Check and read one parameter set; ``halfwidths`` overrides the quantization (references).
+
+    ``numbers`` is the submission's rule for its numbers (:func:`quantization`).
+    """
     if feature not in FEATURE_SPECS:
         raise InputError(f"unknown feature {feature!r}; known features: {', '.join(sorted(FEATURE_SPECS))}")
     dim, alts = FEATURE_SPECS[feature]
@@ -140,18 +203,18 @@ def parse_parameters(feature: str, params, *, who: str = "the result", conventio
             if name in _DIRECTIONS and all(v == 0 for v in vals):
                 raise InputError(f"{name!r} of a {feature} in {who} has zero length")
             values[name] = vals
-            hw[name] = [half_ulp(v) for v in vals]
+            hw[name] = [quantization(x, v, numbers) for x, v in zip(raw, vals)]
         else:
             if isinstance(raw, (list, tuple, dict)):
                 raise InputError(f"{name!r} of a {feature} in {who} must be a single number")
             v = to_decimal(raw, f"{name!r} in {who}")
             if name in _NONNEGATIVE and v < 0:
-                raise InputError(f"{name!r} of a {feature} in {who} must not be negative, got {raw}")
+                raise InputError(f"{name!r} of a {feature} in {who} must not be negative, got {shown(v)}")
             if name == "apex_angle_deg" and not 0 < v < 180:
                 raise InputError(
-                    f"'apex_angle_deg' of a cone in {who} must lie strictly between 0 and 180 degrees, got {raw}")
+                    f"'apex_angle_deg' of a cone in {who} must lie strictly between 0 and 180 degrees, got {shown(v)}")
             values[name] = v
-            hw[name] = half_ulp(v)
+            hw[name] = quantization(raw, v, numbers)
     if halfwidths is not None:
         hw = _read_bounds(feature, names, values, halfwidths, who)
     return Parsed(feature, tuple(names), values, hw, convention)
@@ -188,8 +251,12 @@ def parse_submission(feature: str, doc) -> Parsed:
         raise InputError("the result has no 'parameters' object")
     conv = doc.get("convention", "fitref")
     if conv not in CONVENTIONS:
-        raise InputError(f"unknown convention {conv!r}; known conventions: {', '.join(CONVENTIONS)}")
-    return parse_parameters(feature, doc["parameters"], who="the result", convention=conv)
+        raise InputError(f"unknown convention {shown(conv)}; known conventions: {', '.join(CONVENTIONS)}")
+    numbers = doc.get("numbers")
+    if numbers is not None and numbers not in NUMBERS:
+        raise InputError(f"unknown numbers rule {shown(numbers)}; give \"binary64\" (every number, strings too, "
+                         f"is the double it denotes) or \"decimal\" (every number counts at its written digits)")
+    return parse_parameters(feature, doc["parameters"], who="the result", convention=conv, numbers=numbers)
 
 
 def parse_reference(feature: str, ref) -> Parsed:

@@ -1,18 +1,21 @@
-"""JSON bodies read with every digit kept: numbers become ``Decimal``, not float.
+"""JSON bodies read with every digit kept: numbers become ``JSONNumber`` (a ``Decimal``), not float.
 
 A submitted ``"radius": 12.34567890123456789`` carries 19 significant digits;
 read as a float it would keep 17 and its quantization (half a unit in the
-last written place, DESIGN.md "Comparison") would be misjudged.  ``NaN`` and
+last written place) would be misjudged.  A non-integer JSON number becomes a
+:class:`reference.numbers.JSONNumber`, an integer a Python ``int``: both say
+"this came as a JSON number", which the comparison reads as the binary64
+double it denotes; a string stays a string, read at its written digits.  ``NaN`` and
 ``Infinity``, which Python's json accepts but JSON does not, are refused as
 malformed JSON.
 """
 from __future__ import annotations
 
 import json
-from decimal import Decimal
-
 from fastapi import Request
 from fastapi.routing import APIRoute
+
+from reference.numbers import JSONNumber
 
 __all__ = ["DecimalRoute", "loads"]
 
@@ -21,9 +24,15 @@ def _no_constants(name: str):
     raise json.JSONDecodeError(f"{name} is not a number JSON allows", name, 0)
 
 
+def _integer(text: str):
+    # a JSON integer past what the reference reads stays a decimal, refused later with one sentence
+    # (Python's int() refuses more than 4300 digits with a ValueError json would pass on as a crash)
+    return int(text) if len(text) <= 1000 else JSONNumber(text)
+
+
 def loads(body: bytes | str):
-    """``json.loads`` with Decimal numbers and no NaN/Infinity."""
-    return json.loads(body, parse_float=Decimal, parse_constant=_no_constants)
+    """``json.loads`` with JSONNumber (exact Decimal) numbers and no NaN/Infinity."""
+    return json.loads(body, parse_float=JSONNumber, parse_int=_integer, parse_constant=_no_constants)
 
 
 class _DecimalRequest(Request):

@@ -36,7 +36,7 @@ def score_one(*, session: Session, item: EvaluationCreate, test_run_id=None, all
             f"blind dataset {info.id!r} is scored only through its test run (POST /v1/test-runs/{info.test_run_id}/results)"
         )
     return evaluation_document(
-        dataset=info.document, parameters=item.parameters, convention=item.convention,
+        dataset=info.document, parameters=item.parameters, convention=item.convention, numbers=item.numbers,
         mpe=item.mpe.model_dump(exclude_none=True) if item.mpe else None,
         software=item.software.model_dump() if item.software else None, test_run_id=test_run_id,
     )

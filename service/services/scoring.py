@@ -13,6 +13,8 @@ from datetime import datetime, timezone
 from decimal import Decimal
 
 from reference import compare as C
+from reference.compare.submission import binary64_halfwidth
+from reference.numbers import JSONNumber
 
 from ..crud import new_id
 
@@ -61,7 +63,15 @@ def measures_for(feature: str) -> list[str]:
 
 
 def plain(x):
-    """Decimals as strings (every digit kept), recursively: the stored form of a submission."""
+    """The stored form of a submission, recursively: decimal strings and JSON numbers as they were read.
+
+    A JSON number that is a double's repr is stored as that double (a JSON
+    number again, in its shortest form: the same binary64 value); one that is
+    not (more than 17 digits, out of range) as its decimal string, which is
+    read at its written digits as it was.
+    """
+    if isinstance(x, JSONNumber) and binary64_halfwidth(x) is not None:
+        return float(x)
     if isinstance(x, Decimal):
         return str(x)
     if isinstance(x, dict):
@@ -71,9 +81,12 @@ def plain(x):
     return x
 
 
-def score(*, dataset: dict, parameters: dict, convention: str = "fitref", mpe: dict | None = None) -> dict:
+def score(*, dataset: dict, parameters: dict, convention: str = "fitref", mpe: dict | None = None,
+          numbers: str | None = None) -> dict:
     """The comparison report of ``parameters`` against ``dataset``'s reference."""
     submission = {"feature": dataset["feature"], "parameters": parameters, "convention": convention}
+    if numbers is not None:
+        submission["numbers"] = numbers
     mpe = mpe or {}
     comp = C.compare_dataset(dataset, submission, mpe_length=mpe.get("length"), mpe_angle=mpe.get("angle"),
                              points=PREPARED.get(dataset))
@@ -81,13 +94,16 @@ def score(*, dataset: dict, parameters: dict, convention: str = "fitref", mpe: d
 
 
 def evaluation_document(*, dataset: dict, parameters: dict, convention: str = "fitref", mpe: dict | None = None,
-                        software: dict | None = None, test_run_id: str | None = None) -> dict:
+                        software: dict | None = None, test_run_id: str | None = None,
+                        numbers: str | None = None) -> dict:
     """Score and wrap the report as the stored, served evaluation (not yet stored)."""
-    report = score(dataset=dataset, parameters=parameters, convention=convention, mpe=mpe)
+    report = score(dataset=dataset, parameters=parameters, convention=convention, mpe=mpe, numbers=numbers)
     doc = {"id": new_id("ev"), **report}
     doc["created_at"] = datetime.now(timezone.utc).isoformat(timespec="microseconds")
     doc["points_sha256"] = dataset["points_sha256"]
     doc["software"] = software
     doc["test_run_id"] = test_run_id
     doc["submission"] = {"parameters": plain(parameters), "convention": convention, "mpe": plain(mpe) if mpe else None}
+    if numbers is not None:
+        doc["submission"]["numbers"] = numbers
     return doc

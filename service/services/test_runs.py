@@ -150,7 +150,7 @@ def submit_results(*, session: Session, run: TestRun, participant: Participant, 
     software = body.software.model_dump()
     docs = []
     for i, r in enumerate(body.results, 1):
-        item = EvaluationCreate(dataset_id=r.dataset_id, parameters=r.parameters, convention=r.convention,
+        item = EvaluationCreate(dataset_id=r.dataset_id, parameters=r.parameters, convention=r.convention, numbers=r.numbers,
                                 mpe=order.get("mpe"), software=body.software)
         try:
             docs.append(score_one(session=session, item=item, test_run_id=run.id, allow_blind=True))

@@ -99,10 +99,11 @@ async def submit_post(
     mpe_length: Annotated[str, Form(max_length=60)] = "",
     mpe_angle: Annotated[str, Form(max_length=60)] = "",
     software: Annotated[str, Form(max_length=300)] = "",
+    numbers: Annotated[str, Form(max_length=20)] = "",
     file: Annotated[UploadFile | None, File()] = None,
 ):
     form = {"dataset_id": dataset_id, "parameters": parameters, "mpe_length": mpe_length, "mpe_angle": mpe_angle,
-            "software": software}
+            "software": software, "numbers": numbers}
     text = parameters.strip()
     if file is not None and file.filename:
         raw = await file.read()
@@ -112,7 +113,8 @@ async def submit_post(
             return _form_page(request, session, form, "the uploaded file is not UTF-8 text", 422)
         form["parameters"] = text
     try:
-        item = _evaluation_from_form(dataset_id.strip(), text, mpe_length.strip(), mpe_angle.strip(), software.strip())
+        item = _evaluation_from_form(dataset_id.strip(), text, mpe_length.strip(), mpe_angle.strip(), software.strip(),
+                                     numbers.strip())
         from starlette.concurrency import run_in_threadpool
 
         ids, _ = await run_in_threadpool(lambda: create(engine=request.app.state.engine, items=[item],
@@ -123,7 +125,7 @@ async def submit_post(
     return RedirectResponse(f"/evaluations/{ids[0]}", status_code=303)
 
 
-def _evaluation_from_form(dataset_id, text, mpe_length, mpe_angle, software) -> EvaluationCreate:
+def _evaluation_from_form(dataset_id, text, mpe_length, mpe_angle, software, numbers="") -> EvaluationCreate:
     if not dataset_id:
         raise ServiceError("give the id of the dataset the result was computed on", 422)
     if not text:
@@ -133,6 +135,8 @@ def _evaluation_from_form(dataset_id, text, mpe_length, mpe_angle, software) -> 
     except json.JSONDecodeError as exc:
         raise ServiceError(f"the parameters are not valid JSON ({exc.msg}, line {exc.lineno})", 422) from None
     if isinstance(params, dict) and isinstance(params.get("parameters"), dict):
+        # a whole result document: its own "numbers" rule, unless the form chooses one
+        numbers = numbers or params.get("numbers") or ""
         params = params["parameters"]
     if not isinstance(params, dict):
         raise ServiceError('the parameters must be a JSON object such as {"center": [...], "radius": ...}', 422)
@@ -142,7 +146,8 @@ def _evaluation_from_form(dataset_id, text, mpe_length, mpe_angle, software) -> 
         name, _, version = software.rpartition(" ") if " " in software else (software, "", "")
         sw = {"name": name or software, "version": version}
     try:
-        return EvaluationCreate(dataset_id=dataset_id, parameters=params, mpe=mpe or None, software=sw)
+        return EvaluationCreate(dataset_id=dataset_id, parameters=params, mpe=mpe or None, software=sw,
+                                numbers=numbers or None)
     except ValidationError as exc:
         err = exc.errors()[0]
         where = ".".join(str(p) for p in err["loc"])

@@ -111,17 +111,23 @@ def test_sampled_corners_of_the_boxes_stay_inside_the_bound():
             assert abs(sample.measures[name].value - m.value) <= m.bound, name
 
 
-def test_quantization_of_a_json_float_is_half_a_unit_in_its_shortest_repr():
+def test_quantization_of_a_float_is_half_an_ulp_and_of_a_string_half_a_unit_in_its_last_place():
     mp.dps = 60
     R = {"center": [mp.mpf(0)] * 3, "radius": mp.mpf(1)}
     pts = [["1", "0", "0"], ["0", "1", "0"], ["-1", "0", "0"], ["0", "0", "1"]]
     res = compare("sphere", ref_block(R), {"feature": "sphere", "parameters": {"center": [0.0, 0.0, 0.0],
                                                                              "radius": 1.25}}, pts)
-    # radius "1.25": ±0.005; the centre "0.0" components: ±0.05 each, the separation up to √3·0.05
+    # a float is the binary64 double it is: 1.25 ± ulp(1.25)/2 = 2⁻⁵³ (1.2e-16 rounded up at two digits), the
+    # centre 0.0 ± half the least subnormal (in a frame centred near the points: the rounding of 50 digits)
+    assert mp.mpf(2) ** -53 <= res.measures["radius_difference"].bound_quantization <= mp.mpf("1.21e-16")
+    assert res.measures["separation"].bound_quantization <= mp.mpf("1e-45")   # the working precision's rounding
+    u = res.measures["radius_difference"].uncertainty
+    assert abs(u - res.measures["radius_difference"].bound_quantization / mp.sqrt(3)) < mp.mpf(10) ** -30
+    # the same as strings: half a unit in the written last place
+    res = compare("sphere", ref_block(R), {"feature": "sphere", "parameters": {"center": ["0.0", "0.0", "0.0"],
+                                                                             "radius": "1.25"}}, pts)
     assert abs(res.measures["radius_difference"].bound_quantization - mp.mpf("0.005")) < 1e-12
     assert abs(res.measures["separation"].bound_quantization - mp.sqrt(3) * mp.mpf("0.05")) < 1e-12
-    u = res.measures["radius_difference"].uncertainty
-    assert abs(u - mp.mpf("0.005") / mp.sqrt(3)) < 1e-12
 
 
 def test_standard_uncertainty_combines_both_sources_in_quadrature():

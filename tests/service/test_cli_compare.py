@@ -76,25 +76,45 @@ def test_non_conformance_exits_1(dataset, tmp_path):
 
 def test_undecided_exits_1(dataset, tmp_path):
     path, res = dataset
-    # radius written to 2 decimals: ±0.005 quantization against an MPE of 0.004
-    p = dict(_float_params(res), radius=round(_float_params(res)["radius"], 2))
+    # radius written as a string with 2 decimals: ±0.005 quantization against an MPE of 0.004
+    p = dict(_float_params(res), radius=f"{_float_params(res)['radius']:.2f}")
     out = runner.invoke(app, ["compare", str(path), _result(tmp_path, p), "--mpe-length", "0.004"])
     assert out.exit_code == 1
     assert "undecided" in out.stdout
     assert "warning: the length MPE 0.004 is not larger than the expanded uncertainty" in out.stdout
 
 
-def test_digits_as_written_set_the_quantization(dataset, tmp_path):
-    """A JSON number keeps its written digits: 10.000000 is ±5e-7, not the ±0.05 of float 10.0."""
+def test_json_numbers_are_doubles_and_strings_count_at_their_digits(dataset, tmp_path):
+    """A JSON number is the double it denotes: 10.000000 is 10 ± 2⁻⁵⁰·… (half an ulp), the string "10.000000"
+    is ±5e-7; ``--numbers binary64`` reads the string as the double too, ``--numbers decimal`` the number at its
+    digits."""
     path, res = dataset
-    p = tmp_path / "r.json"
     c = res.parameters["center"]
-    p.write_text('{"feature": "sphere", "parameters": {"center": [%s, %s, %s], "radius": 10.000000}}'
-                 % tuple(x[:12] for x in c))
-    out = runner.invoke(app, ["compare", str(path), str(p), "--json"])
-    m = json.loads(out.stdout)["measures"]["radius_difference"]
-    # ½·10⁻⁶, rounded up at two significant digits
-    assert 5e-7 <= float(m["bound_quantization"]) <= 5.1e-7
+    centre = ", ".join(x[:12] for x in c)
+    p = tmp_path / "r.json"
+
+    def bound(radius, *flags):
+        p.write_text('{"feature": "sphere", "parameters": {"center": [%s], "radius": %s}}' % (centre, radius))
+        out = runner.invoke(app, ["compare", str(path), str(p), "--json", *flags])
+        assert out.exit_code == 0, out.output
+        return float(json.loads(out.stdout)["measures"]["radius_difference"]["bound_quantization"])
+
+    # ulp(10.0)/2 = 2⁻⁵⁰ ≈ 8.9e-16, rounded up at two digits
+    assert 8.8e-16 <= bound("10.000000") <= 9.0e-16
+    assert 5e-7 <= bound('"10.000000"') <= 5.1e-7                       # ½·10⁻⁶
+    assert 8.8e-16 <= bound('"10.000000"', "--numbers", "binary64") <= 9.0e-16
+    assert 5e-7 <= bound("10.000000", "--numbers", "decimal") <= 5.1e-7
+    # more digits than a double holds: not a double's repr, counted at its written digits
+    assert 5e-20 <= bound("10.0000000000000000000") <= 5.1e-20
+
+
+def test_an_unknown_numbers_rule_is_refused(dataset, tmp_path):
+    path, res = dataset
+    out = runner.invoke(app, ["compare", str(path), _result(tmp_path, _float_params(res)), "--numbers", "float"])
+    assert out.exit_code == 2
+    assert out.stderr.strip() == ('fitref: unknown numbers rule \'float\'; give "binary64" (every number, strings '
+                                  'too, is the double it denotes) or "decimal" (every number counts at its written '
+                                  'digits)')
 
 
 @pytest.mark.parametrize("args, message", [

@@ -137,3 +137,48 @@ def test_participant_history_lists_own_evaluations(client, make_participant, sui
     assert h["count"] == 3 and sorted(e["id"] for e in h["data"]) == sorted(mine)
     page = client.get("/v1/participants/me/evaluations?limit=2&offset=2", headers={"X-API-Key": key}).json()
     assert len(page["data"]) == 1
+
+
+def test_a_json_number_is_the_double_it_denotes_and_a_string_its_written_digits(client, suite_docs):
+    """Issue 11: float64 results written by json.dumps are scored at half an ulp, not at their shortest repr."""
+    import json
+
+    doc = suite_docs[0]
+    p = exact_parameters(doc)
+    floats = {"center": [float(x) for x in p["center"]], "radius": float(p["radius"])}
+    mpe = {"length": "1e-9"}
+    body = json.dumps({"dataset_id": doc["id"], "parameters": floats, "mpe": mpe}).encode()
+    e = client.post("/v1/evaluations", content=body, headers={"content-type": "application/json"}).json()
+    assert e["verdict"] == "conformance"
+    assert Decimal(e["measures"]["radius_difference"]["bound_quantization"]) < Decimal("1e-13")
+    # stored as the JSON numbers they were: the same doubles when read again
+    assert e["submission"]["parameters"] == floats and "numbers" not in e["submission"]
+    strings = {"center": [repr(x) for x in floats["center"]], "radius": repr(floats["radius"])}
+    s = client.post("/v1/evaluations", json={"dataset_id": doc["id"], "parameters": strings, "mpe": mpe}).json()
+    # half a unit in the 17th digit of a radius of about 5: ≥ 5e-17·5; the double's half ulp is 4.4e-16 wide
+    written = Decimal(5).scaleb(Decimal(strings["radius"]).as_tuple().exponent - 1)
+    assert Decimal(s["measures"]["radius_difference"]["bound_quantization"]) >= written
+    b = client.post("/v1/evaluations", json={"dataset_id": doc["id"], "parameters": strings, "mpe": mpe,
+                                             "numbers": "binary64"}).json()
+    assert b["measures"] == e["measures"] and b["submission"]["numbers"] == "binary64"
+    r = client.post("/v1/evaluations", json={"dataset_id": doc["id"], "parameters": strings, "numbers": "float"})
+    assert r.status_code == 422
+
+
+def test_the_web_form_takes_the_numbers_rule(client, suite_docs):
+    import json
+    import re
+
+    doc = suite_docs[0]
+    p = exact_parameters(doc)
+    # the centre as short strings (3 decimals): ±5e-4 at their written digits, ±half an ulp as doubles
+    short = {"center": [f"{float(x):.3f}" for x in p["center"]], "radius": p["radius"]}
+    bound = {}
+    for numbers in ("", "binary64", "decimal"):
+        r = client.post("/submit", data={"dataset_id": doc["id"], "parameters": json.dumps(short), "mpe_length": "1",
+                                         "numbers": numbers}, follow_redirects=False)
+        assert r.status_code == 303
+        e = client.get("/v1" + r.headers["location"]).json()
+        bound[numbers] = Decimal(e["measures"]["separation"]["bound_quantization"])
+        assert re.search(r'id="verdict" class="verdict conformance"', client.get(r.headers["location"]).text)
+    assert bound[""] == bound["decimal"] >= Decimal("5e-4") and bound["binary64"] < Decimal("1e-13")

@@ -152,6 +152,7 @@ def _compare_table(doc: dict, ref: dict) -> str:
     if noise:
         lines.append(f"beside the {noise['noise']}: {noise['assessment']}")
     lines.append(f"verdict: {doc['verdict'] or 'not assessed (no MPE given)'}")
+    lines += [f"why: {m['why_undecided']}" for m in doc["measures"].values() if m.get("why_undecided")]
     lines += [f"warning: {w}" for w in doc["warnings"]]
     return "\n".join(lines)
 

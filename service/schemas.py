@@ -208,6 +208,15 @@ class MeasurePublic(BaseModel):
     deviation_to_noise: str | None = Field(
         default=None, description="|value| / noise_uncertainty: the software's numerical error against the "
                                   "measurement's own.")
+    bound_reference: str | None = Field(default=None, description="The half-width from the reference's certified bounds alone.")
+    bound_quantization: str | None = Field(
+        default=None, description="The half-width from the submission's own rounding alone (its quantization box).")
+    dominant_source: str | None = Field(
+        default=None, description="The largest source of the uncertainty: 'reference bound', or 'quantization of "
+                                  "parameters.<name>' (that submitted parameter's rounding); null when both are 0.")
+    why_undecided: str | None = Field(
+        default=None, description="For an undecided verdict, one sentence: why (U not below the MPE, or |value| "
+                                  "within U of it), the dominant source, and what to do; otherwise null.")
 
 
 class MeasurementNoisePublic(BaseModel):
@@ -219,7 +228,9 @@ class MeasurementNoisePublic(BaseModel):
 
 
 class SubmissionPublic(BaseModel):
-    parameters: dict[str, Any] = Field(description="The parameters as received (numbers as decimal strings).")
+    parameters: dict[str, Any] = Field(description="The parameters as received: decimal strings as written, JSON "
+                                                   "numbers as the doubles they denote (more than 17 digits: as strings).")
+    numbers: str | None = Field(default=None, description="The submission's 'numbers' rule, when it gave one.")
     convention: str = Field(description="The cone convention of the parameters.")
     mpe: dict[str, Any] | None = Field(description="The MPEs as received.")
 

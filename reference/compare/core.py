@@ -5,7 +5,7 @@ Pure: reference, submission and points in, a :class:`Comparison` out.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from decimal import Decimal
 
 from mpmath import iv, mp
@@ -22,10 +22,11 @@ from . import screen as S
 from . import difference as D
 from . import quadratic as Q
 from . import taylor as TY
+from .explain import dominant_source, why_undecided
 from .noise import noise_comparison
 from .points import PreparedPoints, prepare
 from .submission import CANONICAL, FEATURE_SPECS, parse_reference, parse_submission
-from .uncertainty import decide, enclosure_bound, overall, standard_uncertainty
+from .uncertainty import UNDECIDED, decide, enclosure_bound, overall, standard_uncertainty
 
 __all__ = ["Measure", "Comparison", "compare", "compare_dataset", "COVERAGE_FACTOR"]
 
@@ -51,6 +52,8 @@ class Measure:
     mpe: Decimal | None
     verdict: str | None
     verdict_by_bound: str | None  # the same rule with the guaranteed bound in place of U
+    dominant_source: str | None = None   # "reference bound" or "quantization of parameters.<name>" (.explain)
+    why_undecided: str | None = None     # one sentence when the verdict is undecided
 
     def to_dict(self, unit: str) -> dict:
         return {
@@ -63,6 +66,8 @@ class Measure:
             "unit": unit,
             "mpe": None if self.mpe is None else f"{self.mpe:g}",
             "verdict": self.verdict,
+            "dominant_source": self.dominant_source,
+            "why_undecided": self.why_undecided,
         }
 
 
@@ -304,6 +309,21 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
         width = iv_hi(joint["separation"]) - iv_lo(joint["separation"])
         values = _screened_measures(feature, P, Rm, Tm, B, Rpt, Tpt, screens, tol=width * mp.mpf(10) ** -6)
 
+    # the quantization's half-width per submitted parameter (its box alone): which one dominates (.explain)
+    per_parameter = {name: {} for name in M.MEASURES[feature]}
+    for pname in T.names:
+        alone = {n: (h if n == pname else ([Decimal(0)] * len(h) if isinstance(h, list) else Decimal(0)))
+                 for n, h in T.halfwidths.items()}
+        if not any(x > 0 for x in (alone[pname] if isinstance(alone[pname], list) else [alone[pname]])):
+            continue
+        Tj = M.geometry(replace(T, halfwidths=alone), I, c0, True)
+        if exhaustive:
+            only = M.measures(feature, Rpt, Tj, ipts, I)
+        else:
+            only = _screened_measures(feature, P, Rpt, Tj, I, Rpt, Tj, screens)
+        for name in per_parameter:
+            per_parameter[name][pname] = enclosure_bound(values[name], only[name])
+
     warnings = []
     if status not in (None, "certified"):
         warnings.append(f"the reference's status is {status!r}, not 'certified'; the comparison uses the bounds "
@@ -320,8 +340,10 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
         mpe = mpes[kind]
         verdict = decide(v, U, mpe)
         by_bound = decide(v, G, mpe)
-        out[name] = Measure(name, kind, v, G, b_ref, b_q, u, U, mpe, verdict, by_bound)
         label = name.replace("_", " ")
+        source = dominant_source(b_ref, per_parameter[name])
+        why = why_undecided(label, v, U, mpe, source, T.read_as, _up) if verdict == UNDECIDED else None
+        out[name] = Measure(name, kind, v, G, b_ref, b_q, u, U, mpe, verdict, by_bound, source, why)
         if not mp.isfinite(G):
             warnings.append(f"the {label} cannot be bounded: the result's values are written with too few digits")
         if mpe is not None and mp.isfinite(U) and U >= mp.mpf(str(mpe)):

@@ -50,7 +50,7 @@ shared/nist-reference-pairs/README.md (the ``.fit`` layouts).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from decimal import Decimal
 
 import math
@@ -58,7 +58,7 @@ import math
 from ..errors import InputError
 from ..numbers import JSONNumber, shown, to_decimal
 
-__all__ = ["FEATURE_SPECS", "CANONICAL", "Parsed", "half_ulp", "quantization", "NUMBERS", "parse_parameters", "parse_submission", "parse_reference",
+__all__ = ["FEATURE_SPECS", "CANONICAL", "Parsed", "half_ulp", "quantization", "read_as", "NUMBERS", "parse_parameters", "parse_submission", "parse_reference",
            "submission_from_nist"]
 
 CONVENTIONS = ("fitref", "tracim")
@@ -130,15 +130,19 @@ def binary64_halfwidth(d: Decimal):
     return _up2(h)
 
 
-def quantization(raw, d: Decimal, numbers=None) -> Decimal:
-    """The half-width of a submitted value ``raw`` (read as ``d``) under the submission's ``numbers`` rule."""
+def read_as(raw, d: Decimal, numbers=None) -> str:
+    """``"binary64"`` when a submitted value ``raw`` (read as ``d``) counts as the double it denotes, else
+    ``"decimal"`` (its written digits), under the submission's ``numbers`` rule."""
     if numbers != "decimal" and (
             isinstance(raw, (JSONNumber, float)) or (isinstance(raw, int) and not isinstance(raw, bool))
-            or (numbers == "binary64" and isinstance(raw, (str, Decimal)))):
-        h = binary64_halfwidth(d)
-        if h is not None:
-            return h
-    return half_ulp(d)
+            or (numbers == "binary64" and isinstance(raw, (str, Decimal)))) and binary64_halfwidth(d) is not None:
+        return "binary64"
+    return "decimal"
+
+
+def quantization(raw, d: Decimal, numbers=None) -> Decimal:
+    """The half-width of a submitted value ``raw`` (read as ``d``) under the submission's ``numbers`` rule."""
+    return binary64_halfwidth(d) if read_as(raw, d, numbers) == "binary64" else half_ulp(d)
 
 
 @dataclass(frozen=True)
@@ -155,6 +159,7 @@ class Parsed:
     values: dict
     halfwidths: dict
     convention: str = "fitref"
+    read_as: dict = field(default_factory=dict)    # name -> "binary64" | "decimal" (submissions)
 
 
 def _names_sentence(feature):
@@ -191,7 +196,7 @@ def parse_parameters(feature: str, params, *, who: str = "the result", conventio
                 f"{', '.join(repr(n) for n in best if n in given)}; give {_names_sentence(feature)}")
         raise InputError(f"{who} is missing the parameter {missing[0]!r} of a {feature}")
     names = match[0]
-    values, hw = {}, {}
+    values, hw, kinds = {}, {}, {}
     for name in names:
         raw = params[name]
         if name in _VEC:
@@ -204,6 +209,8 @@ def parse_parameters(feature: str, params, *, who: str = "the result", conventio
                 raise InputError(f"{name!r} of a {feature} in {who} has zero length")
             values[name] = vals
             hw[name] = [quantization(x, v, numbers) for x, v in zip(raw, vals)]
+            kinds[name] = "binary64" if all(read_as(x, v, numbers) == "binary64" for x, v in zip(raw, vals)) \
+                else "decimal"
         else:
             if isinstance(raw, (list, tuple, dict)):
                 raise InputError(f"{name!r} of a {feature} in {who} must be a single number")
@@ -215,9 +222,10 @@ def parse_parameters(feature: str, params, *, who: str = "the result", conventio
                     f"'apex_angle_deg' of a cone in {who} must lie strictly between 0 and 180 degrees, got {shown(v)}")
             values[name] = v
             hw[name] = quantization(raw, v, numbers)
+            kinds[name] = read_as(raw, v, numbers)
     if halfwidths is not None:
         hw = _read_bounds(feature, names, values, halfwidths, who)
-    return Parsed(feature, tuple(names), values, hw, convention)
+    return Parsed(feature, tuple(names), values, hw, convention, kinds)
 
 
 def _read_bounds(feature, names, values, bounds, who):

@@ -82,6 +82,9 @@ def test_undecided_exits_1(dataset, tmp_path):
     assert out.exit_code == 1
     assert "undecided" in out.stdout
     assert "warning: the length MPE 0.004 is not larger than the expanded uncertainty" in out.stdout
+    assert ("why: the radius difference is undecided because its expanded uncertainty U = 5.8e-3 is not below the "
+            "MPE 0.004, so no value could show conformance; U comes mostly from the quantization of "
+            "parameters.radius: parameters.radius counts at its written digits") in out.stdout
 
 
 def test_json_numbers_are_doubles_and_strings_count_at_their_digits(dataset, tmp_path):

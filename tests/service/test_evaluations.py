@@ -182,3 +182,23 @@ def test_the_web_form_takes_the_numbers_rule(client, suite_docs):
         bound[numbers] = Decimal(e["measures"]["separation"]["bound_quantization"])
         assert re.search(r'id="verdict" class="verdict conformance"', client.get(r.headers["location"]).text)
     assert bound[""] == bound["decimal"] >= Decimal("5e-4") and bound["binary64"] < Decimal("1e-13")
+
+
+def test_an_undecided_measure_says_why_next_to_it(client, suite_docs):
+    """Issue 11: the dominant source per measure in the JSON, and the sentence beside the verdict on the page."""
+    import re
+
+    doc = suite_docs[0]
+    p = exact_parameters(doc)
+    short = {"center": [f"{float(x):.2f}" for x in p["center"]], "radius": p["radius"]}   # ±0.005 per coordinate
+    r = client.post("/v1/evaluations", json={"dataset_id": doc["id"], "parameters": short, "mpe": {"length": "0.001"}})
+    e = r.json()
+    sep = e["measures"]["separation"]
+    assert sep["verdict"] == "undecided" and sep["dominant_source"] == "quantization of parameters.center"
+    assert "write it with more digits, or send it as JSON numbers" in sep["why_undecided"]
+    rad = e["measures"]["radius_difference"]
+    assert rad["verdict"] == "conformance" and rad["why_undecided"] is None
+    page = client.get(f"/evaluations/{e['id']}").text
+    why = re.search(r'<small class="why" id="why-separation">(.*?)</small>', page).group(1)
+    assert "U comes mostly from the quantization of parameters.center" in why
+    assert 'id="why-radius_difference"' not in page

@@ -50,6 +50,7 @@ from mpmath import iv, libmp
 from ..arith import iv_hi, iv_lo
 from ..errors import InputError
 from ..numbers import shown
+from .enclose import unit_box
 
 __all__ = ["Arith", "MEASURES", "LENGTH", "ANGLE", "geometry", "measures", "distances", "objective", "polar_points",
            "centred_points", "axial_positions", "axis_separation", "plane_separations"]
@@ -183,7 +184,10 @@ def geometry(parsed, B: Arith, c0, boxed: bool) -> dict:
     (torus) and ``half`` (a cone's half apex angle in radians).  With
     ``boxed`` every written value is the interval of its half-width, and every
     conversion (diameter, NIST distance, degrees) is done in that arithmetic,
-    so the geometry encloses every parameter set the box allows.
+    so the geometry encloses every parameter set the box allows; a boxed
+    direction is the enclosure of its unit vector over the box
+    (:func:`.enclose.unit_box`, a mean-value form), which every measure may
+    use for it since they depend on a direction only through its unit vector.
     """
     v, hw = parsed.values, parsed.halfwidths
 
@@ -206,6 +210,9 @@ def geometry(parsed, B: Arith, c0, boxed: bool) -> dict:
     for d in ("direction", "normal"):
         if d in names:
             g["dir"] = get(d)
+            if boxed and B.interval:
+                # the unit vector's mean-value enclosure: the components' correlation through the norm is kept
+                g["dir"] = unit_box([B.num(x) for x in v[d]], g["dir"])
     if "apex_angle_deg" in names:
         g["half"] = get("apex_angle_deg") * B.pi / 360
     if "radius" in names:

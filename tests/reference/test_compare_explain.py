@@ -88,3 +88,15 @@ def test_why_undecided_is_pure():
     s = why_undecided("tilt", mp.mpf("0.5"), mp.mpf(2), 1, None, {}, lambda x: mp.nstr(x, 2))
     assert s == "the tilt is undecided because its expanded uncertainty U = 2.0 is not below the MPE 1, so no value " \
                 "could show conformance"
+
+
+def test_a_float64_plane_names_the_point_once_the_normal_box_is_tight():
+    """With the unit normal enclosed by its mean-value form, the normal's last-place rounding (which only scales
+    it) no longer passes for the separation's dominant source: the point's does."""
+    ref = ref_block({"point": [mp.mpf("0.1"), mp.mpf("0.2"), mp.mpf("0.3")],
+                     "normal": [mp.mpf(0), mp.mpf(0), mp.mpf(1)]}, bound="0")
+    sub = _json('{"parameters": {"point": [0.1, 0.2, 0.3], "normal": [0, 0, 1]}}')
+    res = compare("plane", ref, sub, PTS, mpe_angle="1e-20", mpe_length="1e-20")
+    m = res.measures["separation"]
+    assert m.verdict == "undecided" and m.dominant_source == "quantization of parameters.point"
+    assert m.bound_quantization < mp.mpf("5e-17")       # half an ulp of 0.3 is 2.8e-17

@@ -1,0 +1,70 @@
+"""Tight enclosures of a submitted direction's unit vector over its quantization box (a mean-value form).
+
+Every measure uses a direction only through its unit vector û = n/‖n‖.  Interval
+arithmetic on the box of n's components treats them as independent, and
+normalising afterwards loses the correlation between a component and the norm:
+with n = (1e-9, 1 ± 0.05, 5e-9) — a normal's largest component written with
+few digits — the naive enclosure of n (or of n/‖n‖) is 0.05 wide along the
+normal, and a plane's separation over points 100 mm away grows by 100 × 0.05,
+although scaling n does not move the plane at all.
+
+The mean-value theorem, applied per component on the segment from the written
+value n₀ to any n in the box N (which lies in N, N being convex), gives
+
+.. math::
+   û_i(n) \\in û_i(n_0) + \\sum_j J_{ij}(N)\\,[-h_j, h_j], \\qquad
+   J_{ii} = \\frac{\\sum_{k \\ne i} n_k^2}{\\lVert n\\rVert^3}, \\quad
+   J_{ij} = -\\frac{n_i n_j}{\\lVert n\\rVert^3},
+
+the Jacobian of n ↦ n/‖n‖ enclosed over N in ``mpmath.iv``.  Written this way
+(the diagonal as a sum of the *other* squares, not 1 − û_i²) J is tight even on
+a box long along n: J_ii is then tiny and so is û_i's width, which is the true
+spread to first order.  The result encloses û(n) for every n in N (rigorous:
+outward rounding throughout), so every bound computed from it stays a bound.
+When N contains 0 the direction is undetermined and the naive box is returned.
+
+References
+----------
+R. E. Moore, R. B. Kearfott, M. J. Cloud, *Introduction to Interval Analysis*
+(SIAM, 2009), §6.4 (the mean value form).
+"""
+from __future__ import annotations
+
+from mpmath import iv
+
+from ..arith import iv_hi, iv_lo
+
+__all__ = ["unit_box"]
+
+
+def unit_box(n0: list, box: list) -> list:
+    """An enclosure of n/‖n‖ over ``box`` (intervals), about the thin enclosures ``n0`` of the written n."""
+    sq = [x**2 for x in box]
+    norm2 = sq[0]
+    for s in sq[1:]:
+        norm2 = norm2 + s
+    if not iv_lo(norm2) > 0:
+        return list(box)
+    cube = norm2 * iv.sqrt(norm2)          # ‖n‖³ over the box
+    c2 = n0[0] ** 2
+    for x in n0[1:]:
+        c2 = c2 + x**2
+    c_norm = iv.sqrt(c2)
+    out = []
+    dim = len(box)
+    for i in range(dim):
+        acc = n0[i] / c_norm
+        for j in range(dim):
+            h = max(abs(iv_lo(box[j] - n0[j])), abs(iv_hi(box[j] - n0[j])))
+            if h == 0:
+                continue
+            if i == j:
+                others = [sq[k] for k in range(dim) if k != i]
+                num = others[0]
+                for s in others[1:]:
+                    num = num + s
+            else:
+                num = -(box[i] * box[j])
+            acc = acc + (num / cube) * iv.mpf([-h, h])
+        out.append(acc)
+    return out

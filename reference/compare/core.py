@@ -384,7 +384,7 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
         objective_submission=ET, objective_reference=ER, objective_excess=excess,
         objective_excess_plane=plane_excess, coverage_factor=k,
         verdict=overall(m.verdict for m in out.values()), warnings=tuple(warnings), normalised=normalised,
-        noise=noise_comparison(feature, reference, Rm, Tm, values),
+        noise=noise_comparison(feature, reference, Rm, Tm, values, P),
     )
 
 

@@ -43,6 +43,8 @@ import functools
 
 from mpmath import mp
 
+from .propagate import propagated_uncertainties
+
 __all__ = ["noise_comparison", "RATIO_NEGLIGIBLE", "NOISE_MEASURES"]
 
 #: Below this ratio the deviation adds less than 0.5 % to the combined standard uncertainty.
@@ -102,7 +104,7 @@ def _u_separation(S, Rpos, Tpos):
     return mp.sqrt(max(q, 0))
 
 
-def noise_comparison(feature: str, reference: dict, Rm: dict, Tm: dict, values: dict):
+def noise_comparison(feature: str, reference: dict, Rm: dict, Tm: dict, values: dict, points=None):
     """The noise standard uncertainty and ratio per measure, and the sentence that judges them.
 
     Parameters
@@ -116,6 +118,9 @@ def noise_comparison(feature: str, reference: dict, Rm: dict, Tm: dict, values: 
         Reference and submission geometry in mp (:func:`measures.geometry`).
     values : dict
         The measures' values (mp).
+    points : PreparedPoints, optional
+        The data, for the measures propagated through :mod:`.propagate`
+        (without it only the closed forms above are given).
 
     Returns
     -------
@@ -138,10 +143,15 @@ def noise_comparison(feature: str, reference: dict, Rm: dict, Tm: dict, values: 
     except (TypeError, ValueError):
         sigma = mp.nan
     per = {}
+    propagated = None
     for name, v in values.items():
         feats, entry = NOISE_MEASURES.get(name, (set(), None))
         u = None
-        if feature in feats:
+        if feature not in feats and points is not None:
+            if propagated is None:
+                propagated = propagated_uncertainties(feature, names, M, Rm, Tm, points)
+            u = propagated.get(name)
+        elif feature in feats:
             if name == "separation":
                 S = _block(names, M, "center")
                 if S and Rm.get("pos") is not None and len(S) == len(Rm["pos"]):

@@ -1,0 +1,187 @@
+"""Every measure's standard uncertainty from the data's noise: the reference covariance propagated through it.
+
+For a measure m(R, T) and the reference's covariance Σ (of its canonical
+parameters, from the data's noise), the standard uncertainty is that of
+m(R + ε, T) − m(R, T) with ε ~ N(0, Σ), to first order.  With the eigenpairs
+(λ_k, v_k) of Σ and s_k = √λ_k it is evaluated at the 2n sigma points
+R ± s_k v_k:
+
+.. math::
+   u^2 = \\sum_k \\tfrac12\\left[(m(R + s_k v_k) - m_0)^2 + (m(R - s_k v_k) - m_0)^2\\right],
+   \\qquad m_0 = m(R, T).
+
+For a measure smooth at R this is gᵀΣg, g = ∂m/∂R (the gradient, by central
+differences along the principal axes).  The separations and tilts are norms
+and angles, |L(ε) + δ| in the first order, with δ the deviation: where δ is far
+larger than the noise the formula is again gᵀΣg, and where it is far smaller
+(the submission equal to the reference up to rounding) it is E[L(ε)²] = the
+RMS of |L(ε)|, which the gradient, undefined at δ = 0, cannot give.  A
+Monte Carlo test checks both regimes.
+
+A separation over the data (the axial extent for axes, the points' feet for
+planes) is evaluated at the points that attain it (Danskin: the maximum's
+change is its maximiser's): the two ends of the axial extent, and for a plane
+the data's extreme points in eight directions within it (the separation is
+affine over the plane, so its maximum over the data is at its hull).  Near
+δ = 0 such a separation is a maximum of several |L_i(ε)|, whose RMS exceeds
+what any one principal axis shows (a plane's offset and its two tilts add up
+at the hull's corners): the sigma points understate it by up to a third.  So
+the separation takes the larger of the sigma-point value and a seeded Monte
+Carlo estimate of the same RMS over :data:`DRAWS` draws of ε (at most ~7 %
+from the exact RMS by sampling; reproducible).
+
+References
+----------
+JCGM 100:2008 (GUM) §5.1.2 (law of propagation of uncertainty);
+JCGM 101:2008 (GUM Supplement 1), §7 (Monte Carlo);
+S. J. Julier, J. K. Uhlmann, "Unscented filtering and nonlinear estimation",
+Proc. IEEE 92 (2004) 401–422 (sigma points).
+"""
+from __future__ import annotations
+
+import numpy as np
+from mpmath import mp
+
+from . import measures as M
+
+__all__ = ["propagated_uncertainties", "DRAWS"]
+
+#: Monte Carlo draws for the separations' RMS near a zero deviation (seeded: the same report every time)
+DRAWS = 96
+
+# canonical parameter -> the geometry entry it moves (measures.geometry); angles in degrees become half-angles
+_ENTRY = {"center": "pos", "point": "pos", "apex": "pos", "direction": "dir", "normal": "dir", "radius": "r",
+          "major_radius": "r", "minor_radius": "rminor", "apex_angle_deg": "half"}
+
+
+def _candidates(feature, P, Rm):
+    """Indices of the points that attain the separation over the data (see the module's note)."""
+    kind = M._SEPARATION[feature]
+    if kind == "centre" or P.coordinates != "cartesian":
+        return []
+    X = P._memoised(("f64-points",), lambda: np.array([[float(x) for x in r] for r in P.rows]))
+    n = np.array([float(x) for x in Rm["dir"]])
+    n = n / np.linalg.norm(n)
+    if kind == "axis":
+        t = X @ n
+        return sorted({int(np.argmin(t)), int(np.argmax(t))})
+    # two axes within the plane, and their diagonals
+    a = np.eye(len(n))[int(np.argmin(np.abs(n)))]
+    e1 = a - (a @ n) * n
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(n, e1)
+    idx = set()
+    for d in (e1, e2, e1 + e2, e1 - e2):
+        s = X @ d
+        idx.update((int(np.argmin(s)), int(np.argmax(s))))
+    return sorted(idx)
+
+
+def _perturbed(Rm, names, step):
+    """The reference geometry moved by ``step`` (canonical units, in the covariance's order of ``names``)."""
+    G = {k: (list(v) if isinstance(v, list) else v) for k, v in Rm.items()}
+    for name, ds in zip(names, step):
+        if ds == 0:
+            continue
+        base, _, idx = name.partition("[")
+        entry = _ENTRY.get(base)
+        if entry is None or G.get(entry) is None:
+            continue
+        d = mp.mpf(ds)
+        if entry == "half":
+            d = d * mp.pi / 360
+        if idx:
+            G[entry][int(idx.rstrip("]"))] += d
+        else:
+            G[entry] = G[entry] + d
+    return G
+
+
+def _separations_f64(feature, Rm, Tm, X, names, eps):
+    """The separation for R moved by each row of ``eps`` (draws × parameters), in float64 over the points X.
+
+    The same formulas as :func:`measures.axis_separation` and
+    :func:`measures.plane_separations`, vectorised over the draws; float64
+    suffices for an RMS of changes the size of the noise.
+    """
+    pos = np.array([float(x) for x in Rm["pos"]])
+    d = np.array([float(x) for x in Rm["dir"]])
+    dim = len(pos)
+    dpos, ddir = np.zeros((len(eps), dim)), np.zeros((len(eps), dim))
+    for j, name in enumerate(names):
+        base, _, i = name.partition("[")
+        if not i:
+            continue
+        i = int(i.rstrip("]"))
+        if _ENTRY.get(base) == "pos":
+            dpos[:, i] = eps[:, j]
+        elif _ENTRY.get(base) == "dir":
+            ddir[:, i] = eps[:, j]
+    a = pos + dpos                                               # draws × dim
+    n = d + ddir
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    aT = np.array([float(x) for x in Tm["pos"]])
+    nT = np.array([float(x) for x in Tm["dir"]])
+    nT_hat = nT / np.linalg.norm(nT)
+    t = np.einsum("dik,dk->di", X[None, :, :] - a[:, None, :], n)       # draws × points
+    if M._SEPARATION[feature] == "axis":
+        best = np.zeros(len(eps))
+        for tt in (t.min(axis=1), t.max(axis=1)):
+            w = a + tt[:, None] * n - aT
+            if dim == 2:
+                dist = np.abs(w[:, 0] * nT_hat[1] - w[:, 1] * nT_hat[0])
+            else:
+                dist = np.linalg.norm(np.cross(w, nT_hat), axis=1)
+            best = np.maximum(best, dist)
+        return best
+    feet = X[None, :, :] - t[:, :, None] * n[:, None, :]          # draws × points × dim
+    num = np.abs((feet - aT) @ nT)
+    den = np.abs(n @ nT)
+    return (num / den[:, None]).max(axis=1)
+
+
+def propagated_uncertainties(feature, names, cov, Rm, Tm, P, *, centroid=None) -> dict:
+    """u per measure (mp) from the covariance ``cov`` (rows of mp numbers) over parameters ``names``.
+
+    ``Rm``, ``Tm`` are the mp geometries (:func:`measures.geometry`), ``P``
+    the prepared points.  A measure whose sigma points all leave it unchanged
+    gets 0.  Evaluated at 20 digits: the changes are those of the noise, and
+    three digits of u are reported.
+    """
+    with mp.workdps(20):
+        Rm = {k: ([+x for x in v] if isinstance(v, list) else (+v if v is not None else None)) for k, v in Rm.items()}
+        Tm = {k: ([+x for x in v] if isinstance(v, list) else (+v if v is not None else None)) for k, v in Tm.items()}
+        out = _propagated(feature, names, cov, Rm, Tm, P, centroid)
+    return {k: +v for k, v in out.items()}
+
+
+def _propagated(feature, names, cov, Rm, Tm, P, centroid):
+    B = M.Arith(mp)
+    S = np.array([[float(x) for x in row] for row in cov])
+    S = (S + S.T) / 2
+    lam, V = np.linalg.eigh(S)
+    idx = _candidates(feature, P, Rm)
+    pts = P.mp_points(idx) if idx else []
+    if feature == "cone" and centroid is None:
+        centroid = P.centroid(B)
+    m0 = M.measures(feature, Rm, Tm, pts, B, centroid=centroid)
+    acc = {k: mp.zero for k in m0}
+    top = max(float(lam.max()), 0.0)
+    for k in range(len(lam)):
+        if not lam[k] > 1e-30 * top:      # the directions Σ does not move (a unit vector's length, a known radius)
+            continue
+        s = float(np.sqrt(lam[k]))
+        for sign in (1, -1):
+            G = _perturbed(Rm, names, sign * s * V[:, k])
+            m = M.measures(feature, G, Tm, pts, B, centroid=centroid)
+            for name in acc:
+                acc[name] += (m[name] - m0[name]) ** 2 / 2
+    out = {name: mp.sqrt(v) for name, v in acc.items()}
+    if M._SEPARATION[feature] != "centre" and "separation" in m0 and idx:
+        rng = np.random.default_rng(20261216)
+        L = V * np.sqrt(np.clip(lam, 0, None))
+        eps = rng.standard_normal((DRAWS, len(lam))) @ L.T
+        seps = _separations_f64(feature, Rm, Tm, np.array([[float(x) for x in p] for p in pts]), names, eps)
+        mc = mp.sqrt(mp.mpf(float(np.mean((seps - float(m0["separation"])) ** 2))))
+        out["separation"] = max(out["separation"], mc)
+    return out

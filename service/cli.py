@@ -145,7 +145,9 @@ def _compare_table(doc: dict, ref: dict) -> str:
     lines.append("")
     digits = "; ".join(f"{k} {' '.join(v) if isinstance(v, list) else v}" for k, v in doc["digits"].items())
     lines.append(f"digits of agreement: {digits}")
-    lines.append(f"objective excess (Σd² relative to the reference's): {doc['objective_excess']}")
+    lines.append(f"objective excess, relative ((E_T − E_R)/E_R, E = Σd²): {doc['objective_excess']}")
+    if doc.get("deviation_assessment"):
+        lines.append(doc["deviation_assessment"])
     if "objective_excess_plane" in doc:
         lines.append(f"objective excess of the plane stage: {doc['objective_excess_plane']}")
     lines.append("uncertainty: " + doc["uncertainty_sources"])

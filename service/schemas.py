@@ -224,7 +224,9 @@ class MeasurementNoisePublic(BaseModel):
     sigma: str | None = Field(description="The noise standard deviation σ of the reference covariance.")
     sigma_source: str | None = Field(description="'stated' or 'residuals' (estimated from the fit's residuals).")
     largest_ratio: str | None = Field(description="The largest deviation_to_noise over the measures.")
-    assessment: str = Field(description="One sentence: whether the software's numerical error matters beside the measurement's own.")
+    assessment: str = Field(description="Whether the software's deviation matters beside the measurement's own (never "
+                                        "'does not matter' for a non-conforming result), followed by "
+                                        "deviation_assessment when there is one.")
 
 
 class SubmissionPublic(BaseModel):
@@ -245,7 +247,17 @@ class EvaluationPublic(BaseModel):
     criterion: str = Field(description="The fit criterion of the reference.")
     measures: dict[str, MeasurePublic] = Field(description="Each comparison measure with uncertainty, bound and verdict.")
     digits: dict[str, Any] = Field(description="Digits of agreement per canonical parameter (log relative error).")
-    objective_excess: str | None = Field(description="(E_T − E_R)/E_R: how much the submission's sum of squares exceeds the reference's.")
+    objective_excess: str | None = Field(
+        description="Relative, not absolute: (E_T − E_R)/E_R, with E = Σ d_i² the sum of the squared orthogonal "
+                    "distances of the data points (the criterion's) to the submission (E_T) and to the reference "
+                    "(E_R, the minimum). About 0 for a near-minimiser of the same objective; large for a different "
+                    "answer.")
+    deviation_kind: str | None = Field(
+        default=None, description="'numerical error' when the result is a near-minimiser of the same objective "
+                                  "(objective_excess × (n − p) ≤ 25: within five noise standard deviations of the "
+                                  "minimum), 'different answer' otherwise (another criterion, another local minimum, "
+                                  "an unrefined model); null when it cannot be told (exact data, identical results).")
+    deviation_assessment: str | None = Field(default=None, description="One sentence saying which, and why.")
     verdict: str | None = Field(description="Overall verdict, or null without MPEs.")
     warnings: list[str] = Field(description="Things a metrologist should know about this score.")
     measurement_noise: MeasurementNoisePublic | None = Field(

@@ -22,6 +22,7 @@ from . import screen as S
 from . import difference as D
 from . import quadratic as Q
 from . import taylor as TY
+from .assess import deviation_kind
 from .explain import dominant_source, why_undecided
 from .noise import noise_comparison
 from .points import PreparedPoints, prepare
@@ -89,6 +90,8 @@ class Comparison:
     warnings: tuple = ()
     normalised: dict = field(default_factory=dict)   # the submission in the reference's representation
     noise: dict | None = None     # the deviations beside the uncertainty from the data's noise (.noise)
+    deviation_kind: str | None = None        # "numerical error" | "different answer" (.assess), or None
+    deviation_assessment: str | None = None  # the sentence that says which, and why
 
     def to_dict(self, dataset_id: str | None = None) -> dict:
         unit = {M.LENGTH: self.units, M.ANGLE: "rad"}
@@ -99,6 +102,8 @@ class Comparison:
             "measures": {k: self._measure_dict(k, m, unit[m.kind]) for k, m in self.measures.items()},
             "digits": self.digits,
             "objective_excess": _num(self.objective_excess),
+            "deviation_kind": self.deviation_kind,
+            "deviation_assessment": self.deviation_assessment,
             "objective": {"submission": _num(self.objective_submission),
                           "reference": _num(self.objective_reference)},
             "coverage_factor": self.coverage_factor,
@@ -379,12 +384,17 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
 
     normalised = _normalise(feature, R, Rm, Tm, c0, B)
     digits = _digits(P._memoised(("digits",) + rkey, lambda: _digits_reference(R)), normalised)
+    verdict = overall(m.verdict for m in out.values())
+    known = len((reference.get("known") or {}) if isinstance(reference, dict) else {})
+    kind, kind_sentence = deviation_kind(feature, excess, ER, P.n, known) if not same else (None, None)
     return Comparison(
         feature=feature, criterion=criterion, units=units, measures=out, digits=digits,
         objective_submission=ET, objective_reference=ER, objective_excess=excess,
         objective_excess_plane=plane_excess, coverage_factor=k,
-        verdict=overall(m.verdict for m in out.values()), warnings=tuple(warnings), normalised=normalised,
-        noise=noise_comparison(feature, reference, Rm, Tm, values, P),
+        verdict=verdict, warnings=tuple(warnings), normalised=normalised,
+        noise=noise_comparison(feature, reference, Rm, Tm, values, P, verdict=verdict, kind=kind,
+                               kind_sentence=kind_sentence),
+        deviation_kind=kind, deviation_assessment=kind_sentence,
     )
 
 

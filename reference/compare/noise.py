@@ -43,7 +43,9 @@ import functools
 
 from mpmath import mp
 
+from .assess import DIFFERENT_ANSWER
 from .propagate import propagated_uncertainties
+from .uncertainty import NON_CONFORMANCE
 
 __all__ = ["noise_comparison", "RATIO_NEGLIGIBLE", "NOISE_MEASURES"]
 
@@ -104,7 +106,8 @@ def _u_separation(S, Rpos, Tpos):
     return mp.sqrt(max(q, 0))
 
 
-def noise_comparison(feature: str, reference: dict, Rm: dict, Tm: dict, values: dict, points=None):
+def noise_comparison(feature: str, reference: dict, Rm: dict, Tm: dict, values: dict, points=None, *,
+                     verdict=None, kind=None, kind_sentence=None):
     """The noise standard uncertainty and ratio per measure, and the sentence that judges them.
 
     Parameters
@@ -121,6 +124,11 @@ def noise_comparison(feature: str, reference: dict, Rm: dict, Tm: dict, values: 
     points : PreparedPoints, optional
         The data, for the measures propagated through :mod:`.propagate`
         (without it only the closed forms above are given).
+    verdict, kind, kind_sentence : optional
+        The overall verdict and :func:`.assess.deviation_kind`'s answer: the
+        words then match them — a non-conforming result's deviation is never
+        called negligible, a different answer's never a numerical error, and
+        the kind's sentence follows the assessment.
 
     Returns
     -------
@@ -179,16 +187,23 @@ def noise_comparison(feature: str, reference: dict, Rm: dict, Tm: dict, values: 
         label = worst.replace("_", " ")
         grow = (mp.sqrt(1 + largest**2) - 1) * 100
         ratio_s = mp.nstr(largest, 2)
-        if largest < RATIO_NEGLIGIBLE:
-            text = (f"The software's numerical error does not matter: its largest deviation, in the {label}, is "
+        what = "deviation" if kind == DIFFERENT_ANSWER else "numerical error"
+        if largest < RATIO_NEGLIGIBLE and verdict == NON_CONFORMANCE:
+            text = (f"The software's {what} is small beside the measurement's own, but not negligible: its largest "
+                    f"deviation, in the {label}, is {ratio_s} of the standard uncertainty propagated from the {noise} "
+                    f"({sig_text}), yet the result does not conform to the MPE you set.")
+        elif largest < RATIO_NEGLIGIBLE:
+            text = (f"The software's {what} does not matter: its largest deviation, in the {label}, is "
                     f"{ratio_s} of the standard uncertainty propagated from the {noise} ({sig_text}) and adds "
                     f"{mp.nstr(grow, 2)} % to it in quadrature.")
         elif largest < 1:
-            text = (f"The software's numerical error is noticeable beside the measurement's own: its {label} "
+            text = (f"The software's {what} is noticeable beside the measurement's own: its {label} "
                     f"deviation is {ratio_s} of the standard uncertainty propagated from the {noise} ({sig_text}) "
                     f"and adds {mp.nstr(grow, 2)} % to it in quadrature.")
         else:
-            text = (f"The software's numerical error matters: its {label} deviation is {ratio_s} times the standard "
+            text = (f"The software's {what} matters: its {label} deviation is {ratio_s} times the standard "
                     f"uncertainty propagated from the {noise} ({sig_text}), larger than the measurement's own.")
+        if kind_sentence:
+            text = f"{text} {kind_sentence}"
     return {"per_measure": per, "sigma": sigma, "sigma_source": cov.get("sigma_source"), "noise": noise,
             "largest_ratio": largest, "assessment": text}

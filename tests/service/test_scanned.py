@@ -115,7 +115,9 @@ def test_a_directional_fit_that_stalls_where_rays_miss_is_caught(client, pair):
     assert float(e["measures"]["separation"]["value"]) > 1.0
     assert float(e["objective_excess"]) > 1    # its sum of squares is several times the minimum
     assert float(e["measurement_noise"]["largest_ratio"]) > 1
-    assert e["measurement_noise"]["assessment"].startswith("The software's numerical error matters")
+    # a stalled fit in another minimum is a different answer, not a numerical error (issue 11)
+    assert e["deviation_kind"] == "different answer"
+    assert e["measurement_noise"]["assessment"].startswith("The software's deviation matters")
 
 
 def test_fitting_the_wrong_criterion_shows_up_beside_the_range_noise(client, pair):

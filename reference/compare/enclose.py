@@ -20,7 +20,9 @@ the Jacobian of n ↦ n/‖n‖ enclosed over N in ``mpmath.iv``.  Written this 
 (the diagonal as a sum of the *other* squares, not 1 − û_i²) J is tight even on
 a box long along n: J_ii is then tiny and so is û_i's width, which is the true
 spread to first order.  The result encloses û(n) for every n in N (rigorous:
-outward rounding throughout), so every bound computed from it stays a bound.
+outward rounding throughout), so every bound computed from it stays a bound;
+it is intersected with the naive quotient n_i/‖n‖ over N, which is also an
+enclosure and the tighter one for a box alike in every component.
 When N contains 0 the direction is undetermined and the naive box is returned.
 
 References
@@ -66,5 +68,8 @@ def unit_box(n0: list, box: list) -> list:
             else:
                 num = -(box[i] * box[j])
             acc = acc + (num / cube) * iv.mpf([-h, h])
-        out.append(acc)
+        # the naive quotient is an enclosure too, and the tighter one where the components are alike (the mean-value
+        # form sums |J_ij| h_j over every j): both hold, so their intersection does
+        naive = box[i] / iv.sqrt(norm2)
+        out.append(iv.mpf([max(iv_lo(acc), iv_lo(naive)), min(iv_hi(acc), iv_hi(naive))]))
     return out

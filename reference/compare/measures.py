@@ -185,9 +185,10 @@ def geometry(parsed, B: Arith, c0, boxed: bool) -> dict:
     ``boxed`` every written value is the interval of its half-width, and every
     conversion (diameter, NIST distance, degrees) is done in that arithmetic,
     so the geometry encloses every parameter set the box allows; a boxed
-    direction is the enclosure of its unit vector over the box
-    (:func:`.enclose.unit_box`, a mean-value form), which every measure may
-    use for it since they depend on a direction only through its unit vector.
+    direction whose half-widths differ by more than 10× is the enclosure of
+    its unit vector over the box (:func:`.enclose.unit_box`, a mean-value
+    form), which every measure may use for it since they depend on a
+    direction only through its unit vector.
     """
     v, hw = parsed.values, parsed.halfwidths
 
@@ -210,8 +211,9 @@ def geometry(parsed, B: Arith, c0, boxed: bool) -> dict:
     for d in ("direction", "normal"):
         if d in names:
             g["dir"] = get(d)
-            if boxed and B.interval:
+            if boxed and B.interval and _anisotropic(hw[d]):
                 # the unit vector's mean-value enclosure: the components' correlation through the norm is kept
+                # (a box alike in every component loses nothing to it, and its raw intervals are as tight)
                 g["dir"] = unit_box([B.num(x) for x in v[d]], g["dir"])
     if "apex_angle_deg" in names:
         g["half"] = get("apex_angle_deg") * B.pi / 360
@@ -229,6 +231,12 @@ def geometry(parsed, B: Arith, c0, boxed: bool) -> dict:
     if parsed.feature == "cone" and parsed.convention == "tracim":
         g["dir"] = [-x for x in g["dir"]]
     return g
+
+
+def _anisotropic(h) -> bool:
+    """Whether a direction's half-widths differ by more than a factor of 10 (one long axis, or a zero one)."""
+    lo, hi = min(h), max(h)
+    return hi > 0 and hi > 10 * lo
 
 
 def _exact_sub(x: Decimal, c: Decimal) -> Decimal:

@@ -54,7 +54,8 @@ def deviation_kind(feature: str, excess, reference_objective, n_points: int, kno
         return NUMERICAL_ERROR, (
             f"The result is a near-minimiser of the same objective: its sum of squared distances exceeds the "
             f"reference's by {x} (relative), what a displacement of {mp.nstr(mp.sqrt(chi2), 2)} noise standard "
-            f"deviations from the minimum gives, so its deviation is a numerical error.")
+            f"deviations from the minimum gives, so its deviation is a numerical error (or that of another "
+            f"criterion agreeing with this one within the noise), not a different answer.")
     return DIFFERENT_ANSWER, (
         f"The result is a different answer, not a numerical error of this fit: its sum of squared distances "
         f"exceeds the reference's by {x} (relative), what a displacement of {mp.nstr(mp.sqrt(chi2), 2)} noise "

@@ -6,8 +6,8 @@ Every number may be a JSON number, a Python ``Decimal`` (what ``json`` gives wit
 
 Quantization (:func:`quantization`).  **A JSON number is a binary64 value**
 (RFC 8259 §6: what every serializer means by it, written in its shortest
-round-trip form): it stands for the double d it denotes, and the unrounded
-result lies within half an ulp of d, however few digits the repr has — ``1.0``
+round-trip form): it is read as the double f it denotes, exactly, and the
+unrounded result lies within half an ulp of f, however few digits the repr has — ``1.0``
 is 1 ± 2⁻⁵³, not 1 ± 0.05, and ``[0, 0, 1]`` is a normal known to about 1e-16.
 A JSON number (a :class:`reference.numbers.JSONNumber`), a Python ``float``
 and a Python ``int`` count so.  A number with more than 17 significant digits
@@ -58,7 +58,7 @@ import math
 from ..errors import InputError
 from ..numbers import JSONNumber, shown, to_decimal
 
-__all__ = ["FEATURE_SPECS", "CANONICAL", "Parsed", "half_ulp", "quantization", "read_as", "NUMBERS", "parse_parameters", "parse_submission", "parse_reference",
+__all__ = ["FEATURE_SPECS", "CANONICAL", "Parsed", "half_ulp", "quantization", "read_as", "read_value", "NUMBERS", "parse_parameters", "parse_submission", "parse_reference",
            "submission_from_nist"]
 
 CONVENTIONS = ("fitref", "tracim")
@@ -140,9 +140,28 @@ def read_as(raw, d: Decimal, numbers=None) -> str:
     return "decimal"
 
 
+def read_value(raw, d: Decimal, numbers=None):
+    """(value, half-width, how read) of a submitted ``raw`` written as ``d``.
+
+    Read as binary64, the value is the double f = float(d) itself, exactly,
+    and the half-width half its ulp (rounded up at two digits; for 0 half the
+    least subnormal): the unrounded result lies within it.  Read as a decimal,
+    the written d and half a unit in its last place.
+    """
+    if read_as(raw, d, numbers) == "binary64":
+        f = float(d)
+        from decimal import localcontext
+
+        with localcontext() as ctx:
+            ctx.prec = 2000
+            half = Decimal(math.ulp(f)) / 2
+        return Decimal(f), _up2(half), "binary64"
+    return d, half_ulp(d), "decimal"
+
+
 def quantization(raw, d: Decimal, numbers=None) -> Decimal:
     """The half-width of a submitted value ``raw`` (read as ``d``) under the submission's ``numbers`` rule."""
-    return binary64_halfwidth(d) if read_as(raw, d, numbers) == "binary64" else half_ulp(d)
+    return read_value(raw, d, numbers)[1]
 
 
 @dataclass(frozen=True)
@@ -207,10 +226,10 @@ def parse_parameters(feature: str, params, *, who: str = "the result", conventio
             vals = [to_decimal(x, f"coordinate {i + 1} of {name!r} in {who}") for i, x in enumerate(raw)]
             if name in _DIRECTIONS and all(v == 0 for v in vals):
                 raise InputError(f"{name!r} of a {feature} in {who} has zero length")
-            values[name] = vals
-            hw[name] = [quantization(x, v, numbers) for x, v in zip(raw, vals)]
-            kinds[name] = "binary64" if all(read_as(x, v, numbers) == "binary64" for x, v in zip(raw, vals)) \
-                else "decimal"
+            read = [read_value(x, v, numbers) for x, v in zip(raw, vals)]
+            values[name] = [r[0] for r in read]
+            hw[name] = [r[1] for r in read]
+            kinds[name] = "binary64" if all(r[2] == "binary64" for r in read) else "decimal"
         else:
             if isinstance(raw, (list, tuple, dict)):
                 raise InputError(f"{name!r} of a {feature} in {who} must be a single number")
@@ -220,9 +239,7 @@ def parse_parameters(feature: str, params, *, who: str = "the result", conventio
             if name == "apex_angle_deg" and not 0 < v < 180:
                 raise InputError(
                     f"'apex_angle_deg' of a cone in {who} must lie strictly between 0 and 180 degrees, got {shown(v)}")
-            values[name] = v
-            hw[name] = quantization(raw, v, numbers)
-            kinds[name] = read_as(raw, v, numbers)
+            values[name], hw[name], kinds[name] = read_value(raw, v, numbers)
     if halfwidths is not None:
         hw = _read_bounds(feature, names, values, halfwidths, who)
     return Parsed(feature, tuple(names), values, hw, convention, kinds)

@@ -138,10 +138,11 @@ def test_json_numbers_and_decimal_strings_give_the_same_values():
     T = {"point": [1.002, 1.999, 3.0], "direction": [0.001, -0.0004, 1.0], "radius": 12.003}
     as_strings = {k: ([repr(x) for x in v] if isinstance(v, list) else repr(v)) for k, v in T.items()}
     a = compare("cylinder", ref, {"feature": "cylinder", "parameters": T}, pts)
-    # the strings declared binary64 are the same doubles (issue 11); as plain strings, the same values at their
-    # written digits, so wider bounds
+    # the strings declared binary64 are the same doubles (issue 11); as plain strings, the written decimals (within
+    # an ulp of the doubles) at their written digits, so wider bounds
     b = compare("cylinder", ref, {"feature": "cylinder", "parameters": as_strings, "numbers": "binary64"}, pts)
     c = compare("cylinder", ref, {"feature": "cylinder", "parameters": as_strings}, pts)
     for name in a.measures:
-        assert a.measures[name].value == b.measures[name].value == c.measures[name].value
+        assert a.measures[name].value == b.measures[name].value
+        assert abs(a.measures[name].value - c.measures[name].value) <= c.measures[name].bound
         assert a.measures[name].bound == b.measures[name].bound < c.measures[name].bound

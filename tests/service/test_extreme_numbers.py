@@ -83,6 +83,18 @@ def test_test_run_results_refuse_extreme_numbers(client, make_participant):
     r = client.post(f"/v1/test-runs/{view['id']}/results", content=body.encode(),
                     headers={"X-API-Key": key, "content-type": "application/json"})
     assert "is too large (1E+999999999)" in error_of(r, 422)["detail"]
+    # a result's "numbers" rule is checked with the rest of its document
+    body = ('{"software": {"name": "X", "version": "1"}, "results": [{"dataset_id": "%s", "numbers": "float", '
+            '"parameters": {"center": [0, 0, 0], "radius": 1}}]}' % d["id"])
+    r = client.post(f"/v1/test-runs/{view['id']}/results", content=body.encode(),
+                    headers={"X-API-Key": key, "content-type": "application/json"})
+    assert r.status_code == 422 and "numbers" in error_of(r, 422)["detail"]
+    # and a valid one is taken: the run is scored (once)
+    body = ('{"software": {"name": "X", "version": "1"}, "results": [{"dataset_id": "%s", "numbers": "binary64", '
+            '"parameters": {"center": ["0", "0", "0"], "radius": "1"}}]}' % d["id"])
+    r = client.post(f"/v1/test-runs/{view['id']}/results", content=body.encode(),
+                    headers={"X-API-Key": key, "content-type": "application/json"})
+    assert r.status_code == 201, r.text
 
 
 @pytest.fixture

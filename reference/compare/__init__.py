@@ -18,7 +18,14 @@
   lines), and from per-point distance differences written in the parameters'
   differences (the other features);
 * :mod:`.noise` — the deviations beside the uncertainty propagated from the
-  data's noise.
+  data's noise, through :mod:`.propagate` (sigma points and Monte Carlo) for
+  the measures without a closed form;
+* :mod:`.enclose` — the mean-value enclosure of a direction's unit vector over
+  its quantization box (tight bounds for boxes with one long axis);
+* :mod:`.explain` — the dominant source of each measure's uncertainty and why
+  an undecided verdict is undecided;
+* :mod:`.assess` — a numerical error or a different answer, from the relative
+  objective excess.
 """
 from .core import COVERAGE_FACTOR, Comparison, Measure, compare, compare_dataset
 from .measures import MEASURES

@@ -111,3 +111,21 @@ def test_the_quantization_bound_is_1_to_10_times_the_true_spread(path, kind):
         assert spread[k] > 0, k
         ratio = m.bound_quantization / spread[k]
         assert 1 - 1e-9 <= ratio <= 10, (k, float(ratio), float(m.bound_quantization), float(spread[k]))
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known gap (issue 11): the unit direction's box loses the correlation of its "
+                                       "small components through their common scale, so a cone's radius at the "
+                                       "centroid, (g − a)·n̂ tan(α/2), sums two partly cancelling widths: 17.7x on "
+                                       "this axis-aligned cone; a mean-value form of the measure itself would fix it")
+def test_an_axis_aligned_cone_s_radius_difference_is_within_10_times():
+    path = str(OPEN / "cone-average-008.json")
+    ds = json.loads(Path(path).read_text())
+    params = _boxes(ds)["axis-aligned-repr"]
+    sub = {"feature": "cone", "parameters": params}
+    T = parse_submission("cone", sub)
+    base = compare_dataset(ds, sub)
+    spread = 0
+    for corner in _corners(T, random.Random(7)):
+        c = compare_dataset(ds, {"feature": "cone", "parameters": corner})
+        spread = max(spread, abs(c.measures["radius_difference"].value - base.measures["radius_difference"].value))
+    assert base.measures["radius_difference"].bound_quantization <= 10 * spread

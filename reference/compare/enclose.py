@@ -36,7 +36,57 @@ from mpmath import iv
 
 from ..arith import iv_hi, iv_lo
 
-__all__ = ["unit_box"]
+__all__ = ["unit_box", "axial_offset", "intersect"]
+
+
+def intersect(a, b):
+    """The intersection of two enclosures of the same quantity (both hold, so it does)."""
+    return iv.mpf([max(iv_lo(a), iv_lo(b)), min(iv_hi(a), iv_hi(b))])
+
+
+def _half(box, mid):
+    return max(abs(iv_lo(box - mid)), abs(iv_hi(box - mid)))
+
+
+def axial_offset(w_box: list, w0: list, n_box: list, n0: list):
+    """An enclosure of n̂·w = (n·w)/‖n‖ over the boxes of w and n, by the mean-value form about (w₀, n₀).
+
+    ∂/∂w_i = n̂_i and ∂/∂n_i = (w_i Σ_{k≠i} n_k² − n_i Σ_{k≠i} n_k w_k)/‖n‖³,
+    enclosed over the boxes (the second written so that it stays tight along
+    n, as in :func:`unit_box`).  Unlike a box of n̂, it keeps the correlation
+    of n̂'s components through their common scale: a cone's radius at the
+    data's centroid, r + (g − a)·n̂ tan(α/2), needs it when n is written with
+    one long axis.
+    """
+    dim = len(n_box)
+    sq = [x**2 for x in n_box]
+    norm2 = sq[0]
+    for x in sq[1:]:
+        norm2 = norm2 + x
+    if not iv_lo(norm2) > 0:
+        return None
+    norm = iv.sqrt(norm2)
+    cube = norm2 * norm
+    c2 = n0[0] ** 2
+    for x in n0[1:]:
+        c2 = c2 + x**2
+    acc = n0[0] * w0[0]
+    for a, b in zip(n0[1:], w0[1:]):
+        acc = acc + a * b
+    acc = acc / iv.sqrt(c2)
+    for i in range(dim):
+        hw, hn = _half(w_box[i], w0[i]), _half(n_box[i], n0[i])
+        if hw > 0:
+            acc = acc + (n_box[i] / norm) * iv.mpf([-hw, hw])
+        if hn > 0:
+            others = [k for k in range(dim) if k != i]
+            s_sq = sq[others[0]]
+            s_nw = n_box[others[0]] * w_box[others[0]]
+            for k in others[1:]:
+                s_sq = s_sq + sq[k]
+                s_nw = s_nw + n_box[k] * w_box[k]
+            acc = acc + ((w_box[i] * s_sq - n_box[i] * s_nw) / cube) * iv.mpf([-hn, hn])
+    return acc
 
 
 def unit_box(n0: list, box: list) -> list:

@@ -50,7 +50,7 @@ from mpmath import iv, libmp
 from ..arith import iv_hi, iv_lo
 from ..errors import InputError
 from ..numbers import shown
-from .enclose import unit_box
+from .enclose import axial_offset, intersect, unit_box
 
 __all__ = ["Arith", "MEASURES", "LENGTH", "ANGLE", "geometry", "measures", "distances", "objective", "polar_points",
            "centred_points", "axial_positions", "axis_separation", "plane_separations"]
@@ -211,6 +211,11 @@ def geometry(parsed, B: Arith, c0, boxed: bool) -> dict:
     for d in ("direction", "normal"):
         if d in names:
             g["dir"] = get(d)
+            if boxed and B.interval:
+                # the written axis (thin) and the raw box of the direction, for mean-value forms (enclose.py)
+                pos_name = next(p for p in ("center", "point", "apex") if p in names)
+                g["mvf"] = {"pos0": [B.num(_exact_sub(x, c)) for x, c in zip(v[pos_name], c0)],
+                            "dir0": [B.num(x) for x in v[d]], "dir_box": list(g["dir"])}
             if boxed and B.interval and _anisotropic(hw[d]):
                 # the unit vector's mean-value enclosure: the components' correlation through the norm is kept
                 # (a box alike in every component loses nothing to it, and its raw intervals are as tight)
@@ -230,6 +235,9 @@ def geometry(parsed, B: Arith, c0, boxed: bool) -> dict:
         g["rminor"] = get("minor_radius")
     if parsed.feature == "cone" and parsed.convention == "tracim":
         g["dir"] = [-x for x in g["dir"]]
+        if "mvf" in g:
+            g["mvf"] = {**g["mvf"], "dir0": [-x for x in g["mvf"]["dir0"]],
+                        "dir_box": [-x for x in g["mvf"]["dir_box"]]}
     return g
 
 
@@ -329,7 +337,15 @@ def measures(feature: str, R: dict, T: dict, pts, B: Arith, *, centroid=None, se
 
         def r_at(G):
             n = B.unit(G["dir"])
-            return G["r"] + B.dot(_sub(g, G["pos"]), n) * B.tan(G["half"])
+            offset = B.dot(_sub(g, G["pos"]), n)
+            if B.interval and G.get("mvf"):
+                # the axial offset of the centroid by its mean-value form too, which keeps the direction's
+                # components correlated (enclose.axial_offset); both enclose it
+                f = G["mvf"]
+                mvf = axial_offset(_sub(g, G["pos"]), _sub(g, f["pos0"]), f["dir_box"], f["dir0"])
+                if mvf is not None:
+                    offset = intersect(offset, mvf)
+            return G["r"] + offset * B.tan(G["half"])
 
         out["radius_difference"] = r_at(T) - r_at(R)
         out["apex_angle_difference"] = 2 * (T["half"] - R["half"])

@@ -88,8 +88,9 @@ def _cases():
             continue   # the same centre separation and radius as the orthogonal sphere, over polar rows
         for kind in _boxes(ds):
             out.append((f, kind))
-    # and every axis-aligned plane of the suite (where the separation was inflated), as repr strings
-    for f in sorted(glob.glob(str(OPEN / "plane-*.json"))):
+    # and every axis-aligned plane and cone of the suite, as repr strings (a plane's separation was inflated 1.8e6
+    # times; cone-average-008's radius at the centroid 17.7 times, until its axial offset had a mean-value form)
+    for f in sorted(glob.glob(str(OPEN / "plane-*.json")) + glob.glob(str(OPEN / "cone-*.json"))):
         if "average-001" not in f and "axis-aligned-repr" in _boxes(json.loads(Path(f).read_text())):
             out.append((f, "axis-aligned-repr"))
     return out
@@ -112,20 +113,3 @@ def test_the_quantization_bound_is_1_to_10_times_the_true_spread(path, kind):
         ratio = m.bound_quantization / spread[k]
         assert 1 - 1e-9 <= ratio <= 10, (k, float(ratio), float(m.bound_quantization), float(spread[k]))
 
-
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known gap (issue 11): the unit direction's box loses the correlation of its "
-                                       "small components through their common scale, so a cone's radius at the "
-                                       "centroid, (g − a)·n̂ tan(α/2), sums two partly cancelling widths: 17.7x on "
-                                       "this axis-aligned cone; a mean-value form of the measure itself would fix it")
-def test_an_axis_aligned_cone_s_radius_difference_is_within_10_times():
-    path = str(OPEN / "cone-average-008.json")
-    ds = json.loads(Path(path).read_text())
-    params = _boxes(ds)["axis-aligned-repr"]
-    sub = {"feature": "cone", "parameters": params}
-    T = parse_submission("cone", sub)
-    base = compare_dataset(ds, sub)
-    spread = 0
-    for corner in _corners(T, random.Random(7)):
-        c = compare_dataset(ds, {"feature": "cone", "parameters": corner})
-        spread = max(spread, abs(c.measures["radius_difference"].value - base.measures["radius_difference"].value))
-    assert base.measures["radius_difference"].bound_quantization <= 10 * spread

@@ -89,8 +89,9 @@ def test_the_screen_keeps_the_exact_maximiser_over_sampled_boxes(feature):
         return iv_lo(x) + (iv_hi(x) - iv_lo(x)) * mp.mpf(float(rng.uniform()))
 
     def pick(G):
+        # a point of the boxes ("mvf" is the written axis the boxed geometry carries for its mean-value forms)
         return {k: (None if v is None else [inside(x) for x in v] if isinstance(v, list) else inside(v))
-                for k, v in G.items()}
+                for k, v in G.items() if k != "mvf"}
 
     for _ in range(30):
         Rs, Ts = pick(Rbox), pick(Tbox)

@@ -10,7 +10,7 @@ from datetime import datetime
 from decimal import Decimal
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, StrictInt, field_validator
+from pydantic import BaseModel, ConfigDict, Field, PlainValidator, StrictInt, WithJsonSchema, field_validator
 
 __all__ = [
     "Number", "ParameterValue", "HealthPublic", "ParameterSpec", "FeaturePublic", "FeaturesPublic",
@@ -23,10 +23,29 @@ __all__ = [
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 FiniteDecimal = Annotated[Decimal, Field(allow_inf_nan=False)]
+
+
+def _kept_number(v):
+    # as parsed: a JSON number stays a reference.numbers.JSONNumber (the binary64 double it denotes), a string
+    # stays a string (its written digits); the reference library checks their values with one sentence each
+    if isinstance(v, bool) or not isinstance(v, (int, float, Decimal, str)):
+        raise ValueError("must be a JSON number or a decimal string")
+    return v
+
+
 Number = Annotated[
     Union[StrictInt, FiniteDecimal, str],
-    Field(description="A JSON number or a decimal string (strings keep every digit you give)."),
+    PlainValidator(_kept_number),
+    WithJsonSchema({"anyOf": [{"type": "number"}, {"type": "string"}],
+                    "description": "A JSON number (the binary64 double it denotes) or a decimal string (every digit "
+                                   "you give counts)."}),
 ]
+NumbersRule = Literal["binary64", "decimal"]
+_NUMBERS_DESCRIPTION = (
+    "How the parameters' numbers are read. Absent: a JSON number is the binary64 double it denotes (RFC 8259 §6), "
+    "known to half an ulp of that double however few digits it is written with, and a decimal string counts at its "
+    "written digits. 'binary64': strings too are read as the doubles they denote (for formats that force strings: "
+    "NIST .fit files, TraCIM XML, CSV exports of doubles). 'decimal': every number counts at its written digits.")
 ParameterValue = Union[Number, list[Number]]
 
 
@@ -184,8 +203,13 @@ class EvaluationCreate(BaseModel):
     dataset_id: str = Field(max_length=120, description="The dataset the result was computed on.")
     parameters: dict[str, ParameterValue] = Field(
         description="The fitted parameters: the canonical ones of GET /v1/features (or an accepted alternative such as "
-                    "'diameter'); numbers or decimal strings, every digit given counts."
+                    "'diameter'). What a number means: a JSON number is the binary64 double it denotes, known to "
+                    "half an ulp of that double (RFC 8259 §6; what json.dumps, JavaScript and serde write), so "
+                    "\"normal\": [0, 0, 1] is (0, 0, 1) to about 1e-16, not to ±0.5; a number with more than 17 "
+                    "significant digits, and a decimal string, count at their written digits (half a unit in the "
+                    "last place: \"1.0\" is 1 ± 0.05). 'numbers' changes the rule."
     )
+    numbers: NumbersRule | None = Field(default=None, description=_NUMBERS_DESCRIPTION)
     convention: Literal["fitref", "tracim"] = Field(
         default="fitref", description="'tracim' when a cone's direction points toward its apex."
     )
@@ -209,6 +233,15 @@ class MeasurePublic(BaseModel):
     deviation_to_noise: str | None = Field(
         default=None, description="|value| / noise_uncertainty: the software's numerical error against the "
                                   "measurement's own.")
+    bound_reference: str | None = Field(default=None, description="The half-width from the reference's certified bounds alone.")
+    bound_quantization: str | None = Field(
+        default=None, description="The half-width from the submission's own rounding alone (its quantization box).")
+    dominant_source: str | None = Field(
+        default=None, description="The largest source of the uncertainty: 'reference bound', or 'quantization of "
+                                  "parameters.<name>' (that submitted parameter's rounding); null when both are 0.")
+    why_undecided: str | None = Field(
+        default=None, description="For an undecided verdict, one sentence: why (U not below the MPE, or |value| "
+                                  "within U of it), the dominant source, and what to do; otherwise null.")
 
 
 class MeasurementNoisePublic(BaseModel):
@@ -216,11 +249,15 @@ class MeasurementNoisePublic(BaseModel):
     sigma: str | None = Field(description="The noise standard deviation σ of the reference covariance.")
     sigma_source: str | None = Field(description="'stated' or 'residuals' (estimated from the fit's residuals).")
     largest_ratio: str | None = Field(description="The largest deviation_to_noise over the measures.")
-    assessment: str = Field(description="One sentence: whether the software's numerical error matters beside the measurement's own.")
+    assessment: str = Field(description="Whether the software's deviation matters beside the measurement's own (never "
+                                        "'does not matter' for a non-conforming result), followed by "
+                                        "deviation_assessment when there is one.")
 
 
 class SubmissionPublic(BaseModel):
-    parameters: dict[str, Any] = Field(description="The parameters as received (numbers as decimal strings).")
+    parameters: dict[str, Any] = Field(description="The parameters as received: decimal strings as written, JSON "
+                                                   "numbers as the doubles they denote (more than 17 digits: as strings).")
+    numbers: str | None = Field(default=None, description="The submission's 'numbers' rule, when it gave one.")
     convention: str = Field(description="The cone convention of the parameters.")
     mpe: dict[str, Any] | None = Field(description="The MPEs as received.")
 
@@ -235,7 +272,17 @@ class EvaluationPublic(BaseModel):
     criterion: str = Field(description="The fit criterion of the reference.")
     measures: dict[str, MeasurePublic] = Field(description="Each comparison measure with uncertainty, bound and verdict.")
     digits: dict[str, Any] = Field(description="Digits of agreement per canonical parameter (log relative error).")
-    objective_excess: str | None = Field(description="(E_T − E_R)/E_R: how much the submission's sum of squares exceeds the reference's.")
+    objective_excess: str | None = Field(
+        description="Relative, not absolute: (E_T − E_R)/E_R, with E = Σ d_i² the sum of the squared orthogonal "
+                    "distances of the data points (the criterion's) to the submission (E_T) and to the reference "
+                    "(E_R, the minimum). About 0 for a near-minimiser of the same objective; large for a different "
+                    "answer.")
+    deviation_kind: str | None = Field(
+        default=None, description="'numerical error' when the result is a near-minimiser of the same objective "
+                                  "(objective_excess × (n − p) ≤ 25: within five noise standard deviations of the "
+                                  "minimum), 'different answer' otherwise (another criterion, another local minimum, "
+                                  "an unrefined model); null when it cannot be told (exact data, identical results).")
+    deviation_assessment: str | None = Field(default=None, description="One sentence saying which, and why.")
     verdict: str | None = Field(description="Overall verdict, or null without MPEs.")
     warnings: list[str] = Field(description="Things a metrologist should know about this score.")
     measurement_noise: MeasurementNoisePublic | None = Field(
@@ -300,6 +347,7 @@ class ResultCreate(BaseModel):
     dataset_id: str = Field(max_length=120, description="A blind dataset of this run.")
     parameters: dict[str, ParameterValue] = Field(description="The fitted parameters, as for POST /v1/evaluations.")
     convention: Literal["fitref", "tracim"] = Field(default="fitref", description="'tracim' for cones given toward the apex.")
+    numbers: NumbersRule | None = Field(default=None, description=_NUMBERS_DESCRIPTION)
 
 
 class TestRunResultsCreate(BaseModel):

@@ -5,7 +5,7 @@ Pure: reference, submission and points in, a :class:`Comparison` out.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from decimal import Decimal
 
 from mpmath import iv, mp
@@ -22,10 +22,12 @@ from . import screen as S
 from . import difference as D
 from . import quadratic as Q
 from . import taylor as TY
+from .assess import deviation_kind
+from .explain import dominant_source, why_undecided
 from .noise import noise_comparison
 from .points import PreparedPoints, prepare
 from .submission import CANONICAL, FEATURE_SPECS, parse_reference, parse_submission
-from .uncertainty import decide, enclosure_bound, overall, standard_uncertainty
+from .uncertainty import UNDECIDED, decide, enclosure_bound, overall, standard_uncertainty
 
 __all__ = ["Measure", "Comparison", "compare", "compare_dataset", "COVERAGE_FACTOR"]
 
@@ -51,6 +53,8 @@ class Measure:
     mpe: Decimal | None
     verdict: str | None
     verdict_by_bound: str | None  # the same rule with the guaranteed bound in place of U
+    dominant_source: str | None = None   # "reference bound" or "quantization of parameters.<name>" (.explain)
+    why_undecided: str | None = None     # one sentence when the verdict is undecided
 
     def to_dict(self, unit: str) -> dict:
         return {
@@ -63,6 +67,8 @@ class Measure:
             "unit": unit,
             "mpe": None if self.mpe is None else f"{self.mpe:g}",
             "verdict": self.verdict,
+            "dominant_source": self.dominant_source,
+            "why_undecided": self.why_undecided,
         }
 
 
@@ -84,6 +90,8 @@ class Comparison:
     warnings: tuple = ()
     normalised: dict = field(default_factory=dict)   # the submission in the reference's representation
     noise: dict | None = None     # the deviations beside the uncertainty from the data's noise (.noise)
+    deviation_kind: str | None = None        # "numerical error" | "different answer" (.assess), or None
+    deviation_assessment: str | None = None  # the sentence that says which, and why
 
     def to_dict(self, dataset_id: str | None = None) -> dict:
         unit = {M.LENGTH: self.units, M.ANGLE: "rad"}
@@ -94,6 +102,8 @@ class Comparison:
             "measures": {k: self._measure_dict(k, m, unit[m.kind]) for k, m in self.measures.items()},
             "digits": self.digits,
             "objective_excess": _num(self.objective_excess),
+            "deviation_kind": self.deviation_kind,
+            "deviation_assessment": self.deviation_assessment,
             "objective": {"submission": _num(self.objective_submission),
                           "reference": _num(self.objective_reference)},
             "coverage_factor": self.coverage_factor,
@@ -304,6 +314,21 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
         width = iv_hi(joint["separation"]) - iv_lo(joint["separation"])
         values = _screened_measures(feature, P, Rm, Tm, B, Rpt, Tpt, screens, tol=width * mp.mpf(10) ** -6)
 
+    # the quantization's half-width per submitted parameter (its box alone): which one dominates (.explain)
+    per_parameter = {name: {} for name in M.MEASURES[feature]}
+    for pname in T.names:
+        alone = {n: (h if n == pname else ([Decimal(0)] * len(h) if isinstance(h, list) else Decimal(0)))
+                 for n, h in T.halfwidths.items()}
+        if not any(x > 0 for x in (alone[pname] if isinstance(alone[pname], list) else [alone[pname]])):
+            continue
+        Tj = M.geometry(replace(T, halfwidths=alone), I, c0, True)
+        if exhaustive:
+            only = M.measures(feature, Rpt, Tj, ipts, I)
+        else:
+            only = _screened_measures(feature, P, Rpt, Tj, I, Rpt, Tj, screens)
+        for name in per_parameter:
+            per_parameter[name][pname] = enclosure_bound(values[name], only[name])
+
     warnings = []
     if status not in (None, "certified"):
         warnings.append(f"the reference's status is {status!r}, not 'certified'; the comparison uses the bounds "
@@ -320,8 +345,10 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
         mpe = mpes[kind]
         verdict = decide(v, U, mpe)
         by_bound = decide(v, G, mpe)
-        out[name] = Measure(name, kind, v, G, b_ref, b_q, u, U, mpe, verdict, by_bound)
         label = name.replace("_", " ")
+        source = dominant_source(b_ref, per_parameter[name])
+        why = why_undecided(label, v, U, mpe, source, T.read_as, _up) if verdict == UNDECIDED else None
+        out[name] = Measure(name, kind, v, G, b_ref, b_q, u, U, mpe, verdict, by_bound, source, why)
         if not mp.isfinite(G):
             warnings.append(f"the {label} cannot be bounded: the result's values are written with too few digits")
         if mpe is not None and mp.isfinite(U) and U >= mp.mpf(str(mpe)):
@@ -357,12 +384,17 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
 
     normalised = _normalise(feature, R, Rm, Tm, c0, B)
     digits = _digits(P._memoised(("digits",) + rkey, lambda: _digits_reference(R)), normalised)
+    verdict = overall(m.verdict for m in out.values())
+    known = len((reference.get("known") or {}) if isinstance(reference, dict) else {})
+    kind, kind_sentence = deviation_kind(feature, excess, ER, P.n, known) if not same else (None, None)
     return Comparison(
         feature=feature, criterion=criterion, units=units, measures=out, digits=digits,
         objective_submission=ET, objective_reference=ER, objective_excess=excess,
         objective_excess_plane=plane_excess, coverage_factor=k,
-        verdict=overall(m.verdict for m in out.values()), warnings=tuple(warnings), normalised=normalised,
-        noise=noise_comparison(feature, reference, Rm, Tm, values),
+        verdict=verdict, warnings=tuple(warnings), normalised=normalised,
+        noise=noise_comparison(feature, reference, Rm, Tm, values, P, verdict=verdict, kind=kind,
+                               kind_sentence=kind_sentence),
+        deviation_kind=kind, deviation_assessment=kind_sentence,
     )
 
 

@@ -49,6 +49,8 @@ from mpmath import iv, libmp
 
 from ..arith import iv_hi, iv_lo
 from ..errors import InputError
+from ..numbers import shown
+from .enclose import axial_offset, intersect, unit_box
 
 __all__ = ["Arith", "MEASURES", "LENGTH", "ANGLE", "geometry", "measures", "distances", "objective", "polar_points",
            "centred_points", "axial_positions", "axis_separation", "plane_separations"]
@@ -182,7 +184,11 @@ def geometry(parsed, B: Arith, c0, boxed: bool) -> dict:
     (torus) and ``half`` (a cone's half apex angle in radians).  With
     ``boxed`` every written value is the interval of its half-width, and every
     conversion (diameter, NIST distance, degrees) is done in that arithmetic,
-    so the geometry encloses every parameter set the box allows.
+    so the geometry encloses every parameter set the box allows; a boxed
+    direction whose half-widths differ by more than 10× is the enclosure of
+    its unit vector over the box (:func:`.enclose.unit_box`, a mean-value
+    form), which every measure may use for it since they depend on a
+    direction only through its unit vector.
     """
     v, hw = parsed.values, parsed.halfwidths
 
@@ -205,6 +211,15 @@ def geometry(parsed, B: Arith, c0, boxed: bool) -> dict:
     for d in ("direction", "normal"):
         if d in names:
             g["dir"] = get(d)
+            if boxed and B.interval:
+                # the written axis (thin) and the raw box of the direction, for mean-value forms (enclose.py)
+                pos_name = next(p for p in ("center", "point", "apex") if p in names)
+                g["mvf"] = {"pos0": [B.num(_exact_sub(x, c)) for x, c in zip(v[pos_name], c0)],
+                            "dir0": [B.num(x) for x in v[d]], "dir_box": list(g["dir"])}
+            if boxed and B.interval and _anisotropic(hw[d]):
+                # the unit vector's mean-value enclosure: the components' correlation through the norm is kept
+                # (a box alike in every component loses nothing to it, and its raw intervals are as tight)
+                g["dir"] = unit_box([B.num(x) for x in v[d]], g["dir"])
     if "apex_angle_deg" in names:
         g["half"] = get("apex_angle_deg") * B.pi / 360
     if "radius" in names:
@@ -220,19 +235,29 @@ def geometry(parsed, B: Arith, c0, boxed: bool) -> dict:
         g["rminor"] = get("minor_radius")
     if parsed.feature == "cone" and parsed.convention == "tracim":
         g["dir"] = [-x for x in g["dir"]]
+        if "mvf" in g:
+            g["mvf"] = {**g["mvf"], "dir0": [-x for x in g["mvf"]["dir0"]],
+                        "dir_box": [-x for x in g["mvf"]["dir_box"]]}
     return g
+
+
+def _anisotropic(h) -> bool:
+    """Whether a direction's half-widths differ by more than a factor of 10 (one long axis, or a zero one)."""
+    lo, hi = min(h), max(h)
+    return hi > 0 and hi > 10 * lo
 
 
 def _exact_sub(x: Decimal, c: Decimal) -> Decimal:
     from decimal import Inexact, localcontext
 
     with localcontext() as ctx:
-        ctx.prec = 1000
+        # enough for any two numbers to_decimal accepts (1000 digits, magnitudes 1e-400 to 1e100) and their bounds
+        ctx.prec = 3000
         ctx.traps[Inexact] = True
         try:
             return x - c
         except Inexact:
-            raise InputError(f"the value {x} has too many digits to be compared exactly") from None
+            raise InputError(f"the value {shown(x)} has too many digits to be compared exactly") from None
 
 
 def centred_points(dec, c0, B: Arith):
@@ -312,7 +337,15 @@ def measures(feature: str, R: dict, T: dict, pts, B: Arith, *, centroid=None, se
 
         def r_at(G):
             n = B.unit(G["dir"])
-            return G["r"] + B.dot(_sub(g, G["pos"]), n) * B.tan(G["half"])
+            offset = B.dot(_sub(g, G["pos"]), n)
+            if B.interval and G.get("mvf"):
+                # the axial offset of the centroid by its mean-value form too, which keeps the direction's
+                # components correlated (enclose.axial_offset); both enclose it
+                f = G["mvf"]
+                mvf = axial_offset(_sub(g, G["pos"]), _sub(g, f["pos0"]), f["dir_box"], f["dir0"])
+                if mvf is not None:
+                    offset = intersect(offset, mvf)
+            return G["r"] + offset * B.tan(G["half"])
 
         out["radius_difference"] = r_at(T) - r_at(R)
         out["apex_angle_difference"] = 2 * (T["half"] - R["half"])

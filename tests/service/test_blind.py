@@ -11,7 +11,6 @@ import re
 
 import pytest
 
-pytest.importorskip("reference.suites")
 
 from .conftest import error_of
 

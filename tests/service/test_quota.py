@@ -5,7 +5,6 @@ import threading
 
 import pytest
 
-pytest.importorskip("reference.suites")
 
 from service.main import create_app
 

@@ -15,7 +15,6 @@ from sqlalchemy import create_engine, text
 from sqlalchemy.exc import DBAPIError
 from typer.testing import CliRunner
 
-pytest.importorskip("reference.suites")
 
 from service.cli import app as cli_app
 from service.db import MIGRATIONS_DIR

@@ -28,7 +28,10 @@ sphere         ``center``, ``radius`` or ``diameter``
 circle2d       ``center`` (2), ``radius`` or ``diameter``
 circle3d       ``center``, ``normal``, ``radius`` or ``diameter``
 line2d/line3d  ``point``, ``direction``
-plane          ``point``, ``normal``
+plane          ``point``, ``normal``; or ``coefficients`` [a, b, c, d] of
+               a·x + b·y + c·z + d = 0 (open3d, pyransac3d), converted to
+               ``normal`` (a, b, c) and ``point`` −d·(a, b, c)/(a² + b² + c²)
+               enclosed over the coefficients' box (:func:`_plane_from_coefficients`)
 cylinder       ``point``, ``direction``, ``radius`` or ``diameter``
 cone           ``point``, ``direction``, ``apex_angle_deg`` and either
                ``radius`` (of the cross-section at ``point``) or ``distance``
@@ -78,7 +81,7 @@ FEATURE_SPECS = {
     "circle3d": (3, [("center", "normal", "radius"), ("center", "normal", "diameter")]),
     "line2d": (2, [("point", "direction")]),
     "line3d": (3, [("point", "direction")]),
-    "plane": (3, [("point", "normal")]),
+    "plane": (3, [("point", "normal"), ("coefficients",)]),
     "cylinder": (3, [("point", "direction", "radius"), ("point", "direction", "diameter")]),
     "cone": (3, [("point", "direction", "radius", "apex_angle_deg"),
                  ("point", "direction", "distance", "apex_angle_deg"),
@@ -218,6 +221,18 @@ def parse_parameters(feature: str, params, *, who: str = "the result", conventio
     values, hw, kinds = {}, {}, {}
     for name in names:
         raw = params[name]
+        if name == "coefficients":
+            if not isinstance(raw, (list, tuple)) or len(raw) != 4:
+                raise InputError(f"'coefficients' of a plane in {who} must be a list of 4 numbers a, b, c, d "
+                                 f"(a·x + b·y + c·z + d = 0)")
+            vals = [to_decimal(x, f"coefficient {'abcd'[i]} in {who}") for i, x in enumerate(raw)]
+            if all(v == 0 for v in vals[:3]):
+                raise InputError(f"the coefficients a, b, c of the plane in {who} are all zero, so it has no normal")
+            read = [read_value(x, v, numbers) for x, v in zip(raw, vals)]
+            names, values, hw = _plane_from_coefficients([r[0] for r in read], [r[1] for r in read], who)
+            kind = "binary64" if all(r[2] == "binary64" for r in read) else "decimal"
+            kinds = {"point": kind, "normal": kind}
+            break
         if name in _VEC:
             if not isinstance(raw, (list, tuple)):
                 raise InputError(f"{name!r} of a {feature} in {who} must be a list of {dim} coordinates")
@@ -243,6 +258,69 @@ def parse_parameters(feature: str, params, *, who: str = "the result", conventio
     if halfwidths is not None:
         hw = _read_bounds(feature, names, values, halfwidths, who)
     return Parsed(feature, tuple(names), values, hw, convention, kinds)
+
+
+#: significant digits of the point computed from a plane's coefficients (its rounding is added to its half-width)
+_POINT_DIGITS = 60
+
+
+def _plane_from_coefficients(coef, halfwidths, who):
+    """(names, values, half-widths) of ``point`` and ``normal`` for the plane a·x + b·y + c·z + d = 0.
+
+    The normal is (a, b, c) with the coefficients' own half-widths.  The point
+    p = −d·n/(n·n), the foot of the origin, is enclosed over the whole box of
+    (a, b, c, d) in exact rational interval arithmetic (python-flint ``fmpq``),
+    so the published box [value ± half-width] holds p for every coefficient set
+    the quantization allows; its midpoint is written with :data:`_POINT_DIGITS`
+    digits and that rounding is added to the half-width.  The point's box is
+    wider than its own written digits would say, and it loses the correlation
+    of p with n, so bounds are honest but looser than for a point and normal
+    written directly.
+    """
+    from decimal import ROUND_CEILING, localcontext
+
+    import flint
+
+    def q(x: Decimal):
+        return flint.fmpq(*x.as_integer_ratio())
+
+    def iv(x, h):
+        return (q(x) - q(h), q(x) + q(h))
+
+    def mul(u, v):
+        ps = [a * b for a in u for b in v]
+        return (min(ps), max(ps))
+
+    def square(u):
+        lo, hi = u
+        m = max(lo * lo, hi * hi)
+        return (flint.fmpq(0) if lo <= 0 <= hi else min(lo * lo, hi * hi), m)
+
+    n = [iv(x, h) for x, h in zip(coef[:3], halfwidths[:3])]
+    d = iv(coef[3], halfwidths[3])
+    nn = [square(u) for u in n]
+    # a nonzero decimal's box never holds 0, and (a, b, c) ≠ 0 was checked: s > 0 over the whole box
+    s = (sum(u[0] for u in nn), sum(u[1] for u in nn))
+    inv = (1 / s[1], 1 / s[0])
+    point, phw = [], []
+    for u in n:
+        lo, hi = mul(mul(d, u), inv)
+        lo, hi = -hi, -lo
+        mid = (lo + hi) / 2
+        with localcontext() as ctx:
+            ctx.prec = _POINT_DIGITS
+            mid_dec = Decimal(int(mid.p)) / Decimal(int(mid.q))        # rounded to nearest
+        err = abs(q(mid_dec) - mid) + (hi - lo) / 2
+        with localcontext() as ctx:
+            ctx.prec = 20
+            ctx.rounding = ROUND_CEILING
+            h = Decimal(int(err.p)) / Decimal(int(err.q))             # rounded up
+        if abs(mid_dec) >= Decimal("1e100"):
+            raise InputError(f"the plane in {who} passes {shown(abs(mid_dec))} from the origin (−d/|(a, b, c)|), "
+                             f"beyond the 1e100 that fitref compares")
+        point.append(mid_dec)
+        phw.append(h)
+    return ("point", "normal"), {"point": point, "normal": list(coef[:3])}, {"point": phw, "normal": list(halfwidths[:3])}
 
 
 def _read_bounds(feature, names, values, bounds, who):

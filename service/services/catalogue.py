@@ -34,6 +34,9 @@ def _form_text(feature: str, names: tuple) -> str:
     if "distance" in names:
         return ("NIST's cone (.fit line 7): the orthogonal distance s from 'point' to the surface instead of the "
                 "radius there: r = s / cos(apex_angle_deg / 2).")
+    if "coefficients" in names:
+        return ("The plane as the coefficients [a, b, c, d] of a·x + b·y + c·z + d = 0 (open3d, pyransac3d): normal "
+                "(a, b, c), point −d·(a, b, c)/(a² + b² + c²), enclosed over the coefficients' quantization.")
     if "apex" in names:
         return "The cone by its apex, its direction and its full apex angle (radius 0 at the apex)."
     return "An alternative form of the same geometry."

@@ -179,13 +179,11 @@ def canonical_covariance(feat, q_mp, chart, rows, sigma, objective=None, resolut
             source = "stated"
         # Σ_i S_i S_iᵀ = J⁻¹ (Σ_i B_i B_iᵀ) J⁻ᵀ with B_i = ∂F/∂x_i: one pass over the points
         _, _, J = feat.system(q, chart, X, B, 2)
-        Bm = feat.mixed(q, chart, X, B)
-        if feat.noise_coordinates is not None:
-            # only these data coordinates are random (range data: the ranges, seed 000 §2.3)
-            Bm = Bm[:, :, list(feat.noise_coordinates)]
+        # only the noise coordinates are random (range data: the ranges, seed 000 §2.3)
+        gram = feat.mixed_gram(q, chart, X, B, feat.noise_coordinates)
         Jinv = mp.inverse(_mp_matrix(J))
         G = _mp_matrix(_canonical_jacobian_mp(feat, q_mp, chart)) * Jinv
-        cov = G * _mp_matrix(np.einsum("npd,nrd->pr", Bm, Bm)) * G.T
+        cov = G * _mp_matrix(gram) * G.T
         s2 = mp.mpf(sigma) ** 2
         matrix = [[float(_resolved(cov, i, j) * s2) for j in range(cov.cols)] for i in range(cov.rows)]
         cond = scaled_condition(feat.condition_matrix(q, chart, X, B, J))

@@ -504,6 +504,96 @@ class Feature:
             out.append(np.einsum("kp,nkd->npd", M, Hva))
         return np.concatenate(out, axis=0)
 
+    def mixed_gram(self, q, chart: Chart, X, B=F64, coordinates=None) -> np.ndarray:
+        """Σ_i B_i B_iᵀ (p×p, backend ``B``) of the mixed derivatives B_i = :meth:`mixed`'s ∂F/∂x_i.
+
+        ``coordinates`` restricts the sum to those data coordinates (the random
+        ones: ``noise_coordinates``).  For a feature summed through the generic
+        per-point terms, B_i = −Mᵀ A_i with A_i = ∂²φ_i/∂v∂a (k×d, the first d
+        columns of the naive Hessian, :meth:`point_mixed`), so the sum is
+        Mᵀ (Σ_i A_i A_iᵀ) M: no n×p×d array, no per-point product with M, and
+        the k×k sum as k(k+1)/2 dot products over the points.  A feature with
+        its own :meth:`mixed` is summed from it.
+        """
+        cols = None if coordinates is None else list(coordinates)
+        if type(self).mixed is not Feature.mixed or type(self).point_terms is not Feature.point_terms:
+            Bm = self.mixed(q, chart, X, B)
+            if cols is not None:
+                Bm = Bm[:, :, cols]
+            return _gram(Bm.transpose(1, 0, 2).reshape(Bm.shape[1], -1))
+        v, M, _ = self.naive(q, chart, B, 1)
+        S = None
+        for start in range(0, X.shape[0], CHUNK):
+            A = self.point_mixed(v, X[start : start + CHUNK], B)
+            if cols is not None:
+                A = A[:, :, cols]
+            part = _gram(A.transpose(1, 0, 2).reshape(A.shape[1], -1))
+            S = part if S is None else S + part
+        R = M.T @ S @ M
+        for r in range(R.shape[0]):
+            for c in range(r):
+                R[r, c] = R[c, r]   # symmetric exactly, as a Gram matrix summed directly is
+        return R
+
+    def point_mixed(self, v, X, B) -> np.ndarray:
+        """∂²φ_i/∂v∂a (n×k×d) for rows X: the first d columns of :meth:`point_terms`' Hessians, alone.
+
+        The same terms as there (the block structure of seed 001, Appendix),
+        restricted to the columns of the position a, on which the data enter
+        (φ depends on x only through u = x − a).
+        """
+        d = self.dim
+        k = self.k
+        off = k - self.n_extras
+        n_pts = X.shape[0]
+        nv, u, h, P, ext = self.blocks(v, X, B)
+        pt = self.F(h, P, ext, B, 2)
+        Gh = None
+        GP = B.zeros((n_pts, k))
+        if self.has_direction:
+            Gh = B.zeros((n_pts, k))
+            Gh[:, :d] = -nv
+            Gh[:, d : 2 * d] = u
+            GP[:, :d] = -2 * (u - h[:, None] * nv)
+            GP[:, d : 2 * d] = -2 * h[:, None] * u
+        else:
+            GP[:, :d] = -2 * u
+        H = B.zeros((n_pts, k, d))
+
+        def outer(wt, A, C):
+            return _col(wt, n_pts, B)[:, :, None] * A[:, :, None] * C[:, None, :d]
+
+        if _z(pt.hh):
+            H = H + outer(pt.hh, Gh, Gh)
+        if _z(pt.PP):
+            H = H + outer(pt.PP, GP, GP)
+        if _z(pt.hP):
+            H = H + outer(pt.hP, Gh, GP) + outer(pt.hP, GP, Gh)
+        I = np.eye(d, dtype=int)
+        if _z(pt.h):
+            fh = _col(pt.h, n_pts, B)[:, 0]
+            for i in range(d):
+                H[:, d + i, i] = H[:, d + i, i] - fh
+        if _z(pt.P):
+            fP = _col(pt.P, n_pts, B)[:, 0]
+            if self.has_direction:
+                H[:, :d, :d] = H[:, :d, :d] + fP[:, None, None] * (2 * (I - np.outer(nv, nv)))
+                # rows n, columns a: the transpose of point_terms' (a, n) block
+                an = 2 * nv[None, :, None] * u[:, None, :] + 2 * h[:, None, None] * I
+                H[:, d : 2 * d, :d] = H[:, d : 2 * d, :d] + (fP[:, None, None] * an).transpose(0, 2, 1)
+            else:
+                H[:, :d, :d] = H[:, :d, :d] + fP[:, None, None] * (2 * I)
+        for j in range(self.n_extras):
+            col = None
+            if j < len(pt.he) and _z(pt.he[j]):
+                col = _col(pt.he[j], n_pts, B) * Gh[:, :d]
+            if j < len(pt.Pe) and _z(pt.Pe[j]):
+                t = _col(pt.Pe[j], n_pts, B) * GP[:, :d]
+                col = t if col is None else col + t
+            if col is not None:
+                H[:, off + j, :] = H[:, off + j, :] + col
+        return H
+
     def residuals(self, q, chart: Chart, X, B):
         """Signed orthogonal distances (the feature's own sign convention)."""
         v, _, _ = self.naive(q, chart, B, 0)
@@ -528,6 +618,17 @@ def _dot_cols(w, A, B):
     if _is_array(w):
         return w @ A
     return w * A.sum(axis=0)
+
+
+def _gram(A) -> np.ndarray:
+    """A Aᵀ for a (k, m) array: k(k+1)/2 dot products, each summed in order (object arrays: exactly so in any build)."""
+    k = A.shape[0]
+    S = np.empty((k, k), dtype=A.dtype)
+    for r in range(k):
+        for c in range(r, k):
+            S[r, c] = np.dot(A[r], A[c])
+            S[c, r] = S[r, c]
+    return S
 
 
 def _col(w, n_pts, B):

@@ -16,6 +16,8 @@ from reference.dataset_file import DATASETS_DIR
 from reference.fit import fit, prepare_points
 from reference.geometry import get_feature
 
+from .samples import SAMPLES, cloud, sample_params
+
 
 def _sphere_points(rng, n, noise=0.0, cap_deg=180.0):
     u = rng.standard_normal((n, 3))
@@ -135,3 +137,36 @@ def test_the_published_covariance_is_the_exact_one_rounded():
         for a, b in zip(row, frow):
             assert abs(a - b) <= 1e-15 * abs(b), (a, b)
     assert f"{got[1][5]:.6e}" == "4.328704e-12" == doc["reference"]["covariance"]["matrix"][1][5]
+
+
+GRAM_CASES = [(name, "orthogonal") for name in SAMPLES] + [("circle3d", "projected")]
+
+
+@pytest.mark.parametrize("name,criterion", GRAM_CASES, ids=[f"{n}-{c}" for n, c in GRAM_CASES])
+@pytest.mark.parametrize("coordinates", [None, (0, 2)], ids=["all", "some"])
+def test_the_mixed_gram_is_the_sum_of_the_mixed_derivatives_outer_products(name, criterion, coordinates):
+    """Feature.mixed_gram (the covariance's Σ_i B_i B_iᵀ, built from the a-columns alone) equals Σ_i B_i B_iᵀ of
+    Feature.mixed, term by term at WORK_BITS, for every feature, with or without a restriction of the coordinates."""
+    from reference.arith import GM, to_mp
+
+    feat = get_feature(name, criterion)
+    params = sample_params(name)
+    chart = feat.chart_for(params)
+    q64 = feat.from_canonical(params, chart)
+    X64 = cloud(name, n=40, seed=7)
+    if coordinates is not None and feat.dim == 2:
+        coordinates = (1,)
+    with sensitivity._working_precision():
+        q = [GM.number(repr(float(x))) for x in q64]
+        X = GM.array([[repr(float(x)) for x in row] for row in X64])
+        Bm = feat.mixed(q, chart, X, GM)
+        if coordinates is not None:
+            Bm = Bm[:, :, list(coordinates)]
+        want = np.einsum("npd,nrd->pr", Bm, Bm)
+        got = feat.mixed_gram(q, chart, X, GM, coordinates)
+        assert got.shape == want.shape == (feat.n_params, feat.n_params)
+        for i in range(feat.n_params):
+            for j in range(feat.n_params):
+                scale = mp.sqrt(abs(to_mp(want[i, i]) * to_mp(want[j, j])))
+                assert abs(to_mp(got[i, j]) - to_mp(want[i, j])) <= mp.mpf(2) ** -110 * scale, (i, j)
+                assert got[i, j] == got[j, i]

@@ -32,7 +32,7 @@ from .certify import FastEvaluators, krawczyk
 from .errors import InputError, UnknownFeatureError
 from .geometry import FEATURES, get_feature
 from .numbers import bound_string, centroid, decimals_for, fixed, to_decimal
-from .solver import _evaluate, polish, solve_from
+from .solver import _evaluate, polish, solve_from, subsample
 
 __all__ = ["FitResult", "fit", "prepare_points", "STATUS_MESSAGES"]
 
@@ -279,7 +279,8 @@ def fit(
     size = max(float(np.max(np.abs(X))), 1e-300)
 
     # --- float64: several starts, keep the lowest minimum -----------------
-    sols = [solve_from(feat, X, params, size) for params in feat.initial_estimates(X)]
+    Xs = subsample(X)
+    sols = [solve_from(feat, X, params, size, Xs) for params in feat.initial_estimates(X)]
     good = [s for s in sols if np.isfinite(s.objective)]
     if not good:
         return _failure(feat, criterion, n, "not-converged", "no starting value led to a finite objective", (), coordinates)
@@ -290,7 +291,7 @@ def fit(
         rng = np.random.default_rng(seed)
         base = feat.canonical_f64(best.q, best.chart)
         for _ in range(12):
-            s = solve_from(feat, X, feat.perturb(base, rng, size), size)
+            s = solve_from(feat, X, feat.perturb(base, rng, size), size, Xs)
             sols.append(s)
             if np.isfinite(s.objective) and s.objective < best.objective * (1 - 1e-12):
                 best = s

@@ -126,12 +126,39 @@ def _evaluate(feature: Feature, q, chart: Chart, X, B, order: int):
     return E, g, H
 
 
-def solve_from(feature: Feature, X: np.ndarray, params: dict, size: float) -> FloatSolution:
-    """``solve_float`` from canonical float64 starting values, in their conventional sign and mode."""
+#: above twice this many points a float64 start is first solved on an evenly strided subsample of about this
+#: many (:func:`subsample`): the search among starts costs O(subsample) per step, and only the final steps of
+#: each start, from near its minimum, run over every point
+SUBSAMPLE = 2000
+
+
+def subsample(X: np.ndarray) -> np.ndarray:
+    """Every k-th row of X, k = ⌈n / SUBSAMPLE⌉, when n > 2·SUBSAMPLE; else X itself (deterministic)."""
+    n = X.shape[0]
+    if n <= 2 * SUBSAMPLE:
+        return X
+    return X[:: -(-n // SUBSAMPLE)]
+
+
+def solve_from(feature: Feature, X: np.ndarray, params: dict, size: float, rough: np.ndarray | None = None
+               ) -> FloatSolution:
+    """``solve_float`` from canonical float64 starting values, in their conventional sign and mode.
+
+    With ``rough`` (fewer rows of the same data, e.g. :func:`subsample`) the
+    start is first solved on those, and that minimiser is then solved on all
+    of X: the result is X's float64 minimum near the start, with most of the
+    iterations paid at the subsample's size.  A start that fails on the
+    subsample is solved on X directly.
+    """
     params = feature.orient(params)
     chart = feature.chart_for(params)
     q0 = feature.from_canonical(params, chart)
-    return feature.solve_float(X, q0, chart, feature.scales(q0, size))
+    scales = feature.scales(q0, size)
+    if rough is not None and rough.shape[0] < X.shape[0]:
+        first = feature.solve_float(rough, q0, chart, scales)
+        if first.converged and math.isfinite(first.objective) and np.all(np.isfinite(first.q)):
+            return feature.solve_float(X, first.q, first.chart, scales)
+    return feature.solve_float(X, q0, chart, scales)
 
 
 def polish(feature: Feature, X_mp, q0, chart: Chart, scales, tol_digits: int, max_iter: int = 30,

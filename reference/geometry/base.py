@@ -540,7 +540,9 @@ class Feature:
 
         The same terms as there (the block structure of seed 001, Appendix),
         restricted to the columns of the position a, on which the data enter
-        (φ depends on x only through u = x − a).
+        (φ depends on x only through u = x − a), and grouped by the gradient
+        they multiply: φ_hh ∇h ∇hᵀ + φ_hP (∇h ∇Pᵀ + ∇P ∇hᵀ) + φ_PP ∇P ∇Pᵀ restricted
+        to the a-columns is ∇h ⊗ (φ_hh ∂_a h + φ_hP ∂_a P) + ∇P ⊗ (φ_PP ∂_a P + φ_hP ∂_a h).
         """
         d = self.dim
         k = self.k
@@ -548,27 +550,35 @@ class Feature:
         n_pts = X.shape[0]
         nv, u, h, P, ext = self.blocks(v, X, B)
         pt = self.F(h, P, ext, B, 2)
-        Gh = None
-        GP = B.zeros((n_pts, k))
+        # the nonzero columns (the first `off`) of the building blocks' gradients
         if self.has_direction:
-            Gh = B.zeros((n_pts, k))
+            Gh = B.zeros((n_pts, off))
             Gh[:, :d] = -nv
-            Gh[:, d : 2 * d] = u
+            Gh[:, d:] = u
+            GP = B.zeros((n_pts, off))
             GP[:, :d] = -2 * (u - h[:, None] * nv)
-            GP[:, d : 2 * d] = -2 * h[:, None] * u
+            GP[:, d:] = -2 * h[:, None] * u
         else:
-            GP[:, :d] = -2 * u
-        H = B.zeros((n_pts, k, d))
+            Gh = None
+            GP = -2 * u
 
-        def outer(wt, A, C):
-            return _col(wt, n_pts, B)[:, :, None] * A[:, :, None] * C[:, None, :d]
+        def add(acc, w, C):
+            t = _col(w, n_pts, B) * C[:, :d]
+            return t if acc is None else acc + t
 
+        wh = wP = None                      # the n×d weights of ∇h and ∇P
         if _z(pt.hh):
-            H = H + outer(pt.hh, Gh, Gh)
-        if _z(pt.PP):
-            H = H + outer(pt.PP, GP, GP)
+            wh = add(wh, pt.hh, Gh)
         if _z(pt.hP):
-            H = H + outer(pt.hP, Gh, GP) + outer(pt.hP, GP, Gh)
+            wh = add(wh, pt.hP, GP)
+            wP = add(wP, pt.hP, Gh)
+        if _z(pt.PP):
+            wP = add(wP, pt.PP, GP)
+        H = B.zeros((n_pts, k, d))
+        if wh is not None:
+            H[:, :off, :] = H[:, :off, :] + Gh[:, :, None] * wh[:, None, :]
+        if wP is not None:
+            H[:, :off, :] = H[:, :off, :] + GP[:, :, None] * wP[:, None, :]
         I = np.eye(d, dtype=int)
         if _z(pt.h):
             fh = _col(pt.h, n_pts, B)[:, 0]
@@ -586,10 +596,9 @@ class Feature:
         for j in range(self.n_extras):
             col = None
             if j < len(pt.he) and _z(pt.he[j]):
-                col = _col(pt.he[j], n_pts, B) * Gh[:, :d]
+                col = add(col, pt.he[j], Gh)
             if j < len(pt.Pe) and _z(pt.Pe[j]):
-                t = _col(pt.Pe[j], n_pts, B) * GP[:, :d]
-                col = t if col is None else col + t
+                col = add(col, pt.Pe[j], GP)
             if col is not None:
                 H[:, off + j, :] = H[:, off + j, :] + col
         return H

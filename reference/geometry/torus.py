@@ -149,9 +149,11 @@ def _tube_start(X):
     from .circle3d import FEATURE as circle
     from .cylinder import FEATURE as cylinder
 
-    from ..solver import solve_from
+    from ..solver import solve_from, subsample
 
     def best_fit(feat, Y):
+        # a start only: the cylinder and the core circle are fitted to a subsample
+        Y = subsample(Y)
         size = max(float(np.max(np.abs(Y))), 1e-300)
         sols = [solve_from(feat, Y, params, size) for params in feat.initial_estimates(Y)]
         sols = [s for s in sols if np.isfinite(s.objective)]

@@ -178,9 +178,8 @@ def canonical_covariance(feat, q_mp, chart, rows, sigma, objective=None, resolut
         else:
             source = "stated"
         # Σ_i S_i S_iᵀ = J⁻¹ (Σ_i B_i B_iᵀ) J⁻ᵀ with B_i = ∂F/∂x_i: one pass over the points
-        _, _, J = feat.system(q, chart, X, B, 2)
         # only the noise coordinates are random (range data: the ranges, seed 000 §2.3)
-        gram = feat.mixed_gram(q, chart, X, B, feat.noise_coordinates)
+        J, gram = feat.hessian_and_mixed_gram(q, chart, X, B, feat.noise_coordinates)
         Jinv = mp.inverse(_mp_matrix(J))
         G = _mp_matrix(_canonical_jacobian_mp(feat, q_mp, chart)) * Jinv
         cov = G * _mp_matrix(gram) * G.T

@@ -309,7 +309,12 @@ class Feature:
                     H[:, off + j, off + m] = H[:, off + j, off + m] + pt.ee[j][m]
         return pt.value, g, H
 
-    def point_sums(self, v, X, B, order: int = 2):
+    def terms(self, v, X, B, order: int = 2):
+        """(n, u, h, P, extras, partials of F) at naive v for rows X: what point_sums and point_mixed share."""
+        nv, u, h, P, ext = self.blocks(v, X, B)
+        return nv, u, h, P, ext, self.F(h, P, ext, B, order)
+
+    def point_sums(self, v, X, B, order: int = 2, pre=None):
         """Σ_i φ_i, Σ_i ∇_v φ_i (k) and Σ_i ∇²_v φ_i (k×k) for rows X, without per-point Hessians.
 
         The same sums as :meth:`point_terms` followed by a sum over points, in
@@ -322,13 +327,13 @@ class Feature:
 
         The Hessians of h and P in (a, n) are those written out in
         :meth:`point_terms` (the block structure of seed 001, Appendix).
+        ``pre``, when given, is :meth:`terms` at (v, X, B, order) already evaluated.
         """
         d = self.dim
         k = self.k
         off = k - self.n_extras
         n_pts = X.shape[0]
-        nv, u, h, P, ext = self.blocks(v, X, B)
-        pt = self.F(h, P, ext, B, order)
+        nv, u, h, P, ext, pt = self.terms(v, X, B, order) if pre is None else pre
         E = pt.value.sum() if _is_array(pt.value) else pt.value * n_pts
         if order == 0:
             return E, None, None
@@ -535,7 +540,42 @@ class Feature:
                 R[r, c] = R[c, r]   # symmetric exactly, as a Gram matrix summed directly is
         return R
 
-    def point_mixed(self, v, X, B) -> np.ndarray:
+    def hessian_and_mixed_gram(self, q, chart: Chart, X, B, coordinates=None):
+        """(J, Σ_i B_i B_iᵀ): :meth:`system`'s matrix and :meth:`mixed_gram` at q, from one pass over the points.
+
+        For a feature summed through the generic per-point terms the blocks and
+        the partials of F are evaluated once per chunk for both; J is summed
+        exactly as :meth:`objective` sums it, so it is the same number.  Any
+        other feature gets the two calls.
+        """
+        generic = (type(self).system is Feature.system and type(self).objective is Feature.objective
+                   and type(self).mixed is Feature.mixed and type(self).point_terms is Feature.point_terms)
+        if not generic:
+            return self.system(q, chart, X, B, 2)[2], self.mixed_gram(q, chart, X, B, coordinates)
+        cols = None if coordinates is None else list(coordinates)
+        v, M, T = self.naive(q, chart, B, 2)
+        gv = B.zeros(self.k)
+        hv = B.zeros((self.k, self.k))
+        S = None
+        for start in range(0, X.shape[0], CHUNK):
+            Xc = X[start : start + CHUNK]
+            pre = self.terms(v, Xc, B, 2)
+            _, g, H = self.point_sums(v, Xc, B, 2, pre)
+            gv = gv + g
+            hv = hv + H
+            A = self.point_mixed(v, Xc, B, pre)
+            if cols is not None:
+                A = A[:, :, cols]
+            part = _gram(A.transpose(1, 0, 2).reshape(A.shape[1], -1))
+            S = part if S is None else S + part
+        J = M.T @ hv @ M + np.tensordot(gv, T, axes=(0, 0))
+        R = M.T @ S @ M
+        for r in range(R.shape[0]):
+            for c in range(r):
+                R[r, c] = R[c, r]
+        return J, R
+
+    def point_mixed(self, v, X, B, pre=None) -> np.ndarray:
         """∂²φ_i/∂v∂a (n×k×d) for rows X: the first d columns of :meth:`point_terms`' Hessians, alone.
 
         The same terms as there (the block structure of seed 001, Appendix),
@@ -548,8 +588,7 @@ class Feature:
         k = self.k
         off = k - self.n_extras
         n_pts = X.shape[0]
-        nv, u, h, P, ext = self.blocks(v, X, B)
-        pt = self.F(h, P, ext, B, 2)
+        nv, u, h, P, ext, pt = self.terms(v, X, B, 2) if pre is None else pre
         # the nonzero columns (the first `off`) of the building blocks' gradients
         if self.has_direction:
             Gh = B.zeros((n_pts, off))

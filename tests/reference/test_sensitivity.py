@@ -170,3 +170,22 @@ def test_the_mixed_gram_is_the_sum_of_the_mixed_derivatives_outer_products(name,
                 scale = mp.sqrt(abs(to_mp(want[i, i]) * to_mp(want[j, j])))
                 assert abs(to_mp(got[i, j]) - to_mp(want[i, j])) <= mp.mpf(2) ** -110 * scale, (i, j)
                 assert got[i, j] == got[j, i]
+
+
+@pytest.mark.parametrize("name,criterion", GRAM_CASES, ids=[f"{n}-{c}" for n, c in GRAM_CASES])
+def test_the_one_pass_hessian_and_gram_are_the_separate_ones(name, criterion):
+    """Feature.hessian_and_mixed_gram (one pass over the points) returns system()'s J and mixed_gram's sum,
+    number for number: the covariance and the condition number must not depend on which path computed them."""
+    from reference.arith import GM
+
+    feat = get_feature(name, criterion)
+    params = sample_params(name)
+    chart = feat.chart_for(params)
+    q64 = feat.from_canonical(params, chart)
+    X64 = cloud(name, n=40, seed=8)
+    with sensitivity._working_precision():
+        q = [GM.number(repr(float(x))) for x in q64]
+        X = GM.array([[repr(float(x)) for x in row] for row in X64])
+        J, gram = feat.hessian_and_mixed_gram(q, chart, X, GM)
+        assert np.array_equal(J, feat.system(q, chart, X, GM, 2)[2])
+        assert np.array_equal(gram, feat.mixed_gram(q, chart, X, GM))

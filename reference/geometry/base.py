@@ -309,7 +309,12 @@ class Feature:
                     H[:, off + j, off + m] = H[:, off + j, off + m] + pt.ee[j][m]
         return pt.value, g, H
 
-    def point_sums(self, v, X, B, order: int = 2):
+    def terms(self, v, X, B, order: int = 2):
+        """(n, u, h, P, extras, partials of F) at naive v for rows X: what point_sums and point_mixed share."""
+        nv, u, h, P, ext = self.blocks(v, X, B)
+        return nv, u, h, P, ext, self.F(h, P, ext, B, order)
+
+    def point_sums(self, v, X, B, order: int = 2, pre=None):
         """Σ_i φ_i, Σ_i ∇_v φ_i (k) and Σ_i ∇²_v φ_i (k×k) for rows X, without per-point Hessians.
 
         The same sums as :meth:`point_terms` followed by a sum over points, in
@@ -322,13 +327,13 @@ class Feature:
 
         The Hessians of h and P in (a, n) are those written out in
         :meth:`point_terms` (the block structure of seed 001, Appendix).
+        ``pre``, when given, is :meth:`terms` at (v, X, B, order) already evaluated.
         """
         d = self.dim
         k = self.k
         off = k - self.n_extras
         n_pts = X.shape[0]
-        nv, u, h, P, ext = self.blocks(v, X, B)
-        pt = self.F(h, P, ext, B, order)
+        nv, u, h, P, ext, pt = self.terms(v, X, B, order) if pre is None else pre
         E = pt.value.sum() if _is_array(pt.value) else pt.value * n_pts
         if order == 0:
             return E, None, None
@@ -504,6 +509,139 @@ class Feature:
             out.append(np.einsum("kp,nkd->npd", M, Hva))
         return np.concatenate(out, axis=0)
 
+    def mixed_gram(self, q, chart: Chart, X, B=F64, coordinates=None) -> np.ndarray:
+        """Σ_i B_i B_iᵀ (p×p, backend ``B``) of the mixed derivatives B_i = :meth:`mixed`'s ∂F/∂x_i.
+
+        ``coordinates`` restricts the sum to those data coordinates (the random
+        ones: ``noise_coordinates``).  For a feature summed through the generic
+        per-point terms, B_i = −Mᵀ A_i with A_i = ∂²φ_i/∂v∂a (k×d, the first d
+        columns of the naive Hessian, :meth:`point_mixed`), so the sum is
+        Mᵀ (Σ_i A_i A_iᵀ) M: no n×p×d array, no per-point product with M, and
+        the k×k sum as k(k+1)/2 dot products over the points.  A feature with
+        its own :meth:`mixed` is summed from it.
+        """
+        cols = None if coordinates is None else list(coordinates)
+        if type(self).mixed is not Feature.mixed or type(self).point_terms is not Feature.point_terms:
+            Bm = self.mixed(q, chart, X, B)
+            if cols is not None:
+                Bm = Bm[:, :, cols]
+            return _gram(Bm.transpose(1, 0, 2).reshape(Bm.shape[1], -1))
+        v, M, _ = self.naive(q, chart, B, 1)
+        S = None
+        for start in range(0, X.shape[0], CHUNK):
+            A = self.point_mixed(v, X[start : start + CHUNK], B)
+            if cols is not None:
+                A = A[:, :, cols]
+            part = _gram(A.transpose(1, 0, 2).reshape(A.shape[1], -1))
+            S = part if S is None else S + part
+        R = M.T @ S @ M
+        for r in range(R.shape[0]):
+            for c in range(r):
+                R[r, c] = R[c, r]   # symmetric exactly, as a Gram matrix summed directly is
+        return R
+
+    def hessian_and_mixed_gram(self, q, chart: Chart, X, B, coordinates=None):
+        """(J, Σ_i B_i B_iᵀ): :meth:`system`'s matrix and :meth:`mixed_gram` at q, from one pass over the points.
+
+        For a feature summed through the generic per-point terms the blocks and
+        the partials of F are evaluated once per chunk for both; J is summed
+        exactly as :meth:`objective` sums it, so it is the same number.  Any
+        other feature gets the two calls.
+        """
+        generic = (type(self).system is Feature.system and type(self).objective is Feature.objective
+                   and type(self).mixed is Feature.mixed and type(self).point_terms is Feature.point_terms)
+        if not generic:
+            return self.system(q, chart, X, B, 2)[2], self.mixed_gram(q, chart, X, B, coordinates)
+        cols = None if coordinates is None else list(coordinates)
+        v, M, T = self.naive(q, chart, B, 2)
+        gv = B.zeros(self.k)
+        hv = B.zeros((self.k, self.k))
+        S = None
+        for start in range(0, X.shape[0], CHUNK):
+            Xc = X[start : start + CHUNK]
+            pre = self.terms(v, Xc, B, 2)
+            _, g, H = self.point_sums(v, Xc, B, 2, pre)
+            gv = gv + g
+            hv = hv + H
+            A = self.point_mixed(v, Xc, B, pre)
+            if cols is not None:
+                A = A[:, :, cols]
+            part = _gram(A.transpose(1, 0, 2).reshape(A.shape[1], -1))
+            S = part if S is None else S + part
+        J = M.T @ hv @ M + np.tensordot(gv, T, axes=(0, 0))
+        R = M.T @ S @ M
+        for r in range(R.shape[0]):
+            for c in range(r):
+                R[r, c] = R[c, r]
+        return J, R
+
+    def point_mixed(self, v, X, B, pre=None) -> np.ndarray:
+        """∂²φ_i/∂v∂a (n×k×d) for rows X: the first d columns of :meth:`point_terms`' Hessians, alone.
+
+        The same terms as there (the block structure of seed 001, Appendix),
+        restricted to the columns of the position a, on which the data enter
+        (φ depends on x only through u = x − a), and grouped by the gradient
+        they multiply: φ_hh ∇h ∇hᵀ + φ_hP (∇h ∇Pᵀ + ∇P ∇hᵀ) + φ_PP ∇P ∇Pᵀ restricted
+        to the a-columns is ∇h ⊗ (φ_hh ∂_a h + φ_hP ∂_a P) + ∇P ⊗ (φ_PP ∂_a P + φ_hP ∂_a h).
+        """
+        d = self.dim
+        k = self.k
+        off = k - self.n_extras
+        n_pts = X.shape[0]
+        nv, u, h, P, ext, pt = self.terms(v, X, B, 2) if pre is None else pre
+        # the nonzero columns (the first `off`) of the building blocks' gradients
+        if self.has_direction:
+            Gh = B.zeros((n_pts, off))
+            Gh[:, :d] = -nv
+            Gh[:, d:] = u
+            GP = B.zeros((n_pts, off))
+            GP[:, :d] = -2 * (u - h[:, None] * nv)
+            GP[:, d:] = -2 * h[:, None] * u
+        else:
+            Gh = None
+            GP = -2 * u
+
+        def add(acc, w, C):
+            t = _col(w, n_pts, B) * C[:, :d]
+            return t if acc is None else acc + t
+
+        wh = wP = None                      # the n×d weights of ∇h and ∇P
+        if _z(pt.hh):
+            wh = add(wh, pt.hh, Gh)
+        if _z(pt.hP):
+            wh = add(wh, pt.hP, GP)
+            wP = add(wP, pt.hP, Gh)
+        if _z(pt.PP):
+            wP = add(wP, pt.PP, GP)
+        H = B.zeros((n_pts, k, d))
+        if wh is not None:
+            H[:, :off, :] = H[:, :off, :] + Gh[:, :, None] * wh[:, None, :]
+        if wP is not None:
+            H[:, :off, :] = H[:, :off, :] + GP[:, :, None] * wP[:, None, :]
+        I = np.eye(d, dtype=int)
+        if _z(pt.h):
+            fh = _col(pt.h, n_pts, B)[:, 0]
+            for i in range(d):
+                H[:, d + i, i] = H[:, d + i, i] - fh
+        if _z(pt.P):
+            fP = _col(pt.P, n_pts, B)[:, 0]
+            if self.has_direction:
+                H[:, :d, :d] = H[:, :d, :d] + fP[:, None, None] * (2 * (I - np.outer(nv, nv)))
+                # rows n, columns a: the transpose of point_terms' (a, n) block
+                an = 2 * nv[None, :, None] * u[:, None, :] + 2 * h[:, None, None] * I
+                H[:, d : 2 * d, :d] = H[:, d : 2 * d, :d] + (fP[:, None, None] * an).transpose(0, 2, 1)
+            else:
+                H[:, :d, :d] = H[:, :d, :d] + fP[:, None, None] * (2 * I)
+        for j in range(self.n_extras):
+            col = None
+            if j < len(pt.he) and _z(pt.he[j]):
+                col = add(col, pt.he[j], Gh)
+            if j < len(pt.Pe) and _z(pt.Pe[j]):
+                col = add(col, pt.Pe[j], GP)
+            if col is not None:
+                H[:, off + j, :] = H[:, off + j, :] + col
+        return H
+
     def residuals(self, q, chart: Chart, X, B):
         """Signed orthogonal distances (the feature's own sign convention)."""
         v, _, _ = self.naive(q, chart, B, 0)
@@ -528,6 +666,17 @@ def _dot_cols(w, A, B):
     if _is_array(w):
         return w @ A
     return w * A.sum(axis=0)
+
+
+def _gram(A) -> np.ndarray:
+    """A Aᵀ for a (k, m) array: k(k+1)/2 dot products, each summed in order (object arrays: exactly so in any build)."""
+    k = A.shape[0]
+    S = np.empty((k, k), dtype=A.dtype)
+    for r in range(k):
+        for c in range(r, k):
+            S[r, c] = np.dot(A[r], A[c])
+            S[c, r] = S[r, c]
+    return S
 
 
 def _col(w, n_pts, B):

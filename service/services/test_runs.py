@@ -34,7 +34,7 @@ from .datasets import dataset_info
 from .fitting import FitPool, run_blind
 from .evaluations import prefixed, score_one
 
-__all__ = ["seed_for", "order_run", "run_view", "submit_results", "owned_run", "report_of", "canonical_sha256",
+__all__ = ["seed_for", "order_run", "run_view", "submit_results", "issuer_url", "quota_of", "owned_run", "report_of", "canonical_sha256",
            "refuse_open_blind_points", "certificate_text", "Quota"]
 
 
@@ -50,7 +50,7 @@ def canonical_sha256(doc: dict) -> str:
 
 
 def order_run(*, session: Session, participant: Participant, order: TestRunCreate, secret: str, max_datasets: int,
-              max_points: int, pool: FitPool, timeout_s: float, quota: Quota | None = None) -> TestRun:
+              max_points: int, pool: FitPool, timeout_s: float, quota: Quota) -> TestRun:
     """Reserve the run within the participant's quota, generate its blind datasets (in the fit workers, one at a
     time), then store them with it in one transaction."""
     features = list(dict.fromkeys(order.features))
@@ -313,3 +313,13 @@ def certificate_text(run: TestRun) -> str | None:
 def report_of(run: TestRun) -> dict | None:
     """The stored run report, or None while the run is open."""
     return json.loads(run.report) if run.report else None
+
+
+def issuer_url(settings, request) -> str:
+    """The address certificates name for verification: the setting, else the one the request came to."""
+    return (settings.public_url or str(request.base_url)).rstrip("/")
+
+
+def quota_of(settings) -> Quota:
+    """The per-participant limits of the settings."""
+    return Quota(max_open=settings.run_max_open, per_hour=settings.runs_per_hour)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 from typing import Annotated
 
-from fastapi import APIRouter, File, Form, Query, Request, UploadFile
+from fastapi import APIRouter, Depends, File, Form, Query, Request, UploadFile
 from fastapi.responses import HTMLResponse, RedirectResponse
 from pydantic import ValidationError
 from sqlalchemy import select
@@ -23,7 +23,8 @@ from ..api.deps import SessionDep
 from ..errors import AuthenticationRequired, ServiceError
 from ..models import Participant, TestRun
 from ..schemas import TestRunCreate, TestRunResultsCreate
-from ..services.test_runs import order_run, owned_run, report_of, run_view, submit_results
+from ..security import same_origin
+from ..services.test_runs import issuer_url, order_run, owned_run, quota_of, report_of, run_view, submit_results
 from .templating import templates
 
 __all__ = ["router", "COOKIE"]
@@ -59,12 +60,22 @@ def _sentence(exc: Exception) -> tuple[str, int]:
     return getattr(exc, "message", None) or str(exc), getattr(exc, "status_code", 422)
 
 
+def _from_this_service(request: Request) -> None:
+    """Every form POST of these pages, as the submit form: its Origin (else Referer) must be this service (403)."""
+    if not same_origin(request.headers, request.app.state.settings.public_url):
+        raise ServiceError("the form must be sent from this service's own page (the request's Origin names another "
+                           "site, or none)", 403)
+
+
+FORM = [Depends(_from_this_service)]
+
+
 @router.get("/sign-in", response_class=HTMLResponse)
 def sign_in_form(request: Request):
     return templates.TemplateResponse(request, "sign_in.html", {"error": None})
 
 
-@router.post("/sign-in", response_class=HTMLResponse)
+@router.post("/sign-in", response_class=HTMLResponse, dependencies=FORM)
 def sign_in(request: Request, session: SessionDep, api_key: Annotated[str, Form(max_length=200)] = ""):
     try:
         crud.participant_by_key(session=session, key=api_key.strip())
@@ -75,7 +86,7 @@ def sign_in(request: Request, session: SessionDep, api_key: Annotated[str, Form(
     return resp
 
 
-@router.post("/sign-out")
+@router.post("/sign-out", dependencies=FORM)
 def sign_out():
     resp = RedirectResponse("/", status_code=303)
     resp.delete_cookie(COOKIE, path="/")
@@ -104,7 +115,7 @@ def me(request: Request, session: SessionDep, offset: Annotated[int, Query(ge=0,
     return _me_page(request, session, participant, offset)
 
 
-@router.post("/test-runs", response_class=HTMLResponse)
+@router.post("/test-runs", response_class=HTMLResponse, dependencies=FORM)
 def order_page(
     request: Request, session: SessionDep,
     features: Annotated[list[str], Form()] = [],  # noqa: B006 (FastAPI's form default)
@@ -129,7 +140,7 @@ def order_page(
         run = order_run(session=session, participant=participant, order=body, secret=request.app.state.secret_key,
                         max_datasets=settings.run_max_datasets,
                         max_points=settings.run_max_scan_points if body.data == "scanned" else settings.run_max_points,
-                        pool=request.app.state.fit_pool, timeout_s=settings.fit_timeout_s)
+                        pool=request.app.state.fit_pool, timeout_s=settings.fit_timeout_s, quota=quota_of(settings))
     except (ServiceError, FitrefError, ValidationError) as exc:
         session.rollback()
         message, status = _sentence(exc)
@@ -157,7 +168,7 @@ def run_page(run_id: str, request: Request, session: SessionDep):
     return _run_page(request, session, run_id)
 
 
-@router.post("/test-runs/{run_id}/results", response_class=HTMLResponse)
+@router.post("/test-runs/{run_id}/results", response_class=HTMLResponse, dependencies=FORM)
 async def run_results(
     run_id: str, request: Request, session: SessionDep,
     results: Annotated[str, Form(max_length=20_000_000)] = "",
@@ -194,7 +205,9 @@ async def run_results(
                                'or an object with "results"', 422)
         body = TestRunResultsCreate(software={"name": software.strip(), "version": software_version.strip()},
                                     results=items)
-        submit_results(session=session, run=run, participant=participant, body=body)
+        settings = request.app.state.settings
+        submit_results(session=session, run=run, participant=participant, body=body, data_dir=settings.data_dir,
+                       issuer_url=issuer_url(settings, request))
 
     try:
         await run_in_threadpool(submit)

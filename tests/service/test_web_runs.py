@@ -8,6 +8,7 @@ from reference.fit import fit
 
 @pytest.fixture
 def signed_in(client, make_participant):
+    client.headers.update({"origin": "http://testserver"})   # what a browser sends with the pages' forms
     _, key = make_participant("Lab One")
     r = client.post("/sign-in", data={"api_key": key}, follow_redirects=False)
     assert r.status_code == 303 and r.headers["location"] == "/me"
@@ -16,7 +17,17 @@ def signed_in(client, make_participant):
     return key
 
 
+def test_every_form_of_the_run_pages_refuses_another_sites_origin(client, make_participant):
+    _, key = make_participant("Lab Two")
+    for path, data in (("/sign-in", {"api_key": key}), ("/sign-out", {}), ("/test-runs", {"features": ["sphere"]}),
+                       ("/test-runs/run_x/results", {"software": "x", "results": "[]"})):
+        for headers in ({"origin": "https://elsewhere.example"}, {}):
+            r = client.post(path, data=data, headers={**headers, "accept": "text/html"}, follow_redirects=False)
+            assert r.status_code == 403 and "own page (the request" in r.text, (path, headers, r.status_code)
+
+
 def test_sign_in_refuses_an_unknown_key(client):
+    client.headers.update({"origin": "http://testserver"})
     r = client.post("/sign-in", data={"api_key": "fr_nope"})
     assert r.status_code == 401 and "the API key is not known to this service" in r.text
     assert client.get("/me", follow_redirects=False).headers["location"] == "/sign-in"

@@ -11,7 +11,8 @@ from ... import crud
 from ...errors import CertificateNotFound, ResultsPending, error_responses
 from ...schemas import SignedCertificatePublic, TestRunCreate, TestRunPublic, TestRunReportPublic, TestRunResultsCreate
 from ...services import certificate
-from ...services.test_runs import Quota, certificate_text, order_run, owned_run, report_of, run_view, submit_results
+from ...services.test_runs import (certificate_text, issuer_url, order_run, owned_run, quota_of, report_of, run_view,
+                                   submit_results)
 from ..decimal_json import DecimalRoute
 from ..deps import ParticipantDep, SessionDep, SettingsDep
 from ..examples import RESULTS_EXAMPLES, TEST_RUN_EXAMPLES, RunIdPath
@@ -33,7 +34,7 @@ def create_test_run(body: Annotated[TestRunCreate, Body(openapi_examples=TEST_RU
                     max_datasets=settings.run_max_datasets,
                     max_points=settings.run_max_scan_points if body.data == "scanned" else settings.run_max_points,
                     pool=request.app.state.fit_pool, timeout_s=settings.fit_timeout_s,
-                    quota=Quota(max_open=settings.run_max_open, per_hour=settings.runs_per_hour))
+                    quota=quota_of(settings))
     view = run_view(session=session, run=crud.get_test_run(session=session, run_id=run.id))
     return JSONResponse(view, status_code=201, headers={"Location": f"/v1/test-runs/{run.id}"})
 
@@ -114,7 +115,3 @@ def get_test_run_certificate(
                         headers={"Content-Disposition": f'inline; filename="fitref-certificate-{run_id}.pdf"'})
     return HTMLResponse(certificate.html(report, signed))
 
-
-def issuer_url(settings, request: Request) -> str:
-    """The address certificates name for verification: the setting, else the one the request came to."""
-    return (settings.public_url or str(request.base_url)).rstrip("/")

@@ -344,17 +344,7 @@ class Feature:
         def wcol(w):
             return w[:, None] if _is_array(w) else w
 
-        # nonzero columns (the first `off`) of the building blocks' gradients
-        if self.has_direction:
-            Gh = B.zeros((n_pts, off))
-            Gh[:, :d] = -nv
-            Gh[:, d:] = u
-            GP = B.zeros((n_pts, off))
-            GP[:, :d] = -2 * (u - h[:, None] * nv)
-            GP[:, d:] = -2 * h[:, None] * u
-        else:
-            Gh = None
-            GP = -2 * u
+        Gh, GP = self._block_gradients(nv, u, h, n_pts, off, B)
         g = B.zeros(k)
         if _z(pt.h):
             g[:off] = g[:off] + _dot_cols(pt.h, Gh, B)
@@ -575,6 +565,19 @@ class Feature:
                 R[r, c] = R[c, r]
         return J, R
 
+    def _block_gradients(self, nv, u, h, n_pts, off, B):
+        """The nonzero columns (the first ``off``) of ∇h and ∇P per point; ∇h is None without a direction."""
+        d = self.dim
+        if not self.has_direction:
+            return None, -2 * u
+        Gh = B.zeros((n_pts, off))
+        Gh[:, :d] = -nv
+        Gh[:, d:] = u
+        GP = B.zeros((n_pts, off))
+        GP[:, :d] = -2 * (u - h[:, None] * nv)
+        GP[:, d:] = -2 * h[:, None] * u
+        return Gh, GP
+
     def point_mixed(self, v, X, B, pre=None) -> np.ndarray:
         """∂²φ_i/∂v∂a (n×k×d) for rows X: the first d columns of :meth:`point_terms`' Hessians, alone.
 
@@ -589,17 +592,7 @@ class Feature:
         off = k - self.n_extras
         n_pts = X.shape[0]
         nv, u, h, P, ext, pt = self.terms(v, X, B, 2) if pre is None else pre
-        # the nonzero columns (the first `off`) of the building blocks' gradients
-        if self.has_direction:
-            Gh = B.zeros((n_pts, off))
-            Gh[:, :d] = -nv
-            Gh[:, d:] = u
-            GP = B.zeros((n_pts, off))
-            GP[:, :d] = -2 * (u - h[:, None] * nv)
-            GP[:, d:] = -2 * h[:, None] * u
-        else:
-            Gh = None
-            GP = -2 * u
+        Gh, GP = self._block_gradients(nv, u, h, n_pts, off, B)
 
         def add(acc, w, C):
             t = _col(w, n_pts, B) * C[:, :d]

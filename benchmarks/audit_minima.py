@@ -6,7 +6,7 @@ Usage::
 
 The certificate proves a *local* minimum.  A null-space design knows its true
 minimiser, so building many designs with fresh seeds and letting
-``reference.generate.generate_document`` check each certified reference
+``reference.datasets.generate.generate_document`` check each certified reference
 against the construction's truth (within what rounding the coordinates
 explains, from the sensitivities) counts how often the fitter would certify a
 wrong basin.  For every registered (feature, criterion) it draws ``--seeds``
@@ -32,8 +32,8 @@ sys.path.insert(0, str(ROOT))
 def _one(job):
     import numpy as np
 
-    from reference.generate import GenerationError, generate_document
-    from reference.suites import _design, example_design
+    from reference.datasets.generate import GenerationError, generate_document
+    from reference.datasets.suites import _design, example_design
 
     kind, feature, criterion, level, seed, extra = job
     if kind == "suite":
@@ -52,7 +52,7 @@ def _one(job):
 
 
 def main() -> None:
-    from reference.generate import GENERATED_PAIRS
+    from reference.datasets.generate import GENERATED_PAIRS
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=16)

@@ -9,7 +9,7 @@ For each feature (``line2d line3d plane circle2d circle3d sphere cylinder cone
 torus`` and ``sphere-directional``, range data) and number of points n, the same
 data are fitted
 
-* by ``reference.fit.fit`` to ``--digits`` certified digits (float64 start
+* by ``reference.fitting.fit.fit`` to ``--digits`` certified digits (float64 start
   search, extended-precision Newton polish, interval Krawczyk certificate,
   extended-precision covariance), and
 * by ``scipy.optimize.least_squares`` (float64, MINPACK Levenberg-Marquardt,
@@ -21,7 +21,7 @@ data are fitted
 
 The data are realistic per feature: 5-decimal coordinates of a feature placed
 away from the origin with 0.01 mm noise; the directional sphere is a simulated
-scan (``reference.scanned.simulate``: polar rows ``d φ θ`` of a 111 mm target
+scan (``reference.datasets.scanned.simulate``: polar rows ``d φ θ`` of a 111 mm target
 16.4 m from the scanner, 1.4 mm range noise, the grid chosen for about n rays).
 
 Columns: scipy's time, the certified fit's time, their ratio, where the
@@ -30,7 +30,7 @@ extended-precision Newton steps, certificate = Krawczyk's test, covariance =
 ``sensitivity.canonical_covariance``, other = parsing the decimals, publishing
 and the rest), and the relative difference of the two fits' rms residuals (the
 same minimum: float64's ~1e-10 or below).  Stage times are measured by wrapping
-``reference.fit``'s calls to ``solve_from``, ``polish``, ``krawczyk`` and
+``reference.fitting.fit``'s calls to ``solve_from``, ``polish``, ``krawczyk`` and
 ``sensitivity.canonical_covariance``.
 
 ``--baseline PATH`` (a checkout of another commit, e.g. ``git worktree add
@@ -172,8 +172,8 @@ SCAN = dict(radius=111.0, range_m=16.4, azimuth_deg=45.2, elevation_deg=-18.3, n
 
 
 def scan_design(n, seed):
-    """A scan of a sphere target whose grid puts about n rays on it (reference.scanned.ScanDesign)."""
-    from reference.scanned import ScanDesign
+    """A scan of a sphere target whose grid puts about n rays on it (reference.datasets.scanned.ScanDesign)."""
+    from reference.datasets.scanned import ScanDesign
 
     probe = ScanDesign(points_per_revolution=8192, seed=seed, **SCAN)
     per_rev = max(360, int(round(8192 * math.sqrt(n / probe.expected_points()))))
@@ -185,9 +185,9 @@ def decimal_rows(x):
 
 
 def dataset(feature, n, seed):
-    """(rows for reference.fit.fit, float64 array for scipy, fit keyword arguments)."""
+    """(rows for reference.fitting.fit.fit, float64 array for scipy, fit keyword arguments)."""
     if feature == "sphere-directional":
-        from reference.scanned import simulate
+        from reference.datasets.scanned import simulate
 
         design = scan_design(n, seed)
         rows, _ = simulate(design)
@@ -460,10 +460,10 @@ STAGES = ("start", "polish", "certificate", "covariance")
 
 
 class _StageTimer:
-    """Wraps reference.fit's stage functions and adds up their CPU time."""
+    """Wraps reference.fitting.fit's stage functions and adds up their CPU time."""
 
     def __init__(self):
-        import reference.fit as rf
+        import reference.fitting.fit as rf
 
         self.rf = rf
         self.times = dict.fromkeys(STAGES, 0.0)
@@ -507,8 +507,8 @@ class _StageTimer:
 
 
 def certified(feature, rows, kw, digits):
-    """(CPU seconds, stage seconds, result) of one reference.fit.fit."""
-    from reference.fit import fit
+    """(CPU seconds, stage seconds, result) of one reference.fitting.fit.fit."""
+    from reference.fitting.fit import fit
 
     name = "sphere" if feature == "sphere-directional" else feature
     with _StageTimer() as st:
@@ -570,7 +570,7 @@ def main(argv=None) -> int:
         pstats.Stats(pr).sort_stats("tottime").print_stats(20)
         return 0
 
-    print(f"certified {args.digits}-digit fit (reference.fit.fit) vs scipy.optimize.least_squares (float64, "
+    print(f"certified {args.digits}-digit fit (reference.fitting.fit.fit) vs scipy.optimize.least_squares (float64, "
           "analytic Jacobian, method='lm'), same data, same run; CPU seconds (time.process_time)")
     print("stages of the certified fit: start search / polish / certificate / covariance / other")
     head = (f"{'feature':<18} {'n':>6} {'scipy':>7} {'fitref':>7} {'ratio':>6}  {'start/polish/cert/cov/other':<30} "

@@ -63,8 +63,8 @@ sys.path.insert(0, str(ROOT))
 
 def build_suite(n_points: int) -> Path:
     """A suite directory holding one certified sphere dataset of n points (cached)."""
-    from reference.dataset_file import points_sha256, write_document
-    from reference.fit import fit
+    from reference.datasets.dataset_file import points_sha256, write_document
+    from reference.fitting.fit import fit
     from tests.service.factories import sphere_points
 
     root = Path(tempfile.gettempdir()) / f"fitref-bench-suite-{n_points}"

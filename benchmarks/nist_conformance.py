@@ -6,11 +6,11 @@ Usage::
 
 For each pair (``FOLDER/STEM.ds`` + ``STEM.fit``) the table shows, per line
 of the ``.fit`` file, fitref's value stated in NIST's representation
-(:func:`reference.nist.compare`), NIST's value, the digits of agreement
+(:func:`reference.formats.nist.compare`), NIST's value, the digits of agreement
 −log10(|ours − NIST| / scale) and the difference in units of the last digit
 NIST printed.  With ``--diagnose`` (or automatically when a line differs by
 more than the tolerance) the fit equations are evaluated at NIST's values in
-60-digit arithmetic (:func:`reference.nist.diagnose`) to tell which side is off.
+60-digit arithmetic (:func:`reference.formats.nist.diagnose`) to tell which side is off.
 """
 from __future__ import annotations
 
@@ -24,8 +24,8 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 from reference.geometry import CRITERIA  # noqa: E402
-from reference.io import read_fit, read_points  # noqa: E402
-from reference.nist import FOLDERS, NIST_CRITERION, check_pair, diagnose  # noqa: E402
+from reference.formats.io import read_fit, read_points  # noqa: E402
+from reference.formats.nist import FOLDERS, NIST_CRITERION, check_pair, diagnose  # noqa: E402
 
 TOLERANCE_ULPS = 5.0
 

@@ -7,7 +7,7 @@ Usage::
 For every dataset of the committed ``scanned`` suite (polar rows of a sphere
 target), by its own criterion:
 
-* the CPU time of the certified reference fit (``reference.fit.fit`` with the
+* the CPU time of the certified reference fit (``reference.fitting.fit.fit`` with the
   stated range noise, sensitivities included) and of a float64 fit by
   ``scipy.optimize.least_squares`` (MINPACK LM, analytic Jacobian, from the
   algebraic sphere: ``tests.service.factories.scipy_range_sphere_fit``), and
@@ -33,8 +33,8 @@ sys.path.insert(0, str(ROOT))
 
 def main() -> None:
     from reference.compare import compare_dataset
-    from reference.dataset_file import DATASETS_DIR, read_manifest
-    from reference.fit import fit
+    from reference.datasets.dataset_file import DATASETS_DIR, read_manifest
+    from reference.fitting.fit import fit
     from tests.service.factories import scipy_range_sphere_fit
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

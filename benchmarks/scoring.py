@@ -64,7 +64,7 @@ def _submission(ref: dict, kind: str, rng) -> dict:
 def measure(repeat: int) -> dict:
     """{dataset id: {kind: median seconds}} for the scale suite, in this interpreter's ``reference``."""
     from reference.compare import compare_dataset, prepare
-    from reference.dataset_file import read_document, read_manifest
+    from reference.datasets.dataset_file import read_document, read_manifest
 
     rng = np.random.default_rng(3)
     root = ROOT / "datasets"

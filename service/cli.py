@@ -15,7 +15,7 @@ import typer
 
 from reference.errors import FitrefError, InputError
 from reference.geometry import FEATURES, get_feature
-from reference.io import AXIS_NAMES, POLAR_NAMES, read_points, select_columns
+from reference.formats.io import AXIS_NAMES, POLAR_NAMES, read_points, select_columns
 
 from .cli_client import register as _register_client
 from .cli_generate import generate_command
@@ -70,7 +70,7 @@ def fit_command(
     ] = None,
 ) -> None:
     """Certified least-squares fit of FEATURE to the points in POINTS_FILE, printed as JSON."""
-    from reference.fit import fit
+    from reference.fitting.fit import fit
 
     coordinates = "polar" if polar else "cartesian"
     try:
@@ -119,10 +119,10 @@ def _read_result(path: str, feature: str) -> dict:
     """A result document from JSON (numbers kept as written) or a NIST ``.fit`` file."""
     from pathlib import Path
 
-    from reference.numbers import JSONNumber
+    from reference.numerics.numbers import JSONNumber
 
     from reference.compare.submission import submission_from_nist
-    from reference.io import read_fit, read_json
+    from reference.formats.io import read_fit, read_json
 
     p = Path(path)
     if p.suffix.lower() == ".fit":
@@ -180,7 +180,7 @@ def compare_command(
     any non-conformance or undecided verdict, 2 on bad input.
     """
     from reference.compare import compare_dataset
-    from reference.dataset_file import load_dataset
+    from reference.datasets.dataset_file import load_dataset
 
     try:
         ds = load_dataset(dataset)

@@ -167,7 +167,7 @@ def _client(server, api_key, need_key=True) -> Client:
 
 def _write_points(view: dict, out: Path) -> None:
     """The run's document and each dataset's points as CSV (its SHA-256 is the dataset's points_sha256)."""
-    from reference.dataset_file import points_text
+    from reference.datasets.dataset_file import points_text
 
     out.mkdir(parents=True, exist_ok=True)
     (out / "run.json").write_text(json.dumps(view, indent=1) + "\n", encoding="utf-8")
@@ -240,7 +240,7 @@ def show_command(
 
 def _read_results(path: str):
     from reference.errors import FitrefError
-    from reference.io import read_json
+    from reference.formats.io import read_json
 
     try:
         doc = read_json(path, "results file", parse_float=Decimal, parse_int=Decimal)

@@ -28,9 +28,9 @@ def generate_command(
     """Regenerate the certified datasets (null-space designs, simulated scans, NIST pairs) and update the manifest."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from reference.dataset_file import DATASETS_DIR
+    from reference.datasets.dataset_file import DATASETS_DIR
     from reference.errors import FitrefError
-    from reference.suites import SUITES, suite_entries, write_suite
+    from reference.datasets.suites import SUITES, suite_entries, write_suite
 
     names = suite or list(SUITES)
     root = out if out is not None else DATASETS_DIR

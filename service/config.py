@@ -13,7 +13,7 @@ from pathlib import Path
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from reference.dataset_file import DATASETS_DIR
+from reference.datasets.dataset_file import DATASETS_DIR
 
 __all__ = ["Settings", "get_settings", "default_data_dir"]
 

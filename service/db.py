@@ -19,7 +19,7 @@ from sqlalchemy import create_engine, event, select, text
 from sqlalchemy.engine import Engine
 from sqlalchemy.orm import Session, sessionmaker
 
-from reference.dataset_file import read_document, read_manifest
+from reference.datasets.dataset_file import read_document, read_manifest
 from reference.errors import NotFoundError
 
 from .config import Settings

@@ -26,7 +26,7 @@ FiniteDecimal = Annotated[Decimal, Field(allow_inf_nan=False)]
 
 
 def _kept_number(v):
-    # as parsed: a JSON number stays a reference.numbers.JSONNumber (the binary64 double it denotes), a string
+    # as parsed: a JSON number stays a reference.numerics.numbers.JSONNumber (the binary64 double it denotes), a string
     # stays a string (its written digits); the reference library checks their values with one sentence each
     if isinstance(v, bool) or not isinstance(v, (int, float, Decimal, str)):
         raise ValueError("must be a JSON number or a decimal string")
@@ -179,7 +179,7 @@ class FitCreate(BaseModel):
 
 
 class FitPublic(BaseModel):
-    """The certified reference fit (``reference.fit.FitResult.to_dict()``)."""
+    """The certified reference fit (``reference.fitting.fit.FitResult.to_dict()``)."""
 
     model_config = ConfigDict(extra="allow")
     feature: str = Field(description="The feature fitted.")

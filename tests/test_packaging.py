@@ -68,7 +68,7 @@ def installed(tmp_path_factory):
 def test_installed_package_is_the_wheel_and_carries_the_suite(installed):
     py, _, work, env, purelib = installed
     out = subprocess.run(
-        [str(py), "-c", "import json, reference, service; from reference.dataset_file import DATASETS_DIR, read_manifest;"
+        [str(py), "-c", "import json, reference, service; from reference.datasets.dataset_file import DATASETS_DIR, read_manifest;"
                         "print(json.dumps([reference.__file__, service.__file__, str(DATASETS_DIR),"
                         " read_manifest()['count']]))"],
         check=True, capture_output=True, text=True, cwd=work, env=env).stdout

@@ -13,9 +13,9 @@ from mpmath import iv, mp
 import mpmath
 import numpy as np
 
-from ..arith import exclusive_precision, iv_hi, iv_lo
+from ..numerics.arith import exclusive_precision, iv_hi, iv_lo
 from ..errors import InputError, UnknownFeatureError
-from ..numbers import bound_string, to_decimal
+from ..numerics.numbers import bound_string, to_decimal
 from . import fast as F
 from . import measures as M
 from . import screen as S

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 from mpmath import iv
 
-from ..arith import iv_hi, iv_lo
+from ..numerics.arith import iv_hi, iv_lo
 
 __all__ = ["unit_box", "axial_offset", "intersect"]
 

@@ -389,7 +389,7 @@ class DDArith(VectorAlgebra):
 
 def ball(x) -> tuple[float, float]:
     """Float64 midpoint m and radius r with the interval (or number) x inside [m − r, m + r]."""
-    from ..arith import iv_hi, iv_lo
+    from ..numerics.arith import iv_hi, iv_lo
 
     lo, hi = iv_lo(x), iv_hi(x)
     if not (mpmath.isfinite(lo) and mpmath.isfinite(hi)):

@@ -47,9 +47,9 @@ from decimal import Decimal
 
 from mpmath import iv, libmp
 
-from ..arith import iv_hi, iv_lo
+from ..numerics.arith import iv_hi, iv_lo
 from ..errors import InputError
-from ..numbers import shown
+from ..numerics.numbers import shown
 from .enclose import axial_offset, intersect, unit_box
 
 __all__ = ["Arith", "MEASURES", "LENGTH", "ANGLE", "geometry", "measures", "distances", "objective", "polar_points",

@@ -20,9 +20,9 @@ import flint
 import numpy as np
 from mpmath import iv, mp
 
-from ..arith import arb_precision
+from ..numerics.arith import arb_precision
 from ..errors import InputError
-from ..fit import prepare_points
+from ..fitting.fit import prepare_points
 from .fast import DD, decimals_to_dd
 from .submission import FEATURE_SPECS
 

@@ -37,7 +37,7 @@ from decimal import Decimal
 
 import flint
 
-from ..arith import arb_mid_rad, arb_precision
+from ..numerics.arith import arb_mid_rad, arb_precision
 
 __all__ = ["FEATURES", "SecondMoments", "second_moments", "objective_difference"]
 

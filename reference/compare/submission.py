@@ -9,7 +9,7 @@ Quantization (:func:`quantization`).  **A JSON number is a binary64 value**
 round-trip form): it is read as the double f it denotes, exactly, and the
 unrounded result lies within half an ulp of f, however few digits the repr has — ``1.0``
 is 1 ± 2⁻⁵³, not 1 ± 0.05, and ``[0, 0, 1]`` is a normal known to about 1e-16.
-A JSON number (a :class:`reference.numbers.JSONNumber`), a Python ``float``
+A JSON number (a :class:`reference.numerics.numbers.JSONNumber`), a Python ``float``
 and a Python ``int`` count so.  A number with more than 17 significant digits
 is not a double's repr, nor is one outside the doubles' range: it counts at
 its written digits, as a **decimal string** (or a plain ``Decimal``) does — a
@@ -59,7 +59,7 @@ from decimal import Decimal
 import math
 
 from ..errors import InputError
-from ..numbers import JSONNumber, shown, to_decimal
+from ..numerics.numbers import JSONNumber, shown, to_decimal
 
 __all__ = ["FEATURE_SPECS", "CANONICAL", "Parsed", "half_ulp", "quantization", "read_as", "read_value", "NUMBERS", "parse_parameters", "parse_submission", "parse_reference",
            "submission_from_nist"]
@@ -376,7 +376,7 @@ def parse_reference(feature: str, ref) -> Parsed:
 def submission_from_nist(feature: str, lines) -> dict:
     """A result document for the numbers of a NIST ``.fit`` file, kept as written.
 
-    The layout is NIST's (:data:`reference.nist.FIT_LAYOUTS`): diameters, and
+    The layout is NIST's (:data:`reference.formats.nist.FIT_LAYOUTS`): diameters, and
     for cones the orthogonal distance s from the axis point to the surface
     (named ``distance`` here) and the full apex angle in degrees.  The numbers
     stay the decimal strings of the file, so their printed digits set the
@@ -389,7 +389,7 @@ def submission_from_nist(feature: str, lines) -> dict:
     ----------
     datasets/nist-pairs/README.md, ".fit format".
     """
-    from ..nist import FIT_LAYOUTS, n_lines
+    from ..formats.nist import FIT_LAYOUTS, n_lines
 
     if feature not in FIT_LAYOUTS:
         raise InputError(f"NIST .fit files are defined for {', '.join(FIT_LAYOUTS)}, not for {feature!r}")

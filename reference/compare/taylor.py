@@ -72,7 +72,7 @@ from decimal import Decimal
 
 import flint
 import numpy as np
-from ..arith import arb_mid_rad, arb_precision
+from ..numerics.arith import arb_mid_rad, arb_precision
 from . import fast as F
 
 __all__ = ["SphereMoments", "sphere_moments", "precise_gradient", "sphere_excess", "FEATURES"]

@@ -37,7 +37,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..arith import F64
+from ..numerics.arith import F64
 from ..errors import InputError
 
 __all__ = ["Partials", "Feature", "Chart", "CHUNK"]
@@ -104,7 +104,7 @@ class Feature:
     # decided for every backend, raising an ArithmeticError where an enclosure
     # cannot decide it, as the directional sphere's branches do), so that the
     # fit may polish in MPFR and certify in Arb and float64 interval arrays
-    # (reference.certify); False keeps mpmath throughout
+    # (reference.fitting.certify); False keeps mpmath throughout
     fast_intervals: ClassVar[bool] = True
 
     # -- to be provided by each feature -------------------------------------
@@ -193,7 +193,7 @@ class Feature:
         return [1.0 if kind == "angle" else size for kind in self.param_kinds]
 
     def solve_float(self, X, q0, chart: Chart, scales):
-        from ..solver import solve_float
+        from ..fitting.solver import solve_float
 
         return solve_float(self, X, q0, chart, scales)
 
@@ -649,7 +649,7 @@ def _is_array(w) -> bool:
     """Whether a partial is per point (an array) rather than one constant.
 
     Asked by ``ndim`` rather than ``isinstance(w, np.ndarray)``, so that the
-    interval arrays of :mod:`reference.fastiv` count as arrays too.
+    interval arrays of :mod:`reference.numerics.fastiv` count as arrays too.
     """
     return getattr(w, "ndim", 0) > 0
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import axis as hopp
+from . import axis as hopp
 
 __all__ = ["identity_chart", "hopp_axis_chart", "center_normal_chart", "plane_chart", "line2d_chart"]
 

@@ -37,8 +37,8 @@ import math
 
 import numpy as np
 
-from .. import axis as hopp
-from ..arith import F64
+from . import axis as hopp
+from ..numerics.arith import F64
 from .base import Chart, Feature, Partials
 from .charts import center_normal_chart, hopp_axis_chart, plane_chart
 from .common import CenterNormalFeature, algebraic_sphere, check_rank, principal_axes, radial_partials, require_points
@@ -388,7 +388,7 @@ class Circle3dProjected(Circle3d):
 
     def solve_float(self, X, q0, chart, scales):
         """Closed-form plane, then float64 damped Newton on (e, f, R) with the normal fixed."""
-        from ..solver import FloatSolution, solve_float
+        from ..fitting.solver import FloatSolution, solve_float
 
         start = self.canonical_f64(q0, chart)
         n, delta = self.plane_estimate(X, near=start["normal"])

@@ -5,8 +5,8 @@ import math
 
 import numpy as np
 
-from .. import axis as hopp
-from ..arith import F64
+from . import axis as hopp
+from ..numerics.arith import F64
 from ..errors import DegenerateDataError, InputError
 from .base import Chart, Feature, Partials
 

@@ -1,7 +1,7 @@
 """Plane: a point and a normal; distance = offset along the normal.
 
 Internally q = (t1, t2, δ): Hopp's two angles of the unit normal n (φ-θ or
-ξ-η mode, switched with the 30° rule of :mod:`reference.axis`) and the signed
+ξ-η mode, switched with the 30° rule of :mod:`reference.geometry.axis`) and the signed
 distance δ of the plane from the frame origin, so a = δ n is the plane's point
 nearest the origin (:func:`reference.geometry.charts.plane_chart`).  With
 h = (x − a)·n the signed orthogonal distance,
@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import axis as hopp
-from ..arith import F64
+from . import axis as hopp
+from ..numerics.arith import F64
 from .base import Chart, Feature
 from .charts import plane_chart
 from .common import check_rank, hyperplane_partials, principal_axes, require_points

@@ -66,7 +66,7 @@ Arb balls by Arb's comparisons (true only when they hold for every point of
 both balls) and float64 interval arrays by their bounds.  They form no hull:
 a ray they cannot decide raises :class:`UndecidedBranch`, an ArithmeticError,
 by which the fast route of the certificate says it cannot decide, and the
-test is run in ``mpmath.iv`` (:func:`reference.certify.krawczyk`).  In the
+test is run in ``mpmath.iv`` (:func:`reference.fitting.certify.krawczyk`).  In the
 point arithmetics (float64, mpmath, MPFR) the branch is the rounded
 comparison q_i² < R².
 
@@ -81,7 +81,7 @@ from __future__ import annotations
 import numpy as np
 from mpmath import iv, mp
 
-from ..arith import F64, IV, iv_hi, iv_lo, to_mp
+from ..numerics.arith import F64, IV, iv_hi, iv_lo, to_mp
 from .sphere_range import Coefficients, RangeSphere
 
 __all__ = ["SphereDirectional", "SphereDirectionalCusp", "UndecidedBranch", "FEATURE", "FEATURE_POLAR"]
@@ -92,7 +92,7 @@ class UndecidedBranch(ArithmeticError):
 
     Arb and the float64 interval arrays raise it; being an ArithmeticError, it
     makes the certificate's fast route give way to ``mpmath.iv``
-    (:func:`reference.certify.krawczyk`), where such a ray gets the hull of
+    (:func:`reference.fitting.certify.krawczyk`), where such a ray gets the hull of
     both branches.
     """
 
@@ -499,7 +499,7 @@ class SphereDirectionalCusp(SphereDirectional):
         rho = 10 * (np.abs(mid).max() + 1) / max(float(np.min(np.sum(G**2, axis=1))), 1e-300)
         M = [[L[a][b] + iv.mpf(rho) * sum((J[a, nb + j] * J[b, nb + j] for j in range(len(self.limb))), iv.mpf(0))
               for b in range(nb)] for a in range(nb)]
-        from ..certify import interval_cholesky_pd
+        from ..fitting.certify import interval_cholesky_pd
 
         if not interval_cholesky_pd(M):
             return "the Lagrangian's Hessian is not positive definite along the limb"

@@ -56,9 +56,9 @@ from decimal import Decimal
 import numpy as np
 from mpmath import mp
 
-from ..arith import F64, to_mp
+from ..numerics.arith import F64, to_mp
 from ..errors import InputError
-from ..numbers import to_decimal
+from ..numerics.numbers import to_decimal
 from .base import Chart, Feature
 from .common import algebraic_sphere, check_rank
 

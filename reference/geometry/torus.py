@@ -22,7 +22,7 @@ from .base import Partials
 from .charts import center_normal_chart
 from .circle3d import circle_in_plane
 from .common import CenterNormalFeature, check_rank, principal_axes, require_points
-from .. import axis as hopp
+from . import axis as hopp
 
 __all__ = ["Torus", "FEATURE"]
 
@@ -149,7 +149,7 @@ def _tube_start(X):
     from .circle3d import FEATURE as circle
     from .cylinder import FEATURE as cylinder
 
-    from ..solver import solve_from, subsample
+    from ..fitting.solver import solve_from, subsample
 
     def best_fit(feat, Y):
         # a start only: the cylinder and the core circle are fitted to a subsample

@@ -3,7 +3,7 @@
 A submitted ``"radius": 12.34567890123456789`` carries 19 significant digits;
 read as a float it would keep 17 and its quantization (half a unit in the
 last written place, docs/conventions.md, "What a submitted number means") would be
-misjudged.  A non-integer JSON number becomes a :class:`reference.numbers.JSONNumber`,
+misjudged.  A non-integer JSON number becomes a :class:`reference.numerics.numbers.JSONNumber`,
 an integer a Python ``int``: both say "this came as a JSON number", which the
 comparison reads as the binary64 double it denotes; a string stays a string, read
 at its written digits.  ``NaN`` and
@@ -16,7 +16,7 @@ import json
 from fastapi import Request
 from fastapi.routing import APIRoute
 
-from reference.numbers import JSONNumber
+from reference.numerics.numbers import JSONNumber
 
 __all__ = ["DecimalRoute", "loads"]
 

@@ -1,8 +1,8 @@
 """Blind datasets for test runs, made by the reference library's null-space generator.
 
 Each is designed like the open suite's datasets of the same difficulty
-(``reference.suites``) from a seed the participant cannot know, then built and
-re-certified by ``reference.generate.generate_document``.
+(``reference.datasets.suites``) from a seed the participant cannot know, then built and
+re-certified by ``reference.datasets.generate.generate_document``.
 """
 from __future__ import annotations
 
@@ -23,13 +23,13 @@ def blind_dataset(*, feature: str, criterion: str, difficulty: str, seed: int, d
     scanned suite's of the same difficulty, on the finest resolution setting
     that stays within ``max_points``.
     """
-    from reference.generate import GenerationError, generate_document
-    from reference.suites import _design, scan_for
+    from reference.datasets.generate import GenerationError, generate_document
+    from reference.datasets.suites import _design, scan_for
 
     rng = np.random.default_rng(seed)
     last = None
     if data == "scanned":
-        from reference.scanned import scan_document
+        from reference.datasets.scanned import scan_document
 
         from ..errors import LimitExceeded
 

@@ -78,7 +78,7 @@ def check_filters(*, session, feature=None, criterion=None, difficulty=None, sui
     """Refuse a catalogue filter that no dataset can match (a misspelt ``?feature=cilinder`` is a 422, not [])."""
     from sqlalchemy import select
 
-    from reference.suites import SUITES
+    from reference.datasets.suites import SUITES
 
     from ..errors import ValidationFailed
     from ..models import Dataset

@@ -10,7 +10,7 @@ from sqlalchemy import bindparam, select
 from sqlalchemy.engine import Connection
 from sqlalchemy.orm import Session
 
-from reference.dataset_file import points_text
+from reference.datasets.dataset_file import points_text
 
 from ..errors import DatasetNotFound, ReferenceWithheld
 from ..models import Dataset, TestRun

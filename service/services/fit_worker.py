@@ -1,6 +1,6 @@
 """A fit worker: reads one JSON request per line on stdin, answers one JSON line on stdout.
 
-Two tasks: ``fit`` (the default; ``reference.fit.fit`` of the user's points)
+Two tasks: ``fit`` (the default; ``reference.fitting.fit.fit`` of the user's points)
 and ``blind`` (a test run's blind dataset, ``service.services.blind``).  An
 error the caller should see comes back by its class name and its sentence,
 with ``source`` saying which hierarchy it belongs to.
@@ -12,7 +12,7 @@ import sys
 
 
 def _fit(req: dict) -> dict:
-    from reference.fit import fit
+    from reference.fitting.fit import fit
 
     return fit(req["feature"], req["points"], criterion=req["criterion"], digits=req["digits"], sigma=req["sigma"],
                coordinates=req.get("coordinates", "cartesian"), radius=req.get("radius")).to_dict()

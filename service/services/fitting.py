@@ -108,7 +108,7 @@ class FitPool:
 
 def run_fit(*, pool: FitPool, feature: str, points: list, criterion: str, digits: int, sigma: float | None,
             timeout_s: float, coordinates: str = "cartesian", radius: str | None = None) -> dict:
-    """``reference.fit.fit(...).to_dict()`` computed in a worker, or the error it raised."""
+    """``reference.fitting.fit.fit(...).to_dict()`` computed in a worker, or the error it raised."""
     req = {"task": "fit", "feature": feature, "points": points, "criterion": criterion, "digits": digits,
            "sigma": sigma, "coordinates": coordinates, "radius": radius}
     return _answer(pool, req, timeout_s, f"the reference fit did not finish within the {timeout_s:g} s limit; send "
@@ -119,7 +119,7 @@ def run_blind(*, pool: FitPool, timeout_s: float, **arguments) -> dict:
     """``service.services.blind.blind_dataset(**arguments)`` computed in a worker, or the error it raised.
 
     A worker process of its own: the certification holds the library's
-    precision lock (``reference.arith.exclusive_precision``) for its whole fit,
+    precision lock (``reference.numerics.arith.exclusive_precision``) for its whole fit,
     which in the server's threads would hold up every evaluation meanwhile.
     """
     try:

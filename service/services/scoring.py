@@ -14,7 +14,7 @@ from decimal import Decimal
 
 from reference import compare as C
 from reference.compare.submission import binary64_halfwidth
-from reference.numbers import JSONNumber
+from reference.numerics.numbers import JSONNumber
 
 from ..crud import new_id
 

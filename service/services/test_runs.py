@@ -19,7 +19,7 @@ from sqlalchemy.orm import Session
 
 from reference.compare.uncertainty import overall
 from reference.errors import FitrefError, UnknownFeatureError
-from reference.generate import GENERATED_PAIRS
+from reference.datasets.generate import GENERATED_PAIRS
 from reference.geometry import CRITERIA, FEATURES
 
 from .. import crud, ledger

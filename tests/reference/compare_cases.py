@@ -13,7 +13,7 @@ from mpmath import mp
 from reference.compare import measures as M
 from reference.compare import prepare
 from reference.compare.submission import parse_reference, parse_submission
-from reference.numbers import fixed
+from reference.numerics.numbers import fixed
 
 DIGITS = 45
 

@@ -114,7 +114,7 @@ def solve_from(name, points, start):
 
     ``start`` is in the data's own frame; returns (FloatSolution, feature, X, c0).
     """
-    from reference.fit import prepare_points
+    from reference.fitting.fit import prepare_points
     from reference.geometry import get_feature
 
     feat = get_feature(name)

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from mpmath import mp
 
-from reference import axis as hopp
-from reference.arith import F64, MP
+from reference.geometry import axis as hopp
+from reference.numerics.arith import F64, MP
 
 
 @pytest.mark.parametrize("mode", [hopp.PHI_THETA, hopp.XI_ETA])

@@ -21,19 +21,19 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from mpmath import mp
 
-from reference.arith import MP
-from reference.fit import fit, prepare_points
-from reference.generate import (
+from reference.numerics.arith import MP
+from reference.fitting.fit import fit, prepare_points
+from reference.datasets.generate import (
     canonical_at,
     construct,
     internal_from_canonical,
     point_strings,
     truth_errors,
 )
-from reference.generate import GENERATED_PAIRS
+from reference.datasets.generate import GENERATED_PAIRS
 from reference.geometry import get_feature
-from reference.numbers import decimals_for, fixed
-from reference.suites import example_design
+from reference.numerics.numbers import decimals_for, fixed
+from reference.datasets.suites import example_design
 
 # the directional criterion's certification is checked in test_sphere_directional.py
 PAIRS = list(GENERATED_PAIRS)

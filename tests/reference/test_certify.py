@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 from mpmath import iv, mp
 
-from reference.certify import interval_cholesky_pd, krawczyk
+from reference.fitting.certify import interval_cholesky_pd, krawczyk
 
 
 def _system_from(f, jac):
@@ -66,8 +66,8 @@ def test_interval_cholesky_decides_positive_definiteness():
 
 def _fast_from(f, jac, wrong=None):
     """Fast evaluators for a toy system: F(c) in iv, J(X) as float64 intervals (or a wrong J)."""
-    from reference.certify import FastEvaluators
-    from reference.fastiv import fiv
+    from reference.fitting.certify import FastEvaluators
+    from reference.numerics.fastiv import fiv
 
     def gradient(c):
         return list(f([iv.mpf(x) for x in c]))
@@ -133,7 +133,7 @@ def test_the_fast_route_encloses_the_zero_of_a_lagrange_system():
 
 
 def test_the_guard_scales_a_multiplier_row_by_its_largest_entry():
-    from reference.certify import _guard_scales
+    from reference.fitting.certify import _guard_scales
 
     A = np.array([[4.0, 0.0, 6.0], [0.0, 9.0, -1.5], [6.0, -1.5, 0.0]])
     # √4, √9, and for the zero diagonal max(6/2, 1.5/3) = 3

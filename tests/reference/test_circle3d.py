@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from mpmath import mp
 
-from reference import axis as hopp
-from reference.arith import MP
+from reference.geometry import axis as hopp
+from reference.numerics.arith import MP
 from reference.errors import DegenerateDataError, InputError
-from reference.fit import fit
+from reference.fitting.fit import fit
 from reference.geometry import get_feature
 from reference.geometry.base import Chart
-from reference.suites import NIST_DIR
+from reference.datasets.suites import NIST_DIR
 
 from .construct import frame, quaternion_matrix
 

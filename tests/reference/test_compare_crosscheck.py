@@ -13,7 +13,7 @@ from mpmath import mp
 from reference.compare import compare
 from reference.compare import measures as M
 from reference.compare.submission import parse_reference
-from reference.fit import fit, prepare_points
+from reference.fitting.fit import fit, prepare_points
 from reference.geometry import CRITERIA, FEATURES
 
 

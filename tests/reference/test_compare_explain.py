@@ -8,7 +8,7 @@ from mpmath import mp
 
 from reference.compare import compare
 from reference.compare.explain import REFERENCE_BOUND, dominant_source, why_undecided
-from reference.numbers import JSONNumber
+from reference.numerics.numbers import JSONNumber
 
 from .compare_cases import ref_block
 

@@ -9,7 +9,7 @@ from mpmath import iv, mp
 
 from reference.compare import compare, prepare
 from reference.compare import measures as M
-from reference.arith import iv_hi, iv_lo
+from reference.numerics.arith import iv_hi, iv_lo
 from reference.compare import screen as S
 from reference.compare.submission import parse_reference, parse_submission
 from reference.compare.fast import DD, decimals_to_dd, mp_value

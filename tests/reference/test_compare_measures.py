@@ -5,7 +5,7 @@ import pytest
 from mpmath import mp
 
 from reference.compare import compare
-from reference.fit import fit
+from reference.fitting.fit import fit
 
 from .compare_cases import cylinder_points, ref_block, rot_y, sphere_points, sub
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from reference.compare import compare
-from reference.fit import fit
+from reference.fitting.fit import fit
 from tests.reference.test_sphere_directional import cartesian_rows, scan
 
 

@@ -15,7 +15,7 @@ from mpmath import mp
 from reference.compare import compare, compare_dataset
 from reference.compare.submission import binary64_halfwidth, parse_submission, quantization
 from reference.errors import InputError
-from reference.numbers import JSONNumber
+from reference.numerics.numbers import JSONNumber
 
 from .compare_cases import ref_block
 

@@ -133,7 +133,7 @@ def test_the_reference_itself_scored_in_mpmath_has_no_excess_and_no_warning(path
     from pathlib import Path
 
     from reference.compare import compare_dataset
-    from reference.dataset_file import read_document
+    from reference.datasets.dataset_file import read_document
 
     doc = read_document(Path(__file__).resolve().parents[2] / "datasets" / path)
     c = compare_dataset(doc, {"feature": doc["feature"], "parameters": doc["reference"]["parameters"]})
@@ -147,7 +147,7 @@ def test_an_excess_the_bounds_show_below_1e_40_skips_the_50_digit_sums(monkeypat
     from pathlib import Path
 
     from reference.compare import compare_dataset, core
-    from reference.dataset_file import read_document
+    from reference.datasets.dataset_file import read_document
 
     doc = read_document(Path(__file__).resolve().parents[2] / "datasets" / "open" / "cylinder-average-001.json")
     params = dict(doc["reference"]["parameters"])

@@ -10,7 +10,7 @@ import pytest
 
 from reference.compare import compare_dataset
 from reference.compare.submission import parse_submission
-from reference.dataset_file import DATASETS_DIR
+from reference.datasets.dataset_file import DATASETS_DIR
 from reference.errors import InputError
 
 DATASET = json.loads((DATASETS_DIR / "open" / "plane-average-001.json").read_text())

@@ -153,7 +153,7 @@ def test_a_result_equal_to_a_certified_reference_but_its_last_digit_needs_no_pas
     """At the minimiser the gradient moments nearly vanish: summed exactly once, they settle an excess near 1e-50."""
     from pathlib import Path
 
-    from reference.dataset_file import read_document
+    from reference.datasets.dataset_file import read_document
 
     doc = read_document(Path(__file__).resolve().parents[2] / "datasets" / path)
     ref = doc["reference"]

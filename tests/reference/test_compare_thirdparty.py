@@ -1,7 +1,7 @@
 """A real third-party check (issue 4, item 7): scikit-spatial, circle-fit and scipy scored by ``compare``.
 
 Open-style datasets are made here as the suite makes them: constructed points
-rounded to 5 decimals, certified by :func:`reference.fit.fit`.  The measures
+rounded to 5 decimals, certified by :func:`reference.fitting.fit.fit`.  The measures
 show two known weaknesses, and that a correct geometric fit in float64 lands
 within a few float64 units of the reference:
 
@@ -24,8 +24,8 @@ import pytest
 from scipy.optimize import least_squares
 
 from reference.compare import compare_dataset
-from reference.dataset_file import points_sha256
-from reference.fit import fit
+from reference.datasets.dataset_file import points_sha256
+from reference.fitting.fit import fit
 
 from ..resources import require_module
 

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from mpmath import mp
 
-from reference import axis as hopp
-from reference.arith import F64
+from reference.geometry import axis as hopp
+from reference.numerics.arith import F64
 from reference.errors import DegenerateDataError, InputError
-from reference.fit import fit
+from reference.fitting.fit import fit
 from reference.geometry import get_feature
 from reference.geometry.cone import eberly_cone_starts
 

@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from reference.dataset_file import dump_document, load_dataset, points_sha256, read_document, write_document
+from reference.datasets.dataset_file import dump_document, load_dataset, points_sha256, read_document, write_document
 from reference.errors import InputError, NotFoundError
 
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from mpmath import mp
 
-from reference import axis as hopp
-from reference.arith import F64, MP
+from reference.geometry import axis as hopp
+from reference.numerics.arith import F64, MP
 from reference.geometry import get_feature
 
 from .samples import available, cloud, sample_params

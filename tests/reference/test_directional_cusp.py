@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 from mpmath import mp
 
-from reference.arith import F64
-from reference.fit import _Data, _polish_and_certify, fit, prepare_points
+from reference.numerics.arith import F64
+from reference.fitting.fit import _Data, _polish_and_certify, fit, prepare_points
 from reference.geometry.sphere_directional import SphereDirectionalCusp
-from reference.scanned import ScanDesign, scan_document, simulate
+from reference.datasets.scanned import ScanDesign, scan_document, simulate
 
 from .range_data import assert_sensitivities_predict_refits
 

@@ -1,4 +1,4 @@
-"""The float64 interval backend (reference.fastiv) encloses what mpmath.iv encloses.
+"""The float64 interval backend (reference.numerics.fastiv) encloses what mpmath.iv encloses.
 
 Each operation is checked on seeded random intervals — mixed signs, points,
 intervals that contain 0, magnitudes from 1e-300 to 1e300 — against
@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 from mpmath import iv, libmp, mp
 
-from reference.arith import ARB, GM, IV, MP, arb_precision, arb_to_iv, gm_precision, iv_hi, iv_lo, to_mp
-from reference.fastiv import FIV, FIVB, fiv, from_decimals, fsqrt, interval_cholesky_pd, to_iv
+from reference.numerics.arith import ARB, GM, IV, MP, arb_precision, arb_to_iv, gm_precision, iv_hi, iv_lo, to_mp
+from reference.numerics.fastiv import FIV, FIVB, fiv, from_decimals, fsqrt, interval_cholesky_pd, to_iv
 from reference.geometry import COORDINATES, CRITERIA, FEATURES, get_feature
 from reference.errors import UnknownFeatureError
 
@@ -123,7 +123,7 @@ def test_sine_and_cosine_enclose(fn, fine):
 
 def test_sine_and_cosine_are_the_outward_float_bounds_of_mpmaths_own():
     """fcos_sin (one interval cosine-sine per distinct interval) gives exactly iv.cos and iv.sin at 80 bits, outward."""
-    from reference import fastiv
+    from reference.numerics import fastiv
 
     rng = np.random.default_rng(16)
     lo = rng.uniform(-10, 10, 60)
@@ -146,7 +146,7 @@ def test_sine_and_cosine_are_the_outward_float_bounds_of_mpmaths_own():
 
 def test_a_remembering_backend_encloses_each_bearing_once_and_alike():
     """Range data: the sines and cosines of φ and θ are evaluated on the first J(X) only, to the same bounds."""
-    from reference import fastiv
+    from reference.numerics import fastiv
 
     feat = get_feature("sphere", "orthogonal", "polar")
     rows, q, chart = _problem("sphere", feat, 29)
@@ -380,7 +380,7 @@ def test_every_feature_gradient_in_arb_and_mpfr_matches_mpmath(name, crit, coord
 # --- the certificate's two routes -------------------------------------------------------------------
 def _fit_pairs():
     """Every generated pair whose feature takes the fast route."""
-    from reference.generate import GENERATED_PAIRS
+    from reference.datasets.generate import GENERATED_PAIRS
 
     return [(f, c) for f, c in GENERATED_PAIRS if get_feature(f, c).fast_intervals]
 
@@ -388,9 +388,9 @@ def _fit_pairs():
 @pytest.mark.parametrize("feature,criterion", _fit_pairs())
 def test_fast_and_mpmath_certificates_agree(feature, criterion, monkeypatch):
     """The fast route certifies every generated feature, and its values lie within the mpmath route's bounds."""
-    from reference.fit import fit
-    from reference.generate import construct, point_strings
-    from reference.suites import example_design
+    from reference.fitting.fit import fit
+    from reference.datasets.generate import construct, point_strings
+    from reference.datasets.suites import example_design
 
     design = example_design(feature, criterion, decimals=None, seed=5, n_points=12, size=20.0, position=300.0,
                             residual=1e-3)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from reference.errors import DegenerateDataError, InputError, UnknownFeatureError
-from reference.fit import fit
+from reference.fitting.fit import fit
 
 from .test_sensitivity import _circle_points, _sphere_points
 
@@ -90,8 +90,8 @@ def test_digits_setting_is_honoured():
 
 def test_a_fit_whose_objective_keeps_falling_says_so():
     """A 5.9° sliver of a cone (0.6 mm wide, 39 points 538 mm out): no minimum near any start, and the sentence says so."""
-    from reference.generate import construct, point_strings
-    from reference.suites import _design
+    from reference.datasets.generate import construct, point_strings
+    from reference.datasets.suites import _design
 
     rng = np.random.default_rng(1020)
     design = _design("cone", "orthogonal", "higher", int(rng.integers(0, 2**31 - 1)), rng)
@@ -106,7 +106,7 @@ def test_the_points_become_mpmath_intervals_only_when_a_minimum_check_asks(monke
     """verify_minimum gets the points on demand: a fast certificate with nothing more to check never converts them."""
     from mpmath import iv
 
-    from reference import fit as fit_module
+    from reference.fitting import fit as fit_module
     from reference.geometry import get_feature
 
     built = []

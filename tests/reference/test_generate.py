@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 from mpmath import mp
 
-from reference.dataset_file import dump_document
+from reference.datasets.dataset_file import dump_document
 from reference.errors import InputError
-from reference.fit import fit
-from reference.generate import (
+from reference.fitting.fit import fit
+from reference.datasets.generate import (
     Design,
     construct,
     generate_document,
@@ -16,9 +16,9 @@ from reference.generate import (
     rounding_budget,
     truth_errors,
 )
-from reference.generate import GENERATED_PAIRS
+from reference.datasets.generate import GENERATED_PAIRS
 from reference.geometry import FEATURES, get_feature
-from reference.suites import example_design
+from reference.datasets.suites import example_design
 
 PAIRS = list(GENERATED_PAIRS)
 
@@ -196,8 +196,8 @@ def test_points_lie_at_their_residuals_from_the_true_feature(feature, criterion)
     """The distances of the constructed points, by the fitter's own distance function, are the drawn residuals."""
     if criterion != "orthogonal":
         pytest.skip("the two-stage criterion has no single distance function")
-    from reference.arith import MP
-    from reference.generate import canonical_at, internal_from_canonical
+    from reference.numerics.arith import MP
+    from reference.datasets.generate import canonical_at, internal_from_canonical
 
     design = example_design(feature, criterion, residual=0.02, n_points=15)
     con = construct(design)
@@ -323,7 +323,7 @@ def test_design_round_trips_through_its_json_form():
 @pytest.mark.skipif("cone" not in FEATURES, reason="cone not registered")
 def test_a_cone_whose_solve_passes_a_right_half_angle_is_published_with_its_own_apex_angle():
     """Open dataset cone-average-005: the float64 solve ends at α = 169°, the same cone as (−n, 11°)."""
-    from reference.suites import suite_entries
+    from reference.datasets.suites import suite_entries
 
     entry = next(e for e in suite_entries("open") if e.id == "cone-average-005")
     con = construct(entry.design)

@@ -6,7 +6,7 @@ import re
 import pytest
 
 from reference.errors import InputError
-from reference.io import format_fit, parse_fit, parse_points, read_fit, read_points, select_columns, write_fit
+from reference.formats.io import format_fit, parse_fit, parse_points, read_fit, read_points, select_columns, write_fit
 
 
 def test_whitespace_table_keeps_exact_strings():

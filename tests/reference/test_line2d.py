@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from mpmath import mp
 
-from reference.arith import F64
+from reference.numerics.arith import F64
 from reference.errors import DegenerateDataError, InputError
-from reference.fit import fit
+from reference.fitting.fit import fit
 from reference.geometry import get_feature
 
 from .constructed import FRAMES_2D, assert_within_bound, combine, foot_on_line, mp_unit, same_sign_as

@@ -8,7 +8,7 @@ import pytest
 from mpmath import mp
 
 from reference.errors import InputError
-from reference.nist import canonical_to_fit, compare, fit_to_canonical, last_digit_unit
+from reference.formats.nist import canonical_to_fit, compare, fit_to_canonical, last_digit_unit
 
 
 def test_sphere_diameter_halved():

@@ -2,7 +2,7 @@
 
 Every pair is fitted under NIST's criterion (projected for 3D circles) and
 compared with NIST's ``.fit`` line by line after converting conventions
-(:func:`reference.nist.compare`).  NIST printed about 20 significant digits
+(:func:`reference.formats.nist.compare`).  NIST printed about 20 significant digits
 of a 60-digit computation; their README found their values within half a unit
 (lines, planes, circles) to a few units (spheres, cones) of the last printed
 digit, so fitref must agree to within a few units of that digit.  A pair whose
@@ -14,9 +14,9 @@ from __future__ import annotations
 import pytest
 
 from reference.geometry import CRITERIA
-from reference.io import read_fit, read_points
-from reference.nist import FOLDERS, NIST_CRITERION, check_pair
-from reference.suites import NIST_DIR
+from reference.formats.io import read_fit, read_points
+from reference.formats.nist import FOLDERS, NIST_CRITERION, check_pair
+from reference.datasets.suites import NIST_DIR
 
 ROOT = NIST_DIR
 TOLERANCE_ULPS = 5  # "a few units in the last digit NIST printed"

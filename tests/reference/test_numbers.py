@@ -6,7 +6,7 @@ from decimal import ROUND_CEILING, Decimal, localcontext
 import numpy as np
 from mpmath import mp
 
-from reference.numbers import bound_string
+from reference.numerics.numbers import bound_string
 
 
 def _bound_string_by_decimal(b) -> str:

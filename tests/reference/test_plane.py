@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from mpmath import mp
 
-from reference import axis as hopp
+from reference.geometry import axis as hopp
 from reference.errors import DegenerateDataError, InputError
-from reference.fit import fit
+from reference.fitting.fit import fit
 
 from .constructed import FRAMES, assert_within_bound, combine, mp_unit, same_sign_as, solve_from
 

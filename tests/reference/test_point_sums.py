@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from mpmath import iv, mp
 
-from reference.arith import F64, IV, MP, iv_hi, iv_lo
+from reference.numerics.arith import F64, IV, MP, iv_hi, iv_lo
 from reference.geometry import get_feature
 
 from .samples import available, cloud, sample_params

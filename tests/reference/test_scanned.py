@@ -1,4 +1,4 @@
-"""Simulated scans of sphere targets (reference.scanned) and the committed scanned suite."""
+"""Simulated scans of sphere targets (reference.datasets.scanned) and the committed scanned suite."""
 from __future__ import annotations
 
 import json
@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from mpmath import mp
 
-import reference.scanned as scanned
-from reference.dataset_file import DATASETS_DIR, read_manifest
+import reference.datasets.scanned as scanned
+from reference.datasets.dataset_file import DATASETS_DIR, read_manifest
 from reference.errors import InputError
-from reference.fit import fit
-from reference.generate import GenerationError
-from reference.scanned import ScanDesign, scan_document, simulate
+from reference.fitting.fit import fit
+from reference.datasets.generate import GenerationError
+from reference.datasets.scanned import ScanDesign, scan_document, simulate
 
 from .range_data import assert_sensitivities_predict_refits
 
@@ -198,7 +198,7 @@ def test_the_committed_scanned_suite_spans_the_stated_targets_ranges_and_noise()
 @pytest.mark.parametrize("criterion", ["directional", "orthogonal"])
 def test_monte_carlo_refits_of_a_committed_scan_agree_with_its_published_covariance(criterion):
     """Fresh range noise on the smallest committed scan, 400 float64 refits: their covariance is the published one."""
-    from reference.fit import prepare_points
+    from reference.fitting.fit import prepare_points
 
     small = min(r["n_points"] for r in ROWS)
     row = next(r for r in ROWS if r["n_points"] == small and r["criterion"] == criterion)

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from mpmath import mp
 
-from reference import sensitivity
-from reference.dataset_file import DATASETS_DIR
-from reference.fit import fit, prepare_points
+from reference.fitting import sensitivity
+from reference.datasets.dataset_file import DATASETS_DIR
+from reference.fitting.fit import fit, prepare_points
 from reference.geometry import get_feature
 
 from .samples import SAMPLES, cloud, sample_params
@@ -147,7 +147,7 @@ GRAM_CASES = [(name, "orthogonal") for name in SAMPLES] + [("circle3d", "project
 def test_the_mixed_gram_is_the_sum_of_the_mixed_derivatives_outer_products(name, criterion, coordinates):
     """Feature.mixed_gram (the covariance's Σ_i B_i B_iᵀ, built from the a-columns alone) equals Σ_i B_i B_iᵀ of
     Feature.mixed, term by term at WORK_BITS, for every feature, with or without a restriction of the coordinates."""
-    from reference.arith import GM, to_mp
+    from reference.numerics.arith import GM, to_mp
 
     feat = get_feature(name, criterion)
     params = sample_params(name)
@@ -176,7 +176,7 @@ def test_the_mixed_gram_is_the_sum_of_the_mixed_derivatives_outer_products(name,
 def test_the_one_pass_hessian_and_gram_are_the_separate_ones(name, criterion):
     """Feature.hessian_and_mixed_gram (one pass over the points) returns system()'s J and mixed_gram's sum,
     number for number: the covariance and the condition number must not depend on which path computed them."""
-    from reference.arith import GM
+    from reference.numerics.arith import GM
 
     feat = get_feature(name, criterion)
     params = sample_params(name)

@@ -14,16 +14,17 @@ import numpy as np
 import pytest
 from mpmath import iv, mp
 
-from reference import fastiv, sensitivity
-from reference import fit as fit_module
-from reference.arith import ARB, F64, IV, MP, arb_precision, arb_to_iv, iv_hi, iv_lo
-from reference.certify import FastEvaluators, krawczyk
+from reference.numerics import fastiv
+from reference.fitting import sensitivity
+from reference.fitting import fit as fit_module
+from reference.numerics.arith import ARB, F64, IV, MP, arb_precision, arb_to_iv, iv_hi, iv_lo
+from reference.fitting.certify import FastEvaluators, krawczyk
 from reference.errors import DegenerateDataError, InputError, UnknownFeatureError
-from reference.fit import fit
+from reference.fitting.fit import fit
 from reference.geometry import Chart, get_feature
 from reference.geometry.sphere_directional import SphereDirectional, UndecidedBranch
 from reference.geometry.sphere_range import RangeSphereOrthogonal
-from reference.solver import polish
+from reference.fitting.solver import polish
 
 CENTRE = np.array([5000.0, 800.0, 300.0])
 RADIUS = 100.0

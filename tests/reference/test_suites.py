@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 from mpmath import mp
 
-from reference import sensitivity
-from reference.dataset_file import DATASETS_DIR, points_sha256, read_manifest
-from reference.fit import fit, prepare_points
-from reference.generate import Design, canonical_at, cartesian_sensitivities, internal_from_canonical
+from reference.fitting import sensitivity
+from reference.datasets.dataset_file import DATASETS_DIR, points_sha256, read_manifest
+from reference.fitting.fit import fit, prepare_points
+from reference.datasets.generate import Design, canonical_at, cartesian_sensitivities, internal_from_canonical
 from reference.geometry import CRITERIA, FEATURES, get_feature
-from reference.scanned import ScanDesign
-from reference.suites import SUITES, build_entry, suite_entries, write_suite
+from reference.datasets.scanned import ScanDesign
+from reference.datasets.suites import SUITES, build_entry, suite_entries, write_suite
 
 ROOT = DATASETS_DIR
 MANIFEST = read_manifest(ROOT)
@@ -235,7 +235,7 @@ def test_rounding_explains_how_far_each_reference_is_from_its_construction():
 
 
 def test_nist_datasets_name_the_shipped_pair_files_by_their_hashes():
-    from reference.suites import NIST_DIR
+    from reference.datasets.suites import NIST_DIR
 
     assert len(NIST_ROWS) == 37
     for row in NIST_ROWS:
@@ -247,7 +247,7 @@ def test_nist_datasets_name_the_shipped_pair_files_by_their_hashes():
 
 def test_nist_datasets_keep_nist_values_and_agree_with_them():
     """The nist suite: NIST's .fit lines kept, our re-certified reference agreeing to ≥ 15 digits on each line."""
-    from reference.nist import compare, fit_to_canonical
+    from reference.formats.nist import compare, fit_to_canonical
 
     for row in NIST_ROWS:
         doc = _doc(row)

@@ -1,7 +1,7 @@
 """Computations from several threads at once (the service scores in worker threads): the same results as one by one.
 
 mpmath's and python-flint's working precisions are process-wide; the library's
-entry points take turns (reference.arith.exclusive_precision).  Threads are
+entry points take turns (reference.numerics.arith.exclusive_precision).  Threads are
 made to switch every 10 µs so that, without the lock, one computation's
 restoring of the precision lands inside another's.
 """
@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from reference.compare import compare_dataset, prepare
-from reference.dataset_file import read_document
-from reference.fit import fit
+from reference.datasets.dataset_file import read_document
+from reference.fitting.fit import fit
 
 DATASETS = Path(__file__).resolve().parents[2] / "datasets"
 

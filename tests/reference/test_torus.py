@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from mpmath import mp
 
-from reference import axis as hopp
-from reference.arith import MP
+from reference.geometry import axis as hopp
+from reference.numerics.arith import MP
 from reference.errors import DegenerateDataError, InputError
-from reference.fit import fit
+from reference.fitting.fit import fit
 from reference.geometry import get_feature
 from reference.geometry.base import Chart
 
@@ -236,9 +236,9 @@ def test_collinear_points_are_rejected():
 def test_a_short_sector_reaches_the_true_minimum(seed):
     # 35° of the ring, tube all round: the principal-axis starts alone led to a
     # certified R ≈ 1 minimum with Σd² ≈ 2 instead of the truth's 1.6e-6
-    from reference.fit import fit
-    from reference.generate import construct, point_strings
-    from reference.suites import example_design
+    from reference.fitting.fit import fit
+    from reference.datasets.generate import construct, point_strings
+    from reference.datasets.suites import example_design
 
     con = construct(example_design("torus", "orthogonal", seed=seed, n_points=18, extent_deg=35.0, residual=1e-4))
     truth_E = float(sum(r**2 for r in con.residuals))

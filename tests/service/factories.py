@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from reference.dataset_file import points_sha256, write_document
-from reference.fit import fit
+from reference.datasets.dataset_file import points_sha256, write_document
+from reference.fitting.fit import fit
 
 
 def sphere_points(n=24, center=(10.0, -4.0, 2.5), radius=5.0, wobble=1e-3):

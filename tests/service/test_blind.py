@@ -71,7 +71,7 @@ def _without_points(body):
 
 @pytest.mark.slow
 def test_nothing_readable_about_an_open_runs_datasets_carries_a_number_of_the_answer(client, make_participant):
-    from reference.fit import fit
+    from reference.fitting.fit import fit
 
     _, key = make_participant("adversary")
     order = {"features": ["sphere", "cylinder"], "datasets_per_feature": 1, "difficulty": "average"}
@@ -178,7 +178,7 @@ def test_fingerprints_survive_a_shift_a_reordering_a_rotation_and_a_dropped_poin
 
 
 def test_fits_refuse_an_open_runs_points_and_near_copies_until_the_results_are_in(client, make_participant, suite_docs):
-    from reference.fit import fit
+    from reference.fitting.fit import fit
 
     _, key = make_participant("oracle")
     r = client.post("/v1/test-runs", json={"features": ["sphere", "circle2d"], "datasets_per_feature": 1,

@@ -81,7 +81,7 @@ def site_server(tmp_path):
 
 
 def _committed(pred):
-    from reference.dataset_file import load_dataset, read_manifest
+    from reference.datasets.dataset_file import load_dataset, read_manifest
 
     return load_dataset(next(e["id"] for e in read_manifest()["datasets"] if pred(e)))
 
@@ -91,7 +91,7 @@ def _site(server):
     import subprocess
     import sys
 
-    from reference.fit import fit
+    from reference.fitting.fit import fit
 
     doc = _committed(lambda e: e["suite"] == "open" and e["feature"] == "sphere" and e["n_points"] < 100)
     cyl = _committed(lambda e: e["suite"] == "open" and e["feature"] == "cylinder")

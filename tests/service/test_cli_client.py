@@ -98,7 +98,7 @@ def test_submit_bad_input_is_one_sentence(server, suite_docs, suite_dir, tmp_pat
 
 
 def test_a_blind_run_driven_end_to_end(server, tmp_path):
-    from reference.fit import fit
+    from reference.fitting.fit import fit
 
     key = run(["participants", "add", "lab-e2e"], env=server.env).stdout.strip()
     env = _client_env(server, FITREF_API_KEY=key)

@@ -6,8 +6,8 @@ import json
 import pytest
 from typer.testing import CliRunner
 
-from reference.dataset_file import points_sha256, write_document
-from reference.fit import fit
+from reference.datasets.dataset_file import points_sha256, write_document
+from reference.fitting.fit import fit
 from service.cli import app
 
 from ..reference.compare_cases import sphere_points

@@ -11,12 +11,12 @@ import json
 import pytest
 from typer.testing import CliRunner
 
-from reference.dataset_file import points_sha256, write_document
-from reference.fit import fit
+from reference.datasets.dataset_file import points_sha256, write_document
+from reference.fitting.fit import fit
 from reference.geometry import CRITERIA
-from reference.io import read_points, select_columns
-from reference.nist import NIST_CRITERION
-from reference.suites import NIST_DIR
+from reference.formats.io import read_points, select_columns
+from reference.formats.nist import NIST_CRITERION
+from reference.datasets.suites import NIST_DIR
 from service.cli import app
 
 ROOT = NIST_DIR

@@ -8,7 +8,7 @@ import pytest
 from mpmath import mp
 from typer.testing import CliRunner
 
-from reference.fit import fit
+from reference.fitting.fit import fit
 from service.cli import app
 from tests.reference.test_sphere_directional import CENTRE, RADIUS, cartesian_rows, decimal_rows, scan
 

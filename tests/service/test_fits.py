@@ -83,7 +83,7 @@ def _within_bounds(got, bounds, exact, digits):
 def test_fit_returns_the_certified_reference(fit_client):
     from mpmath import mp
 
-    from reference.fit import fit
+    from reference.fitting.fit import fit
 
     pts = sphere_points(20)
     r = fit_client.post("/v1/fits", json={"feature": "sphere", "points": pts, "digits": 25})
@@ -132,7 +132,7 @@ def _scan_rows():
     """Polar rows of the smallest committed scanned dataset, and its document."""
     import json
 
-    from reference.dataset_file import DATASETS_DIR, read_manifest
+    from reference.datasets.dataset_file import DATASETS_DIR, read_manifest
 
     rows = [r for r in read_manifest(DATASETS_DIR)["datasets"] if r["suite"] == "scanned" and r["criterion"] == "directional"]
     if not rows:

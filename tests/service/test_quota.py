@@ -32,7 +32,7 @@ def _participant(client, name):
 
 
 def test_open_runs_and_runs_per_hour_are_limited_with_retry_after(limited):
-    from reference.fit import fit
+    from reference.fitting.fit import fit
 
     key = _participant(limited, "busy")
     runs = [limited.post("/v1/test-runs", json=ORDER, headers={"X-API-Key": key}) for _ in range(2)]

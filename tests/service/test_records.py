@@ -34,7 +34,7 @@ def _migration_0004():
 @pytest.fixture
 def completed(client, make_participant):
     """A completed run of a participant with a non-ASCII name: (key, run id, report, signed certificate)."""
-    from reference.fit import fit
+    from reference.fitting.fit import fit
 
     _, key = make_participant("Müller Messtechnik")
     r = client.post("/v1/test-runs", json={"features": ["sphere"], "datasets_per_feature": 1, "difficulty": "lower",
@@ -275,7 +275,7 @@ def test_fitref_verify_exits_0_on_the_certificate_1_on_one_changed_digit_2_on_ba
 
 
 def test_a_rotated_key_signs_new_certificates_and_old_ones_still_verify(client, completed, make_participant, settings):
-    from reference.fit import fit
+    from reference.fitting.fit import fit
     from service.db import record_signing_key
     from service.signing import rotate_signing_key, verify_document
 
@@ -389,7 +389,7 @@ def test_records_stored_before_the_chain_are_chained_by_the_migration(tmp_path):
 def test_concurrent_result_submissions_store_one_certificate_and_one_chain(client, make_participant, settings):
     import threading
 
-    from reference.fit import fit
+    from reference.fitting.fit import fit
 
     _, key = make_participant()
     view = client.post("/v1/test-runs", json={"features": ["sphere"], "datasets_per_feature": 1,

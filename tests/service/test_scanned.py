@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from reference.dataset_file import DATASETS_DIR, read_manifest
+from reference.datasets.dataset_file import DATASETS_DIR, read_manifest
 from service.config import Settings
 from service.main import create_app
 from service.web.pictures import cartesian_points

@@ -78,7 +78,7 @@ def _post(url, body, key):
 
 @pytest.mark.slow
 def test_four_serve_processes_started_at_once_agree_on_one_secret_and_one_key(tmp_path, suite_dir):
-    from reference.fit import fit
+    from reference.fitting.fit import fit
 
     data = tmp_path / "data"
     env = _env(FITREF_DATA_DIR=data, FITREF_DATASETS_DIR=suite_dir, FITREF_RUN_MAX_POINTS=60, FITREF_FIT_TIMEOUT_S=60)

@@ -2,7 +2,7 @@ import io
 
 import pytest
 
-import reference.suites  # noqa: F401  (blind datasets come from the null-space generator: a broken import must fail)
+import reference.datasets.suites  # noqa: F401  (blind datasets come from the null-space generator: a broken import must fail)
 
 from .conftest import error_of
 
@@ -13,7 +13,7 @@ def _order(client, key, **kw):
 
 
 def _fit_of(points):
-    from reference.fit import fit
+    from reference.fitting.fit import fit
 
     return fit("sphere", points).parameters
 
@@ -127,7 +127,7 @@ def test_a_run_can_ask_for_a_criterion_per_feature(client, make_participant):
 
 def test_a_directional_run_hands_out_scanned_points_and_scores_a_directional_fit(client, make_participant):
     """A scanner maker orders spheres by the directional criterion, fits along the rays, gets a certificate."""
-    from reference.fit import fit
+    from reference.fitting.fit import fit
 
     _, key = make_participant("scanner maker")
     r = _order(client, key, criteria={"sphere": "directional"}, datasets_per_feature=2, difficulty="average",
@@ -155,7 +155,7 @@ def test_a_directional_run_hands_out_scanned_points_and_scores_a_directional_fit
 
 def test_a_scanned_run_hands_out_polar_scans_of_sphere_targets(client, make_participant):
     """A run of simulated scans: polar rows, the directional criterion, references withheld until the results."""
-    from reference.fit import fit
+    from reference.fitting.fit import fit
 
     _, key = make_participant("lidar maker")
     r = _order(client, key, data="scanned", criteria={"sphere": "directional"}, datasets_per_feature=2,
@@ -200,7 +200,7 @@ def test_blind_datasets_are_certified_in_the_fit_workers_not_under_the_servers_p
     """While another thread of the server process holds the library's precision lock, a run is still generated."""
     import threading
 
-    from reference.arith import PRECISION_LOCK
+    from reference.numerics.arith import PRECISION_LOCK
 
     _, key = make_participant("locked-out")
     answer = []

@@ -112,7 +112,7 @@ def test_residual_plot_distances_reproduce_the_references_rms():
     """The residuals drawn on dataset pages: their rms is the reference's rms_residual, for every feature."""
     import math
 
-    from reference.dataset_file import load_dataset, read_manifest
+    from reference.datasets.dataset_file import load_dataset, read_manifest
     from service.web.pictures import signed_distances
 
     seen = set()
@@ -136,7 +136,7 @@ def test_residual_plot_is_an_svg_on_the_dataset_page(client, suite_docs):
 
 
 def test_catalogue_shows_each_datasets_size():
-    from reference.dataset_file import load_dataset
+    from reference.datasets.dataset_file import load_dataset
     from service.web.pages import size_text
 
     cyl = load_dataset("cylinder-average-001")   # radius 3.84 mm, a 200° sector (its design)

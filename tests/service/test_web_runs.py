@@ -3,7 +3,7 @@ import json
 
 import pytest
 
-from reference.fit import fit
+from reference.fitting.fit import fit
 
 
 @pytest.fixture

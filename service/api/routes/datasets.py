@@ -6,7 +6,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Query
 from fastapi.responses import JSONResponse, Response
 
-from reference.io import AXIS_NAMES, POLAR_NAMES
+from reference.formats.io import AXIS_NAMES, POLAR_NAMES
 
 from ... import crud
 from ...errors import FormatUnavailable, error_responses

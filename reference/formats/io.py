@@ -29,7 +29,7 @@ import os
 import re
 from dataclasses import dataclass
 
-from .errors import InputError, NotFoundError
+from ..errors import InputError, NotFoundError
 
 __all__ = ["PointSet", "read_points", "parse_points", "select_columns", "AXIS_NAMES", "POLAR_NAMES", "read_fit", "parse_fit", "format_fit", "write_fit"]
 
@@ -239,7 +239,7 @@ def parse_fit(text: str, feature: str | None = None, *, source: str = "<text>") 
     """The numbers of a NIST ``.fit`` file, one per line, as exact decimal strings.
 
     With ``feature`` given, the count is checked against NIST's layout for it
-    (:data:`reference.nist.FIT_LAYOUTS`).
+    (:data:`reference.formats.nist.FIT_LAYOUTS`).
     """
     from .nist import n_lines
 
@@ -269,7 +269,7 @@ def read_fit(path, feature: str | None = None) -> list[str]:
 def format_fit(feature: str, params: dict, **kwargs) -> str:
     """The text of a NIST ``.fit`` file for fitref canonical parameters.
 
-    Keyword arguments go to :func:`reference.nist.canonical_to_fit` (``digits``,
+    Keyword arguments go to :func:`reference.formats.nist.canonical_to_fit` (``digits``,
     and ``fixed_column``/``fixed_value`` for line2d).
     """
     from .nist import canonical_to_fit

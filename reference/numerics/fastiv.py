@@ -581,7 +581,7 @@ def _number(x) -> FIV:
 
 @dataclass(frozen=True, eq=False)
 class _FIVBackend:
-    """The backend interface of :mod:`reference.arith` over :class:`FIV`.
+    """The backend interface of :mod:`reference.numerics.arith` over :class:`FIV`.
 
     ``known`` (see :meth:`remembering`) holds the cosines and sines already
     enclosed, by the bounds of their argument; without it every call evaluates

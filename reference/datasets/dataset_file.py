@@ -19,8 +19,8 @@ import json
 from importlib import resources
 from pathlib import Path
 
-from .errors import InputError, NotFoundError
-from .io import read_json
+from ..errors import InputError, NotFoundError
+from ..formats.io import read_json
 
 __all__ = [
     "DATASETS_DIR",
@@ -53,7 +53,7 @@ def _datasets_dir() -> Path:
         if manifest.is_file():
             # an installed wheel is unpacked on disk, so its resources are ordinary files
             return Path(str(manifest)).parent
-    return Path(__file__).resolve().parents[1] / "datasets"
+    return Path(__file__).resolve().parents[2] / "datasets"
 
 
 #: the committed datasets and their manifest (package data when installed, ``datasets/`` in a checkout)

@@ -162,7 +162,7 @@ def angles_from_direction(mode, n):
 def location_from_point(mode, n, point):
     """Inverse of eq. (12)/(15): (e, f) of the axis point nearest the origin."""
     t1, t2 = angles_from_direction(mode, n)
-    from .arith import F64
+    from ..numerics.arith import F64
 
     nn, xp, yp = orientation(mode, t1, t2, F64)
     p = np.asarray(point, dtype=float)

@@ -28,7 +28,7 @@ Suites
 ``scanned``
     Sphere targets of 50–150 mm radius scanned at 5–50 m by a scanner at the
     origin on its own angular grid, with range noise of 0.1–2 mm
-    (:mod:`reference.scanned`): the polar rows ``d φ θ``, each scan twice,
+    (:mod:`reference.datasets.scanned`): the polar rows ``d φ θ``, each scan twice,
     with a reference by the directional and by the orthogonal criterion,
     their sensitivities to every reading and the covariance from the noise.
 
@@ -47,9 +47,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .arith import exclusive_precision
+from ..numerics.arith import exclusive_precision
 from .dataset_file import DATASETS_DIR, dump_document
-from .errors import InputError
+from ..errors import InputError
 from .generate import (
     GENERATED_PAIRS,
     GENERATOR_VERSION,
@@ -59,7 +59,7 @@ from .generate import (
     GenerationError,
     generate_document,
 )
-from .geometry import FEATURES, get_feature
+from ..geometry import FEATURES, get_feature
 from .scanned import POINTS_PER_REVOLUTION, ScanDesign, scan_document
 
 __all__ = ["example_design", "NistPair", "nist_document", "NIST_DIR", "LEVELS", "PER_LEVEL", "SUITES", "Entry", "ScanCase", "suite_entries", "build_entry", "write_suite", "write_manifest"]
@@ -316,7 +316,7 @@ def suite_entries(name: str) -> list[Entry]:
                     other = ids["orthogonal" if c == "directional" else "directional"]
                     out.append(Entry(ids[c], "scanned", level, ScanCase(scan, c, other)))
     elif name == "nist":
-        from .nist import FOLDERS
+        from ..formats.nist import FOLDERS
 
         if not NIST_DIR.is_dir():
             raise InputError(f"the nist suite needs NIST's reference pairs in {str(NIST_DIR)!r}, which is not there")
@@ -350,12 +350,12 @@ def nist_document(entry: Entry, *, digits: int = 30) -> dict:
 
     NIST's own values are kept beside the reference, converted to canonical
     parameters (diameters halved, the cone's line 7 divided by cos(θ/2)),
-    with the digits of agreement line by line (:func:`reference.nist.check_pair`).
+    with the digits of agreement line by line (:func:`reference.formats.nist.check_pair`).
     A Line2d file's constant coordinate is dropped and recorded.
     """
     from .dataset_file import points_sha256 as _psha
-    from .io import AXIS_NAMES, read_fit, read_points
-    from .nist import FOLDERS, NIST_CRITERION, check_pair, fit_to_canonical
+    from ..formats.io import AXIS_NAMES, read_fit, read_points
+    from ..formats.nist import FOLDERS, NIST_CRITERION, check_pair, fit_to_canonical
 
     pair = entry.design
     feature = FOLDERS[pair.folder]
@@ -368,7 +368,7 @@ def nist_document(entry: Entry, *, digits: int = 30) -> dict:
     if result.status != "certified":
         raise GenerationError(f"dataset {entry.id}: the reference fit is {result.status} ({result.message})")
     feat = get_feature(feature, criterion)
-    from .io import select_columns
+    from ..formats.io import select_columns
 
     rows, _, _ = select_columns(pts, feat.dim)
     rows = [list(r) for r in rows]

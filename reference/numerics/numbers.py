@@ -7,7 +7,7 @@ from decimal import Decimal, InvalidOperation, localcontext
 from mpmath import libmp, mp
 from mpmath.libmp import libmpf
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = ["JSONNumber", "MAX_DIGITS", "shown", "check_range", "to_decimal", "fixed", "bound_string", "decimals_for", "centroid"]
 

@@ -42,7 +42,7 @@ from decimal import Decimal
 
 from mpmath import mp
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = [
     "FIT_LAYOUTS",
@@ -119,7 +119,7 @@ def fit_to_canonical(feature: str, lines, *, dps: int = 60) -> tuple[dict, dict]
     ----------
     feature : str
     lines : sequence of str
-        The numbers of the file, in order (see :func:`reference.io.parse_fit`).
+        The numbers of the file, in order (see :func:`reference.formats.io.parse_fit`).
     dps : int
         Working precision of the conversion (the cone's s/cos(θ/2) is not exact).
 
@@ -349,7 +349,7 @@ def check_pair(feature: str, points, nist_lines, *, digits: int = 25):
     feature : str
         fitref's name of the feature (see ``FOLDERS``); the criterion is
         NIST's (:data:`NIST_CRITERION`).
-    points : reference.io.PointSet
+    points : reference.formats.io.PointSet
     nist_lines : sequence of str
         The numbers of the ``.fit`` file.
     digits : int
@@ -357,13 +357,13 @@ def check_pair(feature: str, points, nist_lines, *, digits: int = 25):
 
     Returns
     -------
-    result : reference.fit.FitResult
+    result : reference.fitting.fit.FitResult
     agreement : list of Agreement
     fixed : tuple
         (column, value) of the dropped constant coordinate for line2d, else (None, None).
     """
-    from .fit import fit
-    from .geometry import get_feature
+    from ..fitting.fit import fit
+    from ..geometry import get_feature
     from .io import select_columns
 
     criterion = NIST_CRITERION[feature]
@@ -418,9 +418,9 @@ def diagnose(result, points_rows, nist_lines, *, dps: int = 60) -> Diagnosis:
     """
     import numpy as np
 
-    from .arith import MP
-    from .fit import prepare_points
-    from .sensitivity import canonical_jacobian, canonical_names
+    from ..numerics.arith import MP
+    from ..fitting.fit import prepare_points
+    from ..fitting.sensitivity import canonical_jacobian, canonical_names
 
     feat = result.internal["feature"]
     chart = result.internal["chart"]

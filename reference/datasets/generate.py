@@ -29,7 +29,7 @@ A dataset is built backwards from its answer (README.md, "Datasets"):
    so ``q*`` is an exact stationary point of the least-squares objective (a
    minimum for residuals small against the curvature radii);
 5. round the coordinates to the published decimals and **re-certify** the
-   reference from the rounded data with :func:`reference.fit.fit`: that is the
+   reference from the rounded data with :func:`reference.fitting.fit.fit`: that is the
    published answer.  The construction's truth stays in the document's design
    section, so that the effect of the rounding can be checked against the
    sensitivities (seed 000 §2.2).
@@ -62,12 +62,12 @@ from dataclasses import dataclass, fields
 import numpy as np
 from mpmath import mp
 
-from . import sensitivity
-from .arith import F64, MP, exclusive_precision
-from .errors import GenerationError, InputError
-from .geometry import CRITERIA, FEATURES, get_feature
-from .fit import fit, prepare_points
-from .numbers import decimals_for, fixed
+from ..fitting import sensitivity
+from ..numerics.arith import F64, MP, exclusive_precision
+from ..errors import GenerationError, InputError
+from ..geometry import CRITERIA, FEATURES, get_feature
+from ..fitting.fit import fit, prepare_points
+from ..numerics.numbers import decimals_for, fixed
 
 __all__ = [
     "GENERATOR_VERSION",
@@ -903,7 +903,7 @@ def generate_document(design: Design, *, id: str, suite: str, difficulty: str, d
         ref.pop(k, None)
     ref["frame_origin"] = [str(c) for c in result.internal["c0"]]
     design_doc = design.to_dict()
-    design_doc["generator"] = "reference.generate (null-space method)"
+    design_doc["generator"] = "reference.datasets.generate (null-space method)"
     design_doc["generator_version"] = GENERATOR_VERSION
     design_doc["construction_digits"] = con.dps
     design_doc["true_parameters"] = true_params

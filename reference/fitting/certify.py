@@ -21,8 +21,8 @@ that is what the solver's several starts are for.
 J(X) only has to be an enclosure, and one of float64 width is plenty, since it
 enters through I − Y J(X), whose norm is then about κ·10⁻¹⁶ ≪ 1.  With
 ``fast`` (:class:`FastEvaluators`) the test takes F(c) in Arb ball arithmetic
-(:data:`reference.arith.ARB`, at the working precision) and J(X) in float64
-interval arrays (:mod:`reference.fastiv`), with a float64 preconditioner Y
+(:data:`reference.numerics.arith.ARB`, at the working precision) and J(X) in float64
+interval arrays (:mod:`reference.numerics.fastiv`), with a float64 preconditioner Y
 used exactly in both terms, and proves positive definiteness by the interval
 Cholesky factorisation of that float64 J(X).  Every step is an enclosure, so
 the theorem applies unchanged.  When the fast route cannot decide — a formula
@@ -40,9 +40,9 @@ import mpmath
 import numpy as np
 from mpmath import iv, mp
 
-from . import fastiv
-from .arith import iv_hi, iv_lo
-from .fastiv import FIV
+from ..numerics import fastiv
+from ..numerics.arith import iv_hi, iv_lo
+from ..numerics.fastiv import FIV
 
 __all__ = ["Enclosure", "FastEvaluators", "krawczyk", "interval_cholesky_pd"]
 
@@ -70,7 +70,7 @@ class FastEvaluators:
 
     ``gradient(c)`` encloses F at the mpf point c, as a list of iv intervals;
     ``jacobian(X)`` encloses J over the box X (a list of iv intervals) as a
-    p×p :class:`~reference.fastiv.FIV`.
+    p×p :class:`~reference.numerics.fastiv.FIV`.
     """
 
     gradient: Callable

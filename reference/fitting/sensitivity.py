@@ -42,7 +42,7 @@ from contextlib import contextmanager
 import numpy as np
 from mpmath import mp
 
-from .arith import F64, GM, MP, gm_precision, to_mp
+from ..numerics.arith import F64, GM, MP, gm_precision, to_mp
 
 __all__ = ["WORK_BITS", "CORRELATION_FLOOR", "sensitivities", "canonical_sensitivities", "canonical_jacobian", "canonical_covariance",
            "canonical_names", "scaled_condition"]

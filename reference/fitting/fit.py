@@ -9,11 +9,11 @@ Pipeline (docs/architecture.md; the reference's bound: docs/conventions.md, "The
    starts are tried around it, so that a spurious local minimum is not taken;
 3. Newton's method polishes it in mpmath at a working precision well above
    the target;
-4. Krawczyk's test (:mod:`reference.certify`) encloses the exact minimiser,
+4. Krawczyk's test (:mod:`reference.fitting.certify`) encloses the exact minimiser,
    and the enclosure is mapped to the canonical parameters, whose published
    decimal values carry bounds that include their own rounding;
 5. sensitivities by implicit differentiation and the propagated covariance
-   (:mod:`reference.sensitivity`) complete the record.
+   (:mod:`reference.fitting.sensitivity`) complete the record.
 """
 from __future__ import annotations
 
@@ -25,19 +25,19 @@ import numpy as np
 from mpmath import iv, mp
 
 from . import sensitivity
-from . import fastiv
-from .arith import (ARB, F64, GM, IV, MP, arb_precision, arb_to_iv, exclusive_precision, gm_precision, iv_hi, iv_lo,
-                    to_mp)
+from ..numerics import fastiv
+from ..numerics.arith import (ARB, F64, GM, IV, MP, arb_precision, arb_to_iv, exclusive_precision, gm_precision,
+                              iv_hi, iv_lo, to_mp)
 from .certify import FastEvaluators, krawczyk
-from .errors import InputError, UnknownFeatureError
-from .geometry import FEATURES, get_feature
-from .numbers import bound_string, centroid, decimals_for, fixed, to_decimal
+from ..errors import InputError, UnknownFeatureError
+from ..geometry import FEATURES, get_feature
+from ..numerics.numbers import bound_string, centroid, decimals_for, fixed, to_decimal
 from .solver import _evaluate, polish, solve_from, subsample
 
 __all__ = ["FitResult", "fit", "prepare_points", "STATUS_MESSAGES"]
 
 # below this scaled condition number the polish holds Newton's matrix at its float64
-# value (each step then gains at least ~5 digits; see reference.solver.polish)
+# value (each step then gains at least ~5 digits; see reference.fitting.solver.polish)
 SIMPLIFIED_NEWTON_CONDITION = 1e10
 
 STATUS_MESSAGES = {
@@ -185,7 +185,7 @@ class _Data:
 
 
 def _fast_evaluators(feat, chart, data: _Data) -> FastEvaluators:
-    """F(c) in Arb at the working precision, J(X) in float64 intervals (see reference.certify)."""
+    """F(c) in Arb at the working precision, J(X) in float64 intervals (see reference.fitting.certify)."""
 
     def gradient(c):
         with arb_precision(iv.prec):

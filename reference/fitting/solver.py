@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from mpmath import mp
 
-from .arith import F64, GM, MP, gm_precision, to_mp
-from .geometry.base import Chart, Feature
+from ..numerics.arith import F64, GM, MP, gm_precision, to_mp
+from ..geometry.base import Chart, Feature
 
 __all__ = ["Step", "FloatSolution", "solve_float", "solve_from", "polish"]
 

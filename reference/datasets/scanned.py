@@ -21,7 +21,7 @@ at most :attr:`ScanDesign.max_incidence_deg`.  The recorded row is
 :attr:`ScanDesign.angle_decimals` places: those decimals are the dataset, and
 its references are fitted to them exactly.
 
-Unlike the null-space datasets (:mod:`reference.generate`) the simulated truth
+Unlike the null-space datasets (:mod:`reference.datasets.generate`) the simulated truth
 is not the least-squares minimum of the data: it differs from it by the
 effect of the noise, which the propagated covariance predicts.  The document
 keeps the truth and checks the reference against it (at most
@@ -46,12 +46,12 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 from mpmath import mp
 
-from . import sensitivity
-from .arith import exclusive_precision
-from .errors import InputError
-from .fit import fit, prepare_points
+from ..fitting import sensitivity
+from ..numerics.arith import exclusive_precision
+from ..errors import InputError
+from ..fitting.fit import fit, prepare_points
 from .generate import GENERATOR_VERSION, GenerationError
-from .numbers import fixed
+from ..numerics.numbers import fixed
 
 __all__ = ["ScanDesign", "POINTS_PER_REVOLUTION", "simulate", "scan_document", "SCAN_DIGITS", "TRUTH_SIGMAS"]
 
@@ -250,7 +250,7 @@ def scan_document(design: ScanDesign, *, id: str, suite: str, difficulty: str, c
         true_params = {"center": [fixed(c, 30) for c in truth["center"]], "radius": fixed(truth["radius"], 30)}
     design_doc = design.to_dict()
     design_doc.update({
-        "generator": "reference.scanned (simulated scan of a sphere target)",
+        "generator": "reference.datasets.scanned (simulated scan of a sphere target)",
         "generator_version": GENERATOR_VERSION,
         "angular_step_rad": mp.nstr(2 * mp.pi / design.points_per_revolution, 20),
         "true_parameters": true_params,

@@ -14,7 +14,7 @@ backend ``B``.  The same code then runs
   floating point at the working precision as ``MP`` at a tenth of its cost, for
   the Newton polish.
 
-:mod:`reference.fastiv` adds float64 interval arrays for the Hessian
+:mod:`reference.numerics.fastiv` adds float64 interval arrays for the Hessian
 enclosure J(X).  ``ARB`` and ``GM`` take their precision from a scope
 (:func:`arb_precision`, :func:`gm_precision`); :func:`to_mp` and
 :func:`arb_to_iv` bring their results back as mpmath numbers and intervals

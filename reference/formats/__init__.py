@@ -1,0 +1,1 @@
+"""Point files, NIST's .ds and .fit files."""

@@ -125,3 +125,14 @@ def error_of(resp, status):
     assert set(body) == {"error", "detail"}, body
     assert isinstance(body["detail"], str) and body["detail"]
     return body
+
+
+@pytest.fixture
+def fit_client(tmp_path, suite_dir):
+    """A service for POST /v1/fits: 300 points at most, 60 s per fit, no open suite loaded."""
+    from fastapi.testclient import TestClient
+
+    s = Settings(data_dir=tmp_path, datasets_dir=suite_dir, load_open_suite=False, fit_max_points=300,
+                 fit_timeout_s=60)
+    with TestClient(create_app(s)) as c:
+        yield c

@@ -97,19 +97,6 @@ def test_test_run_results_refuse_extreme_numbers(client, make_participant):
     assert r.status_code == 201, r.text
 
 
-@pytest.fixture
-def fit_client(tmp_path, suite_dir):
-    from fastapi.testclient import TestClient
-
-    from service.config import Settings
-    from service.main import create_app
-
-    s = Settings(data_dir=tmp_path, datasets_dir=suite_dir, load_open_suite=False, fit_max_points=300,
-                 fit_timeout_s=60)
-    with TestClient(create_app(s)) as c:
-        yield c
-
-
 def _points_text(rows):
     return "[" + ", ".join("[" + ", ".join(rows_i) + "]" for rows_i in rows) + "]"
 

@@ -4,19 +4,6 @@ from .conftest import error_of
 from .factories import sphere_points
 
 
-@pytest.fixture
-def fit_client(tmp_path, suite_dir):
-    from fastapi.testclient import TestClient
-
-    from service.config import Settings
-    from service.main import create_app
-
-    s = Settings(data_dir=tmp_path, datasets_dir=suite_dir, load_open_suite=False, fit_max_points=300,
-                 fit_timeout_s=60)
-    with TestClient(create_app(s)) as c:
-        yield c
-
-
 # Antipodal pairs of rational unit directions (a, b, c)/m, m = 1, 5, 25, so that every constructed
 # coordinate is an exact decimal.
 _DIRECTIONS = [(1, 0, 0, 1), (0, 1, 0, 1), (0, 0, 1, 1), (0, 3, 4, 5), (3, 0, 4, 5), (4, 3, 0, 5),

@@ -22,6 +22,7 @@ from . import screen as S
 from . import difference as D
 from . import quadratic as Q
 from . import taylor as TY
+from . import expansion as EX
 from .assess import deviation_kind
 from .explain import dominant_source, why_undecided
 from .noise import noise_comparison
@@ -544,6 +545,8 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin, same):
             moments = P._memoised(("second-moments",), lambda: Q.second_moments(P.rows))
             dv = Q.objective_difference(moments, feature, R.values, T.values, P.c0)
             stage = _resolved(er, er_e, dv, tiny)
+        elif (feature, criterion) in EX.CASES:
+            stage, dv = _expansion_stage(feature, criterion, P, R, T, key, rel, j, er, er_e, tiny)
         if stage is None:
             if diffs is None:
                 diffs = D.distance_differences(feature, criterion, Rm, Tm, P, key, rel, origin)
@@ -560,6 +563,30 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin, same):
             return None, _start_digits(er, er_e, dv)
         out.append(stage)
     return out, None
+
+
+def _expansion_stage(feature, criterion, P, R, T, key, rel, j, er, er_e, tiny):
+    """(stage or None, E_T − E_R enclosure or None) of stage ``j`` from the dataset's derivatives at R (.expansion).
+
+    The double-double gradient first; when that does not settle the printed
+    digits (T equal to R to more digits than it resolves), the gradient in Arb
+    from the exact points, made once per dataset and reference.
+    """
+    delta = EX.parameter_delta(feature, R, T)
+    if delta is None:
+        return None, None
+    made = P._memoised(("expansion",) + key, lambda: EX.expansion(feature, criterion, R, P, rel) or False)
+    if not made:
+        return None, None
+    dv = EX.excess(made[0], delta, j)
+    stage = _resolved(er, er_e, None if dv is None else dv[:2], tiny)
+    # the precise gradient only where the double-double one is what leaves the digits unsettled
+    if stage is None and dv is not None and 2 * dv[2] >= dv[1]:
+        precise = P._memoised(("expansion-precise",) + key,
+                              lambda: EX.expansion(feature, criterion, R, P, rel, previous=made))
+        dv = EX.excess(precise[0], delta, j)
+        stage = _resolved(er, er_e, None if dv is None else dv[:2], tiny)
+    return stage, None if dv is None else dv[:2]
 
 
 # the mpmath sums' working precisions, in turn, until their rounding leaves the printed excess settled (a cap:

@@ -31,7 +31,7 @@ import statistics
 import subprocess
 import sys
 import time
-from decimal import Decimal
+from decimal import Decimal, localcontext
 from pathlib import Path
 
 import numpy as np
@@ -49,7 +49,9 @@ def _submission(ref: dict, kind: str, rng) -> dict:
             new = list(vals)
             if k == first:
                 d = Decimal(new[0])
-                new[0] = str(d + Decimal(1).scaleb(d.as_tuple().exponent))
+                with localcontext() as ctx:
+                    ctx.prec = 200      # exactly (the default context rounds to 28 digits)
+                    new[0] = str(d + Decimal(1).scaleb(d.as_tuple().exponent))
         else:
             x = np.array([float(s) for s in vals])
             if kind == "float64":

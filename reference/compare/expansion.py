@@ -76,7 +76,7 @@ CASES = {("cylinder", "orthogonal"), ("cone", "orthogonal"), ("circle3d", "ortho
          ("circle3d", "projected"), ("torus", "orthogonal"), ("sphere", "directional")}
 
 #: the box's half-width, relative to each parameter's scale (float64 and last-digit results lie far inside)
-BOX = 2.0**-30
+BOX = 2.0**-40
 #: the second, fine box of the precise expansion (results equal to R to some 20 digits or more): there H(𝓑) is as
 #: narrow as its float64 rounding, so the printed digits of a tiny excess settle
 FINE_BOX = 2.0**-64
@@ -337,7 +337,8 @@ def _layout(feature, values):
 
 
 def _pieces(feature, criterion, q, X, B, origin, branches=None):
-    """Per stage, a list of distance jets over the points (one per subset of scan rays for range data)."""
+    """Per stage, a list of jets over the points whose squares sum to the stage's d² (for range data, over the
+    subsets of scan rays that hit and that miss)."""
     if criterion == "directional":
         c, R = q["center"], q["radius"]
         U = [x - o for x, o in zip(c, origin)]
@@ -354,9 +355,8 @@ def _pieces(feature, criterion, q, X, B, origin, branches=None):
             q2 = _dot(V, V)
             if idx is branches[0]:        # the rays that hit: e = p − √(R² − q²) − d
                 out.append(p - _sqrt(R * R - q2, B) - dist)
-            else:                         # those that miss: e = √((p − d)² + (q − R)²)
-                f, gg = p - dist, _sqrt(q2, B) - R
-                out.append(_sqrt(f * f + gg * gg, B))
+            else:                         # those that miss: e² = (p − d)² + (q − R)²
+                out.extend((p - dist, _sqrt(q2, B) - R))
         return [out]
     a = q["point"] if "point" in q else q["center"]
     n = q["direction"] if "direction" in q else q["normal"]
@@ -379,8 +379,9 @@ def _pieces(feature, criterion, q, X, B, origin, branches=None):
     e = rho - q["radius"] if feature == "circle3d" else rho - q["major_radius"]
     if feature == "circle3d" and criterion == "projected":
         return [[h], [e]]
-    s = _sqrt(h * h + e * e, B)
-    return [[s]] if feature == "circle3d" else [[s - q["minor_radius"]]]
+    if feature == "circle3d":
+        return [[h, e]]           # d² = h² + e²: no square root, smooth where d vanishes
+    return [[_sqrt(h * h + e * e, B) - q["minor_radius"]]]
 
 
 def _jets(feature, values, layout, B, second, box=None):

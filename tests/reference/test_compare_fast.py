@@ -175,11 +175,15 @@ def test_prepared_points_of_another_shape_are_rejected():
 
 
 def test_an_unresolved_double_double_excess_falls_back_to_mpmath():
-    """T equal to R to 40 digits: the double-double difference cannot show the excess; the report still can."""
+    """T equal to R to 40 digits: the double-double difference cannot show the excess; the report still can.
+
+    T is written with a diameter, so that the derivatives at R (.expansion, which
+    takes a submission in R's names) do not apply and the per-point path is the one
+    under test."""
     mp.dps = 60
     pts = cylinder_points(12, 80, n=30)
     R = {"point": [mp.mpf(0)] * 3, "direction": [mp.mpf(0), mp.mpf(0), mp.mpf(1)], "radius": mp.mpf("12.0007")}
-    T = dict(R, radius=R["radius"] + mp.mpf(10) ** -38)
+    T = {"point": R["point"], "direction": R["direction"], "diameter": 2 * (R["radius"] + mp.mpf(10) ** -38)}
     fast = compare("cylinder", ref_block(R), sub("cylinder", T), pts)
     slow = compare("cylinder", ref_block(R), sub("cylinder", T), pts, exhaustive=True)
     assert fast.objective_excess == slow.objective_excess != 0

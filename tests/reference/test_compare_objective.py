@@ -111,15 +111,34 @@ def test_a_submission_equal_to_the_reference_but_its_last_digit_gets_the_excess_
 
 
 def test_an_excess_that_200_digit_sums_cannot_settle_is_said_to_be_not_significant():
-    """T equal to R to 195 decimals: no pass settles the excess, and the report says its digits mean nothing."""
-    import numpy as np
+    """T equal to R to 195 decimals: no pass settles the excess, and the report says its digits mean nothing.
 
+    Written in R's names the derivatives at R (.expansion) do settle it, and
+    give the digits of a 500-digit sum; written with a diameter (where they do
+    not apply) the sums over the points are all there is."""
+    from decimal import Decimal, localcontext
+
+    import numpy as np
+    from reference.compare import measures as Mm
+
+    from .compare_cases import geometries
     from .test_compare_uncertainty import _random_feature
 
     Rx, pts = _random_feature("cylinder", np.random.default_rng(8))
     ref = ref_block(Rx, bound="1e-40")
     doc = sub("cylinder", Rx)
     doc["parameters"]["radius"] = doc["parameters"]["radius"] + "0" * 150 + "1"      # + 1e-196
+    settled = compare("cylinder", ref, doc, pts)
+    assert not any("settle" in w for w in settled.warnings)
+    with geometries("cylinder", ref, doc, pts, 500) as (P, B, Rm, Tm):
+        X = P.mp_points()
+        ER = Mm.objective("cylinder", Rm, X, B)
+        exact = (Mm.objective("cylinder", Tm, X, B) - ER) / ER
+    assert exact != 0 and mp.nstr(settled.objective_excess, 6) == mp.nstr(exact, 6)
+    with localcontext() as ctx:
+        ctx.prec = 400
+        diameter = str(2 * Decimal(doc["parameters"].pop("radius")))
+    doc["parameters"]["diameter"] = diameter
     got = compare("cylinder", ref, doc, pts)
     assert any("do not settle the objective excess" in w for w in got.warnings)
     near = sub("cylinder", Rx)
@@ -142,8 +161,12 @@ def test_the_reference_itself_scored_in_mpmath_has_no_excess_and_no_warning(path
 
 
 def test_an_excess_the_bounds_show_below_1e_40_skips_the_50_digit_sums(monkeypatch):
-    """A certified cylinder and a result equal to it but its last digit: the sums start at 100 digits."""
-    from decimal import Decimal
+    """A certified cylinder and a result equal to it but its last digit: the sums start at 100 digits.
+
+    The result is written with a diameter, so that the sums over the points are
+    what scores it; in R's own names the derivatives at R (.expansion) score it
+    with no sum at all, to the same printed digits."""
+    from decimal import Decimal, localcontext
     from pathlib import Path
 
     from reference.compare import compare_dataset, core
@@ -152,10 +175,17 @@ def test_an_excess_the_bounds_show_below_1e_40_skips_the_50_digit_sums(monkeypat
     doc = read_document(Path(__file__).resolve().parents[2] / "datasets" / "open" / "cylinder-average-001.json")
     params = dict(doc["reference"]["parameters"])
     d = Decimal(params["radius"])
-    params["radius"] = str(d + Decimal(1).scaleb(d.as_tuple().exponent))
+    with localcontext() as ctx:
+        ctx.prec = 200
+        params["radius"] = str(d + Decimal(1).scaleb(d.as_tuple().exponent))
+        as_diameter = {k: v for k, v in params.items() if k != "radius"}
+        as_diameter["diameter"] = str(2 * Decimal(params["radius"]))
     starts = []
     real = core._objectives_mp
     monkeypatch.setattr(core, "_objectives_mp", lambda *a: starts.append(a[-1]) or real(*a))
-    c = compare_dataset(doc, {"feature": "cylinder", "parameters": params})
+    c = compare_dataset(doc, {"feature": "cylinder", "parameters": as_diameter})
     assert starts == [100]
     assert 0 < c.objective_excess < mp.mpf(10) ** -40 and c.warnings == ()
+    e = compare_dataset(doc, {"feature": "cylinder", "parameters": params})
+    assert starts == [100]
+    assert mp.nstr(e.objective_excess, 6) == mp.nstr(c.objective_excess, 6) and e.warnings == ()

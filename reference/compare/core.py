@@ -234,8 +234,10 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
     (:mod:`reference.compare.fast`); for a sphere or 2D circle it comes
     first from the dataset's moments at R and a rigorous Taylor remainder
     (:mod:`reference.compare.taylor`), for a plane or a line exactly from the
-    data's second moments (:mod:`reference.compare.quadratic`), without a
-    pass over the points; for
+    data's second moments (:mod:`reference.compare.quadratic`), and for
+    cylinders, cones, 3D circles, tori and range data from the dataset's
+    gradient at R and the Hessian enclosed over a box around it
+    (:mod:`reference.compare.expansion`), without a pass over the points; for
     range data (``directional``) each scan ray takes its hit or miss branch
     only where the bounds show it, and the few rays left undecided are
     evaluated in mpmath (:func:`reference.compare.fast.directional_errors`).  A
@@ -506,6 +508,8 @@ def _objectives_fast(feature, criterion, P, R, T, Rm, Tm, rkey, origin, same):
     (:mod:`.taylor`), for planes and lines exactly from the data's second
     moments (:mod:`.quadratic`), with no pass over the points; when that does
     not settle the printed digits, from the double-double sum over the points.
+    Cylinders, cones, 3D circles, tori and range data take their derivatives at R
+    (:mod:`.expansion`) first.
     """
     key = (feature, criterion) + rkey
     tiny = mp.mpf(2) ** (8 - mp.prec)

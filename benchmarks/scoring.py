@@ -14,9 +14,11 @@ service does once a dataset is cached):
 * ``last digit``: the reference's own decimals with the last digit of one
   number changed (T equal to R to 36 digits).
 
-Each is timed ``--repeat`` times after one warm-up comparison (which makes the
-dataset's reference side, kept with the prepared points); the median is
-printed.  With ``--baseline PATH`` (another checkout of the project, e.g. a
+Each kind is timed ``--repeat`` times after one warm-up comparison of that
+kind (which makes the dataset's reference side, kept with the prepared points:
+E_R, the moments or derivatives at R, the precise gradient that a last-digit
+result needs); the median is printed, and the warm-ups' times in a second table
+(the one-time work per dataset and reference that the first such result pays).  With ``--baseline PATH`` (another checkout of the project, e.g. a
 ``git worktree`` at an older commit) the same cases are timed there too, in
 the same run, and the ratio printed.  Usage::
 
@@ -77,8 +79,11 @@ def measure(repeat: int) -> dict:
         doc = read_document(root / e["file"])
         P = prepare(doc["feature"], doc["points"], coordinates=doc.get("coordinates", "cartesian"))
         ref = doc["reference"]["parameters"]
-        compare_dataset(doc, {"feature": doc["feature"], "parameters": _submission(ref, "1e-10", rng)}, points=P)
         out[e["id"]] = {}
+        for kind in KINDS:
+            t = time.process_time()
+            compare_dataset(doc, {"feature": doc["feature"], "parameters": _submission(ref, kind, rng)}, points=P)
+            out[e["id"]]["first " + kind] = time.process_time() - t
         for kind in KINDS:
             times = []
             for _ in range(repeat):
@@ -124,6 +129,17 @@ def main() -> int:
                 b = base[ds][k]
                 c += f" [{b * 1e3:.0f}, {b / row[k]:.0f}x]"
             cells.append(f"{c:>14s}" if not base else f"  {c}")
+        print(f"{ds:32s}" + "".join(cells))
+    print("\nCPU ms of the first comparison of each kind (its one-time work per dataset and reference)" +
+          ("; in brackets the baseline's" if base else ""))
+    print(head)
+    for ds, row in now.items():
+        cells = []
+        for k in KINDS:
+            c = f"{row['first ' + k] * 1e3:.0f}"
+            if base and ds in base and "first " + k in base[ds]:
+                c += f" [{base[ds]['first ' + k] * 1e3:.0f}]"
+            cells.append(f"{c:>14s}")
         print(f"{ds:32s}" + "".join(cells))
     return 0
 

@@ -607,7 +607,7 @@ def excess(X: Expansion, delta, stage: int):
         return None
     with arb_precision(_ARB_PREC):
         dl = [_exact_arb(d) for d in delta]
-        first = sum((g * d for g, d in zip(X.gradient[stage], dl) if d != 0), flint.arb(0))
+        first = sum((g * d for g, d, x in zip(X.gradient[stage], dl, delta) if x != 0), flint.arb(0))
         second = flint.arb(0)
         for (j, k), h in hessian[stage].items():
             if delta[j] == 0 or delta[k] == 0:

@@ -33,9 +33,12 @@ and reference and kept with the prepared points:
   (:mod:`reference.compare.fast`), enough for a submission that differs from R
   in the 16th digit.  It nearly vanishes at the reference (R is the minimiser
   to its last digit), so for a submission equal to R to 30 digits or more its
-  double-double error outweighs ½δᵀHδ; :func:`expansion` with ``precise=True``
+  double-double error outweighs ½δᵀHδ; :func:`expansion` with ``previous``
   then sums it in Arb ball arithmetic at 240 bits from the exact points
-  (first-order jets over numpy object arrays of python-flint balls).
+  (first-order jets over numpy object arrays of python-flint balls), and
+  encloses H over a second, fine box (:data:`FINE_BOX`), where the width of
+  H(𝓑) is that of its float64 rounding alone, so that the six printed digits
+  of such a tiny excess settle.
 
 Per submission the excess is then a few dozen ball operations, whatever the
 number of points; the bound is an enclosure for the data as published.  The

@@ -43,9 +43,16 @@ class Settings(BaseSettings):
     public_url: str | None = Field(
         default=None, description="The service's public address, named on certificates for their verification; "
                                   "default the address each request came to.")
-    max_body_bytes: int = Field(default=32 * 1024 * 1024, description="Largest request body accepted, in bytes.")
+    max_body_bytes: int = Field(default=1024 * 1024, description="Largest request body accepted by a route without a "
+                                                                 "limit of its own, in bytes.")
     max_batch: int = Field(default=1000, description="Most evaluations in one POST /v1/evaluations.")
+    evaluation_max_body_bytes: int | None = Field(
+        default=None, description="Largest body of POST /v1/evaluations, in bytes; default sized from max_batch "
+                                  "(64 KiB + 4 KiB per result).")
     fit_max_points: int = Field(default=2000, description="Most points in one POST /v1/fits.")
+    fit_max_body_bytes: int | None = Field(
+        default=None, description="Largest body of POST /v1/fits, in bytes; default sized from fit_max_points "
+                                  "(64 KiB + 320 bytes per point: three numbers of up to about 100 characters).")
     fit_timeout_s: float = Field(default=30.0, description="Wall-clock limit of one POST /v1/fits, and of one blind "
                                                            "dataset of a test run, in seconds.")
     fit_max_digits: int = Field(default=50, description="Most significant digits a POST /v1/fits may ask for.")
@@ -61,6 +68,12 @@ class Settings(BaseSettings):
     run_max_points: int = Field(default=200, description="Most points in each blind dataset of a test run.")
     run_max_scan_points: int = Field(
         default=3000, description="Most points in each blind scanned dataset (simulated scans fit in seconds at this size).")
+
+    def body_limits(self) -> dict[tuple[str, str], int]:
+        """The routes with a body limit of their own: (method, path) -> bytes; others take ``max_body_bytes``."""
+        evaluations = self.evaluation_max_body_bytes or 64 * 1024 + 4096 * max(1, self.max_batch)
+        fits = self.fit_max_body_bytes or 64 * 1024 + 320 * max(1, self.fit_max_points)
+        return {("POST", "/v1/evaluations"): evaluations, ("POST", "/v1/fits"): fits}
 
     @property
     def url(self) -> str:

@@ -94,16 +94,26 @@ def validation_sentence(errors) -> tuple[int, str, str]:
 
 
 class BodyLimitMiddleware:
-    """Refuse request bodies above ``max_body_bytes`` with 413, before any route reads them."""
+    """Refuse a request body above its route's limit with 413, before any route reads, parses or validates it.
 
-    def __init__(self, app, max_bytes_getter):
+    ``limits_getter()`` returns ``(per_route, default)``: a dict from (method,
+    path) to bytes, and the limit of every other route.  An honest
+    ``Content-Length`` above the limit is refused without reading a byte; a
+    body without one (chunked) or whose header understates it is counted as
+    it arrives and refused as soon as it passes the limit, so at most
+    ``limit`` bytes of a request are ever held.
+    """
+
+    def __init__(self, app, limits_getter):
         self.app = app
-        self.max_bytes_getter = max_bytes_getter
+        self.limits_getter = limits_getter
 
     async def __call__(self, scope, receive, send):
         if scope["type"] != "http":
             return await self.app(scope, receive, send)
-        limit = self.max_bytes_getter()
+        per_route, default = self.limits_getter()
+        method, path = scope.get("method", "GET"), scope.get("path", "")
+        limit = per_route.get((method, path.rstrip("/") or "/"), default)
         for name, value in scope.get("headers", ()):
             if name == b"content-length":
                 try:
@@ -111,7 +121,7 @@ class BodyLimitMiddleware:
                 except ValueError:
                     declared = -1
                 if declared > limit:
-                    return await self._reject(scope, receive, send, limit)
+                    return await self._reject(scope, receive, send, limit, method, path)
         chunks, size, more = [], 0, True
         while more:
             message = await receive()
@@ -120,10 +130,11 @@ class BodyLimitMiddleware:
             chunk = message.get("body", b"")
             size += len(chunk)
             if size > limit:
-                return await self._reject(scope, receive, send, limit)
+                return await self._reject(scope, receive, send, limit, method, path)
             chunks.append(chunk)
             more = message.get("more_body", False)
         body = b"".join(chunks)
+        del chunks
         sent = False
 
         async def replay():
@@ -135,8 +146,8 @@ class BodyLimitMiddleware:
 
         return await self.app(scope, replay, send)
 
-    async def _reject(self, scope, receive, send, limit):
-        err = BodyTooLarge(f"the request body is larger than the {limit} bytes this service accepts")
+    async def _reject(self, scope, receive, send, limit, method, path):
+        err = BodyTooLarge(f"the request body is larger than the {limit} bytes {method} {path} accepts")
         resp = _error(err.status_code, err.kind, err.message, headers={"Connection": "close"})
         await resp(scope, receive, send)
 
@@ -193,7 +204,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         ],
     )
     app.state.settings = settings or get_settings()
-    app.add_middleware(BodyLimitMiddleware, max_bytes_getter=lambda: app.state.settings.max_body_bytes)
+    app.add_middleware(BodyLimitMiddleware, limits_getter=lambda: (app.state.settings.body_limits(),
+                                                                  app.state.settings.max_body_bytes))
     app.add_middleware(SecurityMiddleware)  # outermost: its headers go on every answer, the 413 included
 
     @app.exception_handler(ServiceError)

@@ -105,9 +105,10 @@ def test_missing_field_is_a_validation_sentence(client):
 
 
 def test_oversized_body_is_413(client, settings):
-    big = b'{"dataset_id": "x", "parameters": {"radius": "' + b"1" * settings.max_body_bytes + b'"}}'
+    limit = settings.body_limits()[("POST", "/v1/evaluations")]
+    big = b'{"dataset_id": "x", "parameters": {"radius": "' + b"1" * limit + b'"}}'
     e = error_of(client.post("/v1/evaluations", content=big, headers={"content-type": "application/json"}), 413)
-    assert e["detail"] == f"the request body is larger than the {settings.max_body_bytes} bytes this service accepts"
+    assert e["detail"] == f"the request body is larger than the {limit} bytes POST /v1/evaluations accepts"
 
 
 def test_too_large_a_batch_is_refused(client, settings, suite_docs):

@@ -22,6 +22,7 @@ from service.api.routes.evaluations import create_evaluations
 from service.main import create_app as create_service_app
 from service.schemas import EvaluationCreate
 from service.services import scoring
+from service.services.scoring_pool import ScoringPool
 
 _UNSCORED: ContextVar[bool] = ContextVar("unscored", default=False)
 _REPORTS: dict = {}
@@ -38,7 +39,19 @@ def _score(**kw):
     return dict(_REPORTS[key])
 
 
+def _pool_score(self, **kw):
+    """The same for the scoring worker processes: inside /v1/bench/store the first report, computed there once."""
+    if not _UNSCORED.get():
+        return _real_pool_score(self, **kw)
+    key = kw["dataset"].get("id")
+    if key not in _REPORTS:
+        _REPORTS[key] = _real_pool_score(self, **kw)
+    return dict(_REPORTS[key])
+
+
 scoring.score = _score
+_real_pool_score = ScoringPool.score
+ScoringPool.score = _pool_score
 router = APIRouter(route_class=DecimalRoute)
 
 

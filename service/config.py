@@ -59,7 +59,12 @@ class Settings(BaseSettings):
     fit_concurrency: int = Field(default=1, description="Reference fits and blind datasets certified at the same time "
                                                         "(each in its own process).")
     evaluation_concurrency: int = Field(
-        default=2, description="Evaluations scored at the same time in one worker process (threads; scoring holds the GIL).")
+        default=2, description="Evaluation requests handled at the same time by one server process (threads: the "
+                               "database work, and waiting for a scoring worker).")
+    scoring_workers: int = Field(
+        default=2, description="Scoring worker processes of one server process: comparisons run there, each with its own "
+                               "precision state, so that no request waits on another's arithmetic; 0 scores in the "
+                               "server's threads, one at a time (the offline path's lock).")
     run_max_open: int = Field(default=3, description="Most test runs one participant may have open at once (ordered, "
                                                      "results not yet in); more are answered 429.")
     runs_per_hour: int = Field(default=10, description="Most test runs one participant may order in an hour; more are "

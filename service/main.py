@@ -26,6 +26,7 @@ from .db import init_database, make_engine, register_signing_key, secret_key, se
 from .errors import BodyTooLarge, ServiceError
 from .security import SecurityMiddleware
 from .services.fitting import FitPool
+from .services.scoring_pool import ScoringPool
 
 __all__ = ["create_app", "app"]
 
@@ -165,11 +166,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.signing_key_id = register_signing_key(engine, s).key_id
         app.state.fit_semaphore = anyio.Semaphore(max(1, s.fit_concurrency))
         app.state.fit_pool = FitPool(s.fit_concurrency)
-        app.state.evaluation_limiter = anyio.CapacityLimiter(max(1, s.evaluation_concurrency))
+        app.state.scoring_pool = ScoringPool(s.scoring_workers) if s.scoring_workers > 0 else None
+        app.state.evaluation_limiter = anyio.CapacityLimiter(max(1, s.evaluation_concurrency, s.scoring_workers))
         try:
             yield
         finally:
             app.state.fit_pool.close()
+            if app.state.scoring_pool is not None:
+                app.state.scoring_pool.close()
             engine.dispose()
 
     # Swagger UI from the assets fastapi-offline ships, served by this app: /docs works with no internet and

@@ -28,8 +28,11 @@ def prefixed(exc: Exception, prefix: str) -> Exception:
     return new
 
 
-def score_one(*, session: Session, item: EvaluationCreate, test_run_id=None, allow_blind=False) -> dict:
-    """The evaluation document of one submission (nothing stored); ``session`` may be a Core connection."""
+def score_one(*, session: Session, item: EvaluationCreate, test_run_id=None, allow_blind=False, pool=None) -> dict:
+    """The evaluation document of one submission (nothing stored); ``session`` may be a Core connection.
+
+    ``pool``: the :class:`~service.services.scoring_pool.ScoringPool` that computes the comparison (None: here).
+    """
     info = dataset_info(session=session, dataset_id=item.dataset_id)
     if not info.revealed and not allow_blind:
         raise ReferenceWithheld(
@@ -38,15 +41,15 @@ def score_one(*, session: Session, item: EvaluationCreate, test_run_id=None, all
     return evaluation_document(
         dataset=info.document, parameters=item.parameters, convention=item.convention, numbers=item.numbers,
         mpe=item.mpe.model_dump(exclude_none=True) if item.mpe else None,
-        software=item.software.model_dump() if item.software else None, test_run_id=test_run_id,
+        software=item.software.model_dump() if item.software else None, test_run_id=test_run_id, pool=pool,
     )
 
 
-def _score_all(*, session: Session, items: list[EvaluationCreate], batch: bool) -> list[dict]:
+def _score_all(*, session: Session, items: list[EvaluationCreate], batch: bool, pool=None) -> list[dict]:
     docs = []
     for i, item in enumerate(items, 1):
         try:
-            docs.append(score_one(session=session, item=item))
+            docs.append(score_one(session=session, item=item, pool=pool))
         except (FitrefError, ServiceError) as exc:
             if not batch:
                 raise
@@ -55,7 +58,8 @@ def _score_all(*, session: Session, items: list[EvaluationCreate], batch: bool) 
     return docs
 
 
-def create(*, engine, items: list[EvaluationCreate], participant_id: int | None, batch: bool) -> tuple[list[str], str]:
+def create(*, engine, items: list[EvaluationCreate], participant_id: int | None, batch: bool,
+           pool=None) -> tuple[list[str], str]:
     """POST /v1/evaluations in one call: the caller, the scores, one committed transaction.
 
     Returns the ids and the JSON text of the response: each document's text
@@ -64,7 +68,7 @@ def create(*, engine, items: list[EvaluationCreate], participant_id: int | None,
     Blocking: run it in a worker thread.
     """
     with engine.connect() as conn:
-        docs = _score_all(session=conn, items=items, batch=batch)
+        docs = _score_all(session=conn, items=items, batch=batch, pool=pool)
         texts = [crud.evaluation_text(d) for d in docs]
         with conn.begin():
             crud.insert_evaluations(session=conn, documents=docs, texts=texts, participant_id=participant_id)

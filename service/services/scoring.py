@@ -95,9 +95,10 @@ def score(*, dataset: dict, parameters: dict, convention: str = "fitref", mpe: d
 
 def evaluation_document(*, dataset: dict, parameters: dict, convention: str = "fitref", mpe: dict | None = None,
                         software: dict | None = None, test_run_id: str | None = None,
-                        numbers: str | None = None) -> dict:
-    """Score and wrap the report as the stored, served evaluation (not yet stored)."""
-    report = score(dataset=dataset, parameters=parameters, convention=convention, mpe=mpe, numbers=numbers)
+                        numbers: str | None = None, pool=None) -> dict:
+    """Score (in ``pool``'s worker processes, else here) and wrap the report as the served evaluation (not yet stored)."""
+    arguments = dict(parameters=parameters, convention=convention, mpe=mpe, numbers=numbers)
+    report = pool.score(dataset=dataset, **arguments) if pool is not None else score(dataset=dataset, **arguments)
     doc = {"id": new_id("ev"), **report}
     doc["created_at"] = datetime.now(timezone.utc).isoformat(timespec="microseconds")
     doc["points_sha256"] = dataset["points_sha256"]

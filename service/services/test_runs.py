@@ -223,7 +223,7 @@ def run_view(*, session: Session, run: TestRun) -> dict:
 
 
 def submit_results(*, session: Session, run: TestRun, participant: Participant, body: TestRunResultsCreate,
-                   data_dir: Path, issuer_url: str) -> dict:
+                   data_dir: Path, issuer_url: str, pool=None) -> dict:
     """Score every result, then complete the run, store its evaluations and its signed certificate atomically (once:
     409 after), all chained in the ledger."""
     from sqlalchemy import select
@@ -252,7 +252,7 @@ def submit_results(*, session: Session, run: TestRun, participant: Participant, 
         item = EvaluationCreate(dataset_id=r.dataset_id, parameters=r.parameters, convention=r.convention, numbers=r.numbers,
                                 mpe=order.get("mpe"), software=body.software)
         try:
-            docs.append(score_one(session=session, item=item, test_run_id=run.id, allow_blind=True))
+            docs.append(score_one(session=session, item=item, test_run_id=run.id, allow_blind=True, pool=pool))
         except FitrefError as exc:
             raise prefixed(exc, f"result {i} ({r.dataset_id}): ") from exc
     completed = datetime.now(timezone.utc)

@@ -251,7 +251,8 @@ async def submit_post(
         from starlette.concurrency import run_in_threadpool
 
         ids, _ = await run_in_threadpool(lambda: create(engine=request.app.state.engine, items=[item],
-                                                        participant_id=None, batch=False))
+                                                        participant_id=None, batch=False,
+                                                        pool=request.app.state.scoring_pool))
     except (FitrefError, ServiceError) as exc:
         return _form_page(request, session, form, getattr(exc, "message", None) or str(exc),
                           getattr(exc, "status_code", 422))

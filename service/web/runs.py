@@ -207,7 +207,7 @@ async def run_results(
                                     results=items)
         settings = request.app.state.settings
         submit_results(session=session, run=run, participant=participant, body=body, data_dir=settings.data_dir,
-                       issuer_url=issuer_url(settings, request))
+                       issuer_url=issuer_url(settings, request), pool=request.app.state.scoring_pool)
 
     try:
         await run_in_threadpool(submit)

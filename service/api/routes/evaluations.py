@@ -42,11 +42,11 @@ async def create_evaluations(
         raise SubmissionRejected("the batch is empty; send at least one result")
     if len(items) > settings.max_batch:
         raise LimitExceeded(f"a batch holds at most {settings.max_batch} results, got {len(items)}")
-    # the blocking work (database, scoring) in one worker thread, a bounded number at a time: scoring holds
-    # the GIL, so more threads at once only interleave it
+    # the blocking work (database; waiting for a scoring worker process) in one thread, a bounded number at a time
     state = request.app.state
     ids, text = await anyio.to_thread.run_sync(
-        partial(create, engine=state.engine, items=items, participant_id=participant_id, batch=batch),
+        partial(create, engine=state.engine, items=items, participant_id=participant_id, batch=batch,
+                pool=state.scoring_pool),
         limiter=state.evaluation_limiter,
     )
     headers = {} if batch else {"Location": f"/v1/evaluations/{ids[0]}"}

@@ -59,7 +59,8 @@ def submit_test_run_results(run_id: RunIdPath,
     """
     run = owned_run(session=session, run_id=run_id, participant=participant)
     report = submit_results(session=session, run=run, participant=participant, body=body,
-                            data_dir=settings.data_dir, issuer_url=issuer_url(settings, request))
+                            data_dir=settings.data_dir, issuer_url=issuer_url(settings, request),
+                            pool=request.app.state.scoring_pool)
     return JSONResponse(report, status_code=201)
 
 

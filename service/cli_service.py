@@ -39,6 +39,30 @@ def serve(
     uvicorn.run("service.main:create_app", factory=True, host=host, port=port, workers=workers, log_level="info")
 
 
+def worker(
+    fits: int = typer.Option(None, min=1, max=64, help="Fits computed at once (default FITREF_FIT_CONCURRENCY)."),
+) -> None:
+    """Drain the service's job queue (reference fits, blind datasets) on this host until interrupted.
+
+    The queue is in the database the settings name (FITREF_DATABASE_URL, else the SQLite data directory): run as many
+    workers as you like, on any host that reaches it, and set FITREF_QUEUE_IN_PROCESS=false on the servers when the
+    workers are to do all of the fitting.
+    """
+    from sqlalchemy.engine import make_url
+
+    from .config import Settings
+    from .services.jobs import Jobs
+
+    settings = Settings()
+    jobs = Jobs(settings, fit_workers=fits, create_tables=settings.auto_migrate)
+    shown = make_url(settings.url).render_as_string(hide_password=True)
+    typer.echo(f"fitref: draining the job queue of {shown} with {jobs.pool.size} fit worker(s); Ctrl-C stops", err=True)
+    try:
+        jobs.consumer(jobs.pool.size).run()
+    finally:
+        jobs.close()
+
+
 CreateOpt = typer.Option(False, "--create", help="Make the database if it does not exist yet (else: refuse).")
 
 
@@ -117,4 +141,5 @@ def participants_list(create: bool = CreateOpt) -> None:
 def register(app: typer.Typer) -> None:
     """Add the service commands to the ``fitref`` app."""
     app.command("serve")(serve)
+    app.command("worker")(worker)
     app.add_typer(participants_app, name="participants")

@@ -191,7 +191,8 @@ def db_grant_service_role(
     """Give ROLE what the service needs and no more: it may never UPDATE, DELETE or TRUNCATE evaluations or the ledger.
 
     Run it as the schema's owner after migrating; then serve as ROLE with FITREF_AUTO_MIGRATE=false.  Completing a
-    run needs UPDATE on test_runs (the triggers still refuse it on completed runs).
+    run needs UPDATE on test_runs (the triggers still refuse it on completed runs); the job queue's tables
+    (fitref_queue_*) UPDATE and DELETE.
     """
     import re
 
@@ -205,8 +206,11 @@ def db_grant_service_role(
         _bad("roles are PostgreSQL's; on SQLite the triggers and the file's 0600 mode guard the records")
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,62}", role):
         _bad(f"{role!r} is not a plain PostgreSQL role name (letters, digits, underscores)")
+    from .services.jobs import QUEUE_TABLES, create_queue_tables
+
     engine = make_engine(settings)
     try:
+        create_queue_tables(settings)
         with engine.begin() as c:
             schema = c.execute(text("SELECT current_schema()")).scalar()
             q = f'"{schema}"'
@@ -215,7 +219,9 @@ def db_grant_service_role(
                          f"GRANT USAGE, SELECT ON ALL SEQUENCES IN SCHEMA {q} TO {role}",
                          f"REVOKE UPDATE, DELETE, TRUNCATE ON {', '.join(APPEND_ONLY_TABLES)} FROM {role}",
                          f"GRANT UPDATE ON test_runs, datasets TO {role}",
-                         f"GRANT DELETE ON test_runs, blind_fingerprints TO {role}"):
+                         f"GRANT DELETE ON test_runs, blind_fingerprints TO {role}",
+                         # the job queue takes its jobs, results and revocations out again
+                         f"GRANT UPDATE, DELETE ON {', '.join(QUEUE_TABLES)} TO {role}"):
                 c.execute(text(stmt))
     except Exception as exc:  # noqa: BLE001 - a database refusal, said in one sentence
         _bad(f"the database refused the grants ({str(getattr(exc, 'orig', exc)).splitlines()[0]})")

@@ -58,6 +58,11 @@ class Settings(BaseSettings):
     fit_max_digits: int = Field(default=50, description="Most significant digits a POST /v1/fits may ask for.")
     fit_concurrency: int = Field(default=1, description="Reference fits and blind datasets certified at the same time "
                                                         "(each in its own process).")
+    queue_max: int = Field(default=8, description="Most jobs (reference fits, blind datasets) waiting in the job queue; "
+                                                  "more are answered 503 with Retry-After.")
+    queue_in_process: bool = Field(
+        default=True, description="The server process drains the job queue itself (fit_concurrency fits at a time); "
+                                  "false when `fitref worker` processes drain it.")
     evaluation_concurrency: int = Field(
         default=2, description="Evaluation requests handled at the same time by one server process (threads: the "
                                "database work, and waiting for a scoring worker).")

@@ -199,6 +199,11 @@ def record_signing_key(connection, key: SigningKey) -> None:
             {"key_id": key.key_id, "algorithm": "Ed25519", "public_key": key.public_b64, "created_at": utcnow()}])
 
 
+def not_the_queues(name, type_, parent_names) -> bool:
+    """Alembic's ``include_name``: the job queue's tables (huey's, ``fitref_queue_*``) are not the models'."""
+    return not (type_ == "table" and name and name.startswith("fitref_queue_"))
+
+
 def init_database(settings: Settings, engine: Engine | None = None) -> Engine:
     """Create the engine, migrate, and load the open suite (once, before serving)."""
     engine = engine or make_engine(settings)
@@ -206,6 +211,9 @@ def init_database(settings: Settings, engine: Engine | None = None) -> Engine:
         migrate(engine)
         if settings.load_open_suite:
             load_open_suite(engine, Path(settings.datasets_dir))
+        from .services.jobs import create_queue_tables
+
+        create_queue_tables(settings)
     return engine
 
 

@@ -11,7 +11,7 @@ from pydantic import BaseModel, Field
 __all__ = [
     "ServiceError", "ErrorPublic", "DatasetNotFound", "EvaluationNotFound", "TestRunNotFound",
     "SubmissionRejected", "ReferenceWithheld", "AuthenticationRequired", "InvalidAPIKey", "NotYourTestRun",
-    "AlreadySubmitted", "BlindDataRefused", "CertificateNotFound", "ResultsPending", "LimitExceeded", "TooManyRequests", "BodyTooLarge", "MalformedJSON", "ValidationFailed",
+    "AlreadySubmitted", "BlindDataRefused", "CertificateNotFound", "ResultsPending", "LimitExceeded", "TooManyRequests", "QueueFull", "BodyTooLarge", "MalformedJSON", "ValidationFailed",
     "error_responses",
 ]
 
@@ -110,6 +110,16 @@ class TooManyRequests(ServiceError):
         self.retry_after = max(1, int(retry_after))
 
 
+class QueueFull(ServiceError):
+    """The job queue holds its most; ``retry_after`` (seconds) goes out as the Retry-After header."""
+
+    status_code = 503
+
+    def __init__(self, message: str, status_code: int | None = None, retry_after: int = 30):
+        super().__init__(message, status_code)
+        self.retry_after = max(1, int(retry_after))
+
+
 class BodyTooLarge(ServiceError):
     status_code = 413
 
@@ -137,7 +147,8 @@ _DESCRIPTIONS = {
     413: "The request body is larger than the service accepts.",
     422: "The request is well-formed but its content is invalid.",
     429: "A participant's quota is used up (open test runs, runs per hour); the Retry-After header says when to ask again.",
-    503: "The service could not do it this time (e.g. certify a blind dataset); try again.",
+    503: "The service could not do it this time (its job queue is full, or a blind dataset could not be certified); "
+         "try again, after the Retry-After header's seconds when it has one.",
 }
 
 

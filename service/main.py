@@ -25,7 +25,7 @@ from .config import Settings, get_settings
 from .db import init_database, make_engine, register_signing_key, secret_key, session_factory
 from .errors import BodyTooLarge, ServiceError
 from .security import SecurityMiddleware
-from .services.fitting import FitPool
+from .services.jobs import Jobs
 from .services.scoring_pool import ScoringPool
 
 __all__ = ["create_app", "app"]
@@ -164,14 +164,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.sessionmaker = session_factory(engine)
         app.state.secret_key = secret_key(s)
         app.state.signing_key_id = register_signing_key(engine, s).key_id
-        app.state.fit_semaphore = anyio.Semaphore(max(1, s.fit_concurrency))
-        app.state.fit_pool = FitPool(s.fit_concurrency)
+        app.state.jobs = Jobs(s)
+        app.state.fit_pool = app.state.jobs.pool     # the fit worker processes of this server's queue drain
+        if s.queue_in_process:
+            app.state.jobs.start_draining(s.fit_concurrency)
         app.state.scoring_pool = ScoringPool(s.scoring_workers) if s.scoring_workers > 0 else None
         app.state.evaluation_limiter = anyio.CapacityLimiter(max(1, s.evaluation_concurrency, s.scoring_workers))
         try:
             yield
         finally:
-            app.state.fit_pool.close()
+            app.state.jobs.close()
             if app.state.scoring_pool is not None:
                 app.state.scoring_pool.close()
             engine.dispose()

@@ -14,12 +14,17 @@ import queue
 import subprocess
 import sys
 import threading
+import time
 
 from reference import errors as ref_errors
 
 from ..errors import GenerationFailed, LimitExceeded
 
-__all__ = ["FitPool", "run_fit", "run_blind"]
+__all__ = ["FitPool", "FitCancelled", "run_fit", "run_blind", "fit_answer", "fit_request"]
+
+
+class FitCancelled(Exception):
+    """The caller gave the fit up while it ran; its worker was killed."""
 
 
 class _Worker:
@@ -42,14 +47,27 @@ class _Worker:
             except OSError:
                 pass
 
-    def call(self, request: dict, timeout_s: float) -> dict:
-        """Send one request and wait for its answer; raises TimeoutError (worker then killed)."""
+    def call(self, request: dict, timeout_s: float, cancelled=None) -> dict:
+        """Send one request and wait for its answer.
+
+        Raises TimeoutError after ``timeout_s``, FitCancelled as soon as
+        ``cancelled()`` (asked every 0.1 s) is true; the worker is then killed.
+        """
         self.proc.stdin.write(json.dumps(request) + "\n")
         self.proc.stdin.flush()
         box: list = []
         reader = threading.Thread(target=lambda: box.append(self.proc.stdout.readline()), daemon=True)
         reader.start()
-        reader.join(timeout_s)
+        deadline = time.monotonic() + timeout_s
+        while reader.is_alive():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                break
+            reader.join(min(left, 0.1) if cancelled is not None else left)
+            if reader.is_alive() and cancelled is not None and cancelled():
+                self.kill()
+                reader.join(5)
+                raise FitCancelled
         if reader.is_alive() or not box:
             self.kill()
             reader.join(5)
@@ -86,11 +104,11 @@ class FitPool:
         with self._lock:
             self._all.discard(w)
 
-    def run(self, request: dict, timeout_s: float) -> dict:
+    def run(self, request: dict, timeout_s: float, cancelled=None) -> dict:
         with self._slots:
             w = self._take()
             try:
-                answer = w.call(request, timeout_s)
+                answer = w.call(request, timeout_s, cancelled)
             except BaseException:
                 w.kill()
                 self._forget(w)
@@ -106,13 +124,27 @@ class FitPool:
             w.kill()
 
 
-def run_fit(*, pool: FitPool, feature: str, points: list, criterion: str, digits: int, sigma: float | None,
-            timeout_s: float, coordinates: str = "cartesian", radius: str | None = None) -> dict:
+def fit_request(*, feature: str, points: list, criterion: str, digits: int, sigma: float | None,
+                coordinates: str = "cartesian", radius: str | None = None) -> dict:
+    """The worker's request for ``reference.fitting.fit.fit(...)``."""
+    return {"task": "fit", "feature": feature, "points": points, "criterion": criterion, "digits": digits,
+            "sigma": sigma, "coordinates": coordinates, "radius": radius}
+
+
+def _too_slow(timeout_s: float) -> str:
+    return f"the reference fit did not finish within the {timeout_s:g} s limit; send fewer points or ask for fewer digits"
+
+
+def run_fit(*, pool: FitPool, timeout_s: float, **arguments) -> dict:
     """``reference.fitting.fit.fit(...).to_dict()`` computed in a worker, or the error it raised."""
-    req = {"task": "fit", "feature": feature, "points": points, "criterion": criterion, "digits": digits,
-           "sigma": sigma, "coordinates": coordinates, "radius": radius}
-    return _answer(pool, req, timeout_s, f"the reference fit did not finish within the {timeout_s:g} s limit; send "
-                                         f"fewer points or ask for fewer digits")
+    return _answer(pool, fit_request(**arguments), timeout_s, _too_slow(timeout_s))
+
+
+def fit_answer(msg: dict | None, timeout_s: float) -> dict:
+    """The fit document of a worker's answer (None: it ran out of time), or the error it stands for."""
+    if msg is None:
+        raise LimitExceeded(_too_slow(timeout_s))
+    return _interpret(msg)
 
 
 def run_blind(*, pool: FitPool, timeout_s: float, **arguments) -> dict:
@@ -131,12 +163,16 @@ def run_blind(*, pool: FitPool, timeout_s: float, **arguments) -> dict:
 
 
 def _answer(pool: FitPool, req: dict, timeout_s: float, too_slow: str) -> dict:
-    from .. import errors as service_errors
-
     try:
         msg = pool.run(req, timeout_s)
     except TimeoutError:
         raise LimitExceeded(too_slow) from None
+    return _interpret(msg)
+
+
+def _interpret(msg: dict) -> dict:
+    from .. import errors as service_errors
+
     if msg["status"] == "ok":
         return msg["result"]
     if msg["status"] == "error":

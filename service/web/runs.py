@@ -140,7 +140,7 @@ def order_page(
         run = order_run(session=session, participant=participant, order=body, secret=request.app.state.secret_key,
                         max_datasets=settings.run_max_datasets,
                         max_points=settings.run_max_scan_points if body.data == "scanned" else settings.run_max_points,
-                        pool=request.app.state.fit_pool, timeout_s=settings.fit_timeout_s, quota=quota_of(settings))
+                        pool=request.app.state.jobs, timeout_s=settings.fit_timeout_s, quota=quota_of(settings))
     except (ServiceError, FitrefError, ValidationError) as exc:
         session.rollback()
         message, status = _sentence(exc)

@@ -113,11 +113,11 @@ def test_acknowledged_evaluations_survive_a_kill(settings, suite_docs):
 
 
 def test_migrations_match_the_models(settings):
-    from service.db import make_engine, migrate
+    from service.db import make_engine, migrate, not_the_queues
 
     engine = make_engine(settings)
     migrate(engine)
     with engine.connect() as c:
-        diff = compare_metadata(MigrationContext.configure(c), Base.metadata)
+        diff = compare_metadata(MigrationContext.configure(c, opts={"include_name": not_the_queues}), Base.metadata)
     engine.dispose()
     assert diff == []

@@ -338,6 +338,10 @@ def test_on_postgresql_the_service_role_cannot_update_delete_or_truncate_the_rec
         with eng.begin() as c:
             c.execute(text(f"SET LOCAL ROLE {role}"))
             assert c.execute(text("SELECT count(*) FROM evaluations")).scalar() == 1
+            # the job queue's tables it may use as huey does: put, take out again
+            c.execute(text("INSERT INTO fitref_queue_kv (queue, key, value) VALUES ('probe', 'k', '\\x00')"))
+            c.execute(text("UPDATE fitref_queue_kv SET value = '\\x01' WHERE queue = 'probe'"))
+            assert c.execute(text("DELETE FROM fitref_queue_kv WHERE queue = 'probe'")).rowcount == 1
     finally:
         with eng.begin() as c:
             for stmt in _migration_0004()._postgresql_triggers():

@@ -5,11 +5,11 @@ from typing import Annotated
 
 import anyio
 from fastapi import APIRouter, Body, Request
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, Response
 
 from ...errors import LimitExceeded, error_responses
 from ...schemas import FitCreate, FitPublic
-from ...services.fitting import run_fit
+from ...services.fitting import fit_answer, fit_request
 from ...services.test_runs import refuse_open_blind_points
 from ..decimal_json import DecimalRoute
 from ..deps import SettingsDep
@@ -18,13 +18,14 @@ from ..examples import FIT_EXAMPLES
 router = APIRouter(prefix="/fits", tags=["fits"], route_class=DecimalRoute)
 
 @router.post("", operation_id="create_fit", response_model=FitPublic, summary="Fit your own points",
-             responses=error_responses(400, 409, 413))
+             responses=error_responses(400, 409, 413, 503))
 async def create_fit(body: Annotated[FitCreate, Body(openapi_examples=FIT_EXAMPLES)], settings: SettingsDep,
                      request: Request):
     """Certified least-squares reference fit of the points sent, within the service's size and time limits.
 
-    The fit runs in a separate process; it is stopped, and the request answered
-    with 422, when it exceeds the time limit.  The points of a blind dataset of a test run still open, and near
+    The fit is a job on the service's queue, computed in a separate process; it is stopped, and the request
+    answered with 422, when it exceeds the time limit, and stopped when the client hangs up.  When the queue is
+    full the answer is 503 with Retry-After.  The points of a blind dataset of a test run still open, and near
     copies of them (shifted, reordered, rotated, a point dropped), are refused with 409 until the run's results
     are in: the service is no oracle for its own blind test.
     """
@@ -40,10 +41,9 @@ async def create_fit(body: Annotated[FitCreate, Body(openapi_examples=FIT_EXAMPL
             refuse_open_blind_points(connection=conn, points=points, coordinates=body.coordinates)
 
     await anyio.to_thread.run_sync(check)
-    async with request.app.state.fit_semaphore:
-        doc = await anyio.to_thread.run_sync(
-            lambda: run_fit(pool=request.app.state.fit_pool, feature=body.feature, points=points, criterion=body.criterion,
-                            coordinates=body.coordinates, radius=None if body.radius is None else str(body.radius),
-                            digits=body.digits, sigma=body.sigma, timeout_s=settings.fit_timeout_s)
-        )
-    return JSONResponse(doc)
+    job = fit_request(feature=body.feature, points=points, criterion=body.criterion, coordinates=body.coordinates,
+                      radius=None if body.radius is None else str(body.radius), digits=body.digits, sigma=body.sigma)
+    answer = await request.app.state.jobs.run_async(job, settings.fit_timeout_s, request.is_disconnected)
+    if answer is None:      # the client hung up: the job was revoked (stopped if it ran), nobody reads this
+        return Response(status_code=499)
+    return JSONResponse(fit_answer(None if answer.get("status") == "timeout" else answer, settings.fit_timeout_s))

@@ -33,7 +33,7 @@ def create_test_run(body: Annotated[TestRunCreate, Body(openapi_examples=TEST_RU
     run = order_run(session=session, participant=participant, order=body, secret=request.app.state.secret_key,
                     max_datasets=settings.run_max_datasets,
                     max_points=settings.run_max_scan_points if body.data == "scanned" else settings.run_max_points,
-                    pool=request.app.state.fit_pool, timeout_s=settings.fit_timeout_s,
+                    pool=request.app.state.jobs, timeout_s=settings.fit_timeout_s,
                     quota=quota_of(settings))
     view = run_view(session=session, run=crud.get_test_run(session=session, run_id=run.id))
     return JSONResponse(view, status_code=201, headers={"Location": f"/v1/test-runs/{run.id}"})

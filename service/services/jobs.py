@@ -22,6 +22,7 @@ import threading
 
 import anyio
 from huey import PostgresHuey, SqliteHuey
+from huey.exceptions import ResultTimeout
 from sqlalchemy.engine import make_url
 
 from ..errors import QueueFull
@@ -105,6 +106,9 @@ class Jobs:
         wait = timeout_s * (self.max_queued + 2) / max(1, self.settings.fit_concurrency) + 5
         try:
             answer = result.get(blocking=True, timeout=wait, max_delay=0.2)
+        except ResultTimeout:
+            self.abandon(result)
+            raise TimeoutError from None
         except BaseException:
             self.abandon(result)
             raise

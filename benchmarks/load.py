@@ -461,28 +461,34 @@ def _rss_bytes(pid: int) -> int:
 
 
 async def _big_post(port, path, size, chunked) -> bytes:
-    """POST ``size`` bytes of a fits body, honestly announced or chunked; the status the server answered."""
+    """POST ``size`` bytes of a fits body, honestly announced or chunked; the status the server answered.
+
+    The answer is read while the body is being sent: a server that refuses stops reading, and one that closed
+    the connection would make the client's further writes reset it (and lose the answer unread).
+    """
     reader, writer = await asyncio.open_connection("127.0.0.1", port)
     head = f"POST {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
     head += "Transfer-Encoding: chunked\r\n\r\n" if chunked else f"Content-Length: {size}\r\n\r\n"
     piece = b'[1.25, 2.5, 3.75],' * (262144 // 18)
+    answer = asyncio.create_task(reader.readline())
     try:
-        writer.write(head.encode() + (b"" if chunked else b'{"feature": "sphere", "points": ['))
+        start = b'{"feature": "sphere", "points": ['
+        writer.write(head.encode() + (b"%x\r\n%s\r\n" % (len(start), start) if chunked else start))
+        await writer.drain()
+        await asyncio.wait([answer], timeout=0.5)
         sent = 0
-        while sent < size:
+        while sent < size and not answer.done():
             data = piece[: size - sent]
             writer.write(b"%x\r\n%s\r\n" % (len(data), data) if chunked else data)
             await writer.drain()
             sent += len(data)
-            if reader.at_eof() or getattr(reader, "_buffer", b""):
-                break                   # the server has answered (and stopped reading)
-        if chunked and sent >= size:
+        if chunked and not answer.done():
             writer.write(b"0\r\n\r\n")
             await writer.drain()
     except (ConnectionResetError, BrokenPipeError):
         pass
     try:
-        line = await asyncio.wait_for(reader.readline(), 30)
+        line = await asyncio.wait_for(answer, 30)
     except (asyncio.TimeoutError, ConnectionResetError):
         line = b""
     writer.close()

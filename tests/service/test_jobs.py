@@ -137,3 +137,32 @@ def test_an_abandoned_waiting_fit_is_never_run(tmp_path, suite_dir):
             assert list(jobs.pool._all) == []          # no fit worker was ever started for it
 
     asyncio.run(scenario())
+
+
+def test_fitref_worker_drains_the_queue_from_another_process(tmp_path, suite_dir):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from service.db import init_database
+    from service.services.jobs import Jobs
+
+    s = _settings(tmp_path, suite_dir, queue_in_process=False)
+    init_database(s).dispose()
+    env = {**os.environ, "FITREF_DATA_DIR": str(tmp_path), "FITREF_DATASETS_DIR": str(suite_dir),
+           "FITREF_LOAD_OPEN_SUITE": "false"}
+    env.pop("FITREF_DATABASE_URL", None)
+    worker = subprocess.Popen([sys.executable, "-m", "service.cli", "worker", "--fits", "1"], env=env,
+                              cwd=Path(__file__).resolve().parents[2], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True)
+    jobs = Jobs(s)           # this process only submits: it starts no drain of its own
+    try:
+        answer = jobs.run(fit_request(feature="sphere", points=sphere_points(30), criterion="orthogonal", digits=15,
+                                      sigma=None), 60)
+        assert answer["status"] == "ok" and answer["result"]["feature"] == "sphere"
+        assert list(jobs.pool._all) == []       # computed by the worker process, not here
+    finally:
+        worker.send_signal(signal.SIGINT)
+        _, err = worker.communicate(timeout=60)
+        jobs.close()
+    assert "draining the job queue" in err

@@ -49,6 +49,9 @@ def _context():
 
 def _serve(conn, cache_size: int) -> None:
     """The worker's loop: ``(key, dataset | None, arguments)`` in, ``("ok", report)`` or an error out."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C is the server's to handle: it then closes the pool
     from reference.errors import FitrefError
     from service.errors import ServiceError
     from service.services.scoring import score

@@ -43,16 +43,33 @@ class Settings(BaseSettings):
     public_url: str | None = Field(
         default=None, description="The service's public address, named on certificates for their verification; "
                                   "default the address each request came to.")
-    max_body_bytes: int = Field(default=32 * 1024 * 1024, description="Largest request body accepted, in bytes.")
+    max_body_bytes: int = Field(default=1024 * 1024, description="Largest request body accepted by a route without a "
+                                                                 "limit of its own, in bytes.")
     max_batch: int = Field(default=1000, description="Most evaluations in one POST /v1/evaluations.")
+    evaluation_max_body_bytes: int | None = Field(
+        default=None, description="Largest body of POST /v1/evaluations, in bytes; default sized from max_batch "
+                                  "(64 KiB + 4 KiB per result).")
     fit_max_points: int = Field(default=2000, description="Most points in one POST /v1/fits.")
+    fit_max_body_bytes: int | None = Field(
+        default=None, description="Largest body of POST /v1/fits, in bytes; default sized from fit_max_points "
+                                  "(64 KiB + 320 bytes per point: three numbers of up to about 100 characters).")
     fit_timeout_s: float = Field(default=30.0, description="Wall-clock limit of one POST /v1/fits, and of one blind "
                                                            "dataset of a test run, in seconds.")
     fit_max_digits: int = Field(default=50, description="Most significant digits a POST /v1/fits may ask for.")
     fit_concurrency: int = Field(default=1, description="Reference fits and blind datasets certified at the same time "
                                                         "(each in its own process).")
+    queue_max: int = Field(default=8, description="Most jobs (reference fits, blind datasets) waiting in the job queue; "
+                                                  "more are answered 503 with Retry-After.")
+    queue_in_process: bool = Field(
+        default=True, description="The server process drains the job queue itself (fit_concurrency fits at a time); "
+                                  "false when `fitref worker` processes drain it.")
     evaluation_concurrency: int = Field(
-        default=2, description="Evaluations scored at the same time in one worker process (threads; scoring holds the GIL).")
+        default=2, description="Evaluation requests handled at the same time by one server process (threads: the "
+                               "database work, and waiting for a scoring worker).")
+    scoring_workers: int = Field(
+        default=2, description="Scoring worker processes of one server process: comparisons run there, each with its own "
+                               "precision state, so that no request waits on another's arithmetic; 0 scores in the "
+                               "server's threads, one at a time (the offline path's lock).")
     run_max_open: int = Field(default=3, description="Most test runs one participant may have open at once (ordered, "
                                                      "results not yet in); more are answered 429.")
     runs_per_hour: int = Field(default=10, description="Most test runs one participant may order in an hour; more are "
@@ -61,6 +78,12 @@ class Settings(BaseSettings):
     run_max_points: int = Field(default=200, description="Most points in each blind dataset of a test run.")
     run_max_scan_points: int = Field(
         default=3000, description="Most points in each blind scanned dataset (simulated scans fit in seconds at this size).")
+
+    def body_limits(self) -> dict[tuple[str, str], int]:
+        """The routes with a body limit of their own: (method, path) -> bytes; others take ``max_body_bytes``."""
+        evaluations = self.evaluation_max_body_bytes or 64 * 1024 + 4096 * max(1, self.max_batch)
+        fits = self.fit_max_body_bytes or 64 * 1024 + 320 * max(1, self.fit_max_points)
+        return {("POST", "/v1/evaluations"): evaluations, ("POST", "/v1/fits"): fits}
 
     @property
     def url(self) -> str:

@@ -140,7 +140,7 @@ def order_page(
         run = order_run(session=session, participant=participant, order=body, secret=request.app.state.secret_key,
                         max_datasets=settings.run_max_datasets,
                         max_points=settings.run_max_scan_points if body.data == "scanned" else settings.run_max_points,
-                        pool=request.app.state.fit_pool, timeout_s=settings.fit_timeout_s, quota=quota_of(settings))
+                        pool=request.app.state.jobs, timeout_s=settings.fit_timeout_s, quota=quota_of(settings))
     except (ServiceError, FitrefError, ValidationError) as exc:
         session.rollback()
         message, status = _sentence(exc)
@@ -207,7 +207,7 @@ async def run_results(
                                     results=items)
         settings = request.app.state.settings
         submit_results(session=session, run=run, participant=participant, body=body, data_dir=settings.data_dir,
-                       issuer_url=issuer_url(settings, request))
+                       issuer_url=issuer_url(settings, request), pool=request.app.state.scoring_pool)
 
     try:
         await run_in_threadpool(submit)

@@ -33,7 +33,7 @@ def create_test_run(body: Annotated[TestRunCreate, Body(openapi_examples=TEST_RU
     run = order_run(session=session, participant=participant, order=body, secret=request.app.state.secret_key,
                     max_datasets=settings.run_max_datasets,
                     max_points=settings.run_max_scan_points if body.data == "scanned" else settings.run_max_points,
-                    pool=request.app.state.fit_pool, timeout_s=settings.fit_timeout_s,
+                    pool=request.app.state.jobs, timeout_s=settings.fit_timeout_s,
                     quota=quota_of(settings))
     view = run_view(session=session, run=crud.get_test_run(session=session, run_id=run.id))
     return JSONResponse(view, status_code=201, headers={"Location": f"/v1/test-runs/{run.id}"})
@@ -59,7 +59,8 @@ def submit_test_run_results(run_id: RunIdPath,
     """
     run = owned_run(session=session, run_id=run_id, participant=participant)
     report = submit_results(session=session, run=run, participant=participant, body=body,
-                            data_dir=settings.data_dir, issuer_url=issuer_url(settings, request))
+                            data_dir=settings.data_dir, issuer_url=issuer_url(settings, request),
+                            pool=request.app.state.scoring_pool)
     return JSONResponse(report, status_code=201)
 
 

@@ -7,7 +7,7 @@ sentence and exits with status 2.
 from __future__ import annotations
 
 __all__ = ["FitrefError", "InputError", "DegenerateDataError", "UnknownFeatureError", "NotFoundError",
-           "GenerationError"]
+           "GenerationError", "CertificationError"]
 
 
 class FitrefError(Exception):
@@ -32,3 +32,7 @@ class NotFoundError(FitrefError):
 
 class GenerationError(FitrefError):
     """A design could not be turned into a certified dataset."""
+
+
+class CertificationError(FitrefError):
+    """A candidate optimum was found but its optimality conditions could not be proven."""

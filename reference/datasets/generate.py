@@ -65,7 +65,7 @@ from mpmath import mp
 from ..fitting import sensitivity
 from ..numerics.arith import F64, MP, exclusive_precision
 from ..errors import GenerationError, InputError
-from ..geometry import CRITERIA, FEATURES, get_feature
+from ..geometry import CONTACT_PAIRS, CRITERIA, FEATURES, get_feature
 from ..fitting.fit import fit, prepare_points
 from ..numerics.numbers import decimals_for, fixed
 
@@ -102,7 +102,8 @@ ORIENTATIONS_2D = ("x", "y", "xy45", "random")
 
 # every registered (feature, criterion): orthogonal distances, the two-stage projected
 # circle, and directional range data (errors along the scan rays from the origin)
-GENERATED_PAIRS = tuple((f, c) for f in FEATURES for c in CRITERIA[f])
+# the least-squares pairs the null-space method generates; the contact-based ones are built in datasets/contacts
+GENERATED_PAIRS = tuple((f, c) for f in FEATURES for c in CRITERIA[f] if (f, c) not in CONTACT_PAIRS)
 
 _SURFACE_FEATURES = {"sphere", "cylinder", "cone", "plane", "torus"}
 

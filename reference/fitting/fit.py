@@ -30,7 +30,7 @@ from ..numerics.arith import (ARB, F64, GM, IV, MP, arb_precision, arb_to_iv, ex
                               iv_hi, iv_lo, to_mp)
 from .certify import FastEvaluators, krawczyk
 from ..errors import InputError, UnknownFeatureError
-from ..geometry import FEATURES, get_feature
+from ..geometry import CONTACT_PAIRS, FEATURES, get_feature
 from ..numerics.numbers import bound_string, centroid, decimals_for, fixed, to_decimal
 from .solver import _evaluate, polish, solve_from, subsample
 
@@ -76,6 +76,9 @@ class FitResult:
     coordinates: str = "cartesian"  # or "polar": rows d, φ, θ from a scanner at the origin
     known: dict = field(default_factory=dict)  # canonical entries held at given values
     noise_in: tuple = ()            # data coordinates σ applies to (empty: all)
+    # contact-based criteria (reference.fitting.contact): "global" or "local", and the contacts' record
+    optimality: str | None = None
+    contact: dict = field(default_factory=dict)
     trace: tuple = field(default=(), repr=False)
     # for reuse by sensitivities, datasets and comparison (not serialised)
     internal: dict = field(default_factory=dict, repr=False, compare=False)
@@ -111,6 +114,9 @@ class FitResult:
             out["known"] = dict(self.known)
         if self.noise_in:
             out["covariance"]["noise_in"] = list(self.noise_in)
+        if self.optimality is not None:
+            out["optimality"] = self.optimality
+            out["contacts"] = dict(self.contact)
         if include_trace:
             out["trace"] = [s.__dict__ for s in self.trace]
         return out
@@ -246,7 +252,10 @@ def fit(
         shortest repr).  Taken as exact.
     criterion : str
         ``"orthogonal"`` (default); ``"directional"`` for spheres scanned from
-        the origin (seed 000 §3); for ``circle3d``, ``"projected"``.
+        the origin (seed 000 §3); for ``circle3d``, ``"projected"``; where a
+        feature's module registers one, ``"minimum_zone"``,
+        ``"minimum_circumscribed"`` or ``"maximum_inscribed"``: the contact-based
+        fit of :mod:`reference.fitting.contact` (no covariance; ``optimality``).
     coordinates : str
         ``"cartesian"`` (default) or ``"polar"``: rows ``d φ θ`` (range, azimuth,
         elevation from the x-y plane, radians) from a scanner at the origin
@@ -266,6 +275,10 @@ def fit(
     if feature not in FEATURES:
         raise UnknownFeatureError(f"unknown feature {feature!r}; known features: {', '.join(sorted(FEATURES))}")
     feat = get_feature(feature, criterion, coordinates)
+    if (feature, criterion) in CONTACT_PAIRS:       # minimum zone, circumscribed, inscribed (issue 14)
+        from .contact import contact_fit
+        return contact_fit(feature, points, criterion=criterion, coordinates=coordinates, radius=radius,
+                           digits=digits, sigma=sigma)
     if radius is not None:
         feat = feat.with_known(radius=radius)
     if not isinstance(digits, int) or isinstance(digits, bool) or not 1 <= digits <= 200:

@@ -17,7 +17,7 @@ from .sphere_directional import FEATURE as _sphere_directional
 from .sphere_directional import FEATURE_POLAR as _sphere_directional_polar
 from .sphere_range import FEATURE_POLAR as _sphere_orthogonal_polar
 
-__all__ = ["Chart", "Feature", "FEATURES", "CRITERIA", "COORDINATES", "get_feature"]
+__all__ = ["Chart", "Feature", "FEATURES", "CRITERIA", "COORDINATES", "CONTACT_PAIRS", "get_feature"]
 
 _REGISTRY = {
     ("sphere", "orthogonal"): _sphere,
@@ -49,7 +49,8 @@ def get_feature(name: str, criterion: str = "orthogonal", coordinates: str = "ca
     if name not in FEATURES:
         raise UnknownFeatureError(f"unknown feature {name!r}; known features: {', '.join(FEATURES)}")
     try:
-        feat = _REGISTRY[(name, criterion)]
+        # a contact-based criterion uses the feature's geometry (its parameters and distances) as it is
+        feat = _REGISTRY[(name, "orthogonal" if (name, criterion) in CONTACT_PAIRS else criterion)]
     except KeyError:
         raise UnknownFeatureError(
             f"the criterion {criterion!r} is not available for a {name}; available: {', '.join(CRITERIA[name])}"
@@ -62,3 +63,10 @@ def get_feature(name: str, criterion: str = "orthogonal", coordinates: str = "ca
         return _POLAR[(name, criterion)]
     except KeyError:
         raise UnknownFeatureError(f"polar range data are not available for a {name} fitted by the {criterion} criterion") from None
+
+
+# the contact-based criteria (issue 14): a feature lists them once reference.fitting.minimax registers its solver
+from ..fitting.minimax import CONTACT_CRITERIA as _CONTACT_CRITERIA, SOLVERS as _CONTACT_SOLVERS  # noqa: E402
+
+CONTACT_PAIRS = tuple((f, c) for f in FEATURES for c in _CONTACT_CRITERIA if (f, c) in _CONTACT_SOLVERS)
+CRITERIA = {name: CRITERIA[name] + tuple(c for f, c in CONTACT_PAIRS if f == name) for name in FEATURES}

@@ -6,3 +6,28 @@ feature's module finds the contacts, encloses the solution of their equations
 and proves the optimality conditions in interval or exact arithmetic
 (:mod:`reference.fitting.minimax.common` holds what they share).
 """
+from __future__ import annotations
+
+from .common import OPTIMALITY, ContactSolution
+
+#: the contact-based criteria, in the order the documentation gives them
+CONTACT_CRITERIA = ("minimum_zone", "minimum_circumscribed", "maximum_inscribed")
+
+# one line per feature module: its SOLVERS (criterion -> solve(points, *, digits)) under its feature's name.
+# A solver module must not import reference.geometry at import time (the geometry registry imports this package).
+from .circle2d import SOLVERS as _circle2d  # noqa: E402
+
+SOLVERS = {
+    (feature, criterion): solve
+    for feature, module in (
+        ("circle2d", _circle2d),
+    )
+    for criterion, solve in module.items()
+}
+
+__all__ = ["SOLVERS", "CONTACT_CRITERIA", "ContactSolution", "OPTIMALITY", "get_solver"]
+
+
+def get_solver(feature: str, criterion: str):
+    """The registered solver of (feature, criterion), or None."""
+    return SOLVERS.get((feature, criterion))

@@ -1,0 +1,483 @@
+"""Circles in the plane by the contact-based criteria, certified in exact arithmetic.
+
+Every centre that contacts determine is rational (the intersection of
+bisectors, :mod:`reference.fitting.minimax.exact`), so feasibility — every
+point inside the zone, on the allowed side of the circle — is decided exactly
+on the rational squared distances, and the multipliers of the optimality
+conditions are exact rationals (inscribed, circumscribed) or Arb balls
+(minimum zone, where the two radii enter through their square roots).
+
+* ``minimum_circumscribed`` — Welzl's algorithm on rationals; global.
+* ``maximum_inscribed`` — the centre inside the points' convex hull,
+  maximising the distance to the nearest point: the optimum is a vertex of the
+  nearest-point Voronoi diagram (a Delaunay circumcentre) or a crossing of a
+  Voronoi edge with the hull's boundary.  Delaunay in float64 proposes every
+  such candidate; the best is proven exactly (empty circle, the centre inside
+  the hull, positive multipliers: a strict local maximum).
+* ``minimum_zone`` — two concentric circles of least radial separation:
+  sequential linear programming (``scipy.optimize.linprog``) from several
+  starts, an exchange over the near-active points' 2+2, 3+1 and 1+3 contact
+  patterns, and the winner's conditions proven (interlaced contacts appear
+  as positive multipliers; four independent active constraints with positive
+  multipliers make it a strict local minimum).
+
+The two last are stated ``local``: the search covers the candidates named,
+but no exhaustive argument is checked in exact arithmetic.
+
+References
+----------
+seed 002_* §5.1 (the circle, its centre and radius); seed 000_* §1 (distances
+to a sphere, here its 2D section).
+"""
+from __future__ import annotations
+
+from itertools import combinations
+
+import numpy as np
+from flint import arb, arb_mat, fmpq, fmpq_mat
+from scipy.optimize import linprog
+from scipy.spatial import ConvexHull, Delaunay, QhullError
+
+from ...errors import CertificationError, DegenerateDataError
+from ...numerics.arith import arb_precision
+from .common import ContactSolution
+from .exact import Publisher, barycentric, circumcentre, circumscribed, lower_str, q_str, read_points, sq_dist
+
+__all__ = ["SOLVERS", "minimum_circumscribed", "maximum_inscribed", "minimum_zone"]
+
+_COLLINEAR = "the points are collinear, so no circle is defined"
+
+
+def minimum_circumscribed(points, *, digits: int = 30) -> ContactSolution:
+    """The smallest circle containing every point (exact, global)."""
+    return circumscribed(points, dim=2, feature="circle2d", digits=digits)
+
+
+# --------------------------------------------------------------------------- inscribed
+
+def _hull(x):
+    try:
+        return ConvexHull(x), Delaunay(x)
+    except QhullError:
+        raise DegenerateDataError(_COLLINEAR) from None
+
+
+def _inscribed_candidates(x, hull, tri):
+    """Float64 candidates (value, kind, data), best first.
+
+    kind "vertex": data = the Delaunay triangle's vertex indices;
+    kind "edge": data = (p, q, hull facet index), the crossing of p and q's
+    Voronoi edge with that facet.
+    """
+    eq = hull.equations                 # n·x + off ≤ 0 inside
+    tol = 1e-12 * max(1.0, float(np.max(np.abs(x))))
+    A = x[tri.simplices]
+    a, b, c = A[:, 0], A[:, 1], A[:, 2]
+    ba, ca = b - a, c - a
+    d = 2 * (ba[:, 0] * ca[:, 1] - ba[:, 1] * ca[:, 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ux = (ca[:, 1] * (ba ** 2).sum(1) - ba[:, 1] * (ca ** 2).sum(1)) / d
+        uy = (ba[:, 0] * (ca ** 2).sum(1) - ca[:, 0] * (ba ** 2).sum(1)) / d
+    cc = a + np.column_stack([ux, uy])
+    ok = np.isfinite(cc).all(1)
+    inside = ok & ((cc @ eq[:, :2].T + eq[:, 2]) <= tol).all(1)
+    out = [(float(np.hypot(*(cc[t] - a[t]))), "vertex", tuple(int(v) for v in tri.simplices[t]))
+           for t in np.nonzero(inside)[0]]
+    # Voronoi edges (dual to Delaunay edges) that cross the hull's boundary
+    segs = []
+    for t in range(len(tri.simplices)):
+        for j in range(3):
+            nb = tri.neighbors[t, j]
+            if nb != -1 and nb < t:
+                continue
+            p, q = [int(v) for k, v in enumerate(tri.simplices[t]) if k != j]
+            if not ok[t]:
+                continue
+            if nb == -1:
+                e = x[q] - x[p]
+                nrm = np.array([e[1], -e[0]])
+                if nrm @ (x[tri.simplices[t, j]] - x[p]) > 0:
+                    nrm = -nrm
+                segs.append((cc[t], nrm / np.linalg.norm(nrm), np.inf, p, q))
+            elif ok[nb] and not (inside[t] and inside[nb]):
+                segs.append((cc[t], cc[nb] - cc[t], 1.0, p, q))
+    if segs:
+        X0 = np.array([s[0] for s in segs])
+        D = np.array([s[1] for s in segs])
+        smax = np.array([s[2] for s in segs])
+        chunk = max(1, 4_000_000 // max(len(eq), 1))
+        for lo in range(0, len(segs), chunk):
+            sl = slice(lo, lo + chunk)
+            g0 = X0[sl] @ eq[:, :2].T + eq[:, 2]      # (m, h)
+            gd = D[sl] @ eq[:, :2].T
+            with np.errstate(divide="ignore", invalid="ignore"):
+                s = -g0 / gd
+            s_in = np.where(gd < 0, s, -np.inf).max(1)
+            s_out = np.where(gd > 0, s, np.inf).min(1)
+            f_in = np.where(gd < 0, s, -np.inf).argmax(1)
+            f_out = np.where(gd > 0, s, np.inf).argmin(1)
+            parallel_out = ((gd == 0) & (g0 > tol)).any(1)
+            for k in range(len(s_in)):
+                i = lo + k
+                lo_s, hi_s = max(s_in[k], 0.0), min(s_out[k], smax[i])
+                if parallel_out[k] or lo_s > hi_s:
+                    continue
+                p, q = segs[i][3], segs[i][4]
+                for sv, face, real in ((s_in[k], f_in[k], s_in[k] > 0), (s_out[k], f_out[k], s_out[k] < smax[i])):
+                    if real and np.isfinite(sv):
+                        pt = X0[i] + sv * D[i]
+                        out.append((float(np.hypot(*(pt - x[p]))), "edge", (p, q, int(face))))
+    out.sort(key=lambda t: -t[0])
+    return out
+
+
+def _cross(o, a, b):
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def _prove_vertex(pts, tri_idx):
+    """Exact certificate of an inscribed circle through three points: None if it fails."""
+    Q = pts.q
+    c = circumcentre([Q[i] for i in tri_idx])
+    if c is None:
+        return None
+    r2 = sq_dist(Q[tri_idx[0]], c)
+    d2 = [sq_dist(p, c) for p in Q]
+    if any(v < r2 for v in d2):
+        return None
+    on = [i for i in range(pts.n) if d2[i] == r2]
+    if len(on) > 12:
+        return None
+    # λ > 0 on at least three contacts: the sum of every nonnegative barycentric triple
+    total = {i: fmpq(0) for i in on}
+    count = 0
+    for sub in combinations(on, 3):
+        lam = barycentric(c, [Q[i] for i in sub])
+        if lam is not None and all(v >= 0 for v in lam):
+            count += 1
+            for i, v in zip(sub, lam):
+                total[i] += v
+    if not count:
+        return None
+    lam = {i: v / count for i, v in total.items()}
+    if sum(1 for v in lam.values() if v > 0) < 3:
+        return None
+    return {"c": c, "r2": r2, "d2": d2, "on": on, "lam": lam, "face": None}
+
+
+def _prove_edge(pts, hull, p, q, face):
+    """Exact certificate of an inscribed circle touching p and q with its centre on a hull edge."""
+    Q = pts.q
+    a, b = [int(v) for v in hull.simplices[face]]
+    A, B = Q[a], Q[b]
+    sides = [_cross(A, B, P) for P in Q]
+    if all(s <= 0 for s in sides):
+        sign = -1
+    elif all(s >= 0 for s in sides):
+        sign = 1
+    else:
+        return None                       # not a hull edge in exact arithmetic
+    # c on the line AB and equidistant from p and q: a 2×2 rational system
+    P, R = Q[p], Q[q]
+    e = [B[0] - A[0], B[1] - A[1]]
+    M = fmpq_mat(2, 2, [2 * (R[0] - P[0]), 2 * (R[1] - P[1]), -e[1], e[0]])
+    rhs = fmpq_mat(2, 1, [R[0] ** 2 + R[1] ** 2 - P[0] ** 2 - P[1] ** 2, -e[1] * A[0] + e[0] * A[1]])
+    try:
+        s = M.solve(rhs)
+    except ZeroDivisionError:
+        return None
+    c = [s[0, 0], s[1, 0]]
+    t = ((c[0] - A[0]) * e[0] + (c[1] - A[1]) * e[1]) / (e[0] ** 2 + e[1] ** 2)
+    if not 0 < t < 1:
+        return None
+    r2 = sq_dist(P, c)
+    d2 = [sq_dist(x, c) for x in Q]
+    if any(v < r2 for v in d2):
+        return None
+    on = [i for i in range(pts.n) if d2[i] == r2]
+    # the outward normal: the side the points are not on
+    nrm = [e[1], -e[0]] if sign == 1 else [-e[1], e[0]]
+    # μ_p (c − p) + μ_q (c − q) = ν' n,  μ_p + μ_q = 1
+    K = fmpq_mat(3, 3, [c[0] - P[0], c[0] - R[0], -nrm[0], c[1] - P[1], c[1] - R[1], -nrm[1], 1, 1, 0])
+    try:
+        m = K.solve(fmpq_mat(3, 1, [0, 0, 1]))
+    except ZeroDivisionError:
+        return None
+    mu = [m[0, 0], m[1, 0], m[2, 0]]
+    if not all(v > 0 for v in mu):
+        return None
+    lam = {i: fmpq(0) for i in on}
+    lam[p], lam[q] = mu[0], mu[1]
+    return {"c": c, "r2": r2, "d2": d2, "on": on, "lam": lam, "face": (a, b), "nu": mu[2]}
+
+
+def maximum_inscribed(points, *, digits: int = 30) -> ContactSolution:
+    """The largest circle with its centre inside the points' convex hull and no point inside it."""
+    pts = read_points(points, 2, 3, "circle")
+    hull, tri = _hull(pts.x)
+    cands = _inscribed_candidates(pts.x, hull, tri)
+    best = None
+    tried = 0
+    for value, kind, data in cands:
+        if best is not None and value < best[0] * (1 - 1e-9):
+            break
+        if tried >= 24:
+            break
+        tried += 1
+        got = _prove_vertex(pts, data) if kind == "vertex" else _prove_edge(pts, hull, *data)
+        if got is not None and (best is None or got["r2"] > best[1]["r2"]):
+            best = (value, got)
+    if best is None:
+        raise CertificationError("no inscribed circle among the Voronoi candidates could be proven optimal")
+    got = best[1]
+    pub = Publisher(digits, pts.extent)
+    centre = [pub.rational(v, position=True) for v in got["c"]]
+    radius = pub.sqrt(got["r2"])
+    rest = [v for i, v in enumerate(got["d2"]) if v != got["r2"]]
+    margin = "0"
+    if rest:
+        with arb_precision(pub.bits):
+            margin = lower_str(arb(min(rest)).sqrt() - arb(got["r2"]).sqrt())
+    on = got["on"]
+    positive = [i for i in on if got["lam"][i] > 0]
+    if got["face"] is None:
+        how = (f"the centre is a convex combination with positive weights (exact) of the contacts {positive}, "
+               f"so it lies inside the hull")
+    else:
+        how = (f"the centre lies strictly inside the hull edge {list(got['face'])} (proven exactly a hull edge), "
+               f"and the contacts {positive} and that edge carry positive multipliers (exact)")
+    warnings = []
+    if len(on) > len(positive):
+        warnings.append(f"{len(on)} points lie exactly on the inscribed circle; "
+                        f"{len(on) - len(positive)} of them carry multiplier 0")
+    return ContactSolution(
+        feature="circle2d", criterion="maximum_inscribed",
+        parameters={"center": [s for s, _ in centre], "radius": radius[0]},
+        bounds={"center": [b for _, b in centre], "radius": radius[1]},
+        optimality="local", contacts=tuple(on),
+        multipliers=tuple(q_str(got["lam"][i]) for i in on),
+        margin=margin,
+        certificate=(f"exact: no point lies inside the circle, {how}: a strict local maximum; the search "
+                     f"compared all {len(cands)} Voronoi candidates (Delaunay circumcentres inside the hull and "
+                     f"Voronoi edges crossing its boundary) in float64 and proved the best {tried}"),
+        warnings=tuple(warnings),
+    )
+
+
+# --------------------------------------------------------------------------- minimum zone
+
+def _kasa(x):
+    """The algebraic (Kåsa) circle's centre in float64: a start."""
+    A = np.column_stack([2 * x, np.ones(len(x))])
+    sol = np.linalg.lstsq(A, (x ** 2).sum(1), rcond=None)[0]
+    return sol[:2]
+
+
+def _zone_at(x, c):
+    d = np.hypot(x[:, 0] - c[0], x[:, 1] - c[1])
+    return float(d.max() - d.min()), d
+
+
+def _slp(x, c, scale, iters=80):
+    """Sequential linear programming with a trust region for min (max d − min d)."""
+    z, d = _zone_at(x, c)
+    delta = 0.1 * scale
+    for _ in range(iters):
+        if delta < 1e-15 * scale:
+            break
+        m = 2 * np.sqrt(2) * delta
+        act = np.nonzero((d >= d.max() - m) | (d <= d.min() + m))[0]
+        u = (c - x[act]) / d[act, None]
+        # variables δx, δy, R, r ; minimise R − r
+        A = np.vstack([np.column_stack([u, -np.ones(len(act)), np.zeros(len(act))]),
+                       np.column_stack([-u, np.zeros(len(act)), np.ones(len(act))])])
+        b = np.concatenate([-d[act], d[act]])
+        res = linprog([0, 0, 1, -1], A_ub=A, b_ub=b, bounds=[(-delta, delta)] * 2 + [(None, None)] * 2,
+                      method="highs")
+        if res.status != 0:
+            break
+        cn = c + res.x[:2]
+        zn, dn = _zone_at(x, cn)
+        if zn < z:
+            c, z, d = cn, zn, dn
+            if np.max(np.abs(res.x[:2])) < 0.5 * delta:
+                delta *= 0.5
+        else:
+            delta *= 0.25
+    return c, z
+
+
+def _float_centre(x, outer, inner):
+    """The centre fixed by a contact pattern, float64 (points already shifted near the origin)."""
+    if len(outer) == 2 and len(inner) == 2:
+        rows = [x[outer[1]] - x[outer[0]], x[inner[1]] - x[inner[0]]]
+        rhs = [(x[outer[1]] ** 2).sum() - (x[outer[0]] ** 2).sum(), (x[inner[1]] ** 2).sum() - (x[inner[0]] ** 2).sum()]
+    else:
+        three = outer if len(outer) == 3 else inner
+        rows = [x[three[1]] - x[three[0]], x[three[2]] - x[three[0]]]
+        rhs = [(x[three[1]] ** 2).sum() - (x[three[0]] ** 2).sum(), (x[three[2]] ** 2).sum() - (x[three[0]] ** 2).sum()]
+    M = 2 * np.array(rows)
+    if abs(np.linalg.det(M)) < 1e-14 * np.abs(M).max() ** 2:
+        return None
+    return np.linalg.solve(M, rhs)
+
+
+def _exact_centre(Q, outer, inner):
+    if len(outer) == 2 and len(inner) == 2:
+        pa, pb, pc, pd = Q[outer[0]], Q[outer[1]], Q[inner[0]], Q[inner[1]]
+        M = fmpq_mat(2, 2, [2 * (pb[0] - pa[0]), 2 * (pb[1] - pa[1]), 2 * (pd[0] - pc[0]), 2 * (pd[1] - pc[1])])
+        rhs = fmpq_mat(2, 1, [sq_dist(pb, [0, 0]) - sq_dist(pa, [0, 0]), sq_dist(pd, [0, 0]) - sq_dist(pc, [0, 0])])
+        try:
+            s = M.solve(rhs)
+        except ZeroDivisionError:
+            return None
+        return [s[0, 0], s[1, 0]]
+    three = outer if len(outer) == 3 else inner
+    return circumcentre([Q[i] for i in three])
+
+
+def _zone_multipliers(Q, c, R2, r2, outer, inner, bits):
+    """Arb balls of (a_o, b_i): Σ a u_o = Σ b u_i, Σ a = Σ b = 1 (u: unit vectors from the points to c)."""
+    with arb_precision(bits):
+        R, r = arb(R2).sqrt(), arb(r2).sqrt()
+        cols = [[(arb(c[0]) - arb(Q[i][0])) / R, (arb(c[1]) - arb(Q[i][1])) / R, arb(1), arb(0)] for i in outer]
+        cols += [[-(arb(c[0]) - arb(Q[i][0])) / r, -(arb(c[1]) - arb(Q[i][1])) / r, arb(0), arb(1)] for i in inner]
+        M = arb_mat(4, 4, [cols[j][k] for k in range(4) for j in range(4)])
+        try:
+            sol = M.solve(arb_mat(4, 1, [0, 0, 1, 1]))
+        except ZeroDivisionError:
+            return None
+        return [sol[k, 0] for k in range(4)]
+
+
+def minimum_zone(points, *, digits: int = 30, seed: int = 0) -> ContactSolution:
+    """The narrowest annulus (two concentric circles) containing every point; a certified strict local minimum."""
+    pts = read_points(points, 2, 4, "minimum-zone circle")
+    x0 = pts.x
+    shift = x0.mean(axis=0)
+    x = x0 - shift
+    scale = float(np.max(np.hypot(x[:, 0], x[:, 1]))) or 1.0
+    if np.linalg.matrix_rank(np.column_stack([x, np.ones(len(x))]), tol=1e-13 * scale) < 3:
+        raise DegenerateDataError(_COLLINEAR)
+    Q = pts.q
+    # every point on one circle: the zone 0 is its own global certificate
+    for trio in combinations(range(min(pts.n, 3)), 3):
+        c = circumcentre([Q[i] for i in trio])
+        if c is not None:
+            r2 = sq_dist(Q[0], c)
+            if all(sq_dist(p, c) == r2 for p in Q):
+                return _publish_zone(pts, digits, c, r2, r2, list(range(pts.n)), [], None, "global",
+                                     "exact: every point lies on one circle, so the zone 0 is the least possible",
+                                     0)
+    # --- float64 search: SLP from several starts -----------------------------------
+    rng = np.random.default_rng(seed)
+    starts = [_kasa(x), np.zeros(2)]
+    hull_pts = x[ConvexHull(x).vertices] if pts.n > 3 else x
+    starts.append((hull_pts.max(0) + hull_pts.min(0)) / 2)
+    results = [_slp(x, s, scale) for s in starts]
+    best_c, best_z = min(results, key=lambda t: t[1])
+    for _ in range(6):
+        s = best_c + rng.normal(size=2) * max(best_z, 1e-6 * scale) * 3
+        cz = _slp(x, s, scale)
+        results.append(cz)
+        if cz[1] < best_z:
+            best_c, best_z = cz
+    n_starts = len(results)
+    # --- the exchange: contact patterns among the near-active points ----------------
+    _, d = _zone_at(x, best_c)
+    k = min(6, pts.n)
+    top = [int(i) for i in np.argsort(-d, kind="stable")[:k]]
+    bot = [int(i) for i in np.argsort(d, kind="stable")[:k]]
+    pats = []
+    for o in combinations(top, 2):
+        for i in combinations(bot, 2):
+            pats.append((list(o), list(i)))
+    for o in combinations(top, 3):
+        for i in bot:
+            pats.append((list(o), [i]))
+    for i in combinations(bot, 3):
+        for o in top:
+            pats.append(([o], list(i)))
+    scored = []
+    for o, i in pats:
+        if set(o) & set(i):
+            continue
+        c = _float_centre(x, o, i)
+        if c is None:
+            continue
+        z, _ = _zone_at(x, c)
+        scored.append((z, o, i))
+    scored.sort(key=lambda t: t[0])
+    pub = Publisher(digits, pts.extent)
+    for z, o, i in scored[:40]:
+        got = _prove_zone(pts, o, i, pub.bits)
+        if got is not None:
+            c, R2, r2, outer_on, inner_on, mult = got
+            return _publish_zone(pts, digits, c, R2, r2, outer_on, inner_on, (o, i, mult), "local",
+                                 f"the search ran sequential linear programming from {n_starts} starts (the "
+                                 f"algebraic circle, the centroid, the hull's box centre and perturbations of the "
+                                 f"best) and ranked {len(scored)} contact patterns of the {k} outermost and "
+                                 f"innermost points", n_starts)
+    raise CertificationError("no contact pattern near the best float64 minimum-zone circle could be proven optimal")
+
+
+def _prove_zone(pts, outer, inner, bits):
+    Q = pts.q
+    c = _exact_centre(Q, outer, inner)
+    if c is None:
+        return None
+    R2, r2 = sq_dist(Q[outer[0]], c), sq_dist(Q[inner[0]], c)
+    if any(sq_dist(Q[j], c) != R2 for j in outer) or any(sq_dist(Q[j], c) != r2 for j in inner) or not R2 > r2:
+        return None
+    d2 = [sq_dist(p, c) for p in Q]
+    if any(v > R2 or v < r2 for v in d2):
+        return None
+    mult = _zone_multipliers(Q, c, R2, r2, outer, inner, bits)
+    if mult is None or not all(m > 0 for m in mult):
+        return None
+    outer_on = [j for j in range(pts.n) if d2[j] == R2]
+    inner_on = [j for j in range(pts.n) if d2[j] == r2]
+    return c, R2, r2, outer_on, inner_on, mult
+
+
+def _publish_zone(pts, digits, c, R2, r2, outer_on, inner_on, basis, optimality, search, n_starts):
+    pub = Publisher(digits, pts.extent)
+    centre = [pub.rational(v, position=True) for v in c]
+    radius = pub.ball(lambda: (arb(R2).sqrt() + arb(r2).sqrt()) / 2)
+    # R − r = (R² − r²)/(R + r): no cancellation, full relative accuracy of the zone
+    zone = pub.ball(lambda: arb(R2 - r2) / (arb(R2).sqrt() + arb(r2).sqrt())) if R2 != r2 else ("0", "0")
+    warnings, mults, margin = [], (), "0"
+    if basis is not None:
+        o, i, mult = basis
+        d2 = [sq_dist(p, c) for p in pts.q]
+        rest_out = [v for j, v in enumerate(d2) if v != R2 and v != r2]
+        if rest_out:
+            with arb_precision(pub.bits):
+                m_out = arb(R2).sqrt() - arb(max(rest_out)).sqrt()
+                m_in = arb(min(rest_out)).sqrt() - arb(r2).sqrt()
+                margin = min(lower_str(m_out), lower_str(m_in), key=float)
+        lows = dict(zip(o + i, (lower_str(m) for m in mult)))
+        mults = tuple(lows.get(j, "0") for j in outer_on + [j for j in inner_on if j not in outer_on])
+        extra = len(outer_on) + len(inner_on) - 4
+        if extra > 0:
+            warnings.append(f"{len(outer_on) + len(inner_on)} points lie exactly on the zone's boundaries; the "
+                            f"certificate uses the four contacts {o + i}, the others have multiplier 0")
+        cert = (f"exact: every point lies within the zone, the outer contacts {o} and inner contacts {i} are "
+                f"interlaced with positive multipliers (Arb balls) and independent constraint gradients, so this "
+                f"is a strict local minimum; {search}")
+    else:
+        cert = search
+    return ContactSolution(
+        feature="circle2d", criterion="minimum_zone",
+        parameters={"center": [s for s, _ in centre], "radius": radius[0], "zone": zone[0]},
+        bounds={"center": [b for _, b in centre], "radius": radius[1], "zone": zone[1]},
+        optimality=optimality, contacts=tuple(outer_on) + tuple(j for j in inner_on if j not in outer_on),
+        multipliers=mults, margin=margin, certificate=cert, warnings=tuple(warnings),
+    )
+
+
+SOLVERS = {
+    "minimum_zone": minimum_zone,
+    "minimum_circumscribed": minimum_circumscribed,
+    "maximum_inscribed": maximum_inscribed,
+}

@@ -50,7 +50,7 @@ def fit_command(
         ),
     ],
     digits: Annotated[int, typer.Option(help="Significant digits to certify.")] = 30,
-    criterion: Annotated[str, typer.Option(help="Fit criterion, e.g. orthogonal, or projected for circle3d.")] = "orthogonal",
+    criterion: Annotated[str, typer.Option(help="Fit criterion: orthogonal (least squares), projected for circle3d, or minimum_zone, minimum_circumscribed, maximum_inscribed where the feature has them.")] = "orthogonal",
     sigma: Annotated[
         Optional[float],
         typer.Option(help="Coordinate standard uncertainty for the covariance (default: from the residuals)."),
@@ -69,7 +69,7 @@ def fit_command(
         typer.Option(help="A known sphere radius, held fixed (range data: seed 000's case).", show_default=False),
     ] = None,
 ) -> None:
-    """Certified least-squares fit of FEATURE to the points in POINTS_FILE, printed as JSON."""
+    """Certified reference fit of FEATURE to the points in POINTS_FILE (least squares by default), printed as JSON."""
     from reference.fitting.fit import fit
 
     coordinates = "polar" if polar else "cartesian"

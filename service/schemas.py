@@ -167,7 +167,8 @@ class ParticipantPublic(BaseModel):
 
 class FitCreate(BaseModel):
     feature: str = Field(description="Feature to fit, e.g. 'sphere' (see GET /v1/features).", examples=["sphere"])
-    criterion: str = Field(default="orthogonal", description="Fit criterion.")
+    criterion: str = Field(default="orthogonal", description="Fit criterion: 'orthogonal' (least squares), or where "
+                           "GET /v1/features lists them 'minimum_zone', 'minimum_circumscribed', 'maximum_inscribed'.")
     points: list[list[Number]] = Field(description="The points; each a list of 2 or 3 coordinates (or, with coordinates 'polar', the range readings d, phi, theta), taken as exact decimals.")
     coordinates: Literal["cartesian", "polar"] = Field(
         default="cartesian",
@@ -190,6 +191,12 @@ class FitPublic(BaseModel):
     certified_digits: int = Field(description="Certified significant digits (minimum over the parameters).")
     status: str = Field(description="'certified', 'uncertified', 'not-a-minimum' or 'not-converged'.")
     message: str = Field(description="What the status means for this fit.")
+    optimality: Literal["global", "local"] | None = Field(
+        default=None, description="Contact-based criteria only: 'global' when the optimum over all features of the "
+        "type is proven, 'local' when the contacts' optimality conditions are proven (a strict local optimum).")
+    contacts: dict[str, Any] | None = Field(
+        default=None, description="Contact-based criteria only: the indices of the points deciding the optimum, "
+        "lower bounds of their multipliers, a lower bound of the margin of every other point, and the certificate.")
 
 
 class MPECreate(BaseModel):

@@ -21,7 +21,8 @@ router = APIRouter(prefix="/fits", tags=["fits"], route_class=DecimalRoute)
              responses=error_responses(400, 409, 413))
 async def create_fit(body: Annotated[FitCreate, Body(openapi_examples=FIT_EXAMPLES)], settings: SettingsDep,
                      request: Request):
-    """Certified least-squares reference fit of the points sent, within the service's size and time limits.
+    """Certified reference fit of the points sent (least squares, or a contact-based criterion: minimum zone,
+    minimum circumscribed, maximum inscribed), within the service's size and time limits.
 
     The fit runs in a separate process; it is stopped, and the request answered
     with 422, when it exceeds the time limit.  The points of a blind dataset of a test run still open, and near

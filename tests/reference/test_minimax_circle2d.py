@@ -1,0 +1,160 @@
+"""Contact-based circles (issue 14): minimum zone, minimum circumscribed, maximum inscribed.
+
+Constructed cases whose exact optimum is known from the construction
+(reference.datasets.contacts.circle2d), an independent float64 minimax solver
+from perturbed starts, rigid-motion invariance with an exact rotation, and the
+degenerate cases.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from mpmath import mp
+from scipy.optimize import minimize
+
+from reference.datasets.contacts.circle2d import CONSTRUCTIONS
+from reference.errors import DegenerateDataError, InputError, UnknownFeatureError
+from reference.fitting.fit import fit
+from reference.fitting.minimax import SOLVERS
+from reference.geometry import CRITERIA
+
+CASES = [(c, level, k) for c in CONSTRUCTIONS for level in ("lower", "average", "higher") for k in range(2)]
+
+
+def _build(criterion, level, k):
+    rng = np.random.default_rng([14, k, ("lower", "average", "higher").index(level), len(criterion)])
+    return CONSTRUCTIONS[criterion](rng, level, int(rng.integers(8, 60)), 6)
+
+
+def _values(v):
+    return v if isinstance(v, list) else [v]
+
+
+@pytest.mark.parametrize("criterion,level,k", CASES)
+def test_the_solver_finds_the_constructed_optimum_to_28_digits_within_its_bounds(criterion, level, k):
+    con = _build(criterion, level, k)
+    res = fit("circle2d", [list(p) for p in con.points], criterion=criterion, digits=28)
+    assert res.status == "certified" and res.certified_digits >= 28
+    assert sorted(res.contact["points"]) == sorted(con.contacts)
+    assert res.optimality == ("global" if criterion == "minimum_circumscribed" else "local")
+    assert set(res.parameters) == set(con.truth)
+    with mp.workdps(60):
+        for name, truth in con.truth.items():
+            for t, g, b in zip(_values(truth), _values(res.parameters[name]), _values(res.bounds[name])):
+                t, g, b = mp.mpf(t), mp.mpf(g), mp.mpf(b)
+                # the truth is written to 40 significant digits
+                assert abs(g - t) <= b + abs(t) * mp.mpf(10) ** -39
+                scale = max(abs(t), mp.mpf(1e-300)) if name != "center" else max(abs(t), mp.mpf(1))
+                assert abs(g - t) <= scale * mp.mpf(10) ** -28
+
+
+def _float_objective(criterion, x):
+    def f(c):
+        d = np.hypot(x[:, 0] - c[0], x[:, 1] - c[1])
+        if criterion == "minimum_zone":
+            return d.max() - d.min()
+        if criterion == "minimum_circumscribed":
+            return d.max()
+        return -d.min()
+    return f
+
+
+@pytest.mark.parametrize("criterion", ["minimum_zone", "minimum_circumscribed", "maximum_inscribed"])
+def test_an_independent_float64_minimax_search_from_perturbed_starts_reaches_the_same_optimum(criterion):
+    for k in range(3):
+        con = _build(criterion, "average", k)
+        x = np.array([[float(v) for v in p] for p in con.points])
+        ref_c = np.array([float(v) for v in con.truth["center"]])
+        key = "zone" if criterion == "minimum_zone" else "radius"
+        ref = float(con.truth[key])
+        f = _float_objective(criterion, x)
+        rng = np.random.default_rng(k)
+        scale = float(con.truth["radius"])
+        for _ in range(5):
+            start = ref_c + rng.normal(size=2) * 0.02 * scale
+            r = minimize(f, start, method="Nelder-Mead",
+                         options={"xatol": 1e-13 * scale, "fatol": 1e-15 * scale, "maxiter": 20000, "maxfev": 40000})
+            got = abs(r.fun)
+            # a derivative-free search never beats the certified optimum, and reaches it closely
+            assert got >= ref * (1 - 1e-12) - 1e-12 * scale
+            assert got <= ref + 1e-6 * scale
+            assert np.linalg.norm(r.x - ref_c) <= 1e-3 * scale
+
+
+@pytest.mark.parametrize("criterion", ["minimum_zone", "minimum_circumscribed", "maximum_inscribed"])
+def test_an_exact_rigid_motion_moves_the_centre_and_keeps_the_radius_and_zone(criterion):
+    from decimal import Decimal
+
+    con = _build(criterion, "lower", 0)
+    pts = [[Decimal(a), Decimal(b)] for a, b in con.points]
+    # the rotation (0.6, −0.8; 0.8, 0.6) and a shift are exact on decimals
+    moved = [[str(Decimal("0.6") * a - Decimal("0.8") * b + Decimal("12.5")),
+              str(Decimal("0.8") * a + Decimal("0.6") * b - Decimal("7.25"))] for a, b in pts]
+    r0 = fit("circle2d", [list(p) for p in con.points], criterion=criterion)
+    r1 = fit("circle2d", moved, criterion=criterion)
+    assert sorted(r0.contact["points"]) == sorted(r1.contact["points"])
+    with mp.workdps(60):
+        for key in ("radius", "zone"):
+            if key in r0.parameters:
+                assert abs(mp.mpf(r0.parameters[key]) - mp.mpf(r1.parameters[key])) <= \
+                    mp.mpf(r0.bounds[key]) + mp.mpf(r1.bounds[key])
+        cx, cy = (mp.mpf(v) for v in r0.parameters["center"])
+        want = [mp.mpf("0.6") * cx - mp.mpf("0.8") * cy + mp.mpf("12.5"),
+                mp.mpf("0.8") * cx + mp.mpf("0.6") * cy - mp.mpf("7.25")]
+        for w, g, b in zip(want, r1.parameters["center"], r1.bounds["center"]):
+            assert abs(mp.mpf(g) - w) <= mp.mpf(b) + 2 * max(mp.mpf(x) for x in r0.bounds["center"])
+
+
+def test_points_on_one_circle_have_zone_zero_with_a_global_certificate():
+    pts = [["5", "0"], ["0", "5"], ["-5", "0"], ["0", "-5"], ["3", "4"], ["-4", "3"]]
+    res = fit("circle2d", pts, criterion="minimum_zone")
+    assert res.status == "certified" and res.optimality == "global"
+    assert res.parameters["zone"] == "0" and mp.mpf(res.parameters["radius"]) == 5
+
+
+def test_tied_contacts_are_reported_with_the_certifying_subset():
+    # the square's four corners all lie on the circumscribed circle; points inside
+    pts = [["1", "1"], ["-1", "1"], ["-1", "-1"], ["1", "-1"], ["0.3", "0.2"], ["-0.5", "0.1"]]
+    res = fit("circle2d", pts, criterion="minimum_circumscribed")
+    assert res.status == "certified" and res.optimality == "global"
+    assert sorted(res.contact["points"]) == [0, 1, 2, 3]
+    assert any("multiplier 0" in w for w in res.warnings)
+    assert [mp.mpf(v) for v in res.parameters["center"]] == [0, 0]
+    with mp.workdps(50):
+        assert abs(mp.mpf(res.parameters["radius"]) - mp.sqrt(2)) <= mp.mpf(res.bounds["radius"])
+
+
+def test_collinear_points_are_refused_in_one_sentence_where_no_circle_is_defined():
+    pts = [["0", "0"], ["1", "1"], ["2", "2"], ["3", "3"], ["5", "5"]]
+    for criterion in ("minimum_zone", "maximum_inscribed"):
+        with pytest.raises(DegenerateDataError, match="collinear"):
+            SOLVERS[("circle2d", criterion)](pts)
+    # the circumscribed circle of collinear points is their extremes' diametral circle
+    res = fit("circle2d", pts, criterion="minimum_circumscribed")
+    assert res.status == "certified" and res.optimality == "global"
+    assert [mp.mpf(v) for v in res.parameters["center"]] == [mp.mpf("2.5"), mp.mpf("2.5")]
+    assert sorted(res.contact["points"]) == [0, 4]
+
+
+def test_the_criteria_are_listed_and_bad_requests_get_one_sentence():
+    assert {"minimum_zone", "minimum_circumscribed", "maximum_inscribed"} <= set(CRITERIA["circle2d"])
+    with pytest.raises(InputError, match="at least 4 points"):
+        fit("circle2d", [["0", "0"], ["1", "0"], ["0", "1"]], criterion="minimum_zone")
+    with pytest.raises(InputError, match="3 coordinates; a circle needs 2"):
+        fit("circle2d", [["0", "0", "1"]] * 5, criterion="minimum_circumscribed")
+    with pytest.raises(InputError, match="known radius"):
+        fit("circle2d", [["0", "1"], ["1", "0"], ["0", "-1"], ["-1", "0"]], criterion="minimum_zone", radius="1")
+    with pytest.raises(UnknownFeatureError, match="available"):
+        fit("torus", [["0", "0", "0"]] * 9, criterion="minimum_zone")
+
+
+def test_the_json_document_says_optimality_and_contacts():
+    con = _build("minimum_zone", "lower", 1)
+    doc = fit("circle2d", [list(p) for p in con.points], criterion="minimum_zone").to_dict()
+    assert doc["optimality"] == "local"
+    assert sorted(doc["contacts"]["points"]) == sorted(con.contacts)
+    assert len(doc["contacts"]["multipliers"]) == 4 and all(mp.mpf(m) > 0 for m in doc["contacts"]["multipliers"])
+    assert mp.mpf(doc["contacts"]["margin"]) > 0
+    assert "zone" in doc["parameters"] and doc["covariance"]["matrix"] == []
+    # the least-squares document is unchanged: no such keys
+    assert "optimality" not in fit("circle2d", [list(p) for p in con.points]).to_dict()

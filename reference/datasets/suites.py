@@ -21,6 +21,12 @@ Suites
     Orientations cycle through x, y, z, three 45° directions, the body
     diagonal and random ones, so that both modes of Hopp's axis
     representation (seed 001) are exercised at every level.
+
+    The contact-based criteria (minimum zone, minimum circumscribed, maximum
+    inscribed) get as many datasets per level, built around a known optimum
+    by :mod:`reference.datasets.contacts`: full circles at ``lower``; partial
+    arcs and more points at ``average``; short arcs with small zones, or few
+    points with one all but tied to a boundary, at ``higher``.
 ``stress``
     Average designs placed 10⁴, 10⁵ and 10⁶ mm from the origin.
 ``scale``
@@ -291,6 +297,15 @@ def suite_entries(name: str) -> list[Entry]:
                 for i in range(1, PER_LEVEL + 1):
                     id_ = f"{_stem(feature, criterion)}-{level}-{i:03d}"
                     out.append(Entry(id_, "open", level, _design(feature, criterion, level, i, _rng(id_))))
+        # the contact-based criteria (issue 14): datasets by construction, reference.datasets.contacts
+        from .contacts import CONSTRUCTIONS
+        from .contacts.suite import contact_design
+
+        for feature, criterion in CONSTRUCTIONS:
+            for level in LEVELS:
+                for i in range(1, PER_LEVEL + 1):
+                    id_ = f"{_stem(feature, criterion)}-{level}-{i:03d}".replace("_", "-")
+                    out.append(Entry(id_, "open", level, contact_design(feature, criterion, level, _rng(id_))))
     elif name == "stress":
         for feature, criterion in _pairs():
             for i, pos in enumerate(STRESS_POSITIONS, 1):
@@ -340,6 +355,11 @@ def build_entry(entry: Entry) -> str:
         case = entry.design
         return dump_document(scan_document(case.scan, id=entry.id, suite=entry.suite, difficulty=entry.difficulty,
                                            criterion=case.criterion, companion=case.companion))
+    from .contacts.suite import ContactDesign, contact_document
+
+    if isinstance(entry.design, ContactDesign):
+        return dump_document(contact_document(entry.design, id=entry.id, suite=entry.suite,
+                                              difficulty=entry.difficulty))
     doc = generate_document(entry.design, id=entry.id, suite=entry.suite, difficulty=entry.difficulty)
     return dump_document(doc)
 

@@ -91,7 +91,7 @@ def contact_fit(feature, points, *, criterion, coordinates, radius, digits, sigm
         parameters=dict(sol.parameters), bounds=dict(sol.bounds), certified_digits=certified,
         rms_residual=_rms(feat, sol.parameters, X), objective=sol.parameters[objective_name],
         condition=math.nan, status=status, message=message,
-        covariance=[], covariance_parameters=(), sigma=math.nan, sigma_source="",
+        covariance=[], covariance_parameters=(), sigma=math.nan, sigma_source="none",
         working_digits=digits + 40, starts=0, distinct_minima=1, mode=None, ill_conditioned=False,
         warnings=tuple(sol.warnings) + (NO_COVARIANCE,),
         optimality=sol.optimality,

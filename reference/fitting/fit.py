@@ -115,6 +115,7 @@ class FitResult:
         if self.noise_in:
             out["covariance"]["noise_in"] = list(self.noise_in)
         if self.optimality is not None:
+            del out["condition"]            # no Hessian: the optimum is a vertex of the contacts' constraints
             out["optimality"] = self.optimality
             out["contacts"] = dict(self.contact)
         if include_trace:

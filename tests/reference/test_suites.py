@@ -17,6 +17,8 @@ from reference.fitting.fit import fit, prepare_points
 from reference.datasets.generate import Design, canonical_at, cartesian_sensitivities, internal_from_canonical
 from reference.geometry import CRITERIA, FEATURES, get_feature
 from reference.datasets.scanned import ScanDesign
+from reference.datasets.contacts.suite import ContactDesign
+from reference.fitting.minimax import CONTACT_CRITERIA
 from reference.datasets.suites import SUITES, build_entry, suite_entries, write_suite
 
 ROOT = DATASETS_DIR
@@ -125,6 +127,8 @@ def test_the_manifest_holds_exactly_what_the_suite_definitions_say():
             assert {k: design[k] for k in mine} == mine, r["id"]
             if r["suite"] == "scanned":
                 assert ScanDesign.from_dict(design) == entries[r["id"]].design.scan
+            elif r["criterion"] in CONTACT_CRITERIA:
+                assert ContactDesign.from_dict(design) == entries[r["id"]].design
             elif r["suite"] != "nist":
                 assert Design.from_dict(design) == entries[r["id"]].design
 
@@ -214,6 +218,8 @@ def test_rounding_explains_how_far_each_reference_is_from_its_construction():
     for row in ROWS:
         if row["suite"] not in ("open", "stress") or row["n_points"] > 200:
             continue
+        if row["criterion"] in CONTACT_CRITERIA:
+            continue    # built around the exact optimum of the rounded points (tests/reference/test_minimax_suite.py)
         doc = _doc(row)
         worst, typical = _budget(doc)
         ref = doc["reference"]

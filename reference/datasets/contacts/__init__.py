@@ -6,3 +6,17 @@ in a pattern whose optimality conditions hold with strictly positive
 multipliers, every other point strictly inside by a margin; one module per
 feature.
 """
+from __future__ import annotations
+
+# one line per feature module: its CONSTRUCTIONS (criterion -> construct(rng, level, n_points, decimals))
+from .circle2d import CONSTRUCTIONS as _circle2d
+
+CONSTRUCTIONS = {
+    (feature, criterion): construct
+    for feature, module in (
+        ("circle2d", _circle2d),
+    )
+    for criterion, construct in module.items()
+}
+
+__all__ = ["CONSTRUCTIONS"]

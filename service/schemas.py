@@ -77,6 +77,9 @@ class FeaturePublic(BaseModel):
     conventions: list[str] = Field(description="Values a result's 'convention' may take for this feature: 'fitref', "
                                                "and 'tracim' for a cone whose direction points toward the apex.")
     measures: list[str] = Field(description="The comparison measures reported for this feature.")
+    criterion_parameters: dict[str, list[ParameterSpec]] = Field(
+        default_factory=dict, description="Parameters a criterion adds to the canonical ones, by criterion: "
+        "'zone' for minimum_zone (docs/conventions.md, 'Contact-based criteria').")
 
 
 class FeaturesPublic(BaseModel):

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..numerics.arith import exclusive_precision, iv_hi, iv_lo
 from ..errors import InputError, UnknownFeatureError
+from ..geometry import CONTACT_PAIRS
 from ..numerics.numbers import bound_string, to_decimal
 from . import fast as F
 from . import measures as M
@@ -260,6 +261,11 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
     if feature not in M.MEASURES:
         raise UnknownFeatureError(
             f"unknown feature {feature!r}; known features: {', '.join(sorted(M.MEASURES))}")
+    if (feature, criterion) in CONTACT_PAIRS:      # minimum zone, circumscribed, inscribed: reference.compare.zone
+        from .zone import compare_contact
+        return compare_contact(compare, feature, reference, submission, points, criterion=criterion, units=units,
+                               coordinates=coordinates, mpe_length=mpe_length, mpe_angle=mpe_angle,
+                               coverage_factor=coverage_factor, exhaustive=exhaustive)
     if criterion != "orthogonal" and _CRITERIA.get(criterion) != feature:
         raise UnknownFeatureError(f"the criterion {criterion!r} is not available for comparing a {feature}")
     if coordinates not in ("cartesian", "polar") or (coordinates == "polar" and feature != "sphere"):

@@ -1,4 +1,5 @@
-"""Blind datasets for test runs, made by the reference library's null-space generator.
+"""Blind datasets for test runs, made by the reference library's null-space generator (or, for the
+contact-based criteria, by ``reference.datasets.contacts``).
 
 Each is designed like the open suite's datasets of the same difficulty
 (``reference.datasets.suites``) from a seed the participant cannot know, then built and
@@ -49,6 +50,19 @@ def blind_dataset(*, feature: str, criterion: str, difficulty: str, seed: int, d
                 return doc
             last = LimitExceeded(f"a scanned sphere came out with {doc['n_points']} points, more than the "
                                  f"{max_points} this service's test runs take per dataset")
+        raise last
+    from reference.datasets.contacts import CONSTRUCTIONS
+
+    if (feature, criterion) in CONSTRUCTIONS:     # a contact-based criterion: built around a known optimum
+        from reference.datasets.contacts.suite import contact_design, contact_document
+
+        for attempt in range(ATTEMPTS):
+            design = contact_design(feature, criterion, difficulty, rng)
+            design = dataclasses.replace(design, n_points=min(design.n_points, max_points))
+            try:
+                return contact_document(design, id=dataset_id, suite="blind", difficulty=difficulty)
+            except GenerationError as exc:
+                last = exc
         raise last
     for attempt in range(ATTEMPTS):
         design = _design(feature, criterion, difficulty, int(rng.integers(0, 2**31 - 1)), rng)

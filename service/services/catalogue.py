@@ -24,6 +24,9 @@ PARAMETER_TEXT = {
     "apex_angle_deg": ("angle", "Full apex angle of the cone, in degrees."),
 }
 
+ZONE_TEXT = ("minimum_zone only: the full width of the narrowest zone holding every point (the form value); "
+             "a result may leave it out, and the zone of its feature over the data is then scored.")
+
 
 def _form_text(feature: str, names: tuple) -> str:
     """One sentence per accepted form (docs/conventions.md, 'Accepted alternative forms')."""
@@ -59,12 +62,16 @@ def _features() -> tuple[FeaturePublic, ...]:
         for pname, length in feat.canonical_shape.items():
             kind, text = PARAMETER_TEXT.get(pname, ("length", pname.replace("_", " ")))
             params.append(ParameterSpec(name=pname, length=length, kind=kind, description=text))
+        # issue 14: the zone is a parameter of the minimum-zone criterion only
+        extra = ({"minimum_zone": [ParameterSpec(name="zone", length=0, kind="length", description=ZONE_TEXT)]}
+                 if "minimum_zone" in crits else {})
         out.append(FeaturePublic(
             name=name, dim=feat.dim, min_points=feat.min_points, criteria=list(crits),
             parameters=params,
             forms=[FeatureForm(names=list(f), description=_form_text(name, f)) for f in FEATURE_SPECS[name][1]],
             conventions=list(CONVENTIONS) if name == "cone" else ["fitref"],
-            measures=measures_for(name),
+            measures=measures_for(name) + (["zone_difference"] if "minimum_zone" in crits else []),
+            criterion_parameters=extra,
         ))
     return tuple(out)
 

@@ -54,3 +54,115 @@ def test_post_fits_refuses_bad_contact_based_requests_in_one_sentence(fit_client
                                           "points": [[0, 0], [1, 1], [2, 2], [3, 3]]})
     assert r.status_code == 422, r.text
     assert r.json()["detail"] == "the points are collinear, so no circle is defined"
+
+
+# --- the catalogue, evaluations, fitref compare and test runs -------------------------------------------------
+
+import pytest  # noqa: E402
+from fastapi.testclient import TestClient  # noqa: E402
+
+from service.config import Settings  # noqa: E402
+from service.main import create_app  # noqa: E402
+
+from .factories import write_suite  # noqa: E402
+
+
+def _open_doc(criterion, level="average", i=2):
+    from reference.datasets.dataset_file import DATASETS_DIR
+
+    return json.loads((DATASETS_DIR / "open" / f"circle2d-{criterion.replace('_', '-')}-{level}-{i:03d}.json")
+                      .read_text(encoding="ascii"))
+
+
+@pytest.fixture(scope="module")
+def docs():
+    return [_open_doc(c) for c in CONSTRUCTIONS]
+
+
+@pytest.fixture(scope="module")
+def client(tmp_path_factory, docs):
+    suite = write_suite(tmp_path_factory.mktemp("suite"), docs)
+    settings = Settings(data_dir=tmp_path_factory.mktemp("data"), datasets_dir=suite, secret_key="test-secret",
+                        run_max_points=60, run_max_datasets=4)
+    with TestClient(create_app(settings)) as c:
+        yield c
+
+
+def test_the_catalogue_lists_and_filters_the_contact_based_datasets(client, docs):
+    body = client.get("/v1/datasets", params={"criterion": "minimum_zone"}).json()
+    assert [d["id"] for d in body["data"]] == [docs[0]["id"]] and body["data"][0]["criterion"] == "minimum_zone"
+    body = client.get("/v1/features").json()
+    feats = {f["name"]: f for f in (body["data"] if isinstance(body, dict) else body)}
+    assert set(CONSTRUCTIONS) <= set(feats["circle2d"]["criteria"])
+    assert [p["name"] for p in feats["circle2d"]["criterion_parameters"]["minimum_zone"]] == ["zone"]
+    assert "zone_difference" in feats["circle2d"]["measures"]
+    for d in docs:
+        for page in ("", "/picture.svg"):     # the residual plot is least squares' only (refused in one sentence)
+            r = client.get(f"/datasets/{d['id']}{page}")
+            assert r.status_code == 200, (d["id"], page, r.text[:300])
+    html = client.get(f"/datasets/{docs[0]['id']}").text
+    assert "certified local optimum" in html and "zone (objective)" in html
+    page = client.get("/datasets", params={"criterion": "minimum_zone"})
+    assert page.status_code == 200 and docs[0]["id"] in page.text
+
+
+def test_an_evaluation_scores_the_zone_difference_and_the_zone_of_a_result_without_one(client, docs):
+    doc = docs[0]
+    ref = doc["reference"]
+    r = client.post("/v1/evaluations", json={"dataset_id": doc["id"], "parameters": ref["parameters"],
+                                              "mpe": {"length": "0.000001"}})
+    assert r.status_code == 201, r.text
+    e = r.json()
+    assert e["measures"]["zone_difference"]["value"] == "0" and e["verdict"] == "conformance"
+    # a least-squares circle: its zone over the data is wider than the minimum zone
+    ls = fit("circle2d", doc["points"]).parameters
+    e = client.post("/v1/evaluations", json={"dataset_id": doc["id"], "parameters": ls,
+                                              "mpe": {"length": "0.000001"}}).json()
+    z = e["measures"]["zone_difference"]
+    with mp.workdps(50):
+        c = [mp.mpf(v) for v in ls["center"]]
+        d = [mp.sqrt(sum((mp.mpf(a) - b) ** 2 for a, b in zip(p, c))) for p in doc["points"]]
+        want = max(d) - min(d) - mp.mpf(ref["parameters"]["zone"])
+        assert want > 0 and abs(mp.mpf(z["value"]) - want) <= mp.mpf(z["bound"]) + mp.mpf(10) ** -30
+    assert e["verdict"] == "non-conformance" and e["deviation_kind"] == "different answer"
+
+
+def test_fitref_compare_scores_a_contact_based_dataset(docs, tmp_path):
+    doc = docs[0]
+    ds, res = tmp_path / "ds.json", tmp_path / "res.json"
+    ds.write_text(json.dumps(doc))
+    res.write_text(json.dumps({"feature": "circle2d", "parameters": fit("circle2d", doc["points"]).parameters}))
+    r = CliRunner().invoke(app, ["compare", str(ds), str(res), "--json"])
+    assert r.exit_code in (0, 1), r.output
+    out = json.loads(r.stdout)
+    assert out["criterion"] == "minimum_zone" and mp.mpf(out["measures"]["zone_difference"]["value"]) > 0
+
+
+def test_a_test_run_hands_out_and_scores_minimum_zone_circles(client, make_participant_here):
+    key = make_participant_here()
+    r = client.post("/v1/test-runs", headers={"X-API-Key": key},
+                    json={"features": ["circle2d"], "criteria": {"circle2d": "minimum_zone"}, "datasets_per_feature": 2,
+                          "difficulty": "average", "mpe": {"length": "0.0000001"}})
+    assert r.status_code == 201, r.text
+    view = r.json()
+    assert [d["criterion"] for d in view["datasets"]] == ["minimum_zone", "minimum_zone"]
+    results = [{"dataset_id": d["id"], "parameters": fit("circle2d", d["points"], criterion="minimum_zone").parameters}
+               for d in view["datasets"]]
+    rep = client.post(f"/v1/test-runs/{view['id']}/results", headers={"X-API-Key": key},
+                      json={"software": {"name": "ZoneFit", "version": "1"}, "results": results}).json()
+    assert rep["verdict"] == "conformance", rep
+    assert all(e["criterion"] == "minimum_zone" and "zone_difference" in e["measures"] for e in rep["evaluations"])
+
+
+@pytest.fixture
+def make_participant_here(client):
+    import secrets
+
+    from sqlalchemy.orm import Session
+
+    from service import crud
+
+    def make():
+        with Session(client.app.state.engine) as s, s.begin():
+            return crud.create_participant(session=s, name=f"zone-{secrets.token_hex(4)}")[1]
+    return make

@@ -76,9 +76,8 @@ def contact_fit(feature, points, *, criterion, coordinates, radius, digits, sigm
         sol = solve(rows, digits=digits)
     except CertificationError as exc:
         return _failure(feat, criterion, n, "uncertified", str(exc))
-    from .fit import prepare_points
-
-    _, _, centred, X = prepare_points(rows, feat.dim, centre=False)
+    # the solver has read every coordinate exactly; float64 copies suffice for the extent and the rms
+    X = np.array([[float(v) for v in r] for r in rows], dtype=float)
     Xc = X - X.mean(axis=0)
     extent = max(float(np.max(np.abs(Xc))), 1e-300)
     certified = min(_digits(feat, k, v, sol.bounds[k], extent) for k, v in sol.parameters.items())

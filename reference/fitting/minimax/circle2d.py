@@ -278,6 +278,44 @@ def _zone_at(x, c):
     return float(d.max() - d.min()), d
 
 
+def _lp_step(x, c, d, delta):
+    """The linearised problem's step (δ, R − r) within the box |δ| ≤ delta, by constraint generation.
+
+    min R − r subject to d_i + u_i·δ ≤ R and d_i + u_i·δ ≥ r: solved on the
+    outermost and innermost points, then again with every point whose
+    linearised distance falls outside the band, until none does — the
+    solution of the linearised problem over all points, with small LPs.
+    """
+    u = (c - x) / d[:, None]
+    k = min(len(d), 16)
+    if len(d) > 2 * k:
+        S = set(np.argpartition(d, k)[:k].tolist()) | set(np.argpartition(-d, k)[:k].tolist())
+    else:
+        S = set(range(len(d)))
+    for _ in range(50):
+        idx = np.array(sorted(S))
+        us, ds = u[idx], d[idx]
+        m = len(idx)
+        A = np.vstack([np.column_stack([us, -np.ones(m), np.zeros(m)]),
+                       np.column_stack([-us, np.zeros(m), np.ones(m)])])
+        b = np.concatenate([-ds, ds])
+        res = linprog([0, 0, 1, -1], A_ub=A, b_ub=b, bounds=[(-delta, delta)] * 2 + [(None, None)] * 2,
+                      method="highs")
+        if res.status != 0:
+            return None
+        step, R, r = res.x[:2], res.x[2], res.x[3]
+        lin = d + u @ step
+        tol = 1e-13 * max(abs(R), 1.0)
+        over = np.nonzero(lin > R + tol)[0]
+        under = np.nonzero(lin < r - tol)[0]
+        new = set(over[np.argsort(-lin[over])][:32].tolist()) | set(under[np.argsort(lin[under])][:32].tolist())
+        new -= S
+        if not new:
+            return step
+        S |= new
+    return step
+
+
 def _slp(x, c, scale, iters=80):
     """Sequential linear programming with a trust region for min (max d − min d)."""
     z, d = _zone_at(x, c)
@@ -285,22 +323,14 @@ def _slp(x, c, scale, iters=80):
     for _ in range(iters):
         if delta < 1e-15 * scale:
             break
-        m = 2 * np.sqrt(2) * delta
-        act = np.nonzero((d >= d.max() - m) | (d <= d.min() + m))[0]
-        u = (c - x[act]) / d[act, None]
-        # variables δx, δy, R, r ; minimise R − r
-        A = np.vstack([np.column_stack([u, -np.ones(len(act)), np.zeros(len(act))]),
-                       np.column_stack([-u, np.zeros(len(act)), np.ones(len(act))])])
-        b = np.concatenate([-d[act], d[act]])
-        res = linprog([0, 0, 1, -1], A_ub=A, b_ub=b, bounds=[(-delta, delta)] * 2 + [(None, None)] * 2,
-                      method="highs")
-        if res.status != 0:
+        step = _lp_step(x, c, d, delta)
+        if step is None:
             break
-        cn = c + res.x[:2]
+        cn = c + step
         zn, dn = _zone_at(x, cn)
         if zn < z:
             c, z, d = cn, zn, dn
-            if np.max(np.abs(res.x[:2])) < 0.5 * delta:
+            if np.max(np.abs(step)) < 0.5 * delta:
                 delta *= 0.5
         else:
             delta *= 0.25

@@ -10,11 +10,13 @@ from __future__ import annotations
 
 # one line per feature module: its CONSTRUCTIONS (criterion -> construct(rng, level, n_points, decimals))
 from .circle2d import CONSTRUCTIONS as _circle2d
+from .sphere import CONSTRUCTIONS as _sphere
 
 CONSTRUCTIONS = {
     (feature, criterion): construct
     for feature, module in (
         ("circle2d", _circle2d),
+        ("sphere", _sphere),
     )
     for criterion, construct in module.items()
 }

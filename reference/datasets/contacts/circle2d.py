@@ -128,10 +128,11 @@ def _extent(points):
     return float(np.max(np.abs(x - x.mean(axis=0))))
 
 
-def _recertify(criterion, points, truth, contacts):
-    from ...fitting.minimax.circle2d import SOLVERS
+def _recertify(criterion, points, truth, contacts, feature="circle2d"):
+    """Does the criterion's solver find the constructed contacts and values on the published points?"""
+    from ...fitting.minimax import SOLVERS
 
-    sol = SOLVERS[criterion](points, digits=30)
+    sol = SOLVERS[(feature, criterion)](points, digits=30)
     if sorted(sol.contacts) != sorted(contacts):
         return False
     for k, v in truth.items():
@@ -147,7 +148,7 @@ def _recertify(criterion, points, truth, contacts):
 
 def construct_minimum_zone(rng, level: str, n_points: int, decimals: int) -> Construction:
     """Two outer and two inner contacts interlaced around the centre, the rest strictly inside the zone."""
-    from ...fitting.minimax.circle2d import _exact_centre, _zone_multipliers
+    from ...fitting.minimax.radial import exact_centre as _exact_centre, zone_multipliers as _zone_multipliers
 
     for _ in range(_ATTEMPTS):
         c0, R0, rel, a0, span, tie = _design(rng, level, "minimum_zone")

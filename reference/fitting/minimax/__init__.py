@@ -16,11 +16,13 @@ CONTACT_CRITERIA = ("minimum_zone", "minimum_circumscribed", "maximum_inscribed"
 # one line per feature module: its SOLVERS (criterion -> solve(points, *, digits)) under its feature's name.
 # A solver module must not import reference.geometry at import time (the geometry registry imports this package).
 from .circle2d import SOLVERS as _circle2d  # noqa: E402
+from .sphere import SOLVERS as _sphere  # noqa: E402
 
 SOLVERS = {
     (feature, criterion): solve
     for feature, module in (
         ("circle2d", _circle2d),
+        ("sphere", _sphere),
     )
     for criterion, solve in module.items()
 }

@@ -34,14 +34,14 @@ from __future__ import annotations
 from itertools import combinations
 
 import numpy as np
-from flint import arb, arb_mat, fmpq, fmpq_mat
-from scipy.optimize import linprog
+from flint import arb, fmpq, fmpq_mat
 from scipy.spatial import ConvexHull, Delaunay, QhullError
 
 from ...errors import CertificationError, DegenerateDataError
 from ...numerics.arith import arb_precision
 from .common import ContactSolution
 from .exact import Publisher, barycentric, circumcentre, circumscribed, lower_str, q_str, read_points, sq_dist
+from .radial import concentric_zone
 
 __all__ = ["SOLVERS", "minimum_circumscribed", "maximum_inscribed", "minimum_zone"]
 
@@ -258,252 +258,17 @@ def maximum_inscribed(points, *, digits: int = 30) -> ContactSolution:
         multipliers=tuple(q_str(got["lam"][i]) for i in on),
         margin=margin,
         certificate=(f"exact: no point lies inside the circle, {how}: a strict local maximum; the search "
-                     f"compared all {len(cands)} Voronoi candidates (Delaunay circumcentres inside the hull and "
-                     f"Voronoi edges crossing its boundary) in float64 and proved the best {tried}"),
+                     f"compared every Voronoi candidate (Delaunay circumcentres inside the hull and Voronoi "
+                     f"edges crossing its boundary) in float64 and proved the best exactly"),
         warnings=tuple(warnings),
     )
 
 
 # --------------------------------------------------------------------------- minimum zone
 
-def _kasa(x):
-    """The algebraic (Kåsa) circle's centre in float64: a start."""
-    A = np.column_stack([2 * x, np.ones(len(x))])
-    sol = np.linalg.lstsq(A, (x ** 2).sum(1), rcond=None)[0]
-    return sol[:2]
-
-
-def _zone_at(x, c):
-    d = np.hypot(x[:, 0] - c[0], x[:, 1] - c[1])
-    return float(d.max() - d.min()), d
-
-
-def _lp_step(x, c, d, delta):
-    """The linearised problem's step (δ, R − r) within the box |δ| ≤ delta, by constraint generation.
-
-    min R − r subject to d_i + u_i·δ ≤ R and d_i + u_i·δ ≥ r: solved on the
-    outermost and innermost points, then again with every point whose
-    linearised distance falls outside the band, until none does — the
-    solution of the linearised problem over all points, with small LPs.
-    """
-    u = (c - x) / d[:, None]
-    k = min(len(d), 16)
-    if len(d) > 2 * k:
-        S = set(np.argpartition(d, k)[:k].tolist()) | set(np.argpartition(-d, k)[:k].tolist())
-    else:
-        S = set(range(len(d)))
-    for _ in range(50):
-        idx = np.array(sorted(S))
-        us, ds = u[idx], d[idx]
-        m = len(idx)
-        A = np.vstack([np.column_stack([us, -np.ones(m), np.zeros(m)]),
-                       np.column_stack([-us, np.zeros(m), np.ones(m)])])
-        b = np.concatenate([-ds, ds])
-        res = linprog([0, 0, 1, -1], A_ub=A, b_ub=b, bounds=[(-delta, delta)] * 2 + [(None, None)] * 2,
-                      method="highs")
-        if res.status != 0:
-            return None
-        step, R, r = res.x[:2], res.x[2], res.x[3]
-        lin = d + u @ step
-        tol = 1e-13 * max(abs(R), 1.0)
-        over = np.nonzero(lin > R + tol)[0]
-        under = np.nonzero(lin < r - tol)[0]
-        new = set(over[np.argsort(-lin[over])][:32].tolist()) | set(under[np.argsort(lin[under])][:32].tolist())
-        new -= S
-        if not new:
-            return step
-        S |= new
-    return step
-
-
-def _slp(x, c, scale, iters=80):
-    """Sequential linear programming with a trust region for min (max d − min d)."""
-    z, d = _zone_at(x, c)
-    delta = 0.1 * scale
-    for _ in range(iters):
-        if delta < 1e-15 * scale:
-            break
-        step = _lp_step(x, c, d, delta)
-        if step is None:
-            break
-        cn = c + step
-        zn, dn = _zone_at(x, cn)
-        if zn < z:
-            c, z, d = cn, zn, dn
-            if np.max(np.abs(step)) < 0.5 * delta:
-                delta *= 0.5
-        else:
-            delta *= 0.25
-    return c, z
-
-
-def _float_centre(x, outer, inner):
-    """The centre fixed by a contact pattern, float64 (points already shifted near the origin)."""
-    if len(outer) == 2 and len(inner) == 2:
-        rows = [x[outer[1]] - x[outer[0]], x[inner[1]] - x[inner[0]]]
-        rhs = [(x[outer[1]] ** 2).sum() - (x[outer[0]] ** 2).sum(), (x[inner[1]] ** 2).sum() - (x[inner[0]] ** 2).sum()]
-    else:
-        three = outer if len(outer) == 3 else inner
-        rows = [x[three[1]] - x[three[0]], x[three[2]] - x[three[0]]]
-        rhs = [(x[three[1]] ** 2).sum() - (x[three[0]] ** 2).sum(), (x[three[2]] ** 2).sum() - (x[three[0]] ** 2).sum()]
-    M = 2 * np.array(rows)
-    if abs(np.linalg.det(M)) < 1e-14 * np.abs(M).max() ** 2:
-        return None
-    return np.linalg.solve(M, rhs)
-
-
-def _exact_centre(Q, outer, inner):
-    if len(outer) == 2 and len(inner) == 2:
-        pa, pb, pc, pd = Q[outer[0]], Q[outer[1]], Q[inner[0]], Q[inner[1]]
-        M = fmpq_mat(2, 2, [2 * (pb[0] - pa[0]), 2 * (pb[1] - pa[1]), 2 * (pd[0] - pc[0]), 2 * (pd[1] - pc[1])])
-        rhs = fmpq_mat(2, 1, [sq_dist(pb, [0, 0]) - sq_dist(pa, [0, 0]), sq_dist(pd, [0, 0]) - sq_dist(pc, [0, 0])])
-        try:
-            s = M.solve(rhs)
-        except ZeroDivisionError:
-            return None
-        return [s[0, 0], s[1, 0]]
-    three = outer if len(outer) == 3 else inner
-    return circumcentre([Q[i] for i in three])
-
-
-def _zone_multipliers(Q, c, R2, r2, outer, inner, bits):
-    """Arb balls of (a_o, b_i): Σ a u_o = Σ b u_i, Σ a = Σ b = 1 (u: unit vectors from the points to c)."""
-    with arb_precision(bits):
-        R, r = arb(R2).sqrt(), arb(r2).sqrt()
-        cols = [[(arb(c[0]) - arb(Q[i][0])) / R, (arb(c[1]) - arb(Q[i][1])) / R, arb(1), arb(0)] for i in outer]
-        cols += [[-(arb(c[0]) - arb(Q[i][0])) / r, -(arb(c[1]) - arb(Q[i][1])) / r, arb(0), arb(1)] for i in inner]
-        M = arb_mat(4, 4, [cols[j][k] for k in range(4) for j in range(4)])
-        try:
-            sol = M.solve(arb_mat(4, 1, [0, 0, 1, 1]))
-        except ZeroDivisionError:
-            return None
-        return [sol[k, 0] for k in range(4)]
-
-
 def minimum_zone(points, *, digits: int = 30, seed: int = 0) -> ContactSolution:
     """The narrowest annulus (two concentric circles) containing every point; a certified strict local minimum."""
-    pts = read_points(points, 2, 4, "minimum-zone circle")
-    x0 = pts.x
-    shift = x0.mean(axis=0)
-    x = x0 - shift
-    scale = float(np.max(np.hypot(x[:, 0], x[:, 1]))) or 1.0
-    if np.linalg.matrix_rank(np.column_stack([x, np.ones(len(x))]), tol=1e-13 * scale) < 3:
-        raise DegenerateDataError(_COLLINEAR)
-    Q = pts.q
-    # every point on one circle: the zone 0 is its own global certificate
-    for trio in combinations(range(min(pts.n, 3)), 3):
-        c = circumcentre([Q[i] for i in trio])
-        if c is not None:
-            r2 = sq_dist(Q[0], c)
-            if all(sq_dist(p, c) == r2 for p in Q):
-                return _publish_zone(pts, digits, c, r2, r2, list(range(pts.n)), [], None, "global",
-                                     "exact: every point lies on one circle, so the zone 0 is the least possible",
-                                     0)
-    # --- float64 search: SLP from several starts -----------------------------------
-    rng = np.random.default_rng(seed)
-    starts = [_kasa(x), np.zeros(2)]
-    hull_pts = x[ConvexHull(x).vertices] if pts.n > 3 else x
-    starts.append((hull_pts.max(0) + hull_pts.min(0)) / 2)
-    results = [_slp(x, s, scale) for s in starts]
-    best_c, best_z = min(results, key=lambda t: t[1])
-    for _ in range(6):
-        s = best_c + rng.normal(size=2) * max(best_z, 1e-6 * scale) * 3
-        cz = _slp(x, s, scale)
-        results.append(cz)
-        if cz[1] < best_z:
-            best_c, best_z = cz
-    n_starts = len(results)
-    # --- the exchange: contact patterns among the near-active points ----------------
-    _, d = _zone_at(x, best_c)
-    k = min(6, pts.n)
-    top = [int(i) for i in np.argsort(-d, kind="stable")[:k]]
-    bot = [int(i) for i in np.argsort(d, kind="stable")[:k]]
-    pats = []
-    for o in combinations(top, 2):
-        for i in combinations(bot, 2):
-            pats.append((list(o), list(i)))
-    for o in combinations(top, 3):
-        for i in bot:
-            pats.append((list(o), [i]))
-    for i in combinations(bot, 3):
-        for o in top:
-            pats.append(([o], list(i)))
-    scored = []
-    for o, i in pats:
-        if set(o) & set(i):
-            continue
-        c = _float_centre(x, o, i)
-        if c is None:
-            continue
-        z, _ = _zone_at(x, c)
-        scored.append((z, o, i))
-    scored.sort(key=lambda t: t[0])
-    pub = Publisher(digits, pts.extent)
-    for z, o, i in scored[:40]:
-        got = _prove_zone(pts, o, i, pub.bits)
-        if got is not None:
-            c, R2, r2, outer_on, inner_on, mult = got
-            return _publish_zone(pts, digits, c, R2, r2, outer_on, inner_on, (o, i, mult), "local",
-                                 f"the search ran sequential linear programming from {n_starts} starts (the "
-                                 f"algebraic circle, the centroid, the hull's box centre and perturbations of the "
-                                 f"best) and ranked {len(scored)} contact patterns of the {k} outermost and "
-                                 f"innermost points", n_starts)
-    raise CertificationError("no contact pattern near the best float64 minimum-zone circle could be proven optimal")
-
-
-def _prove_zone(pts, outer, inner, bits):
-    Q = pts.q
-    c = _exact_centre(Q, outer, inner)
-    if c is None:
-        return None
-    R2, r2 = sq_dist(Q[outer[0]], c), sq_dist(Q[inner[0]], c)
-    if any(sq_dist(Q[j], c) != R2 for j in outer) or any(sq_dist(Q[j], c) != r2 for j in inner) or not R2 > r2:
-        return None
-    d2 = [sq_dist(p, c) for p in Q]
-    if any(v > R2 or v < r2 for v in d2):
-        return None
-    mult = _zone_multipliers(Q, c, R2, r2, outer, inner, bits)
-    if mult is None or not all(m > 0 for m in mult):
-        return None
-    outer_on = [j for j in range(pts.n) if d2[j] == R2]
-    inner_on = [j for j in range(pts.n) if d2[j] == r2]
-    return c, R2, r2, outer_on, inner_on, mult
-
-
-def _publish_zone(pts, digits, c, R2, r2, outer_on, inner_on, basis, optimality, search, n_starts):
-    pub = Publisher(digits, pts.extent)
-    centre = [pub.rational(v, position=True) for v in c]
-    radius = pub.ball(lambda: (arb(R2).sqrt() + arb(r2).sqrt()) / 2)
-    # R − r = (R² − r²)/(R + r): no cancellation, full relative accuracy of the zone
-    zone = pub.ball(lambda: arb(R2 - r2) / (arb(R2).sqrt() + arb(r2).sqrt())) if R2 != r2 else ("0", "0")
-    warnings, mults, margin = [], (), "0"
-    if basis is not None:
-        o, i, mult = basis
-        d2 = [sq_dist(p, c) for p in pts.q]
-        rest_out = [v for j, v in enumerate(d2) if v != R2 and v != r2]
-        if rest_out:
-            with arb_precision(pub.bits):
-                m_out = arb(R2).sqrt() - arb(max(rest_out)).sqrt()
-                m_in = arb(min(rest_out)).sqrt() - arb(r2).sqrt()
-                margin = min(lower_str(m_out), lower_str(m_in), key=float)
-        lows = dict(zip(o + i, (lower_str(m) for m in mult)))
-        mults = tuple(lows.get(j, "0") for j in outer_on + [j for j in inner_on if j not in outer_on])
-        extra = len(outer_on) + len(inner_on) - 4
-        if extra > 0:
-            warnings.append(f"{len(outer_on) + len(inner_on)} points lie exactly on the zone's boundaries; the "
-                            f"certificate uses the four contacts {o + i}, the others have multiplier 0")
-        cert = (f"exact: every point lies within the zone, the outer contacts {o} and inner contacts {i} are "
-                f"interlaced with positive multipliers (Arb balls) and independent constraint gradients, so this "
-                f"is a strict local minimum; {search}")
-    else:
-        cert = search
-    return ContactSolution(
-        feature="circle2d", criterion="minimum_zone",
-        parameters={"center": [s for s, _ in centre], "radius": radius[0], "zone": zone[0]},
-        bounds={"center": [b for _, b in centre], "radius": radius[1], "zone": zone[1]},
-        optimality=optimality, contacts=tuple(outer_on) + tuple(j for j in inner_on if j not in outer_on),
-        multipliers=mults, margin=margin, certificate=cert, warnings=tuple(warnings),
-    )
+    return concentric_zone(points, dim=2, feature="circle2d", digits=digits, seed=seed, degenerate=_COLLINEAR)
 
 
 SOLVERS = {

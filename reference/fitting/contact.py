@@ -92,7 +92,8 @@ def contact_fit(feature, points, *, criterion, coordinates, radius, digits, sigm
         condition=math.nan, status=status, message=message,
         covariance=[], covariance_parameters=(), sigma=math.nan, sigma_source="none",
         working_digits=digits + 40, starts=0, distinct_minima=1, mode=None, ill_conditioned=False,
-        warnings=tuple(sol.warnings) + (NO_COVARIANCE,),
+        warnings=tuple(sol.warnings) + (NO_COVARIANCE,) + (
+            ("the stated sigma is not used, since no covariance is given",) if sigma is not None else ()),
         optimality=sol.optimality,
         contact={"points": list(sol.contacts), "multipliers": list(sol.multipliers), "margin": sol.margin,
                  "certificate": sol.certificate},

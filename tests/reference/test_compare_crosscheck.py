@@ -14,7 +14,7 @@ from reference.compare import compare
 from reference.compare import measures as M
 from reference.compare.submission import parse_reference
 from reference.fitting.fit import fit, prepare_points
-from reference.geometry import CRITERIA, FEATURES
+from reference.geometry import CONTACT_PAIRS, CRITERIA, FEATURES
 
 
 SHAPES = {
@@ -46,7 +46,7 @@ def _cone(t, z):
 
 # every registered pair; one without a shape here is skipped with a reason, not left out
 CASES = [(f, c) if f in SHAPES else pytest.param(f, c, marks=pytest.mark.skip(reason=f"no SHAPES entry for {f}"))
-         for f in FEATURES for c in CRITERIA[f]]
+         for f in FEATURES for c in CRITERIA[f] if (f, c) not in CONTACT_PAIRS]   # those: test_minimax_*.py
 
 
 def _scan_cap(rng, n=30):

@@ -19,7 +19,7 @@ from mpmath import iv, libmp, mp
 
 from reference.numerics.arith import ARB, GM, IV, MP, arb_precision, arb_to_iv, gm_precision, iv_hi, iv_lo, to_mp
 from reference.numerics.fastiv import FIV, FIVB, fiv, from_decimals, fsqrt, interval_cholesky_pd, to_iv
-from reference.geometry import COORDINATES, CRITERIA, FEATURES, get_feature
+from reference.geometry import CONTACT_PAIRS, COORDINATES, CRITERIA, FEATURES, get_feature
 from reference.errors import UnknownFeatureError
 
 from .samples import SAMPLES, sample_params
@@ -270,6 +270,8 @@ def _registered():
     out = []
     for name in FEATURES:
         for crit in CRITERIA[name]:
+            if (name, crit) in CONTACT_PAIRS:
+                continue        # the contact-based criteria have no least-squares feature of their own
             for coords in COORDINATES:
                 try:
                     feat = get_feature(name, crit, coords)

@@ -158,3 +158,29 @@ def test_the_json_document_says_optimality_and_contacts():
     assert "zone" in doc["parameters"] and doc["covariance"]["matrix"] == []
     # the least-squares document is unchanged: no such keys
     assert "optimality" not in fit("circle2d", [list(p) for p in con.points]).to_dict()
+
+
+def test_on_a_short_arc_the_inscribed_circle_is_centred_on_the_hull_and_a_constrained_search_agrees():
+    """A 90° arc: the largest empty circle with its centre in the hull sits on the chord (a hull edge)."""
+    from scipy.optimize import minimize as _min
+    from scipy.spatial import ConvexHull
+
+    rng = np.random.default_rng(11)
+    t = np.sort(rng.uniform(0, np.pi / 2, 40))
+    r = 10 + rng.uniform(-0.05, 0.05, 40)
+    pts = [[f"{ri * np.cos(ti):.5f}", f"{ri * np.sin(ti):.5f}"] for ri, ti in zip(r, t)]
+    res = fit("circle2d", pts, criterion="maximum_inscribed")
+    assert res.status == "certified" and res.optimality == "local"
+    assert "hull edge" in res.contact["certificate"]
+    x = np.array([[float(v) for v in p] for p in pts])
+    eq = ConvexHull(x).equations
+    best = 0.0
+    for _ in range(20):
+        start = x[rng.integers(len(x))] * 0.9 + x.mean(0) * 0.1
+        cons = [{"type": "ineq", "fun": lambda c: -(eq[:, :2] @ c + eq[:, 2])}]
+        got = _min(lambda c: -np.min(np.hypot(*(x - c).T)), start, method="SLSQP", constraints=cons,
+                   options={"ftol": 1e-14, "maxiter": 500})
+        if got.success and np.all(eq[:, :2] @ got.x + eq[:, 2] <= 1e-9):
+            best = max(best, -got.fun)
+    rad = float(res.parameters["radius"])
+    assert best <= rad * (1 + 1e-9) and best >= rad * (1 - 1e-6)

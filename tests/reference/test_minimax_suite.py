@@ -60,7 +60,7 @@ def _objective(criterion, x):
 
 @pytest.mark.parametrize("row", ROWS, ids=lambda r: r["id"])
 def test_a_float64_minimax_search_from_perturbed_starts_reaches_the_reference(row):
-    """Nelder–Mead on the criterion's objective (in the data's frame shifted to the reference centre)."""
+    """An independent float64 search on the criterion's objective (the data shifted to the reference centre)."""
     doc = _doc(row)
     c_ref = np.array([float(v) for v in doc["reference"]["parameters"]["center"]])
     x = np.array([[float(v) for v in p] for p in doc["points"]]) - c_ref
@@ -72,8 +72,29 @@ def test_a_float64_minimax_search_from_perturbed_starts_reaches_the_reference(ro
     # a start within a small multiple of the zone (or 1 % of the radius) of the optimum
     spread = max(ref, 1e-4 * size) if key == "zone" else 0.01 * size
     for _ in range(3):
-        r = minimize(f, rng.normal(size=x.shape[1]) * spread, method="Nelder-Mead",
-                     options={"xatol": 1e-12 * size, "fatol": 1e-14 * size, "maxiter": 40000, "maxfev": 80000})
-        got = abs(r.fun)
+        start = rng.normal(size=x.shape[1]) * spread
+        if x.shape[1] == 2:
+            r = minimize(f, start, method="Nelder-Mead",
+                         options={"xatol": 1e-12 * size, "fatol": 1e-14 * size, "maxiter": 40000, "maxfev": 80000})
+            got = abs(r.fun)
+        else:
+            # in 3D Nelder–Mead stalls on the kinks: SLSQP on the smooth form, min R − r (or R) with the
+            # points between the radii
+            got = abs(f(_slsqp(row["criterion"], x, start, size)))
         assert got >= ref - 1e-11 * size, (row["id"], got, ref)      # nothing better than the certified optimum
         assert got <= ref + max(1e-6 * ref, 1e-10 * size), (row["id"], got, ref)
+
+
+def _slsqp(criterion, x, c0, size):
+    zone = criterion == "minimum_zone"
+
+    def dist(v):
+        return np.sqrt(((x - v[:3]) ** 2).sum(1))
+    cons = [{"type": "ineq", "fun": lambda v: v[3] - dist(v)}]
+    if zone:
+        cons.append({"type": "ineq", "fun": lambda v: dist(v) - v[4]})
+    d0 = dist(np.r_[c0, 0.0])
+    v0 = np.r_[c0, d0.max(), d0.min()] if zone else np.r_[c0, d0.max()]
+    r = minimize(lambda v: v[3] - v[4] if zone else v[3], v0, method="SLSQP", constraints=cons,
+                 options={"ftol": 1e-15 * size, "maxiter": 1000})
+    return r.x[:3]

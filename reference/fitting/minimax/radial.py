@@ -169,7 +169,8 @@ def _patterns(top, bot, dim):
         for o in combinations(top, no):
             for i in combinations(bot, ni):
                 if not set(o) & set(i):
-                    out.append((list(o), list(i)))
+                    # by index, so that nothing published depends on the float64 order of near-equal distances
+                    out.append((sorted(o), sorted(i)))
     return out
 
 
@@ -213,7 +214,7 @@ def concentric_zone(points, *, dim: int, feature: str, digits: int = 30, seed: i
         c = _float_centre(x, o, i)
         if c is not None:
             scored.append((_zone_at(x, c)[0], o, i))
-    scored.sort(key=lambda t: t[0])
+    scored.sort(key=lambda t: (t[0], t[1], t[2]))
     pub = Publisher(digits, pts.extent)
     splits = ", ".join(f"{j}+{dim + 2 - j}" for j in range(1, dim + 2))
     for _, o, i in scored[:PROVED]:

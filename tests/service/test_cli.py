@@ -190,7 +190,7 @@ def test_unknown_feature(tmp_path):
 def test_unknown_criterion(tmp_path):
     f = _write(tmp_path, _sphere_points())
     _bad(["fit", "sphere", f, "--criterion", "minimax"],
-         "the criterion 'minimax' is not available for a sphere; available: orthogonal, directional")
+         "the criterion 'minimax' is not available for a sphere; available: orthogonal, directional, minimum_zone, minimum_circumscribed")
 
 
 def test_bad_digits_and_sigma(tmp_path):

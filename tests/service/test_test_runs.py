@@ -122,7 +122,7 @@ def test_a_run_can_ask_for_a_criterion_per_feature(client, make_participant):
     e = error_of(_order(client, key, criteria={"circle3d": "projected"}), 422)
     assert e["detail"] == "a criterion is given for 'circle3d', which is not among the run's features"
     e = error_of(_order(client, key, criteria={"sphere": "chebyshev"}), 422)
-    assert e["detail"] == "the criterion 'chebyshev' is not available for a sphere; available: orthogonal, directional"
+    assert e["detail"] == "the criterion 'chebyshev' is not available for a sphere; available: orthogonal, directional, minimum_zone, minimum_circumscribed"
 
 
 def test_a_directional_run_hands_out_scanned_points_and_scores_a_directional_fit(client, make_participant):

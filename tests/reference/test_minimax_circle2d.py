@@ -184,3 +184,17 @@ def test_on_a_short_arc_the_inscribed_circle_is_centred_on_the_hull_and_a_constr
             best = max(best, -got.fun)
     rad = float(res.parameters["radius"])
     assert best <= rad * (1 + 1e-9) and best >= rad * (1 - 1e-6)
+
+
+def test_a_regular_octagon_on_two_circles_has_eight_contacts_and_a_certifying_four():
+    # alternately on radius 10 and 9.9 (the points at 45° are exact on decimals: 0.7071… is not, so use a
+    # rational octagon: the directions (±1, 0), (0, ±1) outside and (±0.6, ±0.8) inside)
+    outer = [["10", "0"], ["0", "10"], ["-10", "0"], ["0", "-10"]]
+    inner = [["5.94", "7.92"], ["-5.94", "7.92"], ["-5.94", "-7.92"], ["5.94", "-7.92"]]
+    res = fit("circle2d", outer + inner, criterion="minimum_zone")
+    assert res.status == "certified"
+    assert [mp.mpf(v) for v in res.parameters["center"]] == [0, 0]
+    assert mp.mpf(res.parameters["zone"]) == mp.mpf("0.1")
+    assert sorted(res.contact["points"]) == list(range(8))
+    assert sum(1 for m in res.contact["multipliers"] if mp.mpf(m) > 0) == 4
+    assert any("multiplier 0" in w for w in res.warnings)

@@ -98,3 +98,17 @@ def _slsqp(criterion, x, c0, size):
     r = minimize(lambda v: v[3] - v[4] if zone else v[3], v0, method="SLSQP", constraints=cons,
                  options={"ftol": 1e-15 * size, "maxiter": 1000})
     return r.x[:3]
+
+
+def test_each_reference_scored_against_itself_has_every_measure_and_the_zone_difference_zero():
+    from reference.compare.core import compare_dataset
+
+    for row in ROWS:
+        doc = _doc(row)
+        c = compare_dataset(doc, {"feature": doc["feature"], "parameters": doc["reference"]["parameters"]})
+        assert c.criterion == row["criterion"]
+        assert ("zone_difference" in c.measures) == (row["criterion"] == "minimum_zone"), row["id"]
+        for name, m in c.measures.items():
+            assert abs(m.value) <= m.bound, (row["id"], name)
+        assert abs(c.objective_excess) <= mp.mpf(10) ** -30, row["id"]
+        assert c.deviation_kind == "numerical error", row["id"]

@@ -198,3 +198,12 @@ def test_a_regular_octagon_on_two_circles_has_eight_contacts_and_a_certifying_fo
     assert sorted(res.contact["points"]) == list(range(8))
     assert sum(1 for m in res.contact["multipliers"] if mp.mpf(m) > 0) == 4
     assert any("multiplier 0" in w for w in res.warnings)
+
+
+def test_duplicated_contact_points_are_handled():
+    pts = [["1", "0"], ["1", "0"], ["0", "1"], ["-1", "0"], ["0", "-1"], ["0", "-1"], ["0.2", "0.1"]]
+    for criterion in ("minimum_zone", "minimum_circumscribed", "maximum_inscribed"):
+        res = fit("circle2d", pts, criterion=criterion)
+        assert res.status == "certified", criterion
+    res = fit("circle2d", pts, criterion="minimum_circumscribed")
+    assert [mp.mpf(v) for v in res.parameters["center"]] == [0, 0] and mp.mpf(res.parameters["radius"]) == 1

@@ -125,9 +125,13 @@ def _float_centre(x, outer, inner):
     """The centre a contact pattern fixes, float64 (points shifted near the origin), or None."""
     rows, rhs = _rows(x, outer, inner, lambda a, b: a - b, lambda p: float((p ** 2).sum()))
     M = 2 * np.array(rows)
-    if abs(np.linalg.det(M)) < 1e-14 * np.abs(M).max() ** len(M):
+    big = np.abs(M).max()
+    if not big > 0 or abs(np.linalg.det(M)) <= 1e-14 * big ** len(M):
+        return None                  # coincident or aligned contacts fix no centre
+    try:
+        return np.linalg.solve(M, rhs)
+    except np.linalg.LinAlgError:
         return None
-    return np.linalg.solve(M, rhs)
 
 
 def exact_centre(Q, outer, inner):

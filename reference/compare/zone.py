@@ -43,7 +43,7 @@ ZONE_MEASURE = "zone_difference"
 _SAME_OPTIMUM = mp.mpf(10) ** -9
 
 
-def _split(doc, what):
+def _split(doc):
     """(the document without ``zone`` among its parameters, the zone's raw value or None)."""
     if not isinstance(doc, dict) or not isinstance(doc.get("parameters"), dict):
         return doc, None, None
@@ -102,8 +102,8 @@ def compare_contact(compare, feature, reference, submission, points, *, criterio
     """:func:`reference.compare.core.compare` for a contact-based criterion (``compare`` is that function)."""
     if coordinates != "cartesian":
         raise InputError(f"the {criterion} criterion is compared on cartesian points, not {coordinates} rows")
-    ref, z_ref, z_ref_bound = _split(reference, "the reference")
-    sub, z_sub, _ = _split(submission, "the result")
+    ref, z_ref, z_ref_bound = _split(reference)
+    sub, z_sub, _ = _split(submission)
     if criterion == "minimum_zone" and z_ref is None:
         raise InputError("a minimum-zone reference must give its 'zone'")
     if criterion != "minimum_zone" and z_sub is not None:
@@ -149,7 +149,7 @@ def _finish(base, feature, criterion, ref, sub, z_ref, z_ref_bound, z_sub, P, mp
         b_q = hq
         u = standard_uncertainty(bR, b_q)
         U = k * u
-        mpe = M_mpe(mpe_length)
+        mpe = _mpe(mpe_length, "the length MPE")
         verdict, by_bound = decide(value, U, mpe), decide(value, G, mpe)
         source = "reference bound" if bR >= b_q else ("quantization of parameters.zone" if z_sub is not None
                                                        else "quantization of the result's feature")
@@ -193,7 +193,3 @@ def _kind(excess, name):
     return DIFFERENT_ANSWER, (f"The result's {name} differs from the reference's by {x} (relative): a different "
                               f"answer (another criterion, another local optimum, an unconverged search), not a "
                               f"numerical error of this one.")
-
-
-def M_mpe(x):
-    return _mpe(x, "the length MPE")

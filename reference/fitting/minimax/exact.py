@@ -59,8 +59,8 @@ def read_points(points, dim: int, min_points: int, what: str) -> ExactPoints:
             raise InputError(f"point {i + 1} has {len(row)} coordinates; a {what} needs {dim}")
         q.append([fmpq(*to_decimal(v, f"coordinate {k + 1} of point {i + 1}").as_integer_ratio()) for k, v in
                   enumerate(row)])
-    x = np.array([[float(int(v.p)) / float(int(v.q)) if abs(v) < 10**300 else float(Decimal(int(v.p)) /
-                   Decimal(int(v.q))) for v in r] for r in q], dtype=float)
+    # float64 copies for the searches (the coordinates are within 1e100, see to_decimal)
+    x = np.array([[int(v.p) / int(v.q) for v in r] for r in q], dtype=float)
     return ExactPoints(q, x)
 
 

@@ -206,20 +206,26 @@ def _candidates(ip, H, tris, nrm, directed):
 
         plus = maybe_le0(t11) & maybe_le0(t12) & maybe_ge0(t21) & maybe_ge0(t22)
         minus = maybe_ge0(t11) & maybe_ge0(t12) & maybe_le0(t21) & maybe_le0(t22)
+        # proven antipodal: every test decided with its sign
+        sure_plus = (t11.hi <= 0) & (t12.hi <= 0) & (t21.lo >= 0) & (t22.lo >= 0)
+        sure_minus = (t11.lo >= 0) & (t12.lo >= 0) & (t21.hi <= 0) & (t22.hi <= 0)
         zero = (n0.lo <= 0) & (n0.hi >= 0) & (n1.lo <= 0) & (n1.hi >= 0) & (n2.lo <= 0) & (n2.hi >= 0)
-        live = (plus | minus) & ~zero
-        unsure_zero = zero
+        # two edges with a common end cannot be antipodal: both supporting planes would pass
+        # through that end, so every point would lie in one plane (excluded above)
+        shared = np.array([len({edges[a][0], edges[a][1], edges[b][0], edges[b][1]}) < 4
+                           for a, b in zip(ii, jj)], dtype=bool)
+        live = (plus | minus) & ~shared
         gap = A[ii] - A[jj]
         num = dot(gap)
         nn2 = n0 * n0 + n1 * n1 + n2 * n2
         with np.errstate(all="ignore"):
             w2e = (num * num) / nn2
-        for k in np.nonzero(live | unsure_zero)[0]:
-            if unsure_zero[k]:
-                # a direction that may vanish: the exact stage decides
-                cands.append((0.0, np.inf, "edge", (int(ii[k]), int(jj[k]))))
-            else:
-                cands.append((float(w2e.lo[k]), float(w2e.hi[k]), "edge", (int(ii[k]), int(jj[k]))))
+        # the line distance bounds the width in that direction from below; it *is* the width
+        # (an upper bound too) only where the pair is proven antipodal
+        lo_ = np.where(zero, 0.0, w2e.lo)
+        hi_ = np.where((sure_plus | sure_minus) & ~zero, w2e.hi, np.inf)
+        for k in np.nonzero(live)[0]:
+            cands.append((float(lo_[k]), float(hi_[k]), "edge", (int(ii[k]), int(jj[k]))))
     return cands, edges
 
 

@@ -212,3 +212,65 @@ def with_precision(digits):
 
 
 __all__ += ["with_precision"]
+
+
+def float_minimum_zone(X: np.ndarray, normal0, *, iterations: int = 200, radius: float = 0.1):
+    """An independent float64 minimum-zone solver (not certified): sequential linear programming.
+
+    Minimises the width max n·xᵢ − min n·xᵢ over unit normals n near ``normal0``
+    (a line's normal in 2D, a plane's in 3D).  Each step linearises the normal
+    as n₀ + B a (B an orthonormal basis of n₀'s complement) and solves, with
+    :func:`scipy.optimize.linprog` (HiGHS), min h − l subject to
+    l ≤ (n₀ + B a)·xᵢ ≤ h and |aⱼ| ≤ r (a trust region, halved when a step does
+    not lower the width).  Used to cross-check the exact solvers and as the
+    benchmark's float64 baseline.  Returns (unit normal, width, steps).
+    """
+    from scipy.optimize import linprog
+
+    X = np.asarray(X, dtype=float)
+    g = X.mean(axis=0)
+    Y = X - g
+    m, dim = Y.shape
+    n0 = np.asarray(normal0, dtype=float)
+    n0 = n0 / np.linalg.norm(n0)
+
+    def width(n):
+        s = Y @ n
+        return float(s.max() - s.min())
+
+    best = width(n0)
+    r = radius
+    steps = 0
+    ones = np.ones((m, 1))
+    for steps in range(1, iterations + 1):
+        # the complement of n0: the last dim−1 right singular vectors of n0 as a row
+        B = np.linalg.svd(n0[None, :])[2][1:].T
+        YB = Y @ B
+        y0 = Y @ n0
+        # variables: a (dim−1), l, h; minimise h − l
+        c = np.concatenate([np.zeros(dim - 1), [-1.0, 1.0]])
+        A_ub = np.vstack([np.hstack([YB, np.zeros((m, 1)), -ones]),      # y0 + YB a ≤ h
+                          np.hstack([-YB, ones, np.zeros((m, 1))])])     # l ≤ y0 + YB a
+        b_ub = np.concatenate([-y0, y0])
+        bounds = [(-r, r)] * (dim - 1) + [(None, None), (None, None)]
+        res = linprog(c, A_ub=A_ub, b_ub=b_ub, bounds=bounds, method="highs")
+        if not res.success:
+            break
+        a = res.x[: dim - 1]
+        n1 = n0 + B @ a
+        n1 = n1 / np.linalg.norm(n1)
+        w1 = width(n1)
+        if w1 < best:
+            n0, best = n1, w1
+            if np.max(np.abs(a)) < 1e-14:
+                break
+        else:
+            r /= 4
+            if r < 1e-15:
+                break
+    if n0[int(np.abs(n0).argmax())] < 0:
+        n0 = -n0
+    return n0, best, steps
+
+
+__all__ += ["float_minimum_zone"]

@@ -175,6 +175,7 @@ def _candidates(ip, H, tris, nrm, directed):
             c2 = next(x for x in tri2 if x not in (a, b))
             edges.append((a, b, c1, c2))
     E = len(edges)
+    ends = np.array([e[:2] for e in edges], dtype=np.int64).reshape(E, 2)
     A = _fiv_rows([N[e[0]] for e in edges])
     Dd = _fiv_rows([_sub(N[e[1]], N[e[0]]) for e in edges])
     G1 = _fiv_rows([_sub(N[e[2]], N[e[0]]) for e in edges])
@@ -212,8 +213,8 @@ def _candidates(ip, H, tris, nrm, directed):
         zero = (n0.lo <= 0) & (n0.hi >= 0) & (n1.lo <= 0) & (n1.hi >= 0) & (n2.lo <= 0) & (n2.hi >= 0)
         # two edges with a common end cannot be antipodal: both supporting planes would pass
         # through that end, so every point would lie in one plane (excluded above)
-        shared = np.array([len({edges[a][0], edges[a][1], edges[b][0], edges[b][1]}) < 4
-                           for a, b in zip(ii, jj)], dtype=bool)
+        shared = ((ends[ii, 0] == ends[jj, 0]) | (ends[ii, 0] == ends[jj, 1])
+                  | (ends[ii, 1] == ends[jj, 0]) | (ends[ii, 1] == ends[jj, 1]))
         live = (plus | minus) & ~shared
         gap = A[ii] - A[jj]
         num = dot(gap)
@@ -256,6 +257,19 @@ def _inside_triangle(N, tri, n, p) -> str:
     if all(v >= 0 for v in s) or all(v <= 0 for v in s):
         return "on the boundary of"
     return "outside"
+
+
+def _crossing(N, e1, e2, n) -> str:
+    """Whether the projections of two edges along n cross (exact orientation tests in the plane)."""
+    def side(a, b, p):
+        v = _dot(n, _crs(_sub(N[b], N[a]), _sub(N[p], N[a])))
+        return (v > 0) - (v < 0)
+
+    s1 = side(e1[0], e1[1], e2[0]) * side(e1[0], e1[1], e2[1])
+    s2 = side(e2[0], e2[1], e1[0]) * side(e2[0], e2[1], e1[1])
+    if s1 < 0 and s2 < 0:
+        return "cross"
+    return "touch" if s1 <= 0 and s2 <= 0 else "do not meet"
 
 
 def solve_minimum_zone(points, *, digits: int = 30) -> ContactSolution:
@@ -314,7 +328,7 @@ def solve_minimum_zone(points, *, digits: int = 30) -> ContactSolution:
     else:
         e1, e2 = edges[data[0]], edges[data[1]]
         pattern = (f"an edge–edge antipodal pair: the hull edges {e1[0]}–{e1[1]} and {e2[0]}–{e2[1]}, on opposite "
-                   "planes, with crossing projections")
+                   f"planes, whose projections {_crossing(N, e1, e2, n)}")
     cert = (f"Global: the convex hull (Qhull's {len(tris)} triangles on {len(H)} vertices, verified by exact "
             f"orientation tests to close up around every vertex) has its minimum width at {pattern}; "
             f"{bottom} and {top} points lie on the two planes and every point lies in the zone (exact integer test).")

@@ -1,0 +1,268 @@
+"""Minimum-zone straight line in 3D: the narrowest cylinder around a line containing every point.
+
+ISO 12780 straightness of a line in space: minimise R over lines (a, u) with
+every point's distance to the line at most R; ``zone`` is the cylinder's
+diameter 2R.  In epigraph form (see :mod:`reference.fitting.minimax._contact`)
+the parameters are a chart of the line around a float64 candidate — the point
+a = a₀ + α₁e₁ + α₂e₂ and the direction u = u₀ + β₁e₁ + β₂e₂, with e₁, e₂ an
+orthonormal complement of u₀ (four parameters; the line of seed
+``../shared/seeds/002_e5041368c441e4f6.txt`` §4.1 written in a chart) — and one
+bound s = R²; each point gives r_i = ‖w‖² − (w·u)²/‖u‖², w = p_i − a (its
+squared distance), and the constraint r_i − s ≤ 0.  Generically five contacts
+pin the optimum.
+
+The optimum is *local*: the problem is not convex, so the search is serious
+but not exhaustive — starts from the least-squares line
+(:func:`reference.fitting.fit.fit`), its principal axis, rotations of it, and
+the axes through the extreme points at either end; SLSQP on the epigraph form
+from each, the best kept; the contact set then follows by an exchange (drop a
+contact whose multiplier is not positive, add a point found outside) before
+the certificate.
+"""
+from __future__ import annotations
+
+from decimal import Decimal
+
+import numpy as np
+from flint import arb, fmpq
+from scipy.optimize import minimize
+
+from reference.errors import DegenerateDataError, FitrefError
+from reference.fitting.minimax import _contact, _flat
+from reference.fitting.minimax.common import ContactSolution
+
+__all__ = ["SOLVERS", "solve_minimum_zone", "float_search"]
+
+N_Q = 4
+
+
+def _complement(u):
+    return np.linalg.svd(u[None, :])[2][1:]
+
+
+def chart_of(a, u):
+    u = np.asarray(u, float) / np.linalg.norm(u)
+    a = np.asarray(a, float)
+    a = a - (a @ u) * u
+    e1, e2 = _complement(u)
+    return tuple(float(x) for x in a), tuple(float(x) for x in u), tuple(float(x) for x in e1), tuple(
+        float(x) for x in e2)
+
+
+def residual_in(chart):
+    a0, u0, e1, e2 = chart
+
+    def r(q, p):
+        a = [a0[k] + q[0] * e1[k] + q[1] * e2[k] for k in range(3)]
+        u = [u0[k] + q[2] * e1[k] + q[3] * e2[k] for k in range(3)]
+        w = [(a[k] * -1) + p[k] for k in range(3)]
+        ww = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+        wu = w[0] * u[0] + w[1] * u[1] + w[2] * u[2]
+        uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
+        return ww - wu * wu / uu
+
+    return r
+
+
+def problem_in(chart) -> _contact.Problem:
+    return _contact.Problem(residual_in(chart), N_Q, (1.0,), {"outer": (1, (-1.0,))})
+
+
+def _line_of(chart, q):
+    a0, u0, e1, e2 = (np.array(x) for x in chart)
+    return a0 + q[0] * e1 + q[1] * e2, u0 + q[2] * e1 + q[3] * e2
+
+
+def _constraint_jacobian(chart, Y):
+    """The Jacobian of s − r_i(q) (rows: points; columns: q, s), analytically, in float64."""
+    a0, u0, e1, e2 = (np.array(x) for x in chart)
+
+    def jac(x):
+        a = a0 + x[0] * e1 + x[1] * e2
+        u = u0 + x[2] * e1 + x[3] * e2
+        W = Y - a
+        wu = W @ u
+        uu = u @ u
+        out = np.empty((len(Y), 5))
+        for j, e in enumerate((e1, e2)):
+            we = W @ e
+            ue = u @ e
+            out[:, j] = 2 * we - 2 * wu * ue / uu                       # −∂r/∂α_j
+            out[:, 2 + j] = 2 * wu * we / uu - 2 * wu * wu * ue / uu**2  # −∂r/∂β_j
+        out[:, 4] = 1.0
+        return out
+
+    return jac
+
+
+def _slsqp(Y, a, u, rounds: int = 3):
+    cols = (Y[:, 0], Y[:, 1], Y[:, 2])
+    best = None
+    for _ in range(rounds):
+        chart = chart_of(a, u)
+        r = residual_in(chart)
+        s0 = float(np.max(r([0.0] * 4, cols)))
+        res = minimize(lambda x: x[4], np.array([0, 0, 0, 0, s0]), method="SLSQP",
+                       jac=lambda x: np.array([0, 0, 0, 0, 1.0]),
+                       constraints=[{"type": "ineq", "fun": lambda x: x[4] - r(x[:4], cols),
+                                     "jac": _constraint_jacobian(chart, Y)}],
+                       options={"maxiter": 300, "ftol": 1e-16})
+        q = res.x[:4]
+        s = float(np.max(r(q, cols)))
+        a, u = _line_of(chart, q)
+        if best is not None and s >= best[0] * (1 - 1e-15):
+            break
+        best = (s, a, u / np.linalg.norm(u))
+    return best
+
+
+def float_search(Y, starts):
+    """The best float64 local minimum (R², a, u) over the starts [(a, u)]."""
+    best = None
+    for a, u in starts:
+        got = _slsqp(Y, np.asarray(a, float), np.asarray(u, float))
+        if got is not None and (best is None or got[0] < best[0]):
+            best = got
+    return best
+
+
+def _starts(points, Y, c0):
+    g = np.zeros(3)
+    u_pca = np.linalg.svd(Y, full_matrices=False)[2][0]
+    starts = [(g, u_pca)]
+    try:
+        from reference.fitting.fit import fit
+
+        ls = fit("line3d", points, digits=15)
+        if ls.parameters:
+            p_ls = np.array([float(x) for x in ls.parameters["point"]]) - c0
+            starts.append((p_ls, np.array([float(x) for x in ls.parameters["direction"]])))
+    except FitrefError:
+        pass
+    rng = np.random.default_rng(0)
+    for ang in (0.02, 0.05, 0.1, 0.2, 0.3, 0.5):
+        e1, e2 = _complement(u_pca)
+        th = rng.uniform(0, 2 * np.pi)
+        starts.append((g, u_pca + ang * (np.cos(th) * e1 + np.sin(th) * e2)))
+    t = Y @ u_pca
+    lo, hi = np.argsort(t)[:3], np.argsort(t)[-3:]
+    for i in lo:
+        for j in hi:
+            d = Y[j] - Y[i]
+            if np.linalg.norm(d) > 0:
+                starts.append((Y[i], d))
+    return starts
+
+
+def _contacts_of(r_vals, s, tol=1e-7):
+    return [int(i) for i in np.nonzero(r_vals >= s * (1 - tol))[0]]
+
+
+def solve_minimum_zone(points, *, digits: int = 30) -> ContactSolution:
+    """The narrowest cylinder containing every point, around a line; a local certificate."""
+    ip = _flat.integer_points(points, 3, "line3d", 5)
+    Y = ip.floats
+    if np.linalg.matrix_rank(Y - Y[0], tol=1e-12 * max(np.abs(Y).max(), 1e-300)) < 2:
+        raise DegenerateDataError("the points are collinear or coincide, so their minimum zone is not a cylinder")
+    starts = _starts(points, Y, np.array([float(c) for c in ip.c0]))
+    s, a, u = float_search(Y, starts)
+    with _flat.with_precision(digits):
+        bits = _flat.arb_bits(digits)
+        scale10 = fmpq(10) ** ip.k
+        pts = [tuple(arb(fmpq(v) / scale10) for v in p) for p in ip.N]
+        cols = (Y[:, 0], Y[:, 1], Y[:, 2])
+        chart = chart_of(a, u)
+        prob = problem_in(chart)
+        rv = prob.residual([0.0] * 4, cols)
+        contacts = _contacts_of(rv, s)
+        got = None
+        for _ in range(10):
+            z0 = _initial(prob, contacts, pts, s)
+            if z0 is None:
+                break
+            lam = z0[N_Q + 1:]
+            if min(lam) <= 0 and len(contacts) > 1:
+                contacts.pop(int(np.argmin(lam)))
+                contacts.sort()
+                continue
+            z = _contact.newton(prob, [(i, "outer") for i in contacts], pts, z0, bits)
+            if z is None:
+                break
+            q = [float(x.mid()) for x in z[:N_Q]]
+            sv = float(z[N_Q].mid())
+            rv = prob.residual(q, cols)
+            out = [i for i in np.argsort(-rv) if rv[i] > sv * (1 + 1e-12) and i not in contacts]
+            lam = [float(x.mid()) for x in z[N_Q + 1:]]
+            if out:
+                contacts = sorted(contacts + [int(out[0])])
+                continue
+            if min(lam) <= 0:
+                contacts.pop(int(np.argmin(lam)))
+                contacts.sort()
+                continue
+            others = [i for i in range(len(pts)) if i not in contacts]
+            got = _contact.certify(prob, [(i, "outer") for i in contacts], pts, z, others)
+            break
+        if got is None:
+            raise DegenerateDataError(
+                "the minimum-zone line3d could not be certified: its contacts are tied or degenerate "
+                "(more contacts than parameters, or a multiplier that is not provably positive)")
+        return _publish(ip, chart, got, contacts, digits, len(starts))
+
+
+def _initial(prob, contacts, pts, s):
+    """Float multipliers by least squares on the stationarity conditions at the candidate."""
+    k = len(contacts)
+    z = [arb(0.0)] * N_Q + [arb(float(s))] + [arb(1.0 / k)] * k
+    F, (J, _) = _contact.kkt(prob, [(i, "outer") for i in contacts], pts, z, True)
+    G = np.array([[float(J[j][N_Q + 1 + c].mid()) for c in range(k)] for j in range(N_Q + 1)])
+    rhs = np.zeros(N_Q + 1)
+    rhs[N_Q] = -1.0
+    lam = np.linalg.lstsq(G, rhs, rcond=None)[0]
+    return [0.0] * N_Q + [float(s)] + [float(x) for x in lam]
+
+
+def _publish(ip, chart, got, contacts, digits, n_starts) -> ContactSolution:
+    sig = digits + 6
+    a0, u0, e1, e2 = chart
+    q = got.box[:N_Q]
+    s = got.box[N_Q]
+    a = [arb(a0[k]) + q[0] * e1[k] + q[1] * e2[k] for k in range(3)]
+    u = [arb(u0[k]) + q[2] * e1[k] + q[3] * e2[k] for k in range(3)]
+    big = max(range(3), key=lambda k: abs(float(u[k].mid())))
+    if not (u[big] > 0 or u[big] < 0):
+        raise DegenerateDataError("the minimum-zone line3d's direction could not be given a sign")
+    if u[big] < 0:
+        u = [-x for x in u]
+    norm = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt()
+    d = [x / norm for x in u]
+    t = a[0] * d[0] + a[1] * d[1] + a[2] * d[2]
+    c0 = [fmpq(*Decimal(c).as_integer_ratio()) for c in ip.c0]
+    point = [arb(c0[k]) + a[k] - t * d[k] for k in range(3)]
+    R = s.sqrt()
+    zone = 2 * R
+    mids = [_flat._fmpq_of_arb(x.mid()) for x in point]
+    pub_p = _flat.publish_arb(point, _flat.position_scale(ip, mids), sig)
+    pub_d = _flat.publish_arb(d, fmpq(1), sig)
+    pub_z = _flat.publish_arb([zone], _flat._fmpq_of_arb(zone.mid()), sig)
+    margin = got.margin / (2 * R)
+    how = ("the Lagrangian's Hessian proven positive definite on the contacts' tangent space" if got.second_order
+           else "the contacts pin the optimum (a regular square active set: first-order sufficient)")
+    cert = (f"Local: the optimality conditions of {len(contacts)} contacts on the cylinder enclosed by Krawczyk's "
+            f"test in ball arithmetic, every multiplier proven positive and every other point proven strictly inside; "
+            f"{how}; the best of {n_starts} starts (least squares, its principal axis and rotations of it, axes "
+            f"through the extreme points).")
+    return ContactSolution(
+        feature="line3d",
+        criterion="minimum_zone",
+        parameters={"point": pub_p.text, "direction": pub_d.text, "zone": pub_z.text[0]},
+        bounds={"point": pub_p.bound, "direction": pub_d.bound, "zone": pub_z.bound[0]},
+        optimality="local",
+        contacts=tuple(contacts),
+        multipliers=tuple(_flat.lower_decimal(x) for x in got.multipliers),
+        margin=_flat.lower_decimal(margin),
+        certificate=cert,
+    )
+
+
+SOLVERS = {"minimum_zone": solve_minimum_zone}

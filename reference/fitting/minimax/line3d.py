@@ -7,8 +7,8 @@ the parameters are a chart of the line around a float64 candidate — the point
 a = a₀ + α₁e₁ + α₂e₂ and the direction u = u₀ + β₁e₁ + β₂e₂, with e₁, e₂ an
 orthonormal complement of u₀ (four parameters; the line of seed
 ``../shared/seeds/002_e5041368c441e4f6.txt`` §4.1 written in a chart) — and one
-bound s = R²; each point gives r_i = ‖w‖² − (w·u)²/‖u‖², w = p_i − a (its
-squared distance), and the constraint r_i − s ≤ 0.  Generically five contacts
+bound s = R²; each point gives r_i, w = p_i − a (its
+squared distance, evaluated as ‖w × u‖²/‖u‖²), and the constraint r_i − s ≤ 0.  Generically five contacts
 pin the optimum.
 
 The optimum is *local*: the problem is not convex, so the search is serious
@@ -56,10 +56,10 @@ def residual_in(chart):
         a = [a0[k] + q[0] * e1[k] + q[1] * e2[k] for k in range(3)]
         u = [u0[k] + q[2] * e1[k] + q[3] * e2[k] for k in range(3)]
         w = [(a[k] * -1) + p[k] for k in range(3)]
-        ww = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
-        wu = w[0] * u[0] + w[1] * u[1] + w[2] * u[2]
+        # ‖w × u‖² / ‖u‖²: no cancellation between ‖w‖² and (w·u)² for points far along the line
+        c = [w[1] * u[2] - w[2] * u[1], w[2] * u[0] - w[0] * u[2], w[0] * u[1] - w[1] * u[0]]
         uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
-        return ww - wu * wu / uu
+        return (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]) / uu
 
     return r
 

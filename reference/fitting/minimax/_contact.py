@@ -336,3 +336,58 @@ def _sosc(problem, contacts, pts, box) -> bool:
         if interval_cholesky_pd(M):
             return True
     return False
+
+
+def _stationarity_multipliers(problem, contacts, pts, b0):
+    """Float multipliers by least squares on the stationarity conditions at the chart's origin."""
+    p, nb, k = problem.n_q, len(problem.phi), len(contacts)
+    z = [arb(0.0)] * p + [arb(float(x)) for x in b0] + [arb(1.0 / k)] * k
+    _, (J, _) = kkt(problem, contacts, pts, z, True)
+    G = np.array([[float(J[j][p + nb + c].mid()) for c in range(k)] for j in range(p + nb)])
+    rhs = np.concatenate([np.zeros(p), -np.asarray(problem.phi, float)])
+    return np.linalg.lstsq(G, rhs, rcond=None)[0]
+
+
+def float_h(problem, q, b, cols):
+    """Every constraint value σ r_i + β·b (a dict side → array) at float q, b."""
+    r = problem.residual(list(q), cols)
+    return {side: sg * r + sum(beta[j] * b[j] for j in range(len(b))) for side, (sg, beta) in problem.sides.items()}
+
+
+def exchange_and_certify(problem, pts, cols, b0, contacts, bits: int, scale: float, rounds: int = 12):
+    """From a float candidate (chart origin, bounds b0) and a proposed contact set [(i, side)]:
+    drop contacts whose multiplier is not positive, add points found outside, refine by Newton,
+    then certify.  Returns (Certified, contacts) or (None, contacts)."""
+    p, nb = problem.n_q, len(problem.phi)
+    contacts = sorted(contacts)
+    for _ in range(rounds):
+        if not contacts:
+            return None, contacts
+        lam = _stationarity_multipliers(problem, contacts, pts, b0)
+        if lam.min() <= 0 and len(contacts) > 1:
+            contacts.pop(int(np.argmin(lam)))
+            continue
+        z0 = [0.0] * p + [float(x) for x in b0] + [float(x) for x in lam]
+        z = newton(problem, contacts, pts, z0, bits)
+        if z is None:
+            return None, contacts
+        q = [float(x.mid()) for x in z[:p]]
+        b = [float(x.mid()) for x in z[p:p + nb]]
+        hs = float_h(problem, q, b, cols)
+        have = set(contacts)
+        worst = None
+        for side, h in hs.items():
+            for i in np.argsort(-h)[:5]:
+                if h[i] > 1e-12 * scale and (int(i), side) not in have and (worst is None or h[i] > worst[0]):
+                    worst = (h[i], (int(i), side))
+        lam = [float(x.mid()) for x in z[p + nb:]]
+        if worst is not None:
+            contacts = sorted(contacts + [worst[1]])
+            continue
+        if min(lam) <= 0:
+            contacts.pop(int(np.argmin(lam)))
+            continue
+        used = {i for i, _ in contacts}
+        others = [i for i in range(len(pts)) if i not in used]
+        return certify(problem, contacts, pts, z, others), contacts
+    return None, contacts

@@ -174,52 +174,14 @@ def solve_minimum_zone(points, *, digits: int = 30) -> ContactSolution:
         chart = chart_of(a, u)
         prob = problem_in(chart)
         rv = prob.residual([0.0] * 4, cols)
-        contacts = _contacts_of(rv, s)
-        got = None
-        for _ in range(10):
-            z0 = _initial(prob, contacts, pts, s)
-            if z0 is None:
-                break
-            lam = z0[N_Q + 1:]
-            if min(lam) <= 0 and len(contacts) > 1:
-                contacts.pop(int(np.argmin(lam)))
-                contacts.sort()
-                continue
-            z = _contact.newton(prob, [(i, "outer") for i in contacts], pts, z0, bits)
-            if z is None:
-                break
-            q = [float(x.mid()) for x in z[:N_Q]]
-            sv = float(z[N_Q].mid())
-            rv = prob.residual(q, cols)
-            out = [i for i in np.argsort(-rv) if rv[i] > sv * (1 + 1e-12) and i not in contacts]
-            lam = [float(x.mid()) for x in z[N_Q + 1:]]
-            if out:
-                contacts = sorted(contacts + [int(out[0])])
-                continue
-            if min(lam) <= 0:
-                contacts.pop(int(np.argmin(lam)))
-                contacts.sort()
-                continue
-            others = [i for i in range(len(pts)) if i not in contacts]
-            got = _contact.certify(prob, [(i, "outer") for i in contacts], pts, z, others)
-            break
+        proposed = [(i, "outer") for i in _contacts_of(rv, s)]
+        got, contacts = _contact.exchange_and_certify(prob, pts, cols, [s], proposed, bits, s)
         if got is None:
             raise DegenerateDataError(
                 "the minimum-zone line3d could not be certified: its contacts are tied or degenerate "
                 "(more contacts than parameters, or a multiplier that is not provably positive)")
+        contacts = [i for i, _ in contacts]
         return _publish(ip, chart, got, contacts, digits, len(starts))
-
-
-def _initial(prob, contacts, pts, s):
-    """Float multipliers by least squares on the stationarity conditions at the candidate."""
-    k = len(contacts)
-    z = [arb(0.0)] * N_Q + [arb(float(s))] + [arb(1.0 / k)] * k
-    F, (J, _) = _contact.kkt(prob, [(i, "outer") for i in contacts], pts, z, True)
-    G = np.array([[float(J[j][N_Q + 1 + c].mid()) for c in range(k)] for j in range(N_Q + 1)])
-    rhs = np.zeros(N_Q + 1)
-    rhs[N_Q] = -1.0
-    lam = np.linalg.lstsq(G, rhs, rcond=None)[0]
-    return [0.0] * N_Q + [float(s)] + [float(x) for x in lam]
 
 
 def _publish(ip, chart, got, contacts, digits, n_starts) -> ContactSolution:

@@ -1,0 +1,150 @@
+"""Minimum-zone cylinder (cylindricity) datasets by construction.
+
+Three outer contacts on the cylinder of radius R + w/2 and three inner ones on
+radius R − w/2 around the same axis, at axial positions tᵢ and radial
+directions vᵢ, are a local optimum of the minimax problem when the
+optimality conditions hold with positive multipliers: Σ σᵢλᵢvᵢ = 0 and
+Σ σᵢλᵢtᵢvᵢ = 0 (σ = +1 outer, −1 inner: the gradients of the distances to the
+axis with respect to moving and tilting it), Σ_outer λ = Σ_inner λ = 1.  The
+construction draws the contacts (outer and inner interlaced in angle, spread
+along the length) until that 6×6 system has a solution with every λᵢ clearly
+positive; every other point lies strictly inside the shell by a margin.  After
+rounding, the truth is recomputed from the rounded contacts: the six equations
+(each contact's distance to the axis equal to its radius) solved at 80 digits
+by mpmath, the multipliers re-checked positive and every other point checked
+inside by half the margin.  The optimum is local.
+"""
+from __future__ import annotations
+
+import math
+from decimal import Decimal
+
+import mpmath as mp
+import numpy as np
+
+from reference.datasets.contacts.common import Construction
+from reference.datasets.contacts.line2d import canonical, common_margin, grid_vector, loguniform, settings, text, \
+    truth_strings
+from reference.errors import GenerationError, InputError
+from reference.numerics.numbers import centroid
+
+__all__ = ["CONSTRUCTIONS", "construct_minimum_zone"]
+
+SIDES = (1, -1, 1, -1, 1, -1)
+LENGTH = {"lower": (1.0, 2.0), "average": (0.5, 3.0), "higher": (0.2, 1.0)}
+
+
+def _pattern(rng, L):
+    s = np.array(SIDES, float)
+    for _ in range(2000):
+        t = np.concatenate([[-L / 2, L / 2], rng.uniform(-L / 2, L / 2, size=4)])
+        rng.shuffle(t)
+        phi = np.sort(rng.uniform(0, 2 * np.pi, size=6))
+        M = np.vstack([s * np.cos(phi), s * np.sin(phi), s * t * np.cos(phi), s * t * np.sin(phi),
+                       (s > 0).astype(float), (s < 0).astype(float)])
+        try:
+            lam = np.linalg.solve(M, np.array([0, 0, 0, 0, 1.0, 1.0]))
+        except np.linalg.LinAlgError:
+            continue
+        if lam.min() > 0.03:
+            return t, phi
+    raise GenerationError("no contact pattern with positive multipliers was drawn")
+
+
+def _dist(a, u, p):
+    w = [pi - ai for pi, ai in zip(p, a)]
+    c = [w[1] * u[2] - w[2] * u[1], w[2] * u[0] - w[0] * u[2], w[0] * u[1] - w[1] * u[0]]
+    return mp.sqrt(sum(x * x for x in c) / sum(x * x for x in u))
+
+
+def construct_minimum_zone(rng: np.random.Generator, level: str, n_points: int, decimals: int) -> Construction:
+    """A point set with a known locally optimal minimum-zone shell (see the module text)."""
+    st = settings(level)
+    if n_points < 6:
+        raise InputError(f"a minimum-zone cylinder construction needs at least 6 points, got {n_points}")
+    step = 10.0 ** -decimals
+    R = loguniform(rng, *st["size"])
+    w = max(R * loguniform(rng, *st["zone"]), 2000 * step)
+    R = max(R, 10 * w)
+    L = R * rng.uniform(*LENGTH[level])
+    m = common_margin(st, w, decimals) / 2
+    Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    u, e1, e2 = Q[:, 0], Q[:, 1], Q[:, 2]
+    centre = rng.uniform(*st["position"], size=3)
+    t, phi = _pattern(rng, L)
+    contacts = [grid_vector(centre + ti * u + (R + sg * w / 2) * (math.cos(f) * e1 + math.sin(f) * e2), decimals)
+                for ti, f, sg in zip(t, phi, SIDES)]
+    inner = []
+    while len(inner) < n_points - 6:
+        ti = rng.uniform(-L / 2, L / 2)
+        rho = rng.uniform(R - w / 2 + 2 * m, R + w / 2 - 2 * m)
+        f = rng.uniform(0, 2 * math.pi)
+        inner.append(grid_vector(centre + ti * u + rho * (math.cos(f) * e1 + math.sin(f) * e2), decimals))
+    pts = contacts + inner
+    order = rng.permutation(len(pts))
+    published = [pts[i] for i in order]
+    where = {int(j): k for k, j in enumerate(order)}
+    contact_pos = [where[i] for i in range(6)]
+    strings = [[text(x, decimals) for x in p] for p in published]
+    truth = _truth(strings, contact_pos, centre, u, e1, e2, R, w, m)
+    return Construction(
+        points=tuple(tuple(p) for p in strings),
+        truth=truth,
+        contacts=tuple(sorted(contact_pos)),
+        description=(f"A minimum-zone cylinder of radius {R:.3g}, zone {w:.3g} and length {L:.3g}: three outer and "
+                     f"three inner contacts interlaced, with positive multipliers, {n_points - 6} points inside "
+                     f"the shell by at least {m:.2g}."),
+    )
+
+
+def _truth(strings, contact_pos, centre, u, e1, e2, R, w, m) -> dict:
+    with mp.workdps(80):
+        P = [[mp.mpf(x) for x in p] for p in strings]
+        C = [P[i] for i in contact_pos]
+        c = [mp.mpf(float(x)) for x in centre]
+        U, E1, E2 = ([mp.mpf(float(x)) for x in v] for v in (u, e1, e2))
+
+        def line(x):
+            return ([c[k] + x[0] * E1[k] + x[1] * E2[k] for k in range(3)],
+                    [U[k] + x[2] * E1[k] + x[3] * E2[k] for k in range(3)])
+
+        def eqs(*x):
+            a, d = line(x)
+            return [_dist(a, d, p) - (x[5] if sg > 0 else x[4]) for p, sg in zip(C, SIDES)]
+
+        x0 = [0, 0, 0, 0, mp.mpf(R - w / 2), mp.mpf(R + w / 2)]
+        sol = mp.findroot(eqs, x0, tol=mp.mpf(10) ** -150, maxsteps=100)
+        x = [sol[i] for i in range(6)]
+        a, d = line(x)
+        lo, hi = x[4], x[5]
+        G = mp.matrix(6, 6)
+        h = mp.mpf(10) ** -40
+        for i, (p, sg) in enumerate(zip(C, SIDES)):
+            for j in range(4):
+                xp, xm = list(x), list(x)
+                xp[j] += h
+                xm[j] -= h
+                G[j, i] = sg * (_dist(*line(xp), p) - _dist(*line(xm), p)) / (2 * h)
+            G[4, i] = 1 if sg > 0 else 0
+            G[5, i] = 1 if sg < 0 else 0
+        lam = mp.lu_solve(G, mp.matrix([0, 0, 0, 0, 1, 1]))
+        if min(lam) <= 0:
+            raise GenerationError("a contact's multiplier is not positive after rounding")
+        for i in range(len(P)):
+            if i in contact_pos:
+                continue
+            di = _dist(a, d, P[i])
+            if not (lo + mp.mpf(m) / 2 < di < hi - mp.mpf(m) / 2):
+                raise GenerationError("a point is not inside the shell by the margin after rounding")
+        dd = canonical(d)
+        nd = mp.sqrt(sum(v * v for v in dd))
+        dh = [v / nd for v in dd]
+        c0 = [mp.mpf(str(v)) for v in centroid([[Decimal(x) for x in p] for p in strings])]
+        tt = sum((c0[k] - a[k]) * dh[k] for k in range(3))
+        point = [a[k] + tt * dh[k] for k in range(3)]
+        ext = max(abs(x - ci) for p in P for x, ci in zip(p, c0))
+        return truth_strings({"point": point, "direction": dh, "radius": (lo + hi) / 2, "zone": hi - lo},
+                             ("point",), ("direction",), ext)
+
+
+CONSTRUCTIONS = {"minimum_zone": construct_minimum_zone}

@@ -1,0 +1,190 @@
+"""Minimum-zone cylinder (cylindricity): two coaxial cylinders, the thinnest shell holding every point.
+
+ISO 12180 cylindricity: minimise U − L over axes (a, u) and radii L ≤ U with
+L ≤ dᵢ ≤ U for every point's distance dᵢ to the axis.  The axis is charted as
+in :mod:`reference.fitting.minimax.line3d` (four parameters around a float64
+candidate); dᵢ = ‖w × u‖/‖u‖ with w = pᵢ − a; the bounds b = (L, U); an outer
+contact has dᵢ − U = 0, an inner one L − dᵢ = 0 (see
+:mod:`reference.fitting.minimax._contact` for the certificate).  Generically six
+contacts, outer and inner interlaced, pin the optimum.  The published
+``radius`` is the mean (L + U)/2, ``zone`` = U − L.
+
+The optimum is *local*: starts from the least-squares cylinder
+(:func:`reference.fitting.fit.fit`), rotations of its axis, and the data's
+principal axes; SLSQP on the epigraph form from each, the best kept; then the
+contact exchange and the certificate.  Cylinder geometry as in
+``../shared/seeds/002_e5041368c441e4f6.txt`` §7.1.
+"""
+from __future__ import annotations
+
+from decimal import Decimal
+
+import numpy as np
+from flint import arb, fmpq
+from scipy.optimize import minimize
+
+from reference.errors import DegenerateDataError, FitrefError
+from reference.fitting.minimax import _contact, _flat
+from reference.fitting.minimax.common import ContactSolution
+from reference.fitting.minimax.line3d import _complement, _constraint_jacobian, _line_of, chart_of
+
+__all__ = ["SOLVERS", "solve_minimum_zone"]
+
+N_Q = 4
+
+
+def residual_in(chart):
+    a0, u0, e1, e2 = chart
+
+    def r(q, p):
+        a = [a0[k] + q[0] * e1[k] + q[1] * e2[k] for k in range(3)]
+        u = [u0[k] + q[2] * e1[k] + q[3] * e2[k] for k in range(3)]
+        w = [(a[k] * -1) + p[k] for k in range(3)]
+        c = [w[1] * u[2] - w[2] * u[1], w[2] * u[0] - w[0] * u[2], w[0] * u[1] - w[1] * u[0]]
+        uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
+        return _contact.sqrt((c[0] * c[0] + c[1] * c[1] + c[2] * c[2]) / uu)
+
+    return r
+
+
+def problem_in(chart) -> _contact.Problem:
+    # b = (L, U); minimise U − L; outer: d − U ≤ 0; inner: L − d ≤ 0
+    return _contact.Problem(residual_in(chart), N_Q, (-1.0, 1.0), {"outer": (1, (0.0, -1.0)),
+                                                                   "inner": (-1, (1.0, 0.0))})
+
+
+def _slsqp(Y, a, u, rounds: int = 3):
+    cols = (Y[:, 0], Y[:, 1], Y[:, 2])
+    best = None
+    for _ in range(rounds):
+        chart = chart_of(a, u)
+        r = residual_in(chart)
+        d0 = r([0.0] * 4, cols)
+        jd2 = _constraint_jacobian(chart, Y)      # rows: −∂(d²)/∂q, then 1
+
+        def cons(x):
+            d = r(x[:4], cols)
+            return np.concatenate([x[5] - d, d - x[4]])
+
+        def cons_jac(x):
+            d = np.maximum(r(x[:4], cols), 1e-300)
+            g = jd2(np.r_[x[:4], 0.0])[:, :4] / (2 * d[:, None])     # −∂d/∂q
+            m = len(d)
+            top = np.hstack([g, np.zeros((m, 1)), np.ones((m, 1))])
+            bot = np.hstack([-g, -np.ones((m, 1)), np.zeros((m, 1))])
+            return np.vstack([top, bot])
+
+        res = minimize(lambda x: x[5] - x[4], np.r_[0, 0, 0, 0, d0.min(), d0.max()], method="SLSQP",
+                       jac=lambda x: np.r_[0, 0, 0, 0, -1.0, 1.0],
+                       constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
+                       options={"maxiter": 300, "ftol": 1e-16})
+        q = res.x[:4]
+        d = r(q, cols)
+        zone = float(d.max() - d.min())
+        a, u = _line_of(chart, q)
+        if best is not None and zone >= best[0] * (1 - 1e-15):
+            break
+        best = (zone, a, u / np.linalg.norm(u), float(d.min()), float(d.max()))
+    return best
+
+
+def _starts(points, Y, c0):
+    starts = []
+    try:
+        from reference.fitting.fit import fit
+
+        ls = fit("cylinder", points, digits=15)
+        if ls.parameters:
+            a = np.array([float(x) for x in ls.parameters["point"]]) - c0
+            starts.append((a, np.array([float(x) for x in ls.parameters["direction"]])))
+    except FitrefError:
+        pass
+    rng = np.random.default_rng(0)
+    base = list(starts)
+    for a, u in base:
+        e1, e2 = _complement(u / np.linalg.norm(u))
+        for ang in (0.01, 0.03, 0.1):
+            th = rng.uniform(0, 2 * np.pi)
+            starts.append((a, u + ang * (np.cos(th) * e1 + np.sin(th) * e2)))
+    for v in np.linalg.svd(Y, full_matrices=False)[2]:
+        starts.append((np.zeros(3), v))
+    return starts
+
+
+def solve_minimum_zone(points, *, digits: int = 30) -> ContactSolution:
+    """The thinnest coaxial shell containing every point; a local certificate."""
+    ip = _flat.integer_points(points, 3, "cylinder", 6)
+    Y = ip.floats
+    if np.linalg.matrix_rank(Y - Y[0], tol=1e-12 * max(np.abs(Y).max(), 1e-300)) < 3:
+        raise DegenerateDataError("the points are coplanar, so they do not determine a cylinder's zone")
+    starts = _starts(points, Y, np.array([float(c) for c in ip.c0]))
+    best = None
+    for a, u in starts:
+        got = _slsqp(Y, np.asarray(a, float), np.asarray(u, float))
+        if got is not None and (best is None or got[0] < best[0]):
+            best = got
+    zone, a, u, lo, hi = best
+    with _flat.with_precision(digits):
+        bits = _flat.arb_bits(digits)
+        scale10 = fmpq(10) ** ip.k
+        pts = [tuple(arb(fmpq(v) / scale10) for v in p) for p in ip.N]
+        cols = (Y[:, 0], Y[:, 1], Y[:, 2])
+        chart = chart_of(a, u)
+        prob = problem_in(chart)
+        d = prob.residual([0.0] * 4, cols)
+        tol = 1e-6 * zone
+        proposed = [(int(i), "outer") for i in np.nonzero(d >= hi - tol)[0]] + [
+            (int(i), "inner") for i in np.nonzero(d <= lo + tol)[0]]
+        got, contacts = _contact.exchange_and_certify(prob, pts, cols, [lo, hi], proposed, bits, max(zone, hi))
+        if got is None:
+            raise DegenerateDataError(
+                "the minimum-zone cylinder could not be certified: its contacts are tied or degenerate "
+                "(more contacts than parameters, or a multiplier that is not provably positive)")
+        return _publish(ip, chart, got, contacts, digits, len(starts))
+
+
+def _publish(ip, chart, got, contacts, digits, n_starts) -> ContactSolution:
+    sig = digits + 6
+    a0, u0, e1, e2 = chart
+    q = got.box[:N_Q]
+    L, U = got.box[N_Q], got.box[N_Q + 1]
+    a = [arb(a0[k]) + q[0] * e1[k] + q[1] * e2[k] for k in range(3)]
+    u = [arb(u0[k]) + q[2] * e1[k] + q[3] * e2[k] for k in range(3)]
+    big = max(range(3), key=lambda k: abs(float(u[k].mid())))
+    if not (u[big] > 0 or u[big] < 0):
+        raise DegenerateDataError("the minimum-zone cylinder's direction could not be given a sign")
+    if u[big] < 0:
+        u = [-x for x in u]
+    norm = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt()
+    d = [x / norm for x in u]
+    t = a[0] * d[0] + a[1] * d[1] + a[2] * d[2]
+    c0 = [fmpq(*Decimal(c).as_integer_ratio()) for c in ip.c0]
+    point = [arb(c0[k]) + a[k] - t * d[k] for k in range(3)]
+    radius = (L + U) / 2
+    zone = U - L
+    mids = [_flat._fmpq_of_arb(x.mid()) for x in point]
+    pub_p = _flat.publish_arb(point, _flat.position_scale(ip, mids), sig)
+    pub_d = _flat.publish_arb(d, fmpq(1), sig)
+    pub_r = _flat.publish_arb([radius], _flat._fmpq_of_arb(radius.mid()), sig)
+    pub_z = _flat.publish_arb([zone], _flat._fmpq_of_arb(zone.mid()), sig)
+    n_out = sum(1 for _, s in contacts if s == "outer")
+    how = ("the Lagrangian's Hessian proven positive definite on the contacts' tangent space" if got.second_order
+           else "the contacts pin the optimum (a regular square active set: first-order sufficient)")
+    cert = (f"Local: the optimality conditions of {n_out} outer and {len(contacts) - n_out} inner contacts enclosed "
+            f"by Krawczyk's test in ball arithmetic, every multiplier proven positive and every other point proven "
+            f"strictly inside the shell; {how}; the best of {n_starts} starts (least squares, rotations of its axis, "
+            f"the principal axes).")
+    return ContactSolution(
+        feature="cylinder",
+        criterion="minimum_zone",
+        parameters={"point": pub_p.text, "direction": pub_d.text, "radius": pub_r.text[0], "zone": pub_z.text[0]},
+        bounds={"point": pub_p.bound, "direction": pub_d.bound, "radius": pub_r.bound[0], "zone": pub_z.bound[0]},
+        optimality="local",
+        contacts=tuple(i for i, _ in contacts),
+        multipliers=tuple(_flat.lower_decimal(x) for x in got.multipliers),
+        margin=_flat.lower_decimal(got.margin),
+        certificate=cert,
+    )
+
+
+SOLVERS = {"minimum_zone": solve_minimum_zone}

@@ -44,9 +44,10 @@ def test_zone_is_invariant_under_rigid_motions(seed):
     assert a.contacts == b.contacts
 
 
-def _slp_line3d(X, a, u, iterations=200):
-    """An independent float64 solver: sequential LP on the distances (‖w × u‖/‖u‖),
-    central finite-difference gradients, a box trust region."""
+def _slp_line3d(X, a, u, iterations=200, shell=False):
+    """An independent float64 solver: sequential LP on the distances to the axis (‖w × u‖/‖u‖),
+    central finite-difference gradients, a box trust region; minimises max d (a cylinder around a
+    line) or, with ``shell``, max d − min d (two coaxial cylinders)."""
     g = X.mean(axis=0)
     Y, a = X - g, a - g
     length = max(np.abs(Y).max(), 1e-300)
@@ -70,10 +71,21 @@ def _slp_line3d(X, a, u, iterations=200):
             h[j] = 1e-6 * (f0.max() if j < 2 else f0.max() / length)
             G[:, j] = (dist(h, a, u, e1, e2) - dist(-h, a, u, e1, e2)) / (2 * h[j])
         box = [r, r, r / length, r / length]
-        res = linprog(np.r_[0, 0, 0, 0, 1.0], A_ub=np.c_[G, -np.ones(len(Y))], b_ub=-f0,
-                      bounds=[(-s, s) for s in box] + [(None, None)], method="highs")
+        m = len(Y)
+        if shell:
+            # variables q (4), lo, hi: lo ≤ f0 + G q ≤ hi, minimise hi − lo
+            A = np.vstack([np.c_[G, np.zeros(m), -np.ones(m)], np.c_[-G, np.ones(m), np.zeros(m)]])
+            res = linprog(np.r_[0, 0, 0, 0, -1.0, 1.0], A_ub=A, b_ub=np.r_[-f0, f0],
+                          bounds=[(-s, s) for s in box] + [(None, None)] * 2, method="highs")
+        else:
+            res = linprog(np.r_[0, 0, 0, 0, 1.0], A_ub=np.c_[G, -np.ones(m)], b_ub=-f0,
+                          bounds=[(-s, s) for s in box] + [(None, None)], method="highs")
         q = res.x[:4]
-        if dist(q, a, u, e1, e2).max() < f0.max():
+
+        def spread(f):
+            return f.max() - f.min() if shell else f.max()
+
+        if spread(dist(q, a, u, e1, e2)) < spread(f0):
             a, u = a + q[0] * e1 + q[1] * e2, u + q[2] * e1 + q[3] * e2
         else:
             r /= 4
@@ -81,7 +93,8 @@ def _slp_line3d(X, a, u, iterations=200):
                 break
     u = u / np.linalg.norm(u)
     e1, e2 = np.linalg.svd(u[None, :])[2][1:]
-    return a + g, u, 2 * dist(np.zeros(4), a, u, e1, e2).max()
+    f = dist(np.zeros(4), a, u, e1, e2)
+    return a + g, u, (f.max() - f.min()) if shell else 2 * f.max()
 
 
 @pytest.mark.parametrize("seed", range(2))

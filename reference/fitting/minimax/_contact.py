@@ -115,6 +115,14 @@ class Jet:
         s = sqrt(self.v)
         return self._chain(s, 1 / (2 * s), -1 / (4 * s * s * s))
 
+    def sin(self):
+        sv, cv = sin(self.v), cos(self.v)
+        return self._chain(sv, cv, -sv)
+
+    def cos(self):
+        sv, cv = sin(self.v), cos(self.v)
+        return self._chain(cv, -sv, -cv)
+
 
 def sqrt(x):
     if isinstance(x, Jet):
@@ -124,7 +132,19 @@ def sqrt(x):
     return np.sqrt(x)
 
 
-__all__ += ["sqrt"]
+def sin(x):
+    if isinstance(x, (Jet, arb)):
+        return x.sin()
+    return np.sin(x)
+
+
+def cos(x):
+    if isinstance(x, (Jet, arb)):
+        return x.cos()
+    return np.cos(x)
+
+
+__all__ += ["sqrt", "sin", "cos"]
 
 
 @dataclass

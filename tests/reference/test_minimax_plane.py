@@ -167,3 +167,17 @@ def test_bad_input_is_refused_with_one_sentence(points, error, words):
         solve(points)
     msg = str(exc.value)
     assert words in msg and msg.count(". ") == 0 and "\n" not in msg
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_points_on_a_shallow_cap_all_hull_vertices_match_the_brute_force_width(seed):
+    # every point is a hull vertex and the caps of candidate directions are narrow: the pruning decides
+    rng = np.random.default_rng(50 + seed)
+    xy = rng.uniform(-10, 10, size=(11, 2))
+    z = 1e-3 * (xy**2).sum(axis=1)
+    pts = [[f"{v:.4f}" for v in p] for p in np.c_[xy, z] + [100, -50, 20]]
+    sol = solve(pts)
+    with mp.workdps(60):
+        w2 = _brute_width2(pts)
+        exact = mp.sqrt(mp.mpf(w2.numerator) / w2.denominator)
+        assert abs(mp.mpf(sol.parameters["zone"]) - exact) <= mp.mpf(sol.bounds["zone"])

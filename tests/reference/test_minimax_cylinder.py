@@ -1,4 +1,4 @@
-"""cylinder minimum_zone (cylindricity): local certificates against constructions, rigid motions, an independent LP solver."""
+"""cylinder minimum_zone (cylindricity): local certificates, constructions, rigid motions, an LP solver."""
 from __future__ import annotations
 
 from decimal import Decimal

@@ -1,4 +1,4 @@
-"""plane minimum_zone (flatness): the exact minimum width, against constructions, brute force and a float64 LP solver."""
+"""plane minimum_zone (flatness): the exact minimum width against constructions, brute force, an LP solver."""
 from __future__ import annotations
 
 import itertools

@@ -26,7 +26,7 @@ import numpy as np
 
 from reference.datasets.contacts.common import Construction
 from reference.datasets.contacts.line2d import (
-    canonical, common_margin, grid_vector, loguniform, settings, size_and_zone, text, truth_strings,
+    canonical, common_margin, grid_vector, settings, size_and_zone, text, truth_strings,
 )
 from reference.errors import GenerationError, InputError
 from reference.numerics.numbers import centroid

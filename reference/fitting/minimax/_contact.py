@@ -38,11 +38,12 @@ from dataclasses import dataclass
 
 import mpmath as mp
 import numpy as np
-from flint import arb, fmpq
+from flint import arb
 
 from reference.fitting.certify import interval_cholesky_pd
+from reference.fitting.minimax._flat import fmpq_of_arb
 
-__all__ = ["Jet", "Problem", "Certified", "certify", "ball", "to_iv"]
+__all__ = ["Jet", "Problem", "Certified", "certify", "exchange_and_certify", "kkt", "newton", "krawczyk", "to_iv"]
 
 
 class Jet:
@@ -163,16 +164,12 @@ class Problem:
     sides: dict
 
 
-def ball(mid, rad):
-    return arb(mid, rad)
-
-
 def _mid_float(x: arb) -> float:
     return float(x.mid())
 
 
-def kkt(problem: Problem, contacts, pts, z, with_jacobian: bool):
-    """F(z) and (optionally) J(z) for the contacts [(index, side)], z a list of arb (balls)."""
+def kkt(problem: Problem, contacts, pts, z, with_jacobian: bool = True):
+    """F(z) and (optionally) (J(z), the contacts' σ∇²r) for the contacts [(index, side)], z a list of arb."""
     p, nb, k = problem.n_q, len(problem.phi), len(contacts)
     q, b, lam = z[:p], z[p:p + nb], z[p + nb:]
     zero = z[0] * 0
@@ -182,18 +179,9 @@ def kkt(problem: Problem, contacts, pts, z, with_jacobian: bool):
     grads, hess = [], []
     for (i, side), lc in zip(contacts, lam):
         sg, beta = problem.sides[side]
-        if with_jacobian:
-            jq = [Jet.var(q[j], j, p) for j in range(p)]
-            r = problem.residual(jq, pts[i])
-            rv, rg, rH = r.v, r.g, r.H
-        else:
-            rv = problem.residual(q, pts[i])
-            rg = rH = None
-        if rg is None:
-            # the gradient is needed for F too: one first-order pass
-            jq = [Jet.var(q[j], j, p) for j in range(p)]
-            r = problem.residual(jq, pts[i])
-            rv, rg, rH = r.v, r.g, r.H
+        jq = [Jet.var(q[j], j, p) for j in range(p)]
+        r = problem.residual(jq, pts[i])
+        rv, rg, rH = r.v, r.g, r.H
         grads.append([sg * x for x in rg])
         hess.append([[sg * x for x in row] for row in rH])
         for j in range(p):
@@ -258,15 +246,9 @@ def _str(x: arb) -> str:
 
 
 def to_iv(x: arb):
-    lo = fmpq_of(x.lower())
-    hi = fmpq_of(x.upper())
+    lo = fmpq_of_arb(x.lower())
+    hi = fmpq_of_arb(x.upper())
     return mp.iv.mpf([mp.mpf(int(lo.p)) / int(lo.q), mp.mpf(int(hi.p)) / int(hi.q)])
-
-
-def fmpq_of(x: arb) -> fmpq:
-    man, exp = x.man_exp()
-    man, exp = int(man), int(exp)
-    return fmpq(man * 2**exp) if exp >= 0 else fmpq(man, 2**-exp)
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,8 @@ from reference.numerics.arith import arb_precision
 from reference.numerics.numbers import bound_string, centroid, decimals_for, to_decimal
 
 __all__ = ["IntPoints", "integer_points", "int_array", "Published", "publish_rational", "publish_arb",
-           "lower_decimal", "canonical_sign", "arb_bits"]
+           "lower_decimal", "canonical_sign", "arb_bits", "scaled", "position", "position_scale", "unit",
+           "with_precision", "float_minimum_zone", "fmpq_of_arb"]
 
 # a bound on int64 products: every vectorised integer evaluation checks that its
 # intermediate values stay below this, and uses Python integers otherwise
@@ -87,7 +88,7 @@ def arb_bits(digits: int) -> int:
     return int((digits + 40) * 3.33) + 64
 
 
-def _fmpq_of_arb(x: arb) -> fmpq:
+def fmpq_of_arb(x: arb) -> fmpq:
     man, exp = x.man_exp()
     man, exp = int(man), int(exp)
     return fmpq(man * 2**exp) if exp >= 0 else fmpq(man, 2**-exp)
@@ -145,8 +146,8 @@ def publish_arb(vec: list, scale: fmpq, sig: int) -> Published:
     places = _places(scale, sig)
     texts, bounds = [], []
     for x in vec:
-        mid = _fmpq_of_arb(x.mid())
-        rad = _fmpq_of_arb(x.rad())
+        mid = fmpq_of_arb(x.mid())
+        rad = fmpq_of_arb(x.rad())
         t, v = _round_fmpq(mid, places)
         texts.append(t)
         bounds.append(_bound_text(abs(v - mid) + rad))
@@ -155,7 +156,7 @@ def publish_arb(vec: list, scale: fmpq, sig: int) -> Published:
 
 def lower_decimal(x: arb) -> str:
     """A decimal string ≤ every value of the ball (3 significant digits, rounded down)."""
-    lo = _fmpq_of_arb(x.lower())
+    lo = fmpq_of_arb(x.lower())
     if lo <= 0:
         return "0"
     with mp.workprec(80):
@@ -204,14 +205,10 @@ def unit(v: tuple) -> list:
     return [arb(fmpz(x)) / norm for x in v]
 
 
-__all__ += ["scaled", "position", "position_scale", "unit"]
-
 
 def with_precision(digits):
     return arb_precision(arb_bits(digits))
 
-
-__all__ += ["with_precision"]
 
 
 def float_minimum_zone(X: np.ndarray, normal0, *, iterations: int = 200, radius: float = 0.1):
@@ -272,5 +269,3 @@ def float_minimum_zone(X: np.ndarray, normal0, *, iterations: int = 200, radius:
         n0 = -n0
     return n0, best, steps
 
-
-__all__ += ["float_minimum_zone"]

@@ -162,11 +162,11 @@ def _publish(ip, chart, got, contacts, digits, n_starts) -> ContactSolution:
     point = [arb(c0[k]) + a[k] - t * d[k] for k in range(3)]
     radius = (L + U) / 2
     zone = U - L
-    mids = [_flat._fmpq_of_arb(x.mid()) for x in point]
+    mids = [_flat.fmpq_of_arb(x.mid()) for x in point]
     pub_p = _flat.publish_arb(point, _flat.position_scale(ip, mids), sig)
     pub_d = _flat.publish_arb(d, fmpq(1), sig)
-    pub_r = _flat.publish_arb([radius], _flat._fmpq_of_arb(radius.mid()), sig)
-    pub_z = _flat.publish_arb([zone], _flat._fmpq_of_arb(zone.mid()), sig)
+    pub_r = _flat.publish_arb([radius], _flat.fmpq_of_arb(radius.mid()), sig)
+    pub_z = _flat.publish_arb([zone], _flat.fmpq_of_arb(zone.mid()), sig)
     n_out = sum(1 for _, s in contacts if s == "outer")
     how = ("the Lagrangian's Hessian proven positive definite on the contacts' tangent space" if got.second_order
            else "the contacts pin the optimum (a regular square active set: first-order sufficient)")

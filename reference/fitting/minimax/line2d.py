@@ -33,7 +33,6 @@ zone carry one square root, enclosed with arb.
 """
 from __future__ import annotations
 
-import numpy as np
 from flint import arb, fmpq, fmpz
 
 from reference.errors import DegenerateDataError
@@ -170,7 +169,7 @@ def _publish(ip, e, v, f, digits, contacts, certificate, margin_num):
         scale10 = fmpq(10) ** ip.k
         zone_units = zone / arb(scale10)
         zmid = zone_units.mid()
-        pub_z = _flat.publish_arb([zone_units], _flat._fmpq_of_arb(zmid) if f else fmpq(1), sig)
+        pub_z = _flat.publish_arb([zone_units], _flat.fmpq_of_arb(zmid) if f else fmpq(1), sig)
         if margin_num is None:
             margin = "0"
         else:

@@ -521,7 +521,7 @@ def _publish(ip, n, lo, hi, digits, contacts, margin_num, certificate) -> Contac
         scale10 = arb(fmpq(10) ** ip.k)
         root = arb(fmpz(nn)).sqrt()
         zone = arb(fmpz(hi - lo)) / root / scale10
-        pub_z = _flat.publish_arb([zone], _flat._fmpq_of_arb(zone.mid()) if hi != lo else fmpq(1), sig)
+        pub_z = _flat.publish_arb([zone], _flat.fmpq_of_arb(zone.mid()) if hi != lo else fmpq(1), sig)
         margin = "0" if margin_num is None else _flat.lower_decimal(arb(fmpz(margin_num)) / root / scale10)
     return ContactSolution(
         feature="plane",

@@ -255,7 +255,7 @@ def _cap(ip, H, nrm, tris):
     width(n) ≥ n·(p − q) ≥ sin θ · E − W, where E ≤ m·(p − q) is the smallest extent of H's
     projection onto the plane ⟂ n_f (its 2D minimum width).  So width(n) > W ≥ w* once
     sin θ > 2W/E.  E and W are float64 values; θ is taken with a factor 2 of slack on E and on θ,
-    far beyond their rounding (relative ~1e-15)."""
+    far beyond their rounding (relative ~1e-15), and 1e-12 of the extent added to W."""
     N = ip.N
     Vf = _floats([N[i] for i in H])
     Vf = Vf - Vf.mean(axis=0)
@@ -286,7 +286,10 @@ def _cap(ip, H, nrm, tris):
         E = min(E, float(d.max()))
     if not np.isfinite(E) or E <= 0:
         return nf, np.pi, best_t
-    ratio = 2 * best_w / (0.5 * E)
+    # float64 slack: relative (a factor 2 on E) and absolute (1e-12 of the extent on W, which rounding
+    # of coordinates near the extent could otherwise swamp when the points are nearly coplanar)
+    slack = 1e-12 * float(np.abs(Vf).max())
+    ratio = 2 * (best_w + slack) / (0.5 * E - slack) if 0.5 * E > slack else 1.0
     theta = np.pi if ratio >= 1 else 2 * float(np.arcsin(ratio)) + 1e-9
     return nf, theta, best_t
 

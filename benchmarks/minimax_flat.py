@@ -10,7 +10,10 @@ For each feature a constructed dataset (``reference.datasets.contacts``, level
 containment, arb enclosures) and by the float64 baseline,
 ``reference.fitting.minimax._flat.float_minimum_zone`` — sequential linear
 programming with ``scipy.optimize.linprog`` (HiGHS) on the linearised problem
-from the least-squares normal — in the same run.  It prints the best wall time
+from the least-squares normal — in the same run.  A third row solves 10 000
+points on a shallow paraboloid cap (every point a hull vertex: the exact
+solver's hardest flat case, where the candidate pruning does the work); its
+reference is the float64 solver's zone, so only the agreement is shown.  It prints the best wall time
 of ``--repeat`` runs of each, their ratio, and how far each zone is from the
 construction's 60-digit truth.  Figures are ratios within one run: the machine
 is shared.  A benchmark, not a test: it asserts nothing.
@@ -71,6 +74,18 @@ def main() -> None:
             d_lp = abs(mp.mpf(w) - truth)
         print(f"{name:8} {len(pts):7d} {t_exact:9.3f} {t_lp:10.3f} {t_exact / t_lp:6.2f} "
               f"{mp.nstr(d_exact, 2):>14} {sol.bounds['zone']:>8} {mp.nstr(d_lp, 2):>16} {steps:8d}")
+    rng = np.random.default_rng(args.seed)
+    xy = rng.uniform(-50, 50, size=(args.points, 2))
+    X = np.c_[xy, 1e-4 * (xy**2).sum(axis=1)] + [100, 200, 300]
+    pts = [[f"{v:.5f}" for v in p] for p in X]
+    X = np.array([[float(v) for v in p] for p in pts])
+    sol, t_exact = _best(lambda: s_plane.SOLVERS["minimum_zone"](pts), 1)
+    (n, w, steps), t_lp = _best(lambda: float_minimum_zone(
+        X, np.linalg.svd(X - X.mean(axis=0), full_matrices=False)[2][-1]), 1)
+    with mp.workdps(60):
+        d = abs(mp.mpf(sol.parameters["zone"]) - mp.mpf(w))
+    print(f"{'cap':8} {len(pts):7d} {t_exact:9.3f} {t_lp:10.3f} {t_exact / t_lp:6.2f} {'(vs LP)':>14} "
+          f"{sol.bounds['zone']:>8} {mp.nstr(d, 2):>16} {steps:8d}")
 
 
 if __name__ == "__main__":

@@ -70,3 +70,16 @@ def test_bad_input_is_refused_with_one_sentence(points, error, words):
         solve(points)
     msg = str(exc.value)
     assert words in msg and msg.count(". ") == 0 and "\n" not in msg
+
+
+def test_a_partial_sector_is_certified_within_its_bounds():
+    # the hard level draws partial sectors (150°–270°) half the time
+    for seed in range(20):
+        con = construction(CONSTRUCTIONS, "higher", seed, n=25)
+        if "360° sector" not in con.description:
+            break
+    assert "° sector" in con.description and "360° sector" not in con.description
+    pts = [list(p) for p in con.points]
+    sol = solve(pts)
+    assert sol.contacts == con.contacts
+    assert_within_truth(sol, con.truth, max(abs(float(x)) for p in pts for x in p))

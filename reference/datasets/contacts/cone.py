@@ -65,6 +65,14 @@ def _multipliers(lib, base, E1, E2, x, C, h):
     return G
 
 
+def _sector(rng, level: str) -> float:
+    """The angular extent of the patch, radians: the whole turn, or for half the hard cases a
+    partial one (150° to 270°), where the axis is less well determined."""
+    if level == "higher" and rng.uniform() < 0.5:
+        return math.radians(rng.uniform(150.0, 270.0))
+    return 2 * math.pi
+
+
 def construct_minimum_zone(rng: np.random.Generator, level: str, n_points: int, decimals: int) -> Construction:
     """A point set with a known locally optimal minimum-zone pair of cones (see the module text)."""
     st = settings(level)
@@ -88,10 +96,11 @@ def construct_minimum_zone(rng: np.random.Generator, level: str, n_points: int, 
         return centre + t * u + rho * (math.cos(f) * e1 + math.sin(f) * e2)
 
     base = (list(centre), list(u))
+    sector = _sector(rng, level)
     for _ in range(3000):
         t = np.concatenate([[-L / 2, L / 2], rng.uniform(-L / 2, L / 2, size=5)])
         rng.shuffle(t)
-        phi = np.sort(rng.uniform(0, 2 * np.pi, size=7))
+        phi = np.sort(rng.uniform(0, sector, size=7))
         C = [(surface(ti, f, c_mid + sg * w / 2), sg) for ti, f, sg in zip(t, phi, SIDES)]
         G = np.array(_multipliers(np, base, e1, e2, [0, 0, 0, 0, psi], C, 1e-6), float)
         try:
@@ -107,7 +116,7 @@ def construct_minimum_zone(rng: np.random.Generator, level: str, n_points: int, 
     while len(inner) < n_points - 7:
         ti = rng.uniform(-L / 2, L / 2)
         e = rng.uniform(c_mid - w / 2 + 2 * m, c_mid + w / 2 - 2 * m)
-        inner.append(grid_vector(surface(ti, rng.uniform(0, 2 * math.pi), e), decimals))
+        inner.append(grid_vector(surface(ti, rng.uniform(0, sector), e), decimals))
     pts = contacts + inner
     order = rng.permutation(len(pts))
     published = [pts[i] for i in order]
@@ -120,6 +129,7 @@ def construct_minimum_zone(rng: np.random.Generator, level: str, n_points: int, 
         truth=truth,
         contacts=tuple(sorted(contact_pos)),
         description=(f"A minimum-zone cone of apex angle {math.degrees(2 * psi):.3g}°, radius {R:.3g} at mid-length, "
+                     f"a {math.degrees(sector):.0f}° sector, "
                      f"zone {w:.3g} and length {L:.3g}: four outer and three inner contacts interlaced, with "
                      f"positive multipliers, {n_points - 7} points inside by at least {m:.2g}."),
     )

@@ -34,12 +34,12 @@ SIDES = (1, -1, 1, -1, 1, -1)
 LENGTH = {"lower": (1.0, 2.0), "average": (0.5, 3.0), "higher": (0.2, 1.0)}
 
 
-def _pattern(rng, L):
+def _pattern(rng, L, sector):
     s = np.array(SIDES, float)
     for _ in range(2000):
         t = np.concatenate([[-L / 2, L / 2], rng.uniform(-L / 2, L / 2, size=4)])
         rng.shuffle(t)
-        phi = np.sort(rng.uniform(0, 2 * np.pi, size=6))
+        phi = np.sort(rng.uniform(0, sector, size=6))
         M = np.vstack([s * np.cos(phi), s * np.sin(phi), s * t * np.cos(phi), s * t * np.sin(phi),
                        (s > 0).astype(float), (s < 0).astype(float)])
         try:
@@ -57,6 +57,14 @@ def _dist(a, u, p):
     return mp.sqrt(sum(x * x for x in c) / sum(x * x for x in u))
 
 
+def _sector(rng, level: str) -> float:
+    """The angular extent of the patch, radians: the whole turn, or for half the hard cases a
+    partial one (150° to 270°), where the axis is less well determined."""
+    if level == "higher" and rng.uniform() < 0.5:
+        return math.radians(rng.uniform(150.0, 270.0))
+    return 2 * math.pi
+
+
 def construct_minimum_zone(rng: np.random.Generator, level: str, n_points: int, decimals: int) -> Construction:
     """A point set with a known locally optimal minimum-zone shell (see the module text)."""
     st = settings(level)
@@ -71,14 +79,15 @@ def construct_minimum_zone(rng: np.random.Generator, level: str, n_points: int, 
     Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
     u, e1, e2 = Q[:, 0], Q[:, 1], Q[:, 2]
     centre = rng.uniform(*st["position"], size=3)
-    t, phi = _pattern(rng, L)
+    sector = _sector(rng, level)
+    t, phi = _pattern(rng, L, sector)
     contacts = [grid_vector(centre + ti * u + (R + sg * w / 2) * (math.cos(f) * e1 + math.sin(f) * e2), decimals)
                 for ti, f, sg in zip(t, phi, SIDES)]
     inner = []
     while len(inner) < n_points - 6:
         ti = rng.uniform(-L / 2, L / 2)
         rho = rng.uniform(R - w / 2 + 2 * m, R + w / 2 - 2 * m)
-        f = rng.uniform(0, 2 * math.pi)
+        f = rng.uniform(0, sector)
         inner.append(grid_vector(centre + ti * u + rho * (math.cos(f) * e1 + math.sin(f) * e2), decimals))
     pts = contacts + inner
     order = rng.permutation(len(pts))
@@ -91,7 +100,8 @@ def construct_minimum_zone(rng: np.random.Generator, level: str, n_points: int, 
         points=tuple(tuple(p) for p in strings),
         truth=truth,
         contacts=tuple(sorted(contact_pos)),
-        description=(f"A minimum-zone cylinder of radius {R:.3g}, zone {w:.3g} and length {L:.3g}: three outer and "
+        description=(f"A minimum-zone cylinder of radius {R:.3g}, zone {w:.3g}, length {L:.3g} and a "
+                     f"{math.degrees(sector):.0f}° sector: three outer and "
                      f"three inner contacts interlaced, with positive multipliers, {n_points - 6} points inside "
                      f"the shell by at least {m:.2g}."),
     )

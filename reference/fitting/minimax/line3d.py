@@ -5,8 +5,11 @@ every point's distance to the line at most R; ``zone`` is the cylinder's
 diameter 2R.  In epigraph form (see :mod:`reference.fitting.minimax._contact`)
 the parameters are a chart of the line around a float64 candidate — the point
 a = a₀ + α₁e₁ + α₂e₂ and the direction u = u₀ + β₁e₁ + β₂e₂, with e₁, e₂ an
-orthonormal complement of u₀ (four parameters; the line of seed
-``../shared/seeds/002_e5041368c441e4f6.txt`` §4.1 written in a chart) — and one
+orthonormal complement of u₀ (four parameters, no singularity near the
+candidate: the axis located in the plane through a fixed point normal to its
+direction, as in ``../shared/seeds/001_936ea22e38b621c3.txt``, "A better
+representation" and "Locating the axis"; the line of
+``../shared/seeds/002_e5041368c441e4f6.txt`` §4.1) — and one
 bound s = R²; each point gives r_i, w = p_i − a (its
 squared distance, evaluated as ‖w × u‖²/‖u‖²), and the constraint r_i − s ≤ 0.  Generically five contacts
 pin the optimum.

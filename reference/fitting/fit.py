@@ -31,7 +31,7 @@ from ..numerics.arith import (ARB, F64, GM, IV, MP, arb_precision, arb_to_iv, ex
 from .certify import FastEvaluators, krawczyk
 from ..errors import InputError, UnknownFeatureError
 from ..geometry import FEATURES, get_feature
-from ..numerics.numbers import bound_string, centroid, decimals_for, fixed, to_decimal
+from ..numerics.numbers import bound_string, centroid, decimal_or_none, decimals_for, fixed, to_decimal
 from .solver import _evaluate, polish, solve_from, subsample
 
 __all__ = ["FitResult", "fit", "prepare_points", "STATUS_MESSAGES"]
@@ -135,7 +135,10 @@ def prepare_points(points, dim: int, centre: bool = True):
             raise InputError(f"point {i} is not a list of coordinates") from None
         if len(vals) != dim:
             raise InputError(f"point {i} has {len(vals)} coordinates, expected {dim}")
-        dec.append([to_decimal(v, f"coordinate {j + 1} of point {i}") for j, v in enumerate(vals)])
+        row_dec = [decimal_or_none(v) for v in vals]
+        if None in row_dec:
+            row_dec = [to_decimal(v, f"coordinate {j + 1} of point {i}") for j, v in enumerate(vals)]
+        dec.append(row_dec)
     c0 = centroid(dec) if centre else [Decimal(0)] * dim
     with localcontext() as ctx:
         # the shift must be exact: enough digits, and a trap if it ever is not

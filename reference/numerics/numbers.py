@@ -9,7 +9,8 @@ from mpmath.libmp import libmpf
 
 from ..errors import InputError
 
-__all__ = ["JSONNumber", "MAX_DIGITS", "shown", "check_range", "to_decimal", "fixed", "bound_string", "decimals_for", "centroid"]
+__all__ = ["JSONNumber", "MAX_DIGITS", "shown", "check_range", "to_decimal", "decimal_or_none", "fixed", "bound_string",
+           "decimals_for", "centroid"]
 
 
 #: Numbers are read with at most this many significant digits (a longer one is refused, not truncated).
@@ -72,6 +73,30 @@ def to_decimal(x, what: str = "a coordinate") -> Decimal:
     return d
 
 
+def decimal_or_none(x):
+    """The Decimal :func:`to_decimal` returns for a decimal string it accepts at a glance, else None.
+
+    The common case of a point coordinate, at a fraction of its cost: a
+    ``str`` of at most :data:`MAX_DIGITS` characters (so no more digits) that
+    reads as a finite Decimal whose magnitude is 0 or in the accepted range.
+    Anything else, accepted or not, gives None, and the caller asks
+    :func:`to_decimal` (which then returns the same value or raises its
+    sentence): the result never differs from ``to_decimal(x)``.
+    """
+    if type(x) is not str or len(x) > MAX_DIGITS:
+        return None
+    try:
+        d = Decimal(x.strip())
+    except InvalidOperation:
+        return None
+    if not d.is_finite():
+        return None
+    # for a finite nonzero Decimal, adjusted() is check_range's len(digits) − 1 + exponent
+    if not d.is_zero() and not MIN_EXPONENT <= d.adjusted() < MAX_EXPONENT:
+        return None
+    return d
+
+
 def check_range(d: Decimal, what: str) -> None:
     """Refuse a decimal with too many digits or a magnitude out of range (see :func:`to_decimal`)."""
     sign, digits, exp = d.as_tuple()
@@ -90,14 +115,15 @@ def check_range(d: Decimal, what: str) -> None:
 def centroid(points: list[list[Decimal]]) -> list[Decimal]:
     """The centroid rounded to the data's own decimals (+2): an exact, fixed frame origin."""
     n = len(points)
-    dim = len(points[0])
-    exp = min(min(p[i].as_tuple().exponent for p in points) for i in range(dim))
+    cols = list(zip(*points))
+    exp = min(min(x.as_tuple().exponent for x in col) for col in cols)
     quantum = Decimal(1).scaleb(int(exp) - 2)
-    top = max((x.adjusted() for p in points for x in p if not x.is_zero()), default=0)
+    top = max((x.adjusted() for col in cols for x in col if not x.is_zero()), default=0)
     with localcontext() as ctx:
         # every digit from the sum's leading one down to the quantum (to_decimal bounds both ends)
         ctx.prec = max(200, top + len(str(n)) - int(exp) + 10)
-        return [(sum(p[i] for p in points) / n).quantize(quantum) for i in range(dim)]
+        # the sums in the points' order, as a sum over each row's i-th entry would take them
+        return [(sum(col) / n).quantize(quantum) for col in cols]
 
 
 def decimals_for(scale, sig: int) -> int:

@@ -1,4 +1,4 @@
-"""Decimal output: upward-rounded bound strings."""
+"""Decimal input (the coordinates' fast path) and output (upward-rounded bound strings)."""
 from __future__ import annotations
 
 from decimal import ROUND_CEILING, Decimal, localcontext
@@ -6,7 +6,10 @@ from decimal import ROUND_CEILING, Decimal, localcontext
 import numpy as np
 from mpmath import mp
 
-from reference.numerics.numbers import bound_string
+import pytest
+
+from reference.errors import InputError
+from reference.numerics.numbers import MAX_DIGITS, bound_string, centroid, decimal_or_none, to_decimal
 
 
 def _bound_string_by_decimal(b) -> str:
@@ -40,3 +43,49 @@ def test_bound_strings_round_up_to_two_digits_as_the_decimal_statement_does():
         assert mp.mpf(s) >= x                     # an upper bound
         assert mp.mpf(s) <= x * mp.mpf("1.11")    # and a tight one: two digits
     assert bound_string(mp.zero) == bound_string(-mp.one) == "0"
+
+
+# strings at the edges of what to_decimal accepts, and beyond them
+_EDGE_STRINGS = [
+    "0", "-0", "0.000", "-0.000e-5", "  12.5 ", "+3", "1e99", "9.99e99", "1e100", "-1e100", "1e-400", "9e-401",
+    "1.000e-400", "10e-401", "0e-9999", "1" * MAX_DIGITS, "1" * (MAX_DIGITS + 1), "0." + "0" * 998 + "1",
+    "NaN", "inf", "-Infinity", "sNaN", "1,5", "", " ", "0x10", "1e", "--1", "12.5\n", "\u0661\u0662",
+]
+
+
+def _same_decimal(a: Decimal, b: Decimal) -> bool:
+    """Equal as Decimals *and* in their representation (sign, coefficient, exponent) and type."""
+    return type(a) is type(b) and a.as_tuple() == b.as_tuple()
+
+
+def test_the_fast_decimal_path_returns_what_to_decimal_returns_or_defers_to_it():
+    rng = np.random.default_rng(7)
+    values = list(_EDGE_STRINGS)
+    values += [f"{v:.{k}f}" for v, k in zip(rng.normal(0, 300, 300), rng.integers(0, 12, 300))]
+    values += [f"{v:.6e}" for v in rng.normal(0, 1e-200, 50)] + [repr(float(v)) for v in rng.normal(0, 1e30, 50)]
+    values += [1.5, 2, True, Decimal("1.50"), None, b"1.5"]        # not strings: always to_decimal's
+    accepted = 0
+    for x in values:
+        fast = decimal_or_none(x)
+        try:
+            slow = to_decimal(x)
+        except InputError:
+            assert fast is None, x                       # a refused value is never accepted at a glance
+            continue
+        if fast is not None:
+            accepted += 1
+            assert _same_decimal(fast, slow), x
+        else:
+            assert not isinstance(x, str) or len(x) > MAX_DIGITS or not x.strip(), x
+    assert accepted >= 400                               # the fast path does take the common case
+
+
+def test_the_centroid_is_the_rounded_mean_in_the_points_order():
+    rng = np.random.default_rng(8)
+    pts = [[Decimal(f"{v:.{k}f}") for v in row] for row, k in zip(rng.normal(50, 20, (200, 3)), rng.integers(0, 7, 200))]
+    exp = min(x.as_tuple().exponent for p in pts for x in p)
+    with localcontext() as ctx:
+        ctx.prec = 400
+        expected = [(sum(p[i] for p in pts) / len(pts)).quantize(Decimal(1).scaleb(exp - 2)) for i in range(3)]
+    got = centroid(pts)
+    assert all(_same_decimal(g, e) for g, e in zip(got, expected))

@@ -606,11 +606,16 @@ class Feature:
             wP = add(wP, pt.hP, Gh)
         if _z(pt.PP):
             wP = add(wP, pt.PP, GP)
+        # Every entry is summed in the order written above; a term known to be an exact 0 (the
+        # zeros H starts from, the off-diagonal entries of a multiple of I) is not added: in a
+        # backend that rounds to nearest, x + 0 and x·1 are x, so the values are unchanged
+        # (up to the sign of a zero) and the covariance's pass costs fewer operations.
         H = B.zeros((n_pts, k, d))
         if wh is not None:
-            H[:, :off, :] = H[:, :off, :] + Gh[:, :, None] * wh[:, None, :]
+            H[:, :off, :] = Gh[:, :, None] * wh[:, None, :]
         if wP is not None:
-            H[:, :off, :] = H[:, :off, :] + GP[:, :, None] * wP[:, None, :]
+            t = GP[:, :, None] * wP[:, None, :]
+            H[:, :off, :] = t if wh is None else H[:, :off, :] + t
         I = np.eye(d, dtype=int)
         if _z(pt.h):
             fh = _col(pt.h, n_pts, B)[:, 0]
@@ -620,11 +625,17 @@ class Feature:
             fP = _col(pt.P, n_pts, B)[:, 0]
             if self.has_direction:
                 H[:, :d, :d] = H[:, :d, :d] + fP[:, None, None] * (2 * (I - np.outer(nv, nv)))
-                # rows n, columns a: the transpose of point_terms' (a, n) block
-                an = 2 * nv[None, :, None] * u[:, None, :] + 2 * h[:, None, None] * I
+                # rows n, columns a: the transpose of point_terms' (a, n) block,
+                # 2 n uᵀ + 2 h I, with 2h added on the diagonal only
+                an = 2 * nv[None, :, None] * u[:, None, :]
+                twice_h = 2 * h
+                for i in range(d):
+                    an[:, i, i] = an[:, i, i] + twice_h
                 H[:, d : 2 * d, :d] = H[:, d : 2 * d, :d] + (fP[:, None, None] * an).transpose(0, 2, 1)
             else:
-                H[:, :d, :d] = H[:, :d, :d] + fP[:, None, None] * (2 * I)
+                twice_fP = fP * 2
+                for i in range(d):
+                    H[:, i, i] = H[:, i, i] + twice_fP
         for j in range(self.n_extras):
             col = None
             if j < len(pt.he) and _z(pt.he[j]):
@@ -632,7 +643,7 @@ class Feature:
             if j < len(pt.Pe) and _z(pt.Pe[j]):
                 col = add(col, pt.Pe[j], GP)
             if col is not None:
-                H[:, off + j, :] = H[:, off + j, :] + col
+                H[:, off + j, :] = col          # rows of the extras hold nothing else
         return H
 
     def residuals(self, q, chart: Chart, X, B):

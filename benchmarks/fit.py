@@ -37,7 +37,11 @@ same minimum: float64's ~1e-10 or below).  Stage times are measured by wrapping
 /tmp/fit-baseline <commit>``) also runs each row's certified fit with that
 checkout's ``reference`` package, in a subprocess right after this one's, and
 adds its time and the speed-up: the machine's load changes between runs, and
-only figures from the same run compare.
+only figures from the same run compare.  Before a feature's first timed fit,
+each process fits 50 points of it untimed: the first fit in a process pays
+one-time costs (lazy imports, first calls into the arithmetic libraries, about
+0.2 s), which otherwise fell on this checkout's first row only, while every
+baseline row runs in a fresh process.
 
 ``--profile N`` instead runs cProfile on one certified fit of
 ``--profile-feature`` at N points and prints the top functions.
@@ -518,6 +522,12 @@ def certified(feature, rows, kw, digits):
     return total, st.times, r
 
 
+def warm_up(feature, args):
+    """One untimed 50-point fit of ``feature``, so that no timed fit pays a process's one-time costs."""
+    rows, _, kw = dataset(feature, 50, args.seed)
+    certified(feature, rows, kw, args.digits)
+
+
 def _run_baseline(path, feature, n, args):
     """The same row's certified fit with the checkout at ``path`` (a subprocess), as a dict."""
     env = {**os.environ, "PYTHONPATH": str(path)}
@@ -552,6 +562,7 @@ def main(argv=None) -> int:
 
     if args.one:
         rows, _, kw = dataset(args.one, sizes[0], args.seed + sizes[0])
+        warm_up(args.one, args)
         total, stages, r = certified(args.one, rows, kw, args.digits)
         print(json.dumps({"total": total, "stages": stages, "status": r.status, "n": len(rows)}))
         return 0
@@ -580,6 +591,7 @@ def main(argv=None) -> int:
     print(head)
     for feature in features:
         too_slow = False
+        warm_up(feature, args)
         for n in sizes:
             if too_slow:
                 print(f"{feature:<18} {n:>6} skipped: the previous size exceeded --max-seconds")

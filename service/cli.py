@@ -14,7 +14,7 @@ import numpy as np
 import typer
 
 from reference.errors import FitrefError, InputError
-from reference.geometry import FEATURES, get_feature
+from reference.geometry import FIT_FEATURES, get_feature
 from reference.formats.io import AXIS_NAMES, POLAR_NAMES, read_points, select_columns
 
 from .cli_client import register as _register_client
@@ -41,7 +41,7 @@ def _fail(message: str) -> None:
 
 @app.command("fit")
 def fit_command(
-    feature: Annotated[str, typer.Argument(help=f"Feature to fit: {', '.join(FEATURES)}.", show_default=False)],
+    feature: Annotated[str, typer.Argument(help=f"Feature to fit: {', '.join(FIT_FEATURES)}.", show_default=False)],
     points_file: Annotated[
         str,
         typer.Argument(
@@ -50,7 +50,7 @@ def fit_command(
         ),
     ],
     digits: Annotated[int, typer.Option(help="Significant digits to certify.")] = 30,
-    criterion: Annotated[str, typer.Option(help="Fit criterion, e.g. orthogonal, or projected for circle3d.")] = "orthogonal",
+    criterion: Annotated[str, typer.Option(help="Fit criterion, e.g. orthogonal, projected for circle3d, height, squared_lengths.")] = "orthogonal",
     sigma: Annotated[
         Optional[float],
         typer.Option(help="Coordinate standard uncertainty for the covariance (default: from the residuals)."),

@@ -30,7 +30,7 @@ from ..numerics.arith import (ARB, F64, GM, IV, MP, arb_precision, arb_to_iv, ex
                               iv_hi, iv_lo, to_mp)
 from .certify import FastEvaluators, krawczyk
 from ..errors import InputError, UnknownFeatureError
-from ..geometry import FEATURES, get_feature
+from ..geometry import FIT_FEATURES, get_feature
 from ..numerics.numbers import bound_string, centroid, decimals_for, fixed, to_decimal
 from .solver import _evaluate, polish, solve_from, subsample
 
@@ -240,7 +240,7 @@ def fit(
     Parameters
     ----------
     feature : str
-        One of :data:`reference.geometry.FEATURES`.
+        One of :data:`reference.geometry.FIT_FEATURES`.
     points : sequence of sequences
         Coordinates as decimal strings, ints or floats (a float is taken at its
         shortest repr).  Taken as exact.
@@ -263,8 +263,8 @@ def fit(
     seed : int
         Seed of the extra starts on ill-conditioned data (reproducibility).
     """
-    if feature not in FEATURES:
-        raise UnknownFeatureError(f"unknown feature {feature!r}; known features: {', '.join(sorted(FEATURES))}")
+    if feature not in FIT_FEATURES:
+        raise UnknownFeatureError(f"unknown feature {feature!r}; known features: {', '.join(sorted(FIT_FEATURES))}")
     feat = get_feature(feature, criterion, coordinates)
     if radius is not None:
         feat = feat.with_known(radius=radius)
@@ -273,6 +273,11 @@ def fit(
     if sigma is not None:
         if not (isinstance(sigma, (int, float)) and math.isfinite(sigma) and sigma > 0):
             raise InputError(f"sigma must be a positive number, got {sigma!r}")
+    if getattr(feat, "exact_linear", False):
+        # linear least squares (height fields, squared lengths): the exact minimiser (issue 15)
+        from .linear import fit_linear
+
+        return fit_linear(feat, points, digits=digits, sigma=sigma)
     dec, c0, centred, X = prepare_points(points, feat.dim, centre=feat.centred)
     feat.check_points(X)
     n = X.shape[0]

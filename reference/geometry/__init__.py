@@ -17,7 +17,7 @@ from .sphere_directional import FEATURE as _sphere_directional
 from .sphere_directional import FEATURE_POLAR as _sphere_directional_polar
 from .sphere_range import FEATURE_POLAR as _sphere_orthogonal_polar
 
-__all__ = ["Chart", "Feature", "FEATURES", "CRITERIA", "COORDINATES", "get_feature"]
+__all__ = ["Chart", "Feature", "FEATURES", "CRITERIA", "COORDINATES", "FIT_FEATURES", "FIT_CRITERIA", "get_feature"]
 
 _REGISTRY = {
     ("sphere", "orthogonal"): _sphere,
@@ -43,16 +43,24 @@ FEATURES = tuple(sorted({name for name, _ in _REGISTRY}))
 CRITERIA = {name: tuple(c for f, c in _REGISTRY if f == name) for name in FEATURES}
 COORDINATES = ("cartesian", "polar")
 
+# --- exact linear criteria (issue 15: height, squared_lengths; reference.fitting.linear) -------------
+# fitted exactly; not yet in FEATURES/CRITERIA, which also promise datasets, comparison and test runs
+from .linear_models import EXACT as _EXACT  # noqa: E402
+
+FIT_FEATURES = tuple(sorted(set(FEATURES) | {name for name, _ in _EXACT}))
+FIT_CRITERIA = {name: CRITERIA.get(name, ()) + tuple(c for f, c in _EXACT if f == name) for name in FIT_FEATURES}
+# ------------------------------------------------------------------------------------------------------
+
 
 def get_feature(name: str, criterion: str = "orthogonal", coordinates: str = "cartesian") -> Feature:
     """The feature object for a name, criterion and kind of data rows, or a clear error."""
-    if name not in FEATURES:
-        raise UnknownFeatureError(f"unknown feature {name!r}; known features: {', '.join(FEATURES)}")
+    if name not in FIT_FEATURES:
+        raise UnknownFeatureError(f"unknown feature {name!r}; known features: {', '.join(FIT_FEATURES)}")
     try:
-        feat = _REGISTRY[(name, criterion)]
+        feat = _REGISTRY.get((name, criterion)) or _EXACT[(name, criterion)]
     except KeyError:
         raise UnknownFeatureError(
-            f"the criterion {criterion!r} is not available for a {name}; available: {', '.join(CRITERIA[name])}"
+            f"the criterion {criterion!r} is not available for a {name}; available: {', '.join(FIT_CRITERIA[name])}"
         ) from None
     if coordinates == "cartesian":
         return feat

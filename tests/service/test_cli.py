@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from reference.geometry import FEATURES
+from reference.geometry import FEATURES, FIT_FEATURES
 from service.cli import app
 
 runner = CliRunner()
@@ -184,13 +184,13 @@ def test_degenerate_points_plane(tmp_path):
 
 def test_unknown_feature(tmp_path):
     f = _write(tmp_path, _sphere_points())
-    _bad(["fit", "cube", f], f"unknown feature 'cube'; known features: {', '.join(FEATURES)}")
+    _bad(["fit", "cube", f], f"unknown feature 'cube'; known features: {', '.join(FIT_FEATURES)}")
 
 
 def test_unknown_criterion(tmp_path):
     f = _write(tmp_path, _sphere_points())
     _bad(["fit", "sphere", f, "--criterion", "minimax"],
-         "the criterion 'minimax' is not available for a sphere; available: orthogonal, directional")
+         "the criterion 'minimax' is not available for a sphere; available: orthogonal, directional, squared_lengths")
 
 
 def test_bad_digits_and_sigma(tmp_path):

@@ -273,11 +273,11 @@ def fit(
     if sigma is not None:
         if not (isinstance(sigma, (int, float)) and math.isfinite(sigma) and sigma > 0):
             raise InputError(f"sigma must be a positive number, got {sigma!r}")
-    if getattr(feat, "exact_linear", False):
-        # linear least squares (height fields, squared lengths): the exact minimiser (issue 15)
-        from .linear import fit_linear
+    if getattr(feat, "exact_route", None) is not None:
+        # linear least squares or a smallest eigenvector, from exact sums (issue 15)
+        from .linear import fit_exact
 
-        return fit_linear(feat, points, digits=digits, sigma=sigma)
+        return fit_exact(feat, points, digits=digits, sigma=sigma)
     dec, c0, centred, X = prepare_points(points, feat.dim, centre=feat.centred)
     feat.check_points(X)
     n = X.shape[0]

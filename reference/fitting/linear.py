@@ -38,7 +38,7 @@ from ..numerics.arith import iv_hi, iv_lo
 from ..numerics.numbers import bound_string, decimals_for, fixed
 from ..geometry.linear_models import mp_of
 
-__all__ = ["fit_linear"]
+__all__ = ["fit_linear", "fit_exact"]
 
 #: the certificate recorded for an exact minimiser
 METHOD = "exact rational solution of the normal equations (python-flint fmpq_mat)"
@@ -198,7 +198,8 @@ def fit_linear(feat, points, *, digits: int = 30, sigma=None):
     if ill:
         warnings.append(f"the problem is ill-conditioned (scaled condition number {cond:.1e})")
     status = "certified" if certified >= digits else "uncertified"
-    message = STATUS_MESSAGES[status] + ("" if status == "certified" else f" (certified {certified} of {digits} digits)")
+    short = "" if status == "certified" else f" (certified {certified} of {digits} digits)"
+    message = STATUS_MESSAGES[status] + short
     noisy = feat.noise_coordinates
     return FitResult(
         feature=feat.name, criterion=feat.criterion, n_points=n, parameters=values, bounds=bounds,
@@ -209,3 +210,12 @@ def fit_linear(feat, points, *, digits: int = 30, sigma=None):
         noise_in=() if noisy is None else tuple(feat.data_coordinates[i] for i in noisy),
         internal={"theta": tuple(theta), "c0": tuple(c0), "feature": feat, "certificate": METHOD},
     )
+
+
+def fit_exact(feat, points, *, digits: int = 30, sigma=None):
+    """The fit of a model that names its exact route: ``linear`` (here) or ``eigen`` (:mod:`.eigen`)."""
+    if feat.exact_route == "eigen":
+        from .eigen import fit_eigen
+
+        return fit_eigen(feat, points, digits=digits, sigma=sigma)
+    return fit_linear(feat, points, digits=digits, sigma=sigma)

@@ -19,7 +19,7 @@ the Jacobian of that map, and how the design depends on the noisy coordinates
   |X|² − 2 C·X − k is linear in θ = (C, k).
 
 The models are pure descriptions; they are not iterative :class:`Feature`
-formulas (``exact_linear`` tells the fit to take the exact route).
+formulas (``exact_route`` tells the fit to take the exact route).
 """
 from __future__ import annotations
 
@@ -47,7 +47,7 @@ def mp_of(q: fmpq):
 class LinearModel(Feature):
     """A criterion Σ_i (a_iᵀθ − b_i)² with exact rational rows (see the module docstring)."""
 
-    exact_linear = True
+    exact_route = "linear"
     criterion: str
     #: the sentence of the DegenerateDataError raised when AᵀA is singular
     degenerate_sentence: str
@@ -241,6 +241,7 @@ SPHERE_SQUARED = SquaredLengths("sphere", 3, "the points are coplanar, so no sph
 
 def _exact_models():
     from .paraboloid import FEATURE as paraboloid
+    from .quadratic_coefficients import CIRCLE2D, SPHERE
 
     return {
         ("line2d", "height"): LINE2D_HEIGHT,
@@ -248,6 +249,8 @@ def _exact_models():
         ("paraboloid", "height"): paraboloid,
         ("circle2d", "squared_lengths"): CIRCLE2D_SQUARED,
         ("sphere", "squared_lengths"): SPHERE_SQUARED,
+        ("circle2d", "quadratic_coefficients"): CIRCLE2D,
+        ("sphere", "quadratic_coefficients"): SPHERE,
     }
 
 

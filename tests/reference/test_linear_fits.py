@@ -96,13 +96,15 @@ def _c0(result):
 
 def test_the_new_criteria_are_registered_for_fitting_only():
     assert FIT_CRITERIA["line2d"] == ("orthogonal", "height")
+    assert FIT_CRITERIA["circle2d"] == ("orthogonal", "squared_lengths", "quadratic_coefficients")
     assert FIT_CRITERIA["plane"] == ("orthogonal", "height")
     assert FIT_CRITERIA["paraboloid"] == ("height",)
     assert "squared_lengths" in FIT_CRITERIA["sphere"] and "squared_lengths" in FIT_CRITERIA["circle2d"]
     # no datasets or comparison yet: the dataset/comparison registry does not promise them
     assert "paraboloid" in FIT_FEATURES and "paraboloid" not in CRITERIA
     assert "height" not in CRITERIA["plane"] and "squared_lengths" not in CRITERIA["sphere"]
-    with pytest.raises(UnknownFeatureError, match="available: orthogonal, directional, squared_lengths"):
+    with pytest.raises(UnknownFeatureError,
+                       match="available: orthogonal, directional, squared_lengths, quadratic_coefficients"):
         get_feature("sphere", "height")
 
 
@@ -320,8 +322,8 @@ def test_the_covariance_is_the_propagated_noise_of_whole_refits(feature, criteri
      "all points have the same x, so y as a function of x is not determined"),
     ("plane", "height", [["0", "0", "1"], ["1", "1", "2"], ["2", "2", "0"], ["3", "3", "1"]],
      "the points' (x, y) are collinear, so z as a function of x and y is not determined"),
-    ("paraboloid", "height", [["1", "0", "1"], ["0", "1", "2"], ["-1", "0", "0"], ["0", "-1", "5"], ["0.6", "0.8", "1"], ["0.8", "-0.6", "3"],
-      ["-0.6", "0.8", "1"]],
+    ("paraboloid", "height", [["1", "0", "1"], ["0", "1", "2"], ["-1", "0", "0"], ["0", "-1", "5"], ["0.6", "0.8", "1"],
+                              ["0.8", "-0.6", "3"], ["-0.6", "0.8", "1"]],
      "the points' (x, y) lie on one conic (or fewer than six are distinct), so the six coefficients of z as a "
      "quadratic in x and y are not determined"),
     ("circle2d", "squared_lengths", [["0", "0"], ["1", "1"], ["2", "2"], ["3", "3"]],
@@ -333,3 +335,99 @@ def test_singular_normal_equations_are_one_sentence(feature, criterion, pts, sen
     with pytest.raises(DegenerateDataError) as e:
         fit(feature, pts, criterion=criterion)
     assert str(e.value) == sentence
+
+
+# --- quadratic_coefficients (seed 002 §5.3): the smallest eigenvector of the moment matrix -------------------------
+def _eigen_oracle(points):
+    """Centre and radius from mpmath's eigsy at the current precision, W built from the decimals directly."""
+    X = [mp.matrix(p) for p in _mp_rows(points)]
+    n, d = len(X), len(X[0])
+    A = sum(X[1:], X[0]) / n
+    W = mp.matrix(d + 2, d + 2)
+    for x in X:
+        y = x - A
+        w = mp.matrix([1] + list(y) + [(y.T * y)[0]])
+        W += w * w.T
+    E, Q = mp.eigsy(W)
+    i = min(range(d + 2), key=lambda j: E[j])
+    f = [Q[j, i] for j in range(d + 2)]
+    f0, f1, f2 = f[0], f[1:-1], f[-1]
+    centre = [a - b / (2 * f2) for a, b in zip(A, f1)]
+    r = mp.sqrt((sum(b * b for b in f1) - 4 * f0 * f2) / (4 * f2 * f2))
+    return centre, r
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_quadratic_coefficients_is_the_smallest_eigenvector_to_its_bounds(dim):
+    feature = "circle2d" if dim == 2 else "sphere"
+    pts = _arc_points(dim, centre=[410.0, -75.0, 33.0][:dim], seed=8)
+    r = fit(feature, pts, criterion="quadratic_coefficients")
+    assert r.status == "certified" and r.certified_digits >= 28 and r.criterion == "quadratic_coefficients"
+    with mp.workdps(DPS):
+        centre, R = _eigen_oracle(pts)
+        _within(r.parameters["center"], r.bounds["center"],
+                {"values": centre, "scales": [max(abs(c) for c in centre)] * dim})
+        _within([r.parameters["radius"]], [r.bounds["radius"]], {"values": [R], "scales": [R]})
+    # a third circle on a partial arc: neither the orthogonal nor the squared-lengths one
+    for other in ("orthogonal", "squared_lengths"):
+        o = fit(feature, pts, criterion=other)
+        assert abs(float(o.parameters["radius"]) - float(r.parameters["radius"])) > 1e-4, other
+
+
+def test_quadratic_coefficients_recovers_a_circle_through_exact_points():
+    # centre (1, 2), radius 5 through eight lattice points: the smallest eigenvalue is 0
+    pts = [[str(1 + a), str(2 + b)] for a, b in ((3, 4), (-3, 4), (3, -4), (-3, -4), (4, 3), (-4, -3), (5, 0), (0, -5))]
+    r = fit("circle2d", pts, criterion="quadratic_coefficients")
+    assert r.status == "certified" and r.certified_digits >= 28
+    with mp.workdps(60):
+        for v, b, x in zip(r.parameters["center"] + [r.parameters["radius"]],
+                           r.bounds["center"] + [r.bounds["radius"]], [1, 2, 5]):
+            assert abs(mp.mpf(v) - x) <= mp.mpf(b)
+
+
+def test_quadratic_coefficients_is_translation_invariant_because_it_is_centred_at_the_mean():
+    pts = _arc_points(3, seed=9)
+    shift = (512.25, -1033.5, 77.75)
+    a = fit("sphere", pts, criterion="quadratic_coefficients")
+    b = fit("sphere", _shifted(pts, shift), criterion="quadratic_coefficients")
+    with mp.workdps(60):
+        for u, v, s, p, q in zip(a.parameters["center"], b.parameters["center"], shift, a.bounds["center"],
+                                 b.bounds["center"]):
+            assert abs(mp.mpf(v) - mp.mpf(u) - mp.mpf(s)) <= mp.mpf(p) + mp.mpf(q)
+        assert abs(mp.mpf(a.parameters["radius"]) - mp.mpf(b.parameters["radius"])) <= \
+            mp.mpf(a.bounds["radius"]) + mp.mpf(b.bounds["radius"])
+
+
+@pytest.mark.parametrize("feature, pts", [
+    ("circle2d", _arc_points(2, n=7, seed=10)),
+    ("sphere", _arc_points(3, n=8, seed=10)),
+])
+def test_the_quadratic_coefficients_covariance_is_the_propagated_noise_of_whole_refits(feature, pts):
+    sigma = 0.01
+    r = fit(feature, pts, criterion="quadratic_coefficients", sigma=sigma)
+    h = mp.mpf("1e-12")
+    with mp.workdps(60):
+        m = len(_flat(r))
+        cov = mp.matrix(m, m)
+        for i in range(len(pts)):
+            for j in range(len(pts[0])):
+                up = [list(p) for p in pts]
+                dn = [list(p) for p in pts]
+                up[i][j] = mp.nstr(mp.mpf(pts[i][j]) + h, 40)
+                dn[i][j] = mp.nstr(mp.mpf(pts[i][j]) - h, 40)
+                g = mp.matrix([(u - d) / (2 * h) for u, d in zip(
+                    _flat(fit(feature, up, criterion="quadratic_coefficients")),
+                    _flat(fit(feature, dn, criterion="quadratic_coefficients")))])
+                cov += g * g.T
+        cov *= sigma**2
+        for a in range(m):
+            for b in range(m):
+                scale = mp.sqrt(cov[a, a] * cov[b, b])
+                assert abs(r.covariance[a][b] - cov[a, b]) <= mp.mpf("1e-8") * scale, (a, b)
+
+
+def test_collinear_points_have_no_quadratic_coefficients_circle():
+    with pytest.raises(DegenerateDataError) as e:
+        fit("circle2d", [["0", "0"], ["1", "1"], ["2", "2"], ["3", "3"]], criterion="quadratic_coefficients")
+    assert str(e.value) == ("the smallest eigenvector has no |X|² term (f2 = 0 within its enclosure), so it "
+                            "describes a line, not a circle")

@@ -190,7 +190,8 @@ def test_unknown_feature(tmp_path):
 def test_unknown_criterion(tmp_path):
     f = _write(tmp_path, _sphere_points())
     _bad(["fit", "sphere", f, "--criterion", "minimax"],
-         "the criterion 'minimax' is not available for a sphere; available: orthogonal, directional, squared_lengths")
+         "the criterion 'minimax' is not available for a sphere; available: orthogonal, directional, squared_lengths, "
+         "quadratic_coefficients")
 
 
 def test_bad_digits_and_sigma(tmp_path):

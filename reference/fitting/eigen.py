@@ -32,13 +32,14 @@ from __future__ import annotations
 
 import math
 
+import gmpy2
 from flint import fmpq, fmpq_mat
 from mpmath import iv, mp
 
 from . import sensitivity
 from ..errors import DegenerateDataError, InputError
 from ..geometry.linear_models import interval, mp_of
-from ..numerics.arith import iv_hi, iv_lo
+from ..numerics.arith import GM, gm_precision, iv_hi, iv_lo, to_mp
 
 __all__ = ["fit_eigen", "RELATIVE_GAP_WARNING"]
 
@@ -187,23 +188,39 @@ def _covariance(feat, W, Y, k, sigma, n, warnings):
         for lk, vk in zip(lam[1:], V[1:]):
             vv = mp.matrix(vk)
             P += vv * vv.T / (lk - lam[0])
-        Ym = [[mp_of(v) for v in y] for y in Y]
-        # T_j = e_j D_j + w_j (f1 + 2 f2 Y_j)ᵀ, D_j = [0; I; 2 Y_jᵀ] (a k×d matrix), e_j = w_j·f
-        T = []
-        for y in Ym:
-            w = [mp.one] + y + [sum(v * v for v in y)]
-            e = sum(a * b for a, b in zip(w, f))
-            g = [a + 2 * f2 * b for a, b in zip(f1, y)]
-            Tj = mp.matrix(k, d)
-            for c in range(d):
-                Tj[1 + c, c] += e
-                Tj[k - 1, c] += 2 * e * y[c]
+        # S_i = ∂(centre, radius)/∂x_i = G (−P) (T_i − T̄) + ∂Ā/∂x_i, with
+        # T_j = e_j D_j + w_j (f1 + 2 f2 Y_j)ᵀ (k×d), D_j = [0; I; 2 Y_jᵀ], e_j = w_j·f, T̄ the mean of the T_j;
+        # Σ_j (T_j − T̄) = 0, so Σ S_i S_iᵀ = G P Q P Gᵀ + n (∂Ā)(∂Ā)ᵀ with Q = Σ_j T_j T_jᵀ − n T̄ T̄ᵀ (k×k),
+        # accumulated in MPFR at the same precision, in a fixed order (a tenth of mpmath's cost per point)
+        with gm_precision(sensitivity.WORK_BITS):
+            fg = [GM.number(x) for x in f]
+            f1g, f2g = fg[1:-1], fg[-1]
+            zero = gmpy2.mpfr(0)
+            Tsum = [[zero] * d for _ in range(k)]
+            Qs = [[zero] * k for _ in range(k)]
+            for y in Y:
+                y = [gmpy2.mpfr(gmpy2.mpq(int(v.p), int(v.q))) for v in y]
+                w = [gmpy2.mpfr(1)] + y + [sum(v * v for v in y)]
+                e = sum(a * b for a, b in zip(w, fg))
+                g = [a + 2 * f2g * b for a, b in zip(f1g, y)]
+                Tj = [[w[a] * g[c] for c in range(d)] for a in range(k)]
+                for c in range(d):
+                    Tj[1 + c][c] += e
+                    Tj[k - 1][c] += 2 * e * y[c]
                 for a in range(k):
-                    Tj[a, c] += w[a] * g[c]
-            T.append(Tj)
-        Tsum = mp.matrix(k, d)
-        for Tj in T:
-            Tsum += Tj
+                    ta, sa = Tj[a], Tsum[a]
+                    for c in range(d):
+                        sa[c] += ta[c]
+                    qa = Qs[a]
+                    for b in range(a, k):
+                        tb = Tj[b]
+                        qa[b] += sum(ta[c] * tb[c] for c in range(d))
+            Tsum = [[to_mp(x) for x in row] for row in Tsum]
+            Qs = [[to_mp(x) for x in row] for row in Qs]
+        Q = mp.matrix(k, k)
+        for a in range(k):
+            for b in range(a, k):
+                Q[a, b] = Q[b, a] = Qs[a][b] - sum(Tsum[a][c] * Tsum[b][c] for c in range(d)) / n
         # canonical: C = Ā − f1/(2 f2), r = √((|f1|² − 4 f0 f2)/(4 f2²))
         r2 = (sum(x * x for x in f1) - 4 * f0 * f2) / (4 * f2 * f2)
         r = mp.sqrt(r2)
@@ -215,14 +232,10 @@ def _covariance(feat, W, Y, k, sigma, n, warnings):
             (-4 * f0 * 4 * f2 * f2 - (sum(x * x for x in f1) - 4 * f0 * f2) * 8 * f2) / (16 * f2**4)]
         for a in range(k):
             G[d, a] = dr2[a] / (2 * r)
-        gram = mp.matrix(d + 1, d + 1)
-        mean_part = mp.matrix(d + 1, d)
+        GP = G * P
+        gram = GP * Q * GP.T
         for c in range(d):
-            mean_part[c, c] = mp.one / n       # ∂Ā/∂x_i
-        GP = G * (-P)
-        for Tj in T:
-            S = GP * (Tj - Tsum / n) + mean_part
-            gram += S * S.T
+            gram[c, c] += mp.one / n       # n (∂Ā/∂x_i)(∂Ā/∂x_i)ᵀ, ∂Ā/∂x_i = I/n on the centre rows
         if sigma is None:
             source = "residuals"
             lam1 = max(lam[0], mp.zero)

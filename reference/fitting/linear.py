@@ -122,7 +122,7 @@ def _publish(feat, canon, extent, sig):
     return values, bounds, min(digs)
 
 
-def _covariance(feat, theta, N, rows, c0, sigma, S, n):
+def _covariance(feat, theta, N, rows, c0, sigma, S, n, A, r):
     """(matrix as float lists, names, σ, source, scaled condition number, warnings), all at WORK_BITS."""
     warnings = []
     p = feat.n_params
@@ -134,11 +134,9 @@ def _covariance(feat, theta, N, rows, c0, sigma, S, n):
             # B_i = −a_i, so Σ B_i B_iᵀ = N and N⁻¹ N N⁻¹ = N⁻¹
             cov_theta = Ninv
         else:
-            gram = mp.matrix(p, p)
-            for x in rows:
-                Bi = mp.matrix(feat.mixed([mp_of(v) for v in x], th))
-                gram += Bi * Bi.T
-            cov_theta = Ninv * gram * Ninv
+            # N⁻¹ (Σ B_i B_iᵀ) N⁻¹ exactly, rounded once
+            exact = Ninv_q * feat.mixed_gram(rows, theta, A, r) * Ninv_q
+            cov_theta = mp.matrix([[mp_of(exact[i, j]) for j in range(p)] for i in range(p)])
         G = mp.matrix(feat.canonical_jacobian(th, theta, c0))
         cov = G * cov_theta * G.T
         if sigma is None:
@@ -193,7 +191,7 @@ def fit_linear(feat, points, *, digits: int = 30, sigma=None):
             objective = mp.nstr(mp_of(S), 25)
     finally:
         iv.prec = saved
-    cov, names, sig, src, cond, warnings = _covariance(feat, theta, N, rows, c0q, sigma, S, n)
+    cov, names, sig, src, cond, warnings = _covariance(feat, theta, N, rows, c0q, sigma, S, n, A, r)
     ill = not (cond < 1e8)
     if ill:
         warnings.append(f"the problem is ill-conditioned (scaled condition number {cond:.1e})")

@@ -23,7 +23,7 @@ formulas (``exact_route`` tells the fit to take the exact route).
 """
 from __future__ import annotations
 
-from flint import fmpq
+from flint import fmpq, fmpq_mat
 from mpmath import iv, mp
 
 from ..errors import DegenerateDataError
@@ -78,11 +78,12 @@ class LinearModel(Feature):
         """
         raise NotImplementedError
 
-    def mixed(self, x, theta):
-        """B_i = ∂(a_i r_i)/∂x_i over the noise coordinates (p lists of k mp numbers), r_i = a_iᵀθ − b_i.
+    def mixed_gram(self, rows, theta, A, r):
+        """Σ_i B_i B_iᵀ (an exact p×p ``fmpq_mat``), B_i = ∂(a_i r_i)/∂x_i over the noise coordinates.
 
-        Only called for models whose design depends on the noisy coordinates
-        (``target_noise_only`` False).
+        ``rows`` are the centred rational points, ``A`` the design matrix and
+        ``r`` the residual column A θ − b.  Only called for models whose design
+        depends on the noisy coordinates (``target_noise_only`` False).
         """
         raise NotImplementedError
 
@@ -215,15 +216,24 @@ class SquaredLengths(LinearModel):
         rows.append([c / r for c in C] + [1 / (2 * r)])
         return rows
 
-    def mixed(self, x, theta):
-        # r_i = a_iᵀθ − b_i = 2 C·x + k − |x|²;  ∂(a_i r_i)/∂x = (∂a_i/∂x) r_i + a_i (∂r_i/∂x)ᵀ,
-        # ∂a_i/∂x = [2 I; 0], ∂r_i/∂x = 2 (C − x)
-        d = self.dim
+    def mixed_gram(self, rows, theta, A, r):
+        # r_i = a_iᵀθ − b_i = 2 C·x_i + k − |x_i|²;  B_i = ∂(a_i r_i)/∂x_i = 2 r_i E + a_i g_iᵀ with
+        # E = [I; 0] (p×d) and g_i = ∂r_i/∂x_i = 2 (C − x_i), so that
+        # Σ B_i B_iᵀ = 4 (Σ r_i²) E Eᵀ + 2 (E M + Mᵀ Eᵀ) + Σ |g_i|² a_i a_iᵀ,  M = Σ r_i g_i a_iᵀ (d×p)
+        d, p, n = self.dim, self.n_params, len(rows)
         C = theta[:-1]
-        r = 2 * sum(c * v for c, v in zip(C, x)) + theta[-1] - sum(v * v for v in x)
-        a = [2 * v for v in x] + [mp.one]
-        g = [2 * (c - v) for c, v in zip(C, x)]
-        return [[(2 * r if (i == j and i < d) else mp.zero) + a[i] * g[j] for j in range(d)] for i in range(d + 1)]
+        g = [[2 * (c - v) for c, v in zip(C, x)] for x in rows]
+        rg = fmpq_mat(n, d, [r[i, 0] * v for i in range(n) for v in g[i]])
+        M = rg.transpose() * A
+        weighted = fmpq_mat(n, p, [A[i, j] * sum((v * v for v in g[i]), fmpq(0)) for i in range(n) for j in range(p)])
+        out = A.transpose() * weighted
+        rr = 4 * (r.transpose() * r)[0, 0]
+        for i in range(d):
+            out[i, i] += rr
+            for j in range(p):
+                out[i, j] += 2 * M[i, j]
+                out[j, i] += 2 * M[i, j]
+        return out
 
     def sigma_from_residuals(self, S, dof, theta):
         # |x − C|² − r² ≈ 2 r d for a small orthogonal offset d: the residual's spread is about 2 r σ

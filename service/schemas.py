@@ -166,8 +166,13 @@ class ParticipantPublic(BaseModel):
 
 
 class FitCreate(BaseModel):
-    feature: str = Field(description="Feature to fit, e.g. 'sphere' (see GET /v1/features).", examples=["sphere"])
-    criterion: str = Field(default="orthogonal", description="Fit criterion.")
+    feature: str = Field(description="Feature to fit, e.g. 'sphere' (see GET /v1/features), or 'paraboloid' "
+                                     "(z = p1 x² + p2 xy + p3 y² + p4 x + p5 y + p6, criterion 'height' only).",
+                         examples=["sphere"])
+    criterion: str = Field(default="orthogonal", description="Fit criterion: 'orthogonal'; 'projected' (circle3d); "
+                           "'directional' (sphere); 'height' (line2d, plane, paraboloid: vertical offsets); "
+                           "'squared_lengths' or 'quadratic_coefficients' (circle2d, sphere: algebraic fits). "
+                           "See /conventions, 'Fit criteria'.")
     points: list[list[Number]] = Field(description="The points; each a list of 2 or 3 coordinates (or, with coordinates 'polar', the range readings d, phi, theta), taken as exact decimals.")
     coordinates: Literal["cartesian", "polar"] = Field(
         default="cartesian",

@@ -246,7 +246,10 @@ def fit(
         shortest repr).  Taken as exact.
     criterion : str
         ``"orthogonal"`` (default); ``"directional"`` for spheres scanned from
-        the origin (seed 000 §3); for ``circle3d``, ``"projected"``.
+        the origin (seed 000 §3); for ``circle3d``, ``"projected"``; the exact
+        criteria of :mod:`reference.fitting.linear` and :mod:`reference.fitting.eigen`:
+        ``"height"`` (line2d, plane, paraboloid), ``"squared_lengths"`` and
+        ``"quadratic_coefficients"`` (circle2d, sphere).
     coordinates : str
         ``"cartesian"`` (default) or ``"polar"``: rows ``d φ θ`` (range, azimuth,
         elevation from the x-y plane, radians) from a scanner at the origin

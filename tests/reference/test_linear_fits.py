@@ -431,3 +431,31 @@ def test_collinear_points_have_no_quadratic_coefficients_circle():
         fit("circle2d", [["0", "0"], ["1", "1"], ["2", "2"], ["3", "3"]], criterion="quadratic_coefficients")
     assert str(e.value) == ("the smallest eigenvector has no |X|² term (f2 = 0 within its enclosure), so it "
                             "describes a line, not a circle")
+
+
+def _two_clusters(eta):
+    """Four points at (±1, ±0.1) and four at (±1 ± η, 0): the line y = 0 and the circle about 0 compete.
+
+    The line's eigenvalue is Σ y² = 0.04; the circle's grows with η and passes it at η* ≈ 0.0710453849545.
+    """
+    out = [["1", "0.1"], ["1", "-0.1"], ["-1", "0.1"], ["-1", "-0.1"]]
+    for s in ("1", "-1"):
+        for t in ("1", "-1"):
+            out.append([str(Decimal(s) * (1 + Decimal(t) * Decimal(eta))), "0"])
+    return out
+
+
+def test_nearly_equal_smallest_eigenvalues_are_certified_with_a_warning():
+    # η just below η*: the circle is the smallest eigenvector, 1.4e-7 (relative) below the line's
+    r = fit("circle2d", _two_clusters("0.07104538"), criterion="quadratic_coefficients")
+    assert r.status == "certified" and r.certified_digits >= 28
+    assert any("two smallest eigenvalues" in w and "1.4e-07" in w for w in r.warnings)
+    with mp.workdps(DPS):
+        centre, R = _eigen_oracle(_two_clusters("0.07104538"))
+        _within([r.parameters["radius"]], [r.bounds["radius"]], {"values": [R], "scales": [R]})
+
+
+def test_a_line_below_every_circle_is_refused_in_one_sentence():
+    # η above η*: the line y = 0 (f2 = 0) has the smallest eigenvalue
+    with pytest.raises(DegenerateDataError, match=r"^the smallest eigenvector has no \|X\|² term"):
+        fit("circle2d", _two_clusters("0.08"), criterion="quadratic_coefficients")

@@ -82,9 +82,13 @@ def _moment_matrix(feat, rows):
     return mean, Y, Wr.transpose() * Wr
 
 
-def _enclose(W, k, digits):
-    """(enclosure of the unit eigenvector as intervals, μ, eigenvalue estimates, τ) or a reason it failed."""
-    with mp.workdps(digits + 40):
+def _enclose(W, k, dps):
+    """(enclosure of the unit eigenvector as intervals, μ, eigenvalue estimates, τ, ε) or a reason it failed.
+
+    ``dps``: the digits of the approximate eigenvector; the enclosure's radius ε shrinks with them
+    (by the relative gap between the two smallest eigenvalues).
+    """
+    with mp.workdps(dps):
         E, Q = mp.eigsy(mp.matrix([[mp_of(W[i, j]) for j in range(k)] for i in range(k)]))
         order = sorted(range(k), key=lambda i: E[i])
         lam = [E[i] for i in order]
@@ -106,7 +110,7 @@ def _enclose(W, k, digits):
     norm = iv.sqrt(interval(vv))
     unit = [interval(x) / norm for x in v]
     box = [u + iv.mpf([-iv_hi(eps), iv_hi(eps)]) for u in unit]
-    return (box, mu, lam, tau), None
+    return (box, mu, lam, tau, iv_hi(eps)), None
 
 
 def fit_eigen(feat, points, *, digits: int = 30, sigma=None):
@@ -129,12 +133,16 @@ def fit_eigen(feat, points, *, digits: int = 30, sigma=None):
     try:
         with mp.workprec(bits):
             iv.prec = bits
-            got, why = _enclose(W, k, digits)
+            # a small gap between the two smallest eigenvalues widens the enclosure: more digits then
+            for extra in (40, 80, 160):
+                got, why = _enclose(W, k, digits + extra)
+                if got is None or got[-1] < mp.mpf(10) ** -(sig_digits + 6):
+                    break
             if got is None:
                 from .fit import _failure
 
                 return _failure(feat, feat.criterion, n, "uncertified", why)
-            box, mu, lam, tau = got
+            box, mu, lam, tau, _ = got
             f0, f1, f2 = box[0], box[1:-1], box[-1]
             if iv_lo(f2) <= 0 <= iv_hi(f2):
                 raise DegenerateDataError(feat.flat_sentence)

@@ -43,8 +43,8 @@ FEATURES = tuple(sorted({name for name, _ in _REGISTRY}))
 CRITERIA = {name: tuple(c for f, c in _REGISTRY if f == name) for name in FEATURES}
 COORDINATES = ("cartesian", "polar")
 
-# --- exact linear criteria (issue 15: height, squared_lengths; reference.fitting.linear) -------------
-# fitted exactly; not yet in FEATURES/CRITERIA, which also promise datasets, comparison and test runs
+# --- exact criteria (issue 15: height, squared_lengths, quadratic_coefficients; reference.fitting.linear
+# and .eigen): fit only; not yet in FEATURES/CRITERIA, which also promise datasets, comparison and test runs
 from .linear_models import EXACT as _EXACT  # noqa: E402
 
 FIT_FEATURES = tuple(sorted(set(FEATURES) | {name for name, _ in _EXACT}))

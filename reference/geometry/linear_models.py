@@ -19,7 +19,9 @@ the Jacobian of that map, and how the design depends on the noisy coordinates
   |X|² − 2 C·X − k is linear in θ = (C, k).
 
 The models are pure descriptions; they are not iterative :class:`Feature`
-formulas (``exact_route`` tells the fit to take the exact route).
+formulas (``exact_route`` tells the fit to take the exact route).  :data:`EXACT`
+registers them with the paraboloid (:mod:`.paraboloid`) and the eigenvector
+criterion (:mod:`.quadratic_coefficients`).
 """
 from __future__ import annotations
 

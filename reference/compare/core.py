@@ -22,6 +22,7 @@ from . import screen as S
 from . import difference as D
 from . import quadratic as Q
 from . import taylor as TY
+from . import algebraic as A
 from .assess import deviation_kind
 from .explain import dominant_source, why_undecided
 from .noise import noise_comparison
@@ -257,6 +258,11 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
     docs/conventions.md, "Digits of agreement" and "Objective excess"; NIST StRD, "Certification Method & Definitions"
     (LRE); ISO 14253-1:2017.
     """
+    # the exact criteria (height, squared_lengths, quadratic_coefficients) and the paraboloid: .algebraic
+    if A.handles(feature, criterion):
+        return A.compare(feature, reference, submission, points, criterion=criterion, units=units,
+                         coordinates=coordinates, mpe_length=mpe_length, mpe_angle=mpe_angle,
+                         coverage_factor=coverage_factor, exhaustive=exhaustive, geometric=compare)
     if feature not in M.MEASURES:
         raise UnknownFeatureError(
             f"unknown feature {feature!r}; known features: {', '.join(sorted(M.MEASURES))}")

@@ -69,6 +69,8 @@ MEASURES = {
     "plane": ("separation", "tilt"),
     "cylinder": ("separation", "tilt", "radius_difference"),
     "cone": ("separation", "tilt", "radius_difference", "apex_angle_difference"),
+    # the largest vertical separation over the data's (x, y) bounding box (scored in .algebraic)
+    "paraboloid": ("separation",),
 }
 KIND = {"separation": LENGTH, "radius_difference": LENGTH, "minor_radius_difference": LENGTH,
         "tilt": ANGLE, "apex_angle_difference": ANGLE}

@@ -96,3 +96,39 @@ def test_numpy_polyfit_computes_the_height_line_to_float64_accuracy_far_from_the
         # the largest vertical separation of the two lines over the data's x range (at an end of it)
         sep = max(abs((mp.mpf(float(a)) - aR) * t + mp.mpf(float(b)) - bR) for t in (X[:, 0].min(), X[:, 0].max()))
         assert sep <= 8 * np.spacing(np.abs(X).max())     # measured 8.0e-13, 0.88 of the spacing 9.1e-13
+
+
+def test_scikit_spatial_sphere_scored_through_compare_against_the_squared_lengths_reference():
+    from reference.compare import compare
+
+    pts = _points("sphere-average-001")
+    ref = fit("sphere", pts, criterion="squared_lengths").to_dict()
+    X = np.array([[float(v) for v in p] for p in pts])
+    s = skspatial_objects.Sphere.best_fit(X)
+    sub = {"feature": "sphere", "parameters": {"center": [float(c) for c in s.point], "radius": float(s.radius)}}
+    res = compare("sphere", ref, sub, pts, criterion="squared_lengths")
+    ulp = np.spacing(np.abs(X).max())
+    # measured: separation 5.0e-13, radius difference −3.3e-13, excess 5.7e-27, 15 digits per parameter
+    assert res.measures["separation"].value <= 8 * ulp
+    assert abs(res.measures["radius_difference"].value) <= 8 * ulp
+    assert 0 <= res.objective_excess <= mp.mpf("1e-20")
+    assert res.deviation_kind == "numerical error"
+    assert min(float(d) for d in res.digits["center"]) >= 14
+
+
+def test_numpy_polyfit_scored_through_compare_against_the_height_reference():
+    from reference.compare import compare
+
+    rng = np.random.default_rng(11)
+    x = 5000 + rng.uniform(-100, 100, 50)
+    y = 0.37 * x - 120 + rng.normal(0, 0.01, 50)
+    pts = [[f"{a:.5f}", f"{b:.5f}"] for a, b in zip(x, y)]
+    ref = fit("line2d", pts, criterion="height").to_dict()
+    X = np.array([[float(v) for v in p] for p in pts])
+    a, b = np.polyfit(X[:, 0], X[:, 1], 1)
+    sub = {"feature": "line2d", "parameters": {"point": [0.0, float(b)], "direction": [1.0, float(a)]}}
+    res = compare("line2d", ref, sub, pts, criterion="height")
+    # measured: separation 7.5e-13 (bound 7.6e-13: the doubles' intercept is at x = 0, 5000 mm away), excess 5.9e-21
+    assert res.measures["separation"].value <= 8 * np.spacing(np.abs(X).max())
+    assert 0 <= res.objective_excess <= mp.mpf("1e-18")
+    assert res.deviation_kind == "numerical error"

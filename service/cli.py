@@ -147,7 +147,10 @@ def _compare_table(doc: dict, ref: dict) -> str:
     lines.append("")
     digits = "; ".join(f"{k} {' '.join(v) if isinstance(v, list) else v}" for k, v in doc["digits"].items())
     lines.append(f"digits of agreement: {digits}")
-    lines.append(f"objective excess, relative ((E_T − E_R)/E_R, E = Σd²): {doc['objective_excess']}")
+    from reference.compare.algebraic import OBJECTIVE_TEXT
+
+    what = OBJECTIVE_TEXT.get(doc["criterion"], "Σd²")
+    lines.append(f"objective excess, relative ((E_T − E_R)/E_R, E = {what}): {doc['objective_excess']}")
     if doc.get("deviation_assessment"):
         lines.append(doc["deviation_assessment"])
     if "objective_excess_plane" in doc:

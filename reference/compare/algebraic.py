@@ -75,7 +75,14 @@ from .points import PreparedPoints, prepare
 from .submission import Parsed, parse_reference, parse_submission, read_value, NUMBERS, CONVENTIONS
 from .uncertainty import UNDECIDED, decide, overall, standard_uncertainty
 
-__all__ = ["handles", "compare", "compare_paraboloid", "objective", "paraboloid_separation"]
+__all__ = ["handles", "compare", "compare_paraboloid", "objective", "paraboloid_separation", "OBJECTIVE_TEXT"]
+
+#: what E is in the objective excess (E_T − E_R)/E_R, per criterion scored here (reports and the CLI's table)
+OBJECTIVE_TEXT = {
+    "height": "Σ h², h the vertical offset along the last coordinate",
+    "squared_lengths": "Σ (|X − C|² − r²)²",
+    "quadratic_coefficients": "Σ (f·w)² / |f|², w = (1, Y, |Y|²) about the mean",
+}
 
 #: the warning of the orthogonal comparison about Σd², which does not concern these criteria
 _ORTHOGONAL_WARNING = "the result's sum of squared distances is smaller than the reference's"

@@ -139,3 +139,33 @@ def test_bad_input_is_one_sentence_on_stderr_and_exit_2(dataset, tmp_path, args,
     assert out.stdout == ""
     assert out.stderr.strip() == message.format(**names)
     assert "Traceback" not in out.stderr
+
+
+def _exact_dataset(tmp_path, feature, criterion, pts):
+    res = fit(feature, pts, criterion=criterion)
+    doc = {"id": f"test-{feature}-{criterion}", "feature": feature, "criterion": criterion, "units": "mm",
+           "difficulty": "lower", "points": pts, "points_sha256": points_sha256(pts),
+           "reference": res.to_dict(), "design": {"seed": 1}}
+    path = tmp_path / f"{doc['id']}.json"
+    write_document(doc, path)
+    return path, res
+
+
+def test_an_exact_criterion_and_the_paraboloid_are_scored_with_their_own_objective(tmp_path):
+    pts = sphere_points([100, 200, 300], 10, n=20, seed=1)
+    path, res = _exact_dataset(tmp_path, "sphere", "squared_lengths", pts)
+    out = runner.invoke(app, ["compare", str(path), _result(tmp_path, _float_params(res))])
+    assert out.exit_code == 0, out.output
+    assert "squared_lengths criterion" in out.output and "E = Σ (|X − C|² − r²)²" in out.output
+    grid = [[f"{x}", f"{y}", f"{0.01 * x * x - 0.02 * x * y + 0.5 * y + 3 + 0.001 * ((x * 7 + y * 3) % 5):.4f}"]
+            for x in range(-3, 4) for y in range(-2, 3)]
+    path, res = _exact_dataset(tmp_path, "paraboloid", "height", grid)
+    p = tmp_path / "parab.json"
+    p.write_text(json.dumps({"feature": "paraboloid",
+                             "parameters": {"coefficients": [float(c) for c in res.parameters["coefficients"]]}}))
+    out = runner.invoke(app, ["compare", str(path), str(p), "--json", "--mpe-length", "1e-9"])
+    assert out.exit_code == 0, out.output
+    doc = json.loads(out.output)
+    assert doc["criterion"] == "height" and list(doc["measures"]) == ["separation"]
+    assert doc["measures"]["separation"]["verdict"] == "conformance"
+    assert len(doc["digits"]["coefficients"]) == 6

@@ -34,6 +34,10 @@ Measures (docs/conventions.md, "Comparison measures"), with unit directions
   :math:`r(t) = r_a + ((g - a)\\cdot\\hat n)\\tan(\\alpha/2)`.
 * ``minor_radius_difference`` (torus), ``apex_angle_difference`` (cone,
   full angle T − R in radians).
+* ``separation`` of paraboloids: the largest vertical distance between the
+  surfaces over the data's (x, y) bounding box, exact in rationals
+  (:mod:`reference.compare.algebraic`, which scores the paraboloid and the
+  other exact criteria of seed 002).
 
 References
 ----------

@@ -65,14 +65,13 @@ from flint import fmpq, fmpq_mat
 from mpmath import mp
 
 from ..errors import InputError
-from ..fitting.fit import prepare_points
 from ..geometry.linear_models import EXACT
 from ..numerics.numbers import to_decimal
 from . import measures as M
 from .assess import deviation_kind
 from .noise import noise_comparison
 from .points import PreparedPoints, prepare
-from .submission import Parsed, parse_reference, parse_submission, read_value, NUMBERS, CONVENTIONS
+from .submission import Parsed, parse_reference, parse_submission, read_value
 from .uncertainty import UNDECIDED, decide, overall, standard_uncertainty
 
 __all__ = ["handles", "compare", "compare_paraboloid", "objective", "paraboloid_separation", "OBJECTIVE_TEXT"]
@@ -243,7 +242,8 @@ def compare(feature, reference, submission, points, *, criterion, units, coordin
 _MONOMIALS = ("x²", "xy", "y²", "x", "y", "1")
 
 
-def _parse_coefficients(params, who, halfwidths=None, numbers=None) -> Parsed:
+def parse_coefficients(params, who, halfwidths=None, numbers=None) -> Parsed:
+    """A paraboloid's ``coefficients`` (:func:`.submission.parse_parameters` for the paraboloid)."""
     if not isinstance(params, dict) or set(params) != {"coefficients"}:
         raise InputError(f"the parameters of a paraboloid in {who} must be exactly 'coefficients' "
                          f"[p1, …, p6] of z = p1 x² + p2 xy + p3 y² + p4 x + p5 y + p6")
@@ -326,24 +326,15 @@ def compare_paraboloid(reference, submission, points, *, criterion="height", uni
     if not isinstance(coverage_factor, int) or isinstance(coverage_factor, bool) or coverage_factor < 1:
         raise InputError(f"the coverage factor must be a positive integer, got {coverage_factor!r}")
     mpe = _mpe(mpe_length, "the length MPE")
-    if not isinstance(reference, dict) or "parameters" not in reference:
-        raise InputError("the reference must be an object with 'parameters' and 'bounds'")
-    R = _parse_coefficients(reference["parameters"], "the reference", halfwidths=reference.get("bounds") or {})
-    if not isinstance(submission, dict) or "parameters" not in submission:
-        raise InputError("the result must be a JSON object with 'feature' and 'parameters'")
-    if submission.get("feature", "paraboloid") != "paraboloid":
-        raise InputError(f"the result is for a {submission.get('feature')}, but the dataset holds a paraboloid")
-    numbers = submission.get("numbers")
-    if numbers is not None and numbers not in NUMBERS:
-        raise InputError("unknown numbers rule; give \"binary64\" or \"decimal\"")
-    if submission.get("convention", "fitref") not in CONVENTIONS:
-        raise InputError(f"unknown convention; known conventions: {', '.join(CONVENTIONS)}")
-    T = _parse_coefficients(submission["parameters"], "the result", numbers=numbers)
+    R = parse_reference("paraboloid", reference)
+    T = parse_submission("paraboloid", submission)
     if isinstance(points, PreparedPoints):
         P = points
+        if P.dim != 3 or P.coordinates != "cartesian":
+            raise InputError(f"the prepared points are {P.coordinates} rows of {P.dim} coordinates, not "
+                             f"cartesian rows for comparing a paraboloid")
     else:
-        _, c0, centred, _ = prepare_points(points, 3, centre=True)
-        P = PreparedPoints(3, "cartesian", centred, c0)
+        P = prepare("paraboloid", points)
     if P.n < 6:
         raise InputError(f"comparing a paraboloid needs at least 6 data points, got {P.n}")
     X = _exact_points(P)

@@ -87,6 +87,8 @@ FEATURE_SPECS = {
                  ("point", "direction", "distance", "apex_angle_deg"),
                  ("apex", "direction", "apex_angle_deg")]),
     "torus": (3, [("center", "normal", "major_radius", "minor_radius")]),
+    # z = p1 x² + p2 xy + p3 y² + p4 x + p5 y + p6 (read by reference/compare/algebraic.py)
+    "paraboloid": (3, [("coefficients",)]),
 }
 
 # The canonical names (docs/conventions.md) are each feature's first alternative.
@@ -197,6 +199,10 @@ def parse_parameters(feature: str, params, *, who: str = "the result", conventio
     """
     if feature not in FEATURE_SPECS:
         raise InputError(f"unknown feature {feature!r}; known features: {', '.join(sorted(FEATURE_SPECS))}")
+    if feature == "paraboloid":     # six coefficients, not the plane's four: reference/compare/algebraic.py
+        from .algebraic import parse_coefficients
+
+        return parse_coefficients(params, who, halfwidths=halfwidths, numbers=numbers)
     dim, alts = FEATURE_SPECS[feature]
     if not isinstance(params, dict):
         raise InputError(f"the parameters of {who} must be an object of named values")

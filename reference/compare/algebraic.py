@@ -65,6 +65,7 @@ from flint import fmpq, fmpq_mat
 from mpmath import mp
 
 from ..errors import InputError
+from ..numerics.arith import exclusive_precision
 from ..geometry.linear_models import EXACT
 from ..numerics.numbers import to_decimal
 from . import measures as M
@@ -201,6 +202,13 @@ def _objective_block(feature, criterion, P, R, T, raw_T, raw_R):
     return _mp(ET), _mp(ER), excess, warnings
 
 
+def _own_words(sentence, criterion):
+    """The assessment's sentence with the criterion's objective named for the orthogonal one's Σd²."""
+    if sentence is None:
+        return None
+    return sentence.replace("its sum of squared distances", f"its {criterion.replace('_', ' ')} objective")
+
+
 def compare(feature, reference, submission, points, *, criterion, units, coordinates, mpe_length, mpe_angle,
             coverage_factor, exhaustive, geometric):
     """:func:`reference.compare.core.compare` for an exact criterion (``geometric`` is that function).
@@ -225,6 +233,7 @@ def compare(feature, reference, submission, points, *, criterion, units, coordin
         same = R.names == T.names and R.values == T.values and T.convention == "fitref"
         known = len(reference.get("known") or {})
         kind, sentence = (None, None) if same else deviation_kind(feature, excess, ER, P.n, known)
+        sentence = _own_words(sentence, criterion)
         noise = base.noise
         if noise is not None:
             B = M.Arith(mp)
@@ -313,6 +322,7 @@ def _up(q: fmpq):
     return v * (1 + mp.mpf(2) ** (4 - mp.prec)) if q else mp.zero
 
 
+@exclusive_precision
 def compare_paraboloid(reference, submission, points, *, criterion="height", units="mm", coordinates="cartesian",
                        mpe_length=None, coverage_factor=2):
     """Score a submitted paraboloid against the certified reference (see the module docstring)."""
@@ -377,6 +387,7 @@ def compare_paraboloid(reference, submission, points, *, criterion="height", uni
             digits.append(f"{float(max(lre, 0)):.1f}")
         same = R.values == T.values
         kind, sentence = (None, None) if same else deviation_kind("paraboloid", excess, ER, P.n)
+        sentence = _own_words(sentence, "height")
     return Comparison(
         feature="paraboloid", criterion="height", units=units, measures={"separation": m},
         digits={"coefficients": digits}, objective_submission=ET, objective_reference=ER, objective_excess=excess,

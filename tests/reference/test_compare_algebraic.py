@@ -246,3 +246,29 @@ def test_paraboloid_bad_input_is_one_sentence():
         compare("paraboloid", ref, _sub("paraboloid", {"coefficients": [1, 2, 3]}), pts, criterion="height")
     with pytest.raises(InputError, match="not available for comparing a paraboloid"):
         compare("paraboloid", ref, _sub("paraboloid", ref["parameters"]), pts, criterion="orthogonal")
+
+
+@pytest.mark.parametrize("criterion", ["squared_lengths", "quadratic_coefficients"])
+def test_a_translation_of_data_reference_and_result_changes_no_measure_and_no_excess(criterion):
+    rng = np.random.default_rng(13)
+    pts = _sphere_points(rng, n=30)
+    shift = [Decimal("1234.5"), Decimal("-777.25"), Decimal("0.125")]
+    moved_pts = [[str(Decimal(v) + s) for v, s in zip(p, shift)] for p in pts]
+    ref = fit("sphere", pts, criterion=criterion).to_dict()
+    sub = {"center": [str(Decimal(c) + Decimal("0.0021")) for c in ref["parameters"]["center"]],
+           "radius": str(Decimal(ref["parameters"]["radius"]) - Decimal("0.0013"))}
+
+    def moved(params):
+        with localcontext() as ctx:
+            ctx.prec = 100
+            return {"center": [str(Decimal(c) + s) for c, s in zip(params["center"], shift)],
+                    "radius": params["radius"]}
+
+    ref2 = dict(ref, parameters=moved(ref["parameters"]))
+    a = compare("sphere", ref, _sub("sphere", sub), pts, criterion=criterion)
+    b = compare("sphere", ref2, _sub("sphere", moved(sub)), moved_pts, criterion=criterion)
+    assert a.objective_excess == b.objective_excess and a.objective_excess > 0
+    assert a.objective_reference == b.objective_reference
+    for name in a.measures:
+        assert abs(a.measures[name].value - b.measures[name].value) <= mp.mpf(10) ** -40
+    assert "objective exceeds" in a.deviation_assessment

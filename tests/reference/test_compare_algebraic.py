@@ -11,6 +11,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
+from flint import fmpq
 from mpmath import mp
 
 from reference.compare import compare
@@ -163,7 +164,6 @@ def test_numpy_lstsq_plane_scored_under_height_is_a_near_minimiser():
 # ---------------------------------------------------------------------------------------------- the paraboloid
 
 def _fq(*v):
-    from flint import fmpq
     return [fmpq(Fraction(x).numerator, Fraction(x).denominator) for x in v]
 
 
@@ -272,3 +272,39 @@ def test_a_translation_of_data_reference_and_result_changes_no_measure_and_no_ex
     for name in a.measures:
         assert abs(a.measures[name].value - b.measures[name].value) <= mp.mpf(10) ** -40
     assert "objective exceeds" in a.deviation_assessment
+
+
+def test_paraboloid_objective_equals_the_direct_vertical_sum():
+    rng = np.random.default_rng(14)
+    pts = _paraboloid_points(rng, n=30)
+    coef = ["0.0101", "-0.0039", "0.0199", "-20.5", "-3.9", "5400.25"]
+    got = objective("paraboloid", "height", prepare("paraboloid", pts), {"coefficients": [Decimal(c) for c in coef]})
+    p = [Fraction(c) for c in coef]
+    direct = sum((p[0] * _F(x) ** 2 + p[1] * _F(x) * _F(y) + p[2] * _F(y) ** 2 + p[3] * _F(x) + p[4] * _F(y) + p[5]
+                  - _F(z)) ** 2 for x, y, z in pts)
+    assert Fraction(int(got.p), int(got.q)) == direct
+
+
+def test_paraboloid_separation_bounds_hold_for_coefficients_anywhere_in_their_boxes():
+    """Any reference within its certified box, and any value the result's digits stand for, moves the
+    separation by no more than bound_reference and bound_quantization say."""
+    rng = np.random.default_rng(15)
+    pts = _paraboloid_points(rng, n=40)
+    ref = fit("paraboloid", pts, criterion="height", digits=12).to_dict()    # wide bounds, to be exercised
+    sub_c = ["0.01", "-0.004", "0.02", "-20.3", "-3.99", "5390"]               # decimal strings: ±½ unit each
+    res = compare("paraboloid", ref, _sub("paraboloid", {"coefficients": sub_c}), pts, criterion="height")
+    m = res.measures["separation"]
+    X = [[_F(v) for v in p] for p in pts]
+    box = ((min(x[0] for x in X), max(x[0] for x in X)), (min(x[1] for x in X), max(x[1] for x in X)))
+    B = tuple(tuple(_fq(*map(str, e))) for e in box)
+    half = [Fraction(1, 2) * Fraction(10) ** Decimal(c).as_tuple().exponent for c in sub_c]
+    with mp.workdps(50):
+        for _ in range(30):
+            signs = rng.choice([-1, 1], size=(2, 6))
+            r = [_F(v) + s * _F(b) for v, b, s in zip(ref["parameters"]["coefficients"], ref["bounds"]["coefficients"],
+                                                      signs[0])]
+            t = [_F(v) + s * h for v, h, s in zip(sub_c, half, signs[1])]
+            d = [fmpq(x.numerator, x.denominator) for x in (a - b for a, b in zip(t, r))]
+            s = paraboloid_separation(d, B)
+            exact = mp.mpf(int(s.p)) / int(s.q)
+            assert abs(exact - m.value) <= m.bound

@@ -57,7 +57,8 @@ class HealthPublic(BaseModel):
 class ParameterSpec(BaseModel):
     name: str = Field(description="Canonical parameter name, e.g. 'center'.")
     length: int = Field(description="Number of components; 0 for a scalar.")
-    kind: Literal["position", "direction", "length", "angle"] = Field(description="What the parameter is.")
+    kind: Literal["position", "direction", "length", "angle", "coefficients"] = Field(
+        description="What the parameter is ('coefficients': a paraboloid's six, of different units).")
     description: str = Field(description="What the parameter means, with its conventions.")
 
 
@@ -166,8 +167,8 @@ class ParticipantPublic(BaseModel):
 
 
 class FitCreate(BaseModel):
-    feature: str = Field(description="Feature to fit, e.g. 'sphere' (see GET /v1/features), or 'paraboloid' "
-                                     "(z = p1 x² + p2 xy + p3 y² + p4 x + p5 y + p6, criterion 'height' only).",
+    feature: str = Field(description="Feature to fit, e.g. 'sphere' (see GET /v1/features; 'paraboloid' is "
+                                     "z = p1 x² + p2 xy + p3 y² + p4 x + p5 y + p6, criterion 'height' only).",
                          examples=["sphere"])
     criterion: str = Field(default="orthogonal", description="Fit criterion: 'orthogonal'; 'projected' (circle3d); "
                            "'directional' (sphere); 'height' (line2d, plane, paraboloid: vertical offsets); "
@@ -314,8 +315,9 @@ class TestRunCreate(BaseModel):
     difficulty: Literal["lower", "average", "higher"] = Field(default="average", description="Difficulty of the datasets.")
     criteria: dict[str, str] = Field(
         default_factory=dict,
-        description="The fit criterion per feature, e.g. {'sphere': 'directional'}; a feature not named here is "
-        "tested with its default criterion (orthogonal).",
+        description="The fit criterion per feature, e.g. {'sphere': 'directional'} or {'sphere': 'squared_lengths', "
+        "'line2d': 'height'}; a feature not named here is tested with its default criterion (the first of its "
+        "criteria in GET /v1/features: orthogonal, or height for the paraboloid).",
     )
     mpe: MPECreate | None = Field(default=None, description="The tolerances claimed for the software, fixed before it sees the data.")
     data: Literal["designed", "scanned"] = Field(

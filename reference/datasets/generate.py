@@ -66,6 +66,7 @@ from ..fitting import sensitivity
 from ..numerics.arith import F64, MP, exclusive_precision
 from ..errors import GenerationError, InputError
 from ..geometry import CRITERIA, FEATURES, get_feature
+from ..geometry.linear_models import EXACT
 from ..fitting.fit import fit, prepare_points
 from ..numerics.numbers import decimals_for, fixed
 
@@ -102,7 +103,9 @@ ORIENTATIONS_2D = ("x", "y", "xy45", "random")
 
 # every registered (feature, criterion): orthogonal distances, the two-stage projected
 # circle, and directional range data (errors along the scan rays from the origin)
-GENERATED_PAIRS = tuple((f, c) for f in FEATURES for c in CRITERIA[f])
+GENERATED_PAIRS = tuple((f, c) for f in FEATURES for c in CRITERIA[f] if (f, c) not in EXACT)
+#: the exact criteria of seed 002 (reference.datasets.exact): in the open suite and in test runs
+EXACT_PAIRS = tuple((f, c) for f in FEATURES for c in CRITERIA[f] if (f, c) in EXACT)
 
 _SURFACE_FEATURES = {"sphere", "cylinder", "cone", "plane", "torus"}
 
@@ -134,6 +137,7 @@ class Design:
     apex_angle_deg: float | None = None  # cone: full apex angle
     minor_ratio: float | None = None     # torus: minor / major radius
     tube_extent_deg: float | None = None # torus: angle sampled around the tube
+    curvature: float | None = None       # paraboloid: height variation ≈ curvature·size/4 over the rectangle
     residual: float = 0.0
     orientation: str = "random"
     decimals: int | None = 5
@@ -217,6 +221,18 @@ class Design:
             a = self.apex_angle_deg
             if a is None or not 0 < a < 170:
                 raise InputError(f"a cone's apex angle must be in (0, 170) degrees, got {a!r}")
+        if self.feature == "paraboloid":
+            if self.aspect is None or not 0 < self.aspect <= 1:
+                raise InputError(f"a paraboloid's aspect must be in (0, 1], got {self.aspect!r}")
+            if self.curvature is None or not 0 <= self.curvature <= 10:
+                raise InputError(f"a paraboloid's curvature must be from 0 to 10, got {self.curvature!r}")
+        if self.criterion == "height" and self.feature in ("line2d", "plane"):
+            from .exact import HEIGHT_ORIENTATIONS
+
+            if self.orientation not in HEIGHT_ORIENTATIONS[self.feature]:
+                raise InputError(
+                    f"height data must be a graph: the orientation of a {self.feature} must be one of "
+                    f"{', '.join(HEIGHT_ORIENTATIONS[self.feature])}, got {self.orientation!r}")
         if self.feature == "torus":
             m = self.minor_ratio
             if m is None or not 0 < m < 0.9:
@@ -831,6 +847,7 @@ def describe(design: Design) -> str:
     size_name = {
         "sphere": "radius", "circle2d": "radius", "circle3d": "radius", "cylinder": "radius",
         "cone": "radius", "torus": "major radius", "line2d": "length", "line3d": "length", "plane": "side",
+        "paraboloid": "side",
     }[f]
     parts.append(f"{size_name} {_num(design.size)} mm")
     if design.extent_deg is not None and design.extent_deg < 360:
@@ -842,6 +859,8 @@ def describe(design: Design) -> str:
         parts.append(f"minor radius {_num(design.minor_ratio)} of the major")
         if design.tube_extent_deg is not None and design.tube_extent_deg < 360:
             parts.append(f"{_num(design.tube_extent_deg)} deg around the tube")
+    if design.curvature is not None:
+        parts.append(f"curvature {_num(design.curvature)}")
     if design.aspect is not None and design.aspect < 1:
         parts.append(f"a strip of aspect {_num(design.aspect)}")
     parts.append(f"{_num(design.position)} mm from the origin")
@@ -861,6 +880,10 @@ def generate_document(design: Design, *, id: str, suite: str, difficulty: str, d
     """
     from .dataset_file import points_sha256
 
+    if (design.feature, design.criterion) in EXACT:
+        from .exact import exact_document
+
+        return exact_document(design, id=id, suite=suite, difficulty=difficulty, digits=digits)
     con = construct(design)
     pts = point_strings(con)
     result = fit(design.feature, pts, criterion=design.criterion, digits=digits)

@@ -51,6 +51,7 @@ from ..numerics.arith import exclusive_precision
 from .dataset_file import DATASETS_DIR, dump_document
 from ..errors import InputError
 from .generate import (
+    EXACT_PAIRS,
     GENERATED_PAIRS,
     GENERATOR_VERSION,
     ORIENTATIONS_2D,
@@ -60,12 +61,15 @@ from .generate import (
     generate_document,
 )
 from ..geometry import FEATURES, get_feature
+from .exact import HEIGHT_ORIENTATIONS
 from .scanned import POINTS_PER_REVOLUTION, ScanDesign, scan_document
 
 __all__ = ["example_design", "NistPair", "nist_document", "NIST_DIR", "LEVELS", "PER_LEVEL", "SUITES", "Entry", "ScanCase", "suite_entries", "build_entry", "write_suite", "write_manifest"]
 
 LEVELS = ("lower", "average", "higher")
 PER_LEVEL = 12
+#: datasets per level of each exact criterion of seed 002 (reference.datasets.exact)
+EXACT_PER_LEVEL = 4
 SUITES = ("open", "stress", "scale", "scanned", "nist")
 #: NIST's public reference pairs, shipped with the datasets (``datasets/nist-pairs``), read by the ``nist`` suite
 NIST_DIR = DATASETS_DIR / "nist-pairs"
@@ -130,6 +134,7 @@ _EXAMPLE_SHAPE = {
     "plane": {"aspect": 1.0},
     "line2d": {},
     "line3d": {},
+    "paraboloid": {"aspect": 1.0, "curvature": 1.0},
 }
 
 
@@ -142,11 +147,15 @@ def example_design(feature: str, criterion: str = "orthogonal", **overrides) -> 
     kw = {"feature": feature, "criterion": criterion, "size": 10.0, "position": 100.0, "n_points": 30,
           "residual": 1e-3, "orientation": "random", "decimals": 5, "seed": 1}
     kw.update(_EXAMPLE_SHAPE.get(feature, {}))
-    shape_axes = {"extent_deg", "length", "aspect", "apex_angle_deg", "minor_ratio", "tube_extent_deg"}
+    shape_axes = {"extent_deg", "length", "aspect", "apex_angle_deg", "minor_ratio", "tube_extent_deg", "curvature"}
     for k, v in overrides.items():
         if k in shape_axes and k not in _EXAMPLE_SHAPE.get(feature, {}):
             continue
         kw[k] = v
+    if criterion == "height" and feature in HEIGHT_ORIENTATIONS:
+        kw["orientation"] = HEIGHT_ORIENTATIONS[feature][0]       # a graph over x (x, y)
+    if feature == "paraboloid":
+        kw["orientation"] = "z"
     if criterion == "directional":
         # a scanner at the origin sees only the cap facing it: "full" is a 90° cap, 3 radii away at least
         kw["extent_deg"] = min(kw["extent_deg"], 90.0)
@@ -159,7 +168,7 @@ def _pairs():
 
 
 def _stem(feature, criterion):
-    return feature if criterion == "orthogonal" else f"{feature}-{criterion}"
+    return feature if criterion == "orthogonal" else f"{feature}-{criterion.replace('_', '-')}"
 
 
 def _rng(key: str) -> np.random.Generator:
@@ -185,10 +194,13 @@ def _design(feature, criterion, level, index, rng) -> Design:
     """A design of the given level; ``index`` picks the orientation and the sub-kind."""
     feat = get_feature(feature, criterion)
     orients = ORIENTATIONS_2D if feat.dim == 2 else ORIENTATIONS_3D
+    if criterion == "height":
+        # height data must be a graph: no vertical lines or planes (the paraboloid has no orientation)
+        orients = HEIGHT_ORIENTATIONS.get(feature, ("z",))
     orientation = orients[index % len(orients)]
     minimum = feat.min_points
     kw = {"feature": feature, "criterion": criterion, "orientation": orientation}
-    curved = feature not in ("line2d", "line3d", "plane")
+    curved = feature not in ("line2d", "line3d", "plane", "paraboloid")
     if level == "lower":
         kw["size"] = _sig(_loguniform(rng, 10, 100))
         kw["position"] = round(rng.uniform(0, 100), 1)
@@ -239,7 +251,7 @@ def _design(feature, criterion, level, index, rng) -> Design:
         kw["extent_deg"] = extent
     if feature in ("cylinder", "cone"):
         kw["length"] = length
-    if feature == "plane":
+    if feature in ("plane", "paraboloid"):
         kw["aspect"] = aspect
     if criterion == "directional":
         # a scanner at the origin sees the cap facing it: the sphere 3 to 100 radii away, the cap inside the limb
@@ -251,6 +263,10 @@ def _design(feature, criterion, level, index, rng) -> Design:
     if feature == "torus":
         kw["minor_ratio"] = minor
         kw["tube_extent_deg"] = tube
+    if feature == "paraboloid":
+        # nearly flat patches (ill-determined quadratic terms) at the higher level's small cases
+        lo, hi = {"lower": (0.5, 2), "average": (0.1, 3)}.get(level, (0.01, 0.1) if index % 2 == 0 else (0.5, 3))
+        kw["curvature"] = _sig(_loguniform(rng, lo, hi), 2)
     kw["seed"] = _seed(rng)
     return Design(**kw)
 
@@ -286,9 +302,10 @@ def suite_entries(name: str) -> list[Entry]:
     """Every dataset of the suite ``name``, in a fixed order."""
     out = []
     if name == "open":
-        for feature, criterion in _pairs():
+        for feature, criterion in _pairs() + list(EXACT_PAIRS):
+            per_level = EXACT_PER_LEVEL if (feature, criterion) in EXACT_PAIRS else PER_LEVEL
             for level in LEVELS:
-                for i in range(1, PER_LEVEL + 1):
+                for i in range(1, per_level + 1):
                     id_ = f"{_stem(feature, criterion)}-{level}-{i:03d}"
                     out.append(Entry(id_, "open", level, _design(feature, criterion, level, i, _rng(id_))))
     elif name == "stress":

@@ -39,17 +39,17 @@ _POLAR = {
     ("sphere", "directional"): _sphere_directional_polar,
 }
 
-FEATURES = tuple(sorted({name for name, _ in _REGISTRY}))
-CRITERIA = {name: tuple(c for f, c in _REGISTRY if f == name) for name in FEATURES}
-COORDINATES = ("cartesian", "polar")
-
-# --- exact criteria (issue 15: height, squared_lengths, quadratic_coefficients; reference.fitting.linear
-# and .eigen): fit only; not yet in FEATURES/CRITERIA, which also promise datasets, comparison and test runs
+# the exact criteria of seed 002 (height, squared_lengths, quadratic_coefficients; reference.fitting.linear and
+# .eigen), after each feature's own: fitted, scored (reference.compare.algebraic), in datasets and test runs
 from .linear_models import EXACT as _EXACT  # noqa: E402
 
-FIT_FEATURES = tuple(sorted(set(FEATURES) | {name for name, _ in _EXACT}))
-FIT_CRITERIA = {name: CRITERIA.get(name, ()) + tuple(c for f, c in _EXACT if f == name) for name in FIT_FEATURES}
-# ------------------------------------------------------------------------------------------------------
+FEATURES = tuple(sorted({name for name, _ in _REGISTRY} | {name for name, _ in _EXACT}))
+CRITERIA = {name: tuple(c for f, c in _REGISTRY if f == name) + tuple(c for f, c in _EXACT if f == name)
+            for name in FEATURES}
+COORDINATES = ("cartesian", "polar")
+#: the features and criteria ``fit`` takes: since issue 15 the same as FEATURES and CRITERIA
+FIT_FEATURES = FEATURES
+FIT_CRITERIA = CRITERIA
 
 
 def get_feature(name: str, criterion: str = "orthogonal", coordinates: str = "cartesian") -> Feature:

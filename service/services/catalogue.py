@@ -22,6 +22,8 @@ PARAMETER_TEXT = {
     "major_radius": ("length", "Distance from the torus centre to the centre of its tube."),
     "minor_radius": ("length", "Radius of the torus tube."),
     "apex_angle_deg": ("angle", "Full apex angle of the cone, in degrees."),
+    "coefficients": ("coefficients", "The paraboloid's [p1, p2, p3, p4, p5, p6] of z = p1 x² + p2 xy + p3 y² + p4 x "
+                                     "+ p5 y + p6, in the data's own coordinates."),
 }
 
 

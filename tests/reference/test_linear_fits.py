@@ -15,7 +15,7 @@ from mpmath import mp
 
 from reference.errors import DegenerateDataError, UnknownFeatureError
 from reference.fitting.fit import fit
-from reference.geometry import CRITERIA, FIT_CRITERIA, FIT_FEATURES, get_feature
+from reference.geometry import CRITERIA, FEATURES, FIT_CRITERIA, FIT_FEATURES, get_feature
 
 DPS = 100
 
@@ -94,15 +94,15 @@ def _c0(result):
     return [mp.mpf(str(c)) for c in result.internal["c0"]]
 
 
-def test_the_new_criteria_are_registered_for_fitting_only():
+def test_the_new_criteria_are_registered_with_datasets_and_comparison():
     assert FIT_CRITERIA["line2d"] == ("orthogonal", "height")
     assert FIT_CRITERIA["circle2d"] == ("orthogonal", "squared_lengths", "quadratic_coefficients")
     assert FIT_CRITERIA["plane"] == ("orthogonal", "height")
     assert FIT_CRITERIA["paraboloid"] == ("height",)
     assert "squared_lengths" in FIT_CRITERIA["sphere"] and "squared_lengths" in FIT_CRITERIA["circle2d"]
-    # no datasets or comparison yet: the dataset/comparison registry does not promise them
-    assert "paraboloid" in FIT_FEATURES and "paraboloid" not in CRITERIA
-    assert "height" not in CRITERIA["plane"] and "squared_lengths" not in CRITERIA["sphere"]
+    # datasets, comparison and test runs too (issue 15, steps 3-4): the one registry
+    assert FIT_FEATURES == FEATURES and FIT_CRITERIA == CRITERIA
+    assert CRITERIA["paraboloid"] == ("height",) and "squared_lengths" in CRITERIA["sphere"]
     with pytest.raises(UnknownFeatureError,
                        match="available: orthogonal, directional, squared_lengths, quadratic_coefficients"):
         get_feature("sphere", "height")

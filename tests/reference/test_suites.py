@@ -16,6 +16,7 @@ from reference.datasets.dataset_file import DATASETS_DIR, points_sha256, read_ma
 from reference.fitting.fit import fit, prepare_points
 from reference.datasets.generate import Design, canonical_at, cartesian_sensitivities, internal_from_canonical
 from reference.geometry import CRITERIA, FEATURES, get_feature
+from reference.geometry.linear_models import EXACT
 from reference.datasets.scanned import ScanDesign
 from reference.datasets.suites import SUITES, build_entry, suite_entries, write_suite
 
@@ -96,6 +97,7 @@ def test_documents_and_manifest_follow_their_json_schemas():
 
 
 def test_every_registered_feature_and_criterion_has_thirty_open_datasets_over_three_levels():
+    """Thirty or more for each (feature, criterion); twelve or more for the exact criteria of seed 002."""
     count = defaultdict(lambda: defaultdict(int))
     for r in ROWS:
         if r["suite"] == "open":
@@ -103,7 +105,7 @@ def test_every_registered_feature_and_criterion_has_thirty_open_datasets_over_th
     for f in FEATURES:
         for c in CRITERIA[f]:
             levels = count[(f, c)]
-            assert sum(levels.values()) >= 30, (f, c)
+            assert sum(levels.values()) >= (12 if (f, c) in EXACT else 30), (f, c)
             assert set(levels) == {"lower", "average", "higher"}, (f, c)
 
 
@@ -214,6 +216,8 @@ def test_rounding_explains_how_far_each_reference_is_from_its_construction():
     for row in ROWS:
         if row["suite"] not in ("open", "stress") or row["n_points"] > 200:
             continue
+        if (row["feature"], row["criterion"]) in EXACT:
+            continue        # no null-space construction: test_exact_datasets_are_the_exact_minimisers_of_their_points
         doc = _doc(row)
         worst, typical = _budget(doc)
         ref = doc["reference"]
@@ -295,3 +299,36 @@ def test_regeneration_does_not_depend_on_the_blas(tmp_path, blas):
     for id_ in BLAS_SAMPLE:
         f = rows[id_]["file"]
         assert (tmp_path / f).read_bytes() == (ROOT / f).read_bytes(), (id_, blas)
+
+
+EXACT_ROWS = [r for r in ROWS if (r["feature"], r["criterion"]) in EXACT]
+
+
+def test_exact_datasets_are_the_exact_minimisers_of_their_points():
+    """The exact criteria's datasets: the reference is the exact fit of the published points, digit for digit,
+    and the truth that of the unrounded construction, which rounding moves by about the rounding's own size."""
+    assert {(r["feature"], r["criterion"]) for r in EXACT_ROWS} == set(EXACT)
+    for row in EXACT_ROWS:
+        doc = _doc(row)
+        again = fit(doc["feature"], doc["points"], criterion=doc["criterion"])
+        assert again.parameters == doc["reference"]["parameters"], row["id"]
+        assert again.bounds == doc["reference"]["bounds"], row["id"]
+        assert doc["reference"]["status"] == "certified" and doc["reference"]["certified_digits"] >= 28
+        half = mp.mpf(5) * mp.mpf(10) ** -(doc["design"]["decimals"] + 1)
+        for k, v in doc["reference"]["parameters"].items():
+            for a, t in zip(_flat(v), _flat(doc["design"]["true_parameters"][k])):
+                # rounding by ±half moves the exact minimiser by the rounding times the problem's conditioning
+                # (measured: up to 37 halves for circles and spheres, 5.2e3 for a nearly flat paraboloid's
+                # coefficients 700 mm from the origin); far more would mean another minimiser
+                assert abs(mp.mpf(a) - mp.mpf(t)) <= 1e6 * half * max(1, abs(mp.mpf(t))), (row["id"], k)
+
+
+def test_height_datasets_are_graphs():
+    for row in EXACT_ROWS:
+        if row["criterion"] != "height" or row["feature"] == "paraboloid":
+            continue
+        p = _doc(row)["reference"]["parameters"]
+        d = [mp.mpf(x) for x in p["direction" if row["feature"] == "line2d" else "normal"]]
+        # a line's slope |d_y/d_x| ≤ 1 (x or 45°), a plane's normal within 55° of z
+        assert (abs(d[0]) >= abs(d[1]) * (1 - 1e-3) if row["feature"] == "line2d"
+                else abs(d[2]) >= 0.57 * mp.sqrt(sum(x * x for x in d))), row["id"]

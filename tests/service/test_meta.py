@@ -18,6 +18,16 @@ def test_features_describe_every_registered_feature(client):
         assert f["dim"] == feat.dim and f["min_points"] == feat.min_points and f["measures"]
 
 
+def test_features_list_the_paraboloid_and_the_exact_criteria(client):
+    body = {f["name"]: f for f in client.get("/v1/features").json()["data"]}
+    p = body["paraboloid"]
+    assert p["criteria"] == ["height"] and p["measures"] == ["separation"] and p["min_points"] == 6
+    assert p["parameters"] == [{"name": "coefficients", "length": 6, "kind": "coefficients",
+                                "description": p["parameters"][0]["description"]}]
+    assert body["sphere"]["criteria"] == ["orthogonal", "directional", "squared_lengths", "quadratic_coefficients"]
+    assert body["line2d"]["criteria"] == ["orthogonal", "height"]
+
+
 def test_features_list_the_accepted_forms(client, suite_docs):
     body = {f["name"]: f for f in client.get("/v1/features").json()["data"]}
     for name, f in body.items():

@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from reference.geometry import FEATURES
+from reference.geometry import CRITERIA, FEATURES
+from reference.geometry.linear_models import EXACT
 
 # canonical parameters in the centred frame, one per feature (extended as features land)
 SAMPLES = {
@@ -37,9 +38,10 @@ def cloud(name, n=12, seed=0):
 
 
 def available():
-    """Every registered feature; one without sample parameters is skipped with a reason, not left out."""
+    """Every registered feature with distance formulas; one without sample parameters is skipped with a reason,
+    not left out.  A feature fitted by exact criteria only (the paraboloid) has no formulas to differentiate."""
     import pytest
 
     return [f if f in SAMPLES else pytest.param(f, marks=pytest.mark.skip(reason=f"no sample parameters for {f} in "
                                                                                     "tests/reference/samples.py"))
-            for f in FEATURES]
+            for f in FEATURES if any((f, c) not in EXACT for c in CRITERIA[f])]

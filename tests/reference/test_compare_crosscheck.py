@@ -15,6 +15,7 @@ from reference.compare import measures as M
 from reference.compare.submission import parse_reference
 from reference.fitting.fit import fit, prepare_points
 from reference.geometry import CRITERIA, FEATURES
+from reference.geometry.linear_models import EXACT
 
 
 SHAPES = {
@@ -44,9 +45,11 @@ def _cone(t, z):
     return np.array([r * np.cos(t), r * np.sin(t), z])
 
 
-# every registered pair; one without a shape here is skipped with a reason, not left out
+# every registered pair of the iterative fitters; one without a shape here is skipped with a reason, not left
+# out (the exact criteria of seed 002 have no fitter objective to match: their exact objectives are checked
+# against direct per-point sums in test_compare_algebraic.py)
 CASES = [(f, c) if f in SHAPES else pytest.param(f, c, marks=pytest.mark.skip(reason=f"no SHAPES entry for {f}"))
-         for f in FEATURES for c in CRITERIA[f]]
+         for f in FEATURES for c in CRITERIA[f] if (f, c) not in EXACT]
 
 
 def _scan_cap(rng, n=30):

@@ -275,6 +275,8 @@ def _registered():
                     feat = get_feature(name, crit, coords)
                 except UnknownFeatureError:
                     continue
+                if getattr(feat, "exact_route", None) is not None:
+                    continue    # solved exactly (reference.fitting.linear, .eigen): no distance formulas to enclose
                 out.append((name, crit, coords, feat))
     return out
 

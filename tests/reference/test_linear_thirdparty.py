@@ -132,3 +132,39 @@ def test_numpy_polyfit_scored_through_compare_against_the_height_reference():
     assert res.measures["separation"].value <= 8 * np.spacing(np.abs(X).max())
     assert 0 <= res.objective_excess <= mp.mpf("1e-18")
     assert res.deviation_kind == "numerical error"
+
+
+def _dataset(name):
+    return json.loads((DATASETS_DIR / "open" / f"{name}.json").read_text())
+
+
+def test_numpy_polyfit_on_a_height_dataset_far_from_the_origin_scored_by_compare_dataset():
+    from reference.compare import compare_dataset
+
+    ds = _dataset("line2d-height-higher-003")          # 25 points, 88 mm long, 782 mm from the origin
+    X = np.array([[float(v) for v in p] for p in ds["points"]])
+    a, b = np.polyfit(X[:, 0], X[:, 1], 1)
+    sub = {"feature": "line2d", "parameters": {"point": [0.0, float(b)], "direction": [1.0, float(a)]}}
+    res = compare_dataset(ds, sub)
+    # measured: separation 1.8e-13 (1.6 units of the spacing 1.1e-13 at 782 mm), excess 3.1e-27
+    assert res.criterion == "height"
+    assert res.measures["separation"].value <= 8 * np.spacing(np.abs(X).max())
+    assert 0 <= res.objective_excess <= mp.mpf("1e-20")
+
+
+def test_numpy_lstsq_paraboloids_lose_digits_on_a_nearly_flat_strip_far_from_the_origin():
+    from reference.compare import compare_dataset
+
+    def lstsq(ds):
+        x, y, z = np.array([[float(v) for v in p] for p in ds["points"]]).T
+        coef, *_ = np.linalg.lstsq(np.c_[x * x, x * y, y * y, x, y, np.ones_like(x)], z, rcond=None)
+        return compare_dataset(ds, {"feature": "paraboloid", "parameters": {"coefficients": [float(c) for c in coef]}})
+
+    # a 5.3 mm patch: measured separation 9.0e-13, 11.5–12.2 digits per coefficient
+    good = lstsq(_dataset("paraboloid-height-average-001"))
+    assert good.measures["separation"].value < 1e-10
+    # a 1.9 mm × 0.06 mm strip of curvature 0.033, 700 mm away, in the data's frame: measured separation
+    # 1.1e-8 (its bound 4.1e-12), 6.4–6.9 digits: the normal equations' conditioning, not the criterion
+    poor = lstsq(_dataset("paraboloid-height-higher-002"))
+    assert poor.measures["separation"].value > 1e-10 > 10 * poor.measures["separation"].bound
+    assert poor.deviation_kind == "numerical error"

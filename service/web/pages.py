@@ -179,6 +179,8 @@ def example_parameters(feature: str) -> str:
     for name, length in feat.canonical_shape.items():
         if name == "apex_angle_deg":
             out[name] = "30.0"
+        elif name == "coefficients":        # the paraboloid's p1 … p6
+            out[name] = ["0.01", "0.0", "0.01", "0.5", "-0.25", "12.5"]
         elif length:
             kind = "position" if name in ("center", "point") else "direction"
             out[name] = values[kind][:length] if kind == "position" or length == 3 else ["1.0", "0.0"]

@@ -152,3 +152,13 @@ def test_catalogue_page_has_the_size_column(client, suite_docs):
 
     page = client.get("/datasets").text
     assert "size (mm)" in page and size_text(suite_docs[0]) in page
+
+
+def test_the_submit_form_hints_a_paraboloids_six_coefficients():
+    import json
+
+    from service.web.pages import example_parameters
+
+    hint = json.loads(example_parameters("paraboloid"))
+    assert list(hint) == ["coefficients"] and len(hint["coefficients"]) == 6
+    assert len(json.loads(example_parameters("line2d"))["direction"]) == 2

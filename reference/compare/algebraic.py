@@ -132,16 +132,17 @@ def _moments(feature, criterion, P):
     return P._memoised(("algebraic-moments", feature, criterion), make)
 
 
-def _theta(feature, criterion, values, raw):
+def _theta(feature, criterion, values, coefficients=None):
     """The criterion's parameters θ (exact) of a parameter set, or None when it has no such form (a vertical line).
 
-    ``values`` are the parsed exact decimals; ``raw`` the parameters as given (for a plane's coefficients).
+    ``values`` are the parsed exact values; ``coefficients`` a plane's [a, b, c, d] as read (exact), when the
+    result gave its plane so (its parsed point is only an enclosure's midpoint).
     """
     if criterion == "height":
         if feature == "paraboloid":
             return [_q(v) for v in values["coefficients"]]
-        if feature == "plane" and isinstance(raw, dict) and "coefficients" in raw:
-            a, b, c, d = (_q(to_decimal(v, "a plane coefficient")) for v in raw["coefficients"])
+        if feature == "plane" and coefficients is not None:
+            a, b, c, d = (_q(v) for v in coefficients)
             if c == 0:
                 return None
             return [-a / c, -b / c, -d / c]
@@ -162,9 +163,9 @@ def _theta(feature, criterion, values, raw):
     return C, r
 
 
-def objective(feature: str, criterion: str, P: PreparedPoints, values: dict, raw=None):
+def objective(feature: str, criterion: str, P: PreparedPoints, values: dict, coefficients=None):
     """The criterion's exact objective (fmpq) at a parameter set, or None where it is undefined (see :func:`_theta`)."""
-    th = _theta(feature, criterion, values, raw)
+    th = _theta(feature, criterion, values, coefficients)
     if th is None:
         return None
     if criterion == "quadratic_coefficients":
@@ -182,10 +183,10 @@ def objective(feature: str, criterion: str, P: PreparedPoints, values: dict, raw
     return (t.transpose() * N * t)[0, 0] - 2 * (t.transpose() * g)[0, 0] + bb
 
 
-def _objective_block(feature, criterion, P, R, T, raw_T, raw_R):
+def _objective_block(feature, criterion, P, R, T, coefficients_T=None):
     """(E_T, E_R, excess) as mp numbers (E_T, excess +inf where the criterion is undefined for T), warnings."""
-    ER = objective(feature, criterion, P, R.values, raw_R)
-    ET = objective(feature, criterion, P, T.values, raw_T)
+    ER = objective(feature, criterion, P, R.values)
+    ET = objective(feature, criterion, P, T.values, coefficients_T)
     warnings = []
     if ET is None:
         what = "line is vertical" if feature == "line2d" else "plane is vertical"
@@ -200,6 +201,15 @@ def _objective_block(feature, criterion, P, R, T, raw_T, raw_R):
             warnings.append(f"the result's {criterion.replace('_', ' ')} objective is smaller than the "
                             f"reference's: check that the result was fitted with the dataset's criterion")
     return _mp(ET), _mp(ER), excess, warnings
+
+
+def _plane_coefficients(submission):
+    """A plane result's [a, b, c, d], each read as the submission's numbers rule reads it (exact), or None."""
+    params = submission.get("parameters") if isinstance(submission, dict) else None
+    if not isinstance(params, dict) or "coefficients" not in params:
+        return None
+    return [read_value(x, to_decimal(x, "a plane coefficient"), submission.get("numbers"))[0]
+            for x in params["coefficients"]]
 
 
 def _own_words(sentence, criterion):
@@ -228,8 +238,7 @@ def compare(feature, reference, submission, points, *, criterion, units, coordin
     R = parse_reference(feature, reference)
     T = parse_submission(feature, submission)
     with mp.workdps(50):
-        ET, ER, excess, warnings = _objective_block(feature, criterion, P, R, T, submission.get("parameters"),
-                                                    reference.get("parameters"))
+        ET, ER, excess, warnings = _objective_block(feature, criterion, P, R, T, _plane_coefficients(submission))
         same = R.names == T.names and R.values == T.values and T.convention == "fitref"
         known = len(reference.get("known") or {})
         kind, sentence = (None, None) if same else deviation_kind(feature, excess, ER, P.n, known)
@@ -376,7 +385,7 @@ def compare_paraboloid(reference, submission, points, *, criterion="height", uni
         elif verdict is not None and by_bound != verdict:
             warnings.append(f"the separation verdict {verdict!r} rests on the expanded uncertainty; with the "
                             f"guaranteed bound it would be {by_bound!r}")
-        ET, ER, excess, owarn = _objective_block("paraboloid", "height", P, R, T, None, None)
+        ET, ER, excess, owarn = _objective_block("paraboloid", "height", P, R, T)
         warnings += owarn
         digits = []
         for t, r, h in zip(tq, rq, R.halfwidths["coefficients"]):

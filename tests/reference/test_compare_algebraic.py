@@ -93,7 +93,7 @@ def test_height_objectives_equal_direct_vertical_sums():
                  for q in plane)
     assert Fraction(int(got.p), int(got.q)) == direct
     # the same plane as coefficients a·x + b·y + c·z + d = 0 (scaled by 2): the same exact objective
-    coef = {"coefficients": ["0.4", "-0.2", "-2", "6.02"]}
+    coef = [Decimal(c) for c in ("0.4", "-0.2", "-2", "6.02")]
     assert objective("plane", "height", P, {}, coef) == got
 
 
@@ -157,6 +157,14 @@ def test_numpy_lstsq_plane_scored_under_height_is_a_near_minimiser():
     sub = _sub("plane", {"coefficients": [float(a), float(b), -1.0, float(c)]})
     res = compare("plane", ref, sub, pts, criterion="height")
     assert 0 <= res.objective_excess <= mp.mpf("1e-20")
+    # the doubles as JSON numbers (their exact binary values) and as decimal strings of their reprs: the
+    # objective is that of the numbers as read, so the two differ, both exact
+    from reference.numerics.numbers import JSONNumber
+    as_json = _sub("plane", {"coefficients": [JSONNumber(repr(float(v))) for v in (a, b, -1.0, c)]})
+    as_text = _sub("plane", {"coefficients": [repr(float(v)) for v in (a, b, -1.0, c)]})
+    ej = compare("plane", ref, as_json, pts, criterion="height").objective_submission
+    et = compare("plane", ref, as_text, pts, criterion="height").objective_submission
+    assert ej == res.objective_submission and ej != et
     assert res.deviation_kind == "numerical error"
     assert res.measures["separation"].value <= 1e-10
 

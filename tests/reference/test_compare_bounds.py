@@ -50,7 +50,7 @@ def _boxes(ds):
     iso = {k: ([_fixed(x, places if k not in DIRS else 6) for x in v] if isinstance(v, list)
                else _fixed(v, places if k != "apex_angle_deg" else 6)) for k, v in P.items()}
     rep = {k: ([repr(float(x)) for x in v] if isinstance(v, list) else repr(float(v))) for k, v in P.items()}
-    key = next((k for k in DIRS if k in P), "center")
+    key = next((k for k in DIRS if k in P), "center" if "center" in P else "coefficients")   # a paraboloid's
     v = list(rep[key])
     j = max(range(len(v)), key=lambda i: abs(float(v[i])))
     v[j] = _sig(P[key][j], 3)

@@ -46,7 +46,6 @@ def _kasa(points, C, r):
 def _rayleigh(points, C, r):
     n = len(points)
     mean = [sum(_F(p[j]) for p in points) / n for j in range(len(C))]
-    f = None
     y = [c - m for c, m in zip(C, mean)]
     f = [sum(v * v for v in y) - r * r] + [-2 * v for v in y] + [Fraction(1)]
     num = 0

@@ -14,7 +14,7 @@ import numpy as np
 import typer
 
 from reference.errors import FitrefError, InputError
-from reference.geometry import FEATURES, get_feature
+from reference.geometry import FIT_FEATURES, get_feature
 from reference.formats.io import AXIS_NAMES, POLAR_NAMES, read_points, select_columns
 
 from .cli_client import register as _register_client
@@ -41,7 +41,7 @@ def _fail(message: str) -> None:
 
 @app.command("fit")
 def fit_command(
-    feature: Annotated[str, typer.Argument(help=f"Feature to fit: {', '.join(FEATURES)}.", show_default=False)],
+    feature: Annotated[str, typer.Argument(help=f"Feature to fit: {', '.join(FIT_FEATURES)}.", show_default=False)],
     points_file: Annotated[
         str,
         typer.Argument(
@@ -50,7 +50,7 @@ def fit_command(
         ),
     ],
     digits: Annotated[int, typer.Option(help="Significant digits to certify.")] = 30,
-    criterion: Annotated[str, typer.Option(help="Fit criterion: orthogonal (least squares), projected for circle3d, or minimum_zone, minimum_circumscribed, maximum_inscribed where the feature has them.")] = "orthogonal",
+    criterion: Annotated[str, typer.Option(help="Fit criterion: orthogonal (least squares), projected for circle3d, height, squared_lengths, quadratic_coefficients, or minimum_zone, minimum_circumscribed, maximum_inscribed where the feature has them.")] = "orthogonal",
     sigma: Annotated[
         Optional[float],
         typer.Option(help="Coordinate standard uncertainty for the covariance (default: from the residuals)."),
@@ -147,7 +147,10 @@ def _compare_table(doc: dict, ref: dict) -> str:
     lines.append("")
     digits = "; ".join(f"{k} {' '.join(v) if isinstance(v, list) else v}" for k, v in doc["digits"].items())
     lines.append(f"digits of agreement: {digits}")
-    lines.append(f"objective excess, relative ((E_T − E_R)/E_R, E = Σd²): {doc['objective_excess']}")
+    from reference.compare.algebraic import OBJECTIVE_TEXT
+
+    what = OBJECTIVE_TEXT.get(doc["criterion"], "Σd²")
+    lines.append(f"objective excess, relative ((E_T − E_R)/E_R, E = {what}): {doc['objective_excess']}")
     if doc.get("deviation_assessment"):
         lines.append(doc["deviation_assessment"])
     if "objective_excess_plane" in doc:

@@ -30,7 +30,7 @@ from ..numerics.arith import (ARB, F64, GM, IV, MP, arb_precision, arb_to_iv, ex
                               iv_hi, iv_lo, to_mp)
 from .certify import FastEvaluators, krawczyk
 from ..errors import InputError, UnknownFeatureError
-from ..geometry import CONTACT_PAIRS, FEATURES, get_feature
+from ..geometry import CONTACT_PAIRS, FIT_FEATURES, get_feature
 from ..numerics.numbers import bound_string, centroid, decimal_or_none, decimals_for, fixed, to_decimal
 from .solver import _evaluate, polish, solve_from, subsample
 
@@ -250,13 +250,16 @@ def fit(
     Parameters
     ----------
     feature : str
-        One of :data:`reference.geometry.FEATURES`.
+        One of :data:`reference.geometry.FIT_FEATURES`.
     points : sequence of sequences
         Coordinates as decimal strings, ints or floats (a float is taken at its
         shortest repr).  Taken as exact.
     criterion : str
         ``"orthogonal"`` (default); ``"directional"`` for spheres scanned from
-        the origin (seed 000 §3); for ``circle3d``, ``"projected"``; where a
+        the origin (seed 000 §3); for ``circle3d``, ``"projected"``; the exact
+        criteria of :mod:`reference.fitting.linear` and :mod:`reference.fitting.eigen`:
+        ``"height"`` (line2d, plane, paraboloid), ``"squared_lengths"`` and
+        ``"quadratic_coefficients"`` (circle2d, sphere); where a
         feature's module registers one, ``"minimum_zone"``,
         ``"minimum_circumscribed"`` or ``"maximum_inscribed"``: the contact-based
         fit of :mod:`reference.fitting.contact` (no covariance; ``optimality``).
@@ -276,8 +279,8 @@ def fit(
     seed : int
         Seed of the extra starts on ill-conditioned data (reproducibility).
     """
-    if feature not in FEATURES:
-        raise UnknownFeatureError(f"unknown feature {feature!r}; known features: {', '.join(sorted(FEATURES))}")
+    if feature not in FIT_FEATURES:
+        raise UnknownFeatureError(f"unknown feature {feature!r}; known features: {', '.join(sorted(FIT_FEATURES))}")
     feat = get_feature(feature, criterion, coordinates)
     if (feature, criterion) in CONTACT_PAIRS:       # minimum zone, circumscribed, inscribed (issue 14)
         from .contact import contact_fit
@@ -290,6 +293,11 @@ def fit(
     if sigma is not None:
         if not (isinstance(sigma, (int, float)) and math.isfinite(sigma) and sigma > 0):
             raise InputError(f"sigma must be a positive number, got {sigma!r}")
+    if getattr(feat, "exact_route", None) is not None:
+        # linear least squares or a smallest eigenvector, from exact sums (issue 15)
+        from .linear import fit_exact
+
+        return fit_exact(feat, points, digits=digits, sigma=sigma)
     dec, c0, centred, X = prepare_points(points, feat.dim, centre=feat.centred)
     feat.check_points(X)
     n = X.shape[0]

@@ -17,7 +17,8 @@ from .sphere_directional import FEATURE as _sphere_directional
 from .sphere_directional import FEATURE_POLAR as _sphere_directional_polar
 from .sphere_range import FEATURE_POLAR as _sphere_orthogonal_polar
 
-__all__ = ["Chart", "Feature", "FEATURES", "CRITERIA", "COORDINATES", "CONTACT_PAIRS", "get_feature"]
+__all__ = ["Chart", "Feature", "FEATURES", "CRITERIA", "COORDINATES", "CONTACT_PAIRS", "FIT_FEATURES", "FIT_CRITERIA",
+           "get_feature"]
 
 _REGISTRY = {
     ("sphere", "orthogonal"): _sphere,
@@ -39,21 +40,27 @@ _POLAR = {
     ("sphere", "directional"): _sphere_directional_polar,
 }
 
-FEATURES = tuple(sorted({name for name, _ in _REGISTRY}))
-CRITERIA = {name: tuple(c for f, c in _REGISTRY if f == name) for name in FEATURES}
+# the exact criteria of seed 002 (height, squared_lengths, quadratic_coefficients; reference.fitting.linear and
+# .eigen), after each feature's own: fitted, scored (reference.compare.algebraic), in datasets and test runs
+from .linear_models import EXACT as _EXACT  # noqa: E402
+
+FEATURES = tuple(sorted({name for name, _ in _REGISTRY} | {name for name, _ in _EXACT}))
+CRITERIA = {name: tuple(c for f, c in _REGISTRY if f == name) + tuple(c for f, c in _EXACT if f == name)
+            for name in FEATURES}
 COORDINATES = ("cartesian", "polar")
 
 
 def get_feature(name: str, criterion: str = "orthogonal", coordinates: str = "cartesian") -> Feature:
     """The feature object for a name, criterion and kind of data rows, or a clear error."""
-    if name not in FEATURES:
-        raise UnknownFeatureError(f"unknown feature {name!r}; known features: {', '.join(FEATURES)}")
+    if name not in FIT_FEATURES:
+        raise UnknownFeatureError(f"unknown feature {name!r}; known features: {', '.join(FIT_FEATURES)}")
     try:
         # a contact-based criterion uses the feature's geometry (its parameters and distances) as it is
-        feat = _REGISTRY[(name, "orthogonal" if (name, criterion) in CONTACT_PAIRS else criterion)]
+        key = (name, "orthogonal" if (name, criterion) in CONTACT_PAIRS else criterion)
+        feat = _REGISTRY.get(key) or _EXACT[key]
     except KeyError:
         raise UnknownFeatureError(
-            f"the criterion {criterion!r} is not available for a {name}; available: {', '.join(CRITERIA[name])}"
+            f"the criterion {criterion!r} is not available for a {name}; available: {', '.join(FIT_CRITERIA[name])}"
         ) from None
     if coordinates == "cartesian":
         return feat
@@ -70,3 +77,6 @@ from ..fitting.minimax import CONTACT_CRITERIA as _CONTACT_CRITERIA, SOLVERS as 
 
 CONTACT_PAIRS = tuple((f, c) for f in FEATURES for c in _CONTACT_CRITERIA if (f, c) in _CONTACT_SOLVERS)
 CRITERIA = {name: CRITERIA[name] + tuple(c for f, c in CONTACT_PAIRS if f == name) for name in FEATURES}
+#: the features and criteria ``fit`` takes: since issues 14 and 15 the same as FEATURES and CRITERIA
+FIT_FEATURES = FEATURES
+FIT_CRITERIA = CRITERIA

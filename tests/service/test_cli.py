@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from reference.geometry import FEATURES
+from reference.geometry import FEATURES, FIT_FEATURES
 from service.cli import app
 
 runner = CliRunner()
@@ -184,13 +184,14 @@ def test_degenerate_points_plane(tmp_path):
 
 def test_unknown_feature(tmp_path):
     f = _write(tmp_path, _sphere_points())
-    _bad(["fit", "cube", f], f"unknown feature 'cube'; known features: {', '.join(FEATURES)}")
+    _bad(["fit", "cube", f], f"unknown feature 'cube'; known features: {', '.join(FIT_FEATURES)}")
 
 
 def test_unknown_criterion(tmp_path):
     f = _write(tmp_path, _sphere_points())
     _bad(["fit", "sphere", f, "--criterion", "minimax"],
-         "the criterion 'minimax' is not available for a sphere; available: orthogonal, directional, minimum_zone, minimum_circumscribed")
+         "the criterion 'minimax' is not available for a sphere; available: orthogonal, directional, squared_lengths, "
+         "quadratic_coefficients, minimum_zone, minimum_circumscribed")
 
 
 def test_bad_digits_and_sigma(tmp_path):

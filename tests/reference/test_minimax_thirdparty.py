@@ -288,7 +288,7 @@ def test_shapely_polygon_inscribed_circle_is_a_different_answer_to_the_point_set
         res = _submit(ds, c, r)
         dr = res.measures["radius_difference"]
         assert dr.value < 0 and -dr.value > 1e6 * dr.bound, ds["id"]          # smaller, not rounding
-        assert res.objective_excess > 1e-4, ds["id"]                         # measured 1.0e-3 .. 0.41
+        assert res.objective_excess > 1e-4, ds["id"]                         # measured 2.2e-4 .. 0.41
         assert res.verdict == NON_CONFORMANCE, ds["id"]
         assert res.deviation_kind == DIFFERENT_ANSWER, ds["id"]
 

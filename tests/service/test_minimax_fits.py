@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 from mpmath import mp
 from typer.testing import CliRunner
 
@@ -49,6 +50,60 @@ def test_post_fits_answers_the_certified_contact_based_fit(fit_client):
         assert got["optimality"] == ("global" if criterion == "minimum_circumscribed" else "local")
 
 
+# the features whose only contact-based criterion is minimum_zone (line2d, plane: global; the others: local)
+FLAT = {"line2d": "global", "plane": "global", "line3d": "local", "cylinder": "local", "cone": "local"}
+
+
+def _flat_constructed(feature, seed=3, n=20):
+    from reference.datasets.contacts import CONSTRUCTIONS as ALL
+
+    con = ALL[(feature, "minimum_zone")](np.random.default_rng(seed), "average", n, 5)
+    return con, [list(p) for p in con.points]
+
+
+@pytest.mark.parametrize("feature", sorted(FLAT))
+def test_fitref_fit_takes_minimum_zone_for_every_registered_feature(feature, tmp_path):
+    con, pts = _flat_constructed(feature)
+    f = tmp_path / "pts.txt"
+    f.write_text("\n".join(" ".join(p) for p in pts) + "\n")
+    r = CliRunner().invoke(app, ["fit", feature, str(f), "--criterion", "minimum_zone"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert doc["status"] == "certified" and doc["optimality"] == FLAT[feature]
+    assert sorted(doc["contacts"]["points"]) == sorted(con.contacts)
+    with mp.workdps(50):
+        assert abs(mp.mpf(doc["parameters"]["zone"]) - mp.mpf(con.truth["zone"])) <= \
+            mp.mpf(doc["bounds"]["zone"]) + mp.mpf(con.truth["zone"]) * mp.mpf(10) ** -39
+
+
+@pytest.mark.parametrize("feature", sorted(FLAT))
+def test_post_fits_answers_minimum_zone_for_every_registered_feature(feature, fit_client):
+    con, pts = _flat_constructed(feature, seed=4)
+    r = fit_client.post("/v1/fits", json={"feature": feature, "criterion": "minimum_zone", "points": pts})
+    assert r.status_code == 200, r.text
+    got = r.json()
+    assert got == fit(feature, pts, criterion="minimum_zone").to_dict()
+    assert got["status"] == "certified" and got["optimality"] == FLAT[feature]
+    assert sorted(got["contacts"]["points"]) == sorted(con.contacts)
+    assert "zone" in got["parameters"] and got["certified_digits"] >= 30
+
+
+def test_post_fits_refuses_a_degenerate_minimum_zone_plane_in_one_sentence(fit_client):
+    r = fit_client.post("/v1/fits", json={"feature": "plane", "criterion": "minimum_zone",
+                                          "points": [[0, 0, 0], [1, 1, 1], [2, 2, 2], [3, 3, 3]]})
+    assert r.status_code == 422, r.text
+    assert r.json()["detail"] == "the points are collinear, so they do not determine a plane"
+
+
+def test_an_unprovable_flat_optimum_is_reported_uncertified_not_as_bad_input(monkeypatch):
+    from reference.fitting.minimax import _contact
+
+    con, pts = _flat_constructed("cylinder", seed=5)
+    monkeypatch.setattr(_contact, "exchange_and_certify", lambda *a, **k: (None, []))
+    res = fit("cylinder", pts, criterion="minimum_zone")
+    assert res.status == "uncertified" and "could not be certified" in res.message
+
+
 def test_post_fits_refuses_bad_contact_based_requests_in_one_sentence(fit_client):
     r = fit_client.post("/v1/fits", json={"feature": "circle2d", "criterion": "minimum_zone",
                                           "points": [[0, 0], [1, 1], [2, 2], [3, 3]]})
@@ -58,7 +113,6 @@ def test_post_fits_refuses_bad_contact_based_requests_in_one_sentence(fit_client
 
 # --- the catalogue, evaluations, fitref compare and test runs -------------------------------------------------
 
-import pytest  # noqa: E402
 from fastapi.testclient import TestClient  # noqa: E402
 
 from service.config import Settings  # noqa: E402

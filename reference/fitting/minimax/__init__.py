@@ -17,12 +17,22 @@ CONTACT_CRITERIA = ("minimum_zone", "minimum_circumscribed", "maximum_inscribed"
 # A solver module must not import reference.geometry at import time (the geometry registry imports this package).
 from .circle2d import SOLVERS as _circle2d  # noqa: E402
 from .sphere import SOLVERS as _sphere  # noqa: E402
+from .line2d import SOLVERS as _line2d  # noqa: E402
+from .plane import SOLVERS as _plane  # noqa: E402
+from .line3d import SOLVERS as _line3d  # noqa: E402
+from .cylinder import SOLVERS as _cylinder  # noqa: E402
+from .cone import SOLVERS as _cone  # noqa: E402
 
 SOLVERS = {
     (feature, criterion): solve
     for feature, module in (
         ("circle2d", _circle2d),
         ("sphere", _sphere),
+        ("line2d", _line2d),
+        ("plane", _plane),
+        ("line3d", _line3d),
+        ("cylinder", _cylinder),
+        ("cone", _cone),
     )
     for criterion, solve in module.items()
 }

@@ -28,7 +28,7 @@ import numpy as np
 from flint import arb, fmpq
 from scipy.optimize import minimize
 
-from reference.errors import DegenerateDataError, FitrefError, InputError
+from reference.errors import CertificationError, DegenerateDataError, FitrefError, InputError
 from reference.fitting.minimax import _contact, _flat
 from reference.fitting.minimax.common import ContactSolution
 from reference.fitting.minimax.line3d import _complement, chart_of
@@ -154,7 +154,7 @@ def solve_minimum_zone(points, *, digits: int = 30) -> ContactSolution:
             (int(i), "inner") for i in np.nonzero(e <= lo + tol)[0]]
         got, contacts = _exchange(prob, pts, cols, psi, [lo, hi], proposed, bits, max(zone, abs(hi)))
         if got is None:
-            raise DegenerateDataError(
+            raise CertificationError(
                 "the minimum-zone cone could not be certified: its contacts are tied or degenerate "
                 "(more contacts than parameters, or a multiplier that is not provably positive)")
         return _publish(ip, chart, got, contacts, digits, len(starts))
@@ -183,7 +183,7 @@ def _publish(ip, chart, got, contacts, digits, n_starts) -> ContactSolution:
     L, U = got.box[N_Q], got.box[N_Q + 1]
     psi = q[4]
     if not psi > 0:
-        raise DegenerateDataError("the minimum-zone cone's apex angle could not be proven positive")
+        raise CertificationError("the minimum-zone cone's apex angle could not be proven positive")
     a = [arb(a0[k]) + q[0] * e1[k] + q[1] * e2[k] for k in range(3)]
     u = [arb(u0[k]) + q[2] * e1[k] + q[3] * e2[k] for k in range(3)]
     norm = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt()
@@ -205,10 +205,11 @@ def _publish(ip, chart, got, contacts, digits, n_starts) -> ContactSolution:
     n_out = sum(1 for _, s in contacts if s == "outer")
     how = ("the Lagrangian's Hessian proven positive definite on the contacts' tangent space" if got.second_order
            else "the contacts pin the optimum (a regular square active set: first-order sufficient)")
-    cert = (f"Local: the optimality conditions of {n_out} outer and {len(contacts) - n_out} inner contacts enclosed "
+    cert = (f"the optimality conditions of {n_out} outer and {len(contacts) - n_out} inner contacts enclosed "
             f"by Krawczyk's test in ball arithmetic, every multiplier proven positive and every other point proven "
-            f"strictly between the two cones; {how}; the best of {n_starts} starts (least squares and rotations of "
-            f"its axis).")
+            f"strictly between the two cones; {how}; "
+            f"the search ran SLSQP from {n_starts} starts (least squares and rotations of "
+            f"its axis) and certified the best")
     return ContactSolution(
         feature="cone",
         criterion="minimum_zone",

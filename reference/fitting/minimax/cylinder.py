@@ -23,7 +23,7 @@ import numpy as np
 from flint import arb, fmpq
 from scipy.optimize import minimize
 
-from reference.errors import DegenerateDataError, FitrefError
+from reference.errors import CertificationError, DegenerateDataError, FitrefError
 from reference.fitting.minimax import _contact, _flat
 from reference.fitting.minimax.common import ContactSolution
 from reference.fitting.minimax.line3d import _complement, _constraint_jacobian, _line_of, chart_of
@@ -137,7 +137,7 @@ def solve_minimum_zone(points, *, digits: int = 30) -> ContactSolution:
             (int(i), "inner") for i in np.nonzero(d <= lo + tol)[0]]
         got, contacts = _contact.exchange_and_certify(prob, pts, cols, [lo, hi], proposed, bits, max(zone, hi))
         if got is None:
-            raise DegenerateDataError(
+            raise CertificationError(
                 "the minimum-zone cylinder could not be certified: its contacts are tied or degenerate "
                 "(more contacts than parameters, or a multiplier that is not provably positive)")
         return _publish(ip, chart, got, contacts, digits, len(starts))
@@ -152,7 +152,7 @@ def _publish(ip, chart, got, contacts, digits, n_starts) -> ContactSolution:
     u = [arb(u0[k]) + q[2] * e1[k] + q[3] * e2[k] for k in range(3)]
     big = max(range(3), key=lambda k: abs(float(u[k].mid())))
     if not (u[big] > 0 or u[big] < 0):
-        raise DegenerateDataError("the minimum-zone cylinder's direction could not be given a sign")
+        raise CertificationError("the minimum-zone cylinder's direction could not be given a sign")
     if u[big] < 0:
         u = [-x for x in u]
     norm = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt()
@@ -170,10 +170,11 @@ def _publish(ip, chart, got, contacts, digits, n_starts) -> ContactSolution:
     n_out = sum(1 for _, s in contacts if s == "outer")
     how = ("the Lagrangian's Hessian proven positive definite on the contacts' tangent space" if got.second_order
            else "the contacts pin the optimum (a regular square active set: first-order sufficient)")
-    cert = (f"Local: the optimality conditions of {n_out} outer and {len(contacts) - n_out} inner contacts enclosed "
+    cert = (f"the optimality conditions of {n_out} outer and {len(contacts) - n_out} inner contacts enclosed "
             f"by Krawczyk's test in ball arithmetic, every multiplier proven positive and every other point proven "
-            f"strictly inside the shell; {how}; the best of {n_starts} starts (least squares, rotations of its axis, "
-            f"the principal axes).")
+            f"strictly inside the shell; {how}; "
+            f"the search ran SLSQP from {n_starts} starts (least squares, rotations of its axis, "
+            f"the principal axes) and certified the best")
     return ContactSolution(
         feature="cylinder",
         criterion="minimum_zone",

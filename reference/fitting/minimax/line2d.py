@@ -194,7 +194,7 @@ def solve_minimum_zone(points, *, digits: int = 30) -> ContactSolution:
     if line is not None:
         e, p0 = line
         return _publish(ip, e, p0, 0, digits, tuple(range(len(ip.N))),
-                        "Global: all points are collinear (exact orientation tests), so the zone has width 0.",
+                        "exact: all points are collinear (exact orientation tests), so the zone has width 0.",
                         None)
     cycle = _proposed_hull(ip)
     proposed = cycle is not None
@@ -233,7 +233,7 @@ def solve_minimum_zone(points, *, digits: int = 30) -> ContactSolution:
     pa, pb, pw = ip.N[a], ip.N[b], ip.N[w]
     t_num = (pw[0] - pa[0]) * e[0] + (pw[1] - pa[1]) * e[1]
     where = "inside" if 0 < t_num < eb else "at an end of"
-    cert = (f"Global: the exact convex hull ({m} vertices, {'Qhull proposal verified' if proposed else 'exact monotone chain'}"
+    cert = (f"exact: the convex hull ({m} vertices, {'Qhull proposal verified' if proposed else 'exact monotone chain'}"
             f" by exact orientation tests) has its minimum width at the edge through points {a} and {b}, with the "
             f"antipodal vertex {w} projecting {where} that edge; every point lies in the zone (exact integer test).")
     return _publish(ip, e, v, fb, digits, contacts, cert, min(inside) if inside else None)

@@ -30,7 +30,7 @@ import numpy as np
 from flint import arb, fmpq
 from scipy.optimize import minimize
 
-from reference.errors import DegenerateDataError, FitrefError
+from reference.errors import CertificationError, DegenerateDataError, FitrefError
 from reference.fitting.minimax import _contact, _flat
 from reference.fitting.minimax.common import ContactSolution
 
@@ -180,7 +180,7 @@ def solve_minimum_zone(points, *, digits: int = 30) -> ContactSolution:
         proposed = [(i, "outer") for i in _contacts_of(rv, s)]
         got, contacts = _contact.exchange_and_certify(prob, pts, cols, [s], proposed, bits, s)
         if got is None:
-            raise DegenerateDataError(
+            raise CertificationError(
                 "the minimum-zone line3d could not be certified: its contacts are tied or degenerate "
                 "(more contacts than parameters, or a multiplier that is not provably positive)")
         contacts = [i for i, _ in contacts]
@@ -196,7 +196,7 @@ def _publish(ip, chart, got, contacts, digits, n_starts) -> ContactSolution:
     u = [arb(u0[k]) + q[2] * e1[k] + q[3] * e2[k] for k in range(3)]
     big = max(range(3), key=lambda k: abs(float(u[k].mid())))
     if not (u[big] > 0 or u[big] < 0):
-        raise DegenerateDataError("the minimum-zone line3d's direction could not be given a sign")
+        raise CertificationError("the minimum-zone line3d's direction could not be given a sign")
     if u[big] < 0:
         u = [-x for x in u]
     norm = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt()
@@ -213,10 +213,10 @@ def _publish(ip, chart, got, contacts, digits, n_starts) -> ContactSolution:
     margin = got.margin / (2 * R)
     how = ("the Lagrangian's Hessian proven positive definite on the contacts' tangent space" if got.second_order
            else "the contacts pin the optimum (a regular square active set: first-order sufficient)")
-    cert = (f"Local: the optimality conditions of {len(contacts)} contacts on the cylinder enclosed by Krawczyk's "
+    cert = (f"the optimality conditions of {len(contacts)} contacts on the cylinder enclosed by Krawczyk's "
             f"test in ball arithmetic, every multiplier proven positive and every other point proven strictly inside; "
-            f"{how}; the best of {n_starts} starts (least squares, its principal axis and rotations of it, axes "
-            f"through the extreme points).")
+            f"{how}; the search ran SLSQP from {n_starts} starts (least squares, its principal axis and rotations "
+            f"of it, axes through the extreme points) and certified the best")
     return ContactSolution(
         feature="line3d",
         criterion="minimum_zone",

@@ -49,7 +49,7 @@ from flint import arb, fmpq, fmpz
 
 from fractions import Fraction
 
-from reference.errors import DegenerateDataError, InputError
+from reference.errors import CertificationError, DegenerateDataError, InputError
 from reference.fitting.minimax import _flat
 from reference.fitting.minimax.common import ContactSolution
 from reference.numerics.fastiv import FIV, fiv
@@ -456,10 +456,10 @@ def solve_minimum_zone(points, *, digits: int = 30) -> ContactSolution:
         n, p0 = flat
         lo = hi = _dot(n, p0)
         return _publish(ip, n, lo, hi, digits, tuple(range(len(N))), None,
-                        "Global: all points are coplanar (exact orientation tests), so the zone has width 0.")
+                        "exact: all points are coplanar (exact orientation tests), so the zone has width 0.")
     hull = _verified_hull(ip)
     if hull is None:
-        raise InputError("the convex hull of these points could not be verified exactly (its facets are too "
+        raise CertificationError("the convex hull of these points could not be verified exactly (its facets are too "
                          "nearly coplanar for the float64 proposal), so fitref cannot certify their minimum zone")
     H, tris, nrm, directed = hull
     cands, edges = _candidates(ip, H, tris, nrm, directed)
@@ -486,7 +486,7 @@ def solve_minimum_zone(points, *, digits: int = 30) -> ContactSolution:
     arr = _flat.int_array(N, 3 * 8 * ip.extent ** 3 + 8)
     s = arr @ np.array(n, dtype=arr.dtype)
     if s.min() < lo or s.max() > hi:
-        raise InputError("the convex hull of these points could not be verified exactly (a point lies outside "
+        raise CertificationError("the convex hull of these points could not be verified exactly (a point lies outside "
                          "the float64 proposal's hull), so fitref cannot certify their minimum zone")
     s_list = [int(x) for x in s]
     contacts = tuple(i for i, x in enumerate(s_list) if x == lo or x == hi)
@@ -504,7 +504,7 @@ def solve_minimum_zone(points, *, digits: int = 30) -> ContactSolution:
         e1, e2 = edges[data[0]], edges[data[1]]
         pattern = (f"an edge–edge antipodal pair: the hull edges {e1[0]}–{e1[1]} and {e2[0]}–{e2[1]}, on opposite "
                    f"planes, whose projections {_crossing(N, e1, e2, n)}")
-    cert = (f"Global: the convex hull (Qhull's {len(tris)} triangles on {len(H)} vertices, verified by exact "
+    cert = (f"exact: the convex hull (Qhull's {len(tris)} triangles on {len(H)} vertices, verified by exact "
             f"orientation tests to close up around every vertex) has its minimum width at {pattern}; "
             f"{bottom} and {top} points lie on the two planes and every point lies in the zone (exact integer test).")
     return _publish(ip, n, lo, hi, digits, contacts, min(inner) if inner else None, cert)

@@ -67,6 +67,8 @@ def _matrix(cov: dict):
     names, rows = cov.get("parameters"), cov.get("matrix")
     if not isinstance(names, list) or not isinstance(rows, list) or len(rows) != len(names):
         return None
+    if not names:       # an empty block (a contact-based reference gives none): no covariance
+        return None
     try:
         key = (tuple(names), tuple(tuple(str(x) for x in row) for row in rows), mp.prec)
         return _matrix_of(key)

@@ -41,12 +41,15 @@ def test_each_reference_is_the_constructed_optimum_to_28_digits_within_its_bound
             ref, truth = doc["reference"], doc["design"]["true_parameters"]
             assert ref["status"] == "certified" and ref["certified_digits"] >= 30, row["id"]
             assert sorted(ref["contacts"]["points"]) == sorted(doc["design"]["contacts"]), row["id"]
-            assert mp.mpf(ref["contacts"]["margin"]) > 0 and all(mp.mpf(m) >= 0 for m in ref["contacts"]["multipliers"])
+            # the margin: how far inside the other points are (none when every point is a contact: "0")
+            assert mp.mpf(ref["contacts"]["margin"]) > 0 or len(ref["contacts"]["points"]) == doc["n_points"], row["id"]
+            assert all(mp.mpf(m) >= 0 for m in ref["contacts"]["multipliers"]), row["id"]
             for k, t in truth.items():
                 for a, b, bd in zip(_flat(ref["parameters"][k]), _flat(t), _flat(ref["bounds"][k])):
                     err = abs(mp.mpf(a) - mp.mpf(b))
                     assert err <= mp.mpf(bd) + abs(mp.mpf(b)) * mp.mpf(10) ** -39, (row["id"], k)
-                    scale = abs(mp.mpf(b)) if k != "center" else max(abs(mp.mpf(b)), mp.mpf(1))
+                    scale = abs(mp.mpf(b)) if k not in ("center", "point", "direction", "normal") \
+                        else max(abs(mp.mpf(b)), mp.mpf(1))
                     assert err <= scale * mp.mpf(10) ** -28, (row["id"], k)
 
 
@@ -62,6 +65,8 @@ def _objective(criterion, x):
 def test_a_float64_minimax_search_from_perturbed_starts_reaches_the_reference(row):
     """An independent float64 search on the criterion's objective (the data shifted to the reference centre)."""
     doc = _doc(row)
+    if row["feature"] in _AXIAL:
+        return _check_axial(row, doc)
     c_ref = np.array([float(v) for v in doc["reference"]["parameters"]["center"]])
     x = np.array([[float(v) for v in p] for p in doc["points"]]) - c_ref
     key = "zone" if row["criterion"] == "minimum_zone" else "radius"
@@ -81,6 +86,117 @@ def test_a_float64_minimax_search_from_perturbed_starts_reaches_the_reference(ro
             # in 3D Nelder–Mead stalls on the kinks: SLSQP on the smooth form, min R − r (or R) with the
             # points between the radii
             got = abs(f(_slsqp(row["criterion"], x, start, size)))
+        assert got >= ref - 1e-11 * size, (row["id"], got, ref)      # nothing better than the certified optimum
+        assert got <= ref + max(1e-6 * ref, 1e-10 * size), (row["id"], got, ref)
+
+
+# --- the features with an axis or a normal (minimum zone only): SLSQP on the smooth form of the zone ---------
+
+_AXIAL = ("line2d", "plane", "line3d", "cylinder", "cone")
+
+
+def _complement(u):
+    """An orthonormal basis (rows) of the plane (or line) orthogonal to unit u."""
+    return np.linalg.svd(u[None, :])[2][1:]
+
+
+def _axial_zone(feature, x, a, u, psi=None):
+    """The zone of the feature (axis or normal u through a) over x, by its own definition in float64."""
+    u = u / np.linalg.norm(u)
+    y = x - a
+    z = y @ u
+    if feature in ("line2d", "plane"):
+        return z.max() - z.min()
+    rho = np.sqrt(np.maximum((y ** 2).sum(1) - z ** 2, 0))
+    if feature == "line3d":
+        return 2 * rho.max()
+    if feature == "cylinder":
+        return rho.max() - rho.min()
+    d = rho * np.cos(psi) - z * np.sin(psi)     # the signed normal distance to the cone through a, up to a constant
+    return d.max() - d.min()
+
+
+def _axial_slsqp(feature, x, a0, u0, psi0, size):
+    """min (U − L) over the axis (the point moved in the plane across u0, the direction tilted) and, for a cone,
+    the half-angle, with L ≤ sᵢ ≤ U (a line in space: min s with ρᵢ² ≤ s)."""
+    B = _complement(u0)
+    k = len(B)
+    flat = feature in ("line2d", "plane")
+    nb = 0 if flat else k
+
+    def parts(v):
+        a = a0 + (v[k:k + nb] @ B if nb else 0)
+        u = u0 + v[:k] @ B
+        u = u / np.linalg.norm(u)
+        return a, u, (v[k + nb] if feature == "cone" else None)
+
+    def signed(v):
+        a, u, psi = parts(v)
+        y = x - a
+        z = y @ u
+        if flat:
+            return z
+        r2 = (y ** 2).sum(1) - z ** 2
+        if feature == "line3d":
+            return r2
+        rho = np.sqrt(np.maximum(r2, 0))
+        return rho if feature == "cylinder" else rho * np.cos(psi) - z * np.sin(psi)
+
+    v0 = np.zeros(k + nb + (feature == "cone"))
+    if feature == "cone":
+        v0[-1] = psi0
+    s0 = signed(v0)
+    if feature == "line3d":
+        w0 = np.r_[v0, s0.max()]
+        cons = [{"type": "ineq", "fun": lambda w: w[-1] - signed(w[:-1])}]
+        obj = lambda w: w[-1]  # noqa: E731
+    else:
+        w0 = np.r_[v0, s0.min(), s0.max()]
+        cons = [{"type": "ineq", "fun": lambda w: w[-1] - signed(w[:-2])},
+                {"type": "ineq", "fun": lambda w: signed(w[:-2]) - w[-2]}]
+        obj = lambda w: w[-1] - w[-2]  # noqa: E731
+    # a trust region of a quarter radian of tilt and one extent of shift: the width of a point set has other,
+    # far-off local minima (other faces of its hull) that an unbounded first step can jump to
+    bounds = [(-0.25, 0.25)] * k + [(-size, size)] * nb + [(0.0, np.pi / 2)] * (feature == "cone") \
+        + [(None, None)] * (len(w0) - len(v0))
+    r = minimize(obj, w0, method="SLSQP", constraints=cons, bounds=bounds,
+                 options={"ftol": 1e-16 * size, "maxiter": 2000})
+    return parts(r.x[:len(v0)])
+
+
+def _check_axial(row, doc):
+    feature = row["feature"]
+    P = doc["reference"]["parameters"]
+    x = np.array([[float(v) for v in p] for p in doc["points"]])
+    g = x.mean(axis=0)
+    x = x - g
+    size = float(np.max(np.abs(x)))
+    ref = float(P["zone"])
+    if feature == "line2d":     # the strip's normal
+        u_ref = np.array([-float(P["direction"][1]), float(P["direction"][0])])
+    else:
+        u_ref = np.array([float(v) for v in P["direction" if "direction" in P else "normal"]])
+    a_ref = np.array([float(v) for v in P["point"]]) - g if "point" in P else np.zeros(len(g))
+    psi = np.radians(float(P["apex_angle_deg"])) / 2 if feature == "cone" else None
+    if feature == "cone":
+        # the direction points toward increasing radius: ρ grows with z, so d = ρ cos ψ − z sin ψ is the offset
+        assert abs(_axial_zone(feature, x, a_ref, u_ref, psi) - ref) <= 1e-9 * size, row["id"]
+    else:
+        assert abs(_axial_zone(feature, x, a_ref, u_ref) - ref) <= 1e-9 * size, row["id"]
+    rng = np.random.default_rng(0)
+    B = _complement(u_ref / np.linalg.norm(u_ref))
+    for _ in range(3):
+        # a start a few zones off the optimum: the axis moved by about the zone, tilted by about zone/extent
+        u0 = u_ref + (rng.normal(size=len(B)) * 3 * max(ref, 1e-6 * size) / size) @ B
+        u0 = u0 / np.linalg.norm(u0)
+        a0 = a_ref + (rng.normal(size=len(B)) * max(ref, 1e-6 * size) @ B if feature not in ("line2d", "plane")
+                      else 0)
+        p0 = None if psi is None else psi * (1 + 1e-3 * rng.normal())
+        assert _axial_zone(feature, x, a0, u0, p0) > ref, row["id"]        # the start is not the optimum
+        a, u, p = a0, u0, p0
+        for _ in range(4):      # re-charted about the last answer: the tilt chart is only good near its centre
+            a, u, p = _axial_slsqp(feature, x, a, u, p, size)
+        got = _axial_zone(feature, x, a, u, p)
         assert got >= ref - 1e-11 * size, (row["id"], got, ref)      # nothing better than the certified optimum
         assert got <= ref + max(1e-6 * ref, 1e-10 * size), (row["id"], got, ref)
 

@@ -47,10 +47,16 @@ class ContactDesign:
         return cls(**{k: d[k] for k in cls.__dataclass_fields__})
 
 
+# a feature whose contacts outnumber a level's fewest points: at least its contacts (the cone's seven,
+# reference.datasets.contacts.cone); the others' designs are untouched by this
+_FEWEST = {"cone": 7}
+
+
 def contact_design(feature, criterion, level, rng) -> ContactDesign:
     (lo, hi), decimals = _LEVELS[level]
     n = int(np.exp(rng.uniform(np.log(lo), np.log(hi + 1))))
-    return ContactDesign(feature, criterion, level, max(n, lo), decimals, int(rng.integers(0, 2**31 - 1)))
+    return ContactDesign(feature, criterion, level, max(n, lo, _FEWEST.get(feature, 0)), decimals,
+                         int(rng.integers(0, 2**31 - 1)))
 
 
 def contact_document(design: ContactDesign, *, id: str, suite: str, difficulty: str, digits: int = 30) -> dict:

@@ -173,8 +173,10 @@ def _finish(base, feature, criterion, ref, sub, z_ref, z_ref_bound, z_sub, P, mp
         name = name.replace("centre", "axis")
     kind, sentence = _kind(excess, name)
     if excess < -_SAME_OPTIMUM:
+        optimality = ref.get("optimality") if ref.get("optimality") in ("global", "local") else \
+            ("global" if criterion == "minimum_circumscribed" else "local")
         warnings.append(f"the result's {name} is better than the reference's, which is a certified "
-                        f"{'local' if criterion != 'minimum_circumscribed' else 'global'} optimum: check that "
+                        f"{optimality} optimum: check that "
                         f"the result was fitted with the dataset's criterion, or report the dataset")
     verdict = overall(m.verdict for m in measures.values())
     return replace(base, criterion=criterion, measures=measures, objective_submission=obj_T,

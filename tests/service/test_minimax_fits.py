@@ -160,6 +160,16 @@ def test_the_catalogue_lists_and_filters_the_contact_based_datasets(client, docs
     assert page.status_code == 200 and docs[0]["id"] in page.text
 
 
+def test_the_catalogue_offers_minimum_zone_for_every_registered_feature(client):
+    body = client.get("/v1/features").json()
+    feats = {f["name"]: f for f in (body["data"] if isinstance(body, dict) else body)}
+    for feature in FLAT:
+        assert "minimum_zone" in feats[feature]["criteria"], feature
+        assert "minimum_circumscribed" not in feats[feature]["criteria"], feature
+        assert [p["name"] for p in feats[feature]["criterion_parameters"]["minimum_zone"]] == ["zone"], feature
+        assert "zone_difference" in feats[feature]["measures"], feature
+
+
 def test_an_evaluation_scores_the_zone_difference_and_the_zone_of_a_result_without_one(client, docs):
     doc = docs[0]
     ref = doc["reference"]
@@ -206,6 +216,32 @@ def test_a_test_run_hands_out_and_scores_minimum_zone_circles(client, make_parti
                       json={"software": {"name": "ZoneFit", "version": "1"}, "results": results}).json()
     assert rep["verdict"] == "conformance", rep
     assert all(e["criterion"] == "minimum_zone" and "zone_difference" in e["measures"] for e in rep["evaluations"])
+
+
+@pytest.mark.parametrize("feature", sorted(FLAT))
+def test_a_minimum_zone_test_run_hands_out_constructed_datasets_of_every_registered_feature(
+        feature, client, make_participant_here):
+    key = make_participant_here()
+    r = client.post("/v1/test-runs", headers={"X-API-Key": key},
+                    json={"features": [feature], "criteria": {feature: "minimum_zone"}, "datasets_per_feature": 2,
+                          "difficulty": "higher", "mpe": {"length": "0.0000001"}})
+    assert r.status_code == 201, r.text
+    view = r.json()
+    assert [d["criterion"] for d in view["datasets"]] == ["minimum_zone", "minimum_zone"]
+    assert all("reference" not in d for d in view["datasets"])        # blind: the answer is withheld
+    ours = [fit(feature, d["points"], criterion="minimum_zone") for d in view["datasets"]]
+    assert [f.status for f in ours] == ["certified", "certified"]
+    results = [{"dataset_id": d["id"], "parameters": f.parameters} for d, f in zip(view["datasets"], ours)]
+    # the second result: the least-squares feature, whose zone over the data is wider than the minimum
+    ls = fit(feature, view["datasets"][1]["points"])
+    results[1] = {"dataset_id": view["datasets"][1]["id"], "parameters": ls.parameters}
+    rep = client.post(f"/v1/test-runs/{view['id']}/results", headers={"X-API-Key": key},
+                      json={"software": {"name": "FormFit", "version": "2"}, "results": results}).json()
+    evs = rep["evaluations"]
+    assert [e["criterion"] for e in evs] == ["minimum_zone", "minimum_zone"]
+    assert evs[0]["verdict"] == "conformance" and evs[0]["measures"]["zone_difference"]["value"] == "0"
+    assert mp.mpf(evs[1]["measures"]["zone_difference"]["value"]) > 0
+    assert evs[1]["verdict"] == "non-conformance" and rep["verdict"] == "non-conformance"
 
 
 @pytest.fixture

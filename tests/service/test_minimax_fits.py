@@ -244,6 +244,34 @@ def test_a_minimum_zone_test_run_hands_out_constructed_datasets_of_every_registe
     assert evs[1]["verdict"] == "non-conformance" and rep["verdict"] == "non-conformance"
 
 
+@pytest.fixture(scope="module")
+def flat_client(tmp_path_factory):
+    from reference.datasets.dataset_file import DATASETS_DIR
+
+    docs = [json.loads((DATASETS_DIR / "open" / f"{f}-minimum-zone-average-003.json").read_text(encoding="ascii"))
+            for f in sorted(FLAT)]
+    suite = write_suite(tmp_path_factory.mktemp("flatsuite"), docs)
+    settings = Settings(data_dir=tmp_path_factory.mktemp("flatdata"), datasets_dir=suite, secret_key="test-secret")
+    with TestClient(create_app(settings)) as c:
+        yield c, docs
+
+
+def test_the_flat_minimum_zone_datasets_are_listed_shown_and_scored(flat_client):
+    client, docs = flat_client
+    body = client.get("/v1/datasets", params={"criterion": "minimum_zone"}).json()
+    assert sorted(d["id"] for d in body["data"]) == sorted(d["id"] for d in docs)
+    for d in docs:
+        r = client.get(f"/datasets/{d['id']}")
+        assert r.status_code == 200, (d["id"], r.text[:300])
+        assert f"certified {FLAT[d['feature']]} optimum" in r.text and "zone (objective)" in r.text
+        r = client.get(f"/datasets/{d['id']}/picture.svg")
+        assert r.status_code == 200 and "<svg" in r.text, (d["id"], r.text[:300])
+        e = client.post("/v1/evaluations", json={"dataset_id": d["id"], "parameters": d["reference"]["parameters"],
+                                                  "mpe": {"length": "0.000001", "angle": "0.000001"}})
+        assert e.status_code == 201, e.text
+        assert e.json()["measures"]["zone_difference"]["value"] == "0" and e.json()["verdict"] == "conformance"
+
+
 @pytest.fixture
 def make_participant_here(client):
     import secrets

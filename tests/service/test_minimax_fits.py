@@ -272,6 +272,21 @@ def test_the_flat_minimum_zone_datasets_are_listed_shown_and_scored(flat_client)
         assert e.json()["measures"]["zone_difference"]["value"] == "0" and e.json()["verdict"] == "conformance"
 
 
+@pytest.mark.parametrize("feature", ["plane", "cone"])
+def test_fitref_compare_scores_a_flat_minimum_zone_dataset(feature, tmp_path):
+    from reference.datasets.dataset_file import DATASETS_DIR
+
+    text = (DATASETS_DIR / "open" / f"{feature}-minimum-zone-average-003.json").read_text(encoding="ascii")
+    doc = json.loads(text)
+    ds, res = tmp_path / "ds.json", tmp_path / "res.json"
+    ds.write_text(text)
+    res.write_text(json.dumps({"feature": feature, "parameters": fit(feature, doc["points"]).parameters}))
+    r = CliRunner().invoke(app, ["compare", str(ds), str(res), "--json"])
+    assert r.exit_code in (0, 1), r.output
+    out = json.loads(r.stdout)
+    assert out["criterion"] == "minimum_zone" and mp.mpf(out["measures"]["zone_difference"]["value"]) > 0
+
+
 @pytest.fixture
 def make_participant_here(client):
     import secrets

@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 from mpmath import mp
 from typer.testing import CliRunner
 
@@ -49,6 +50,60 @@ def test_post_fits_answers_the_certified_contact_based_fit(fit_client):
         assert got["optimality"] == ("global" if criterion == "minimum_circumscribed" else "local")
 
 
+# the features whose only contact-based criterion is minimum_zone (line2d, plane: global; the others: local)
+FLAT = {"line2d": "global", "plane": "global", "line3d": "local", "cylinder": "local", "cone": "local"}
+
+
+def _flat_constructed(feature, seed=3, n=20):
+    from reference.datasets.contacts import CONSTRUCTIONS as ALL
+
+    con = ALL[(feature, "minimum_zone")](np.random.default_rng(seed), "average", n, 5)
+    return con, [list(p) for p in con.points]
+
+
+@pytest.mark.parametrize("feature", sorted(FLAT))
+def test_fitref_fit_takes_minimum_zone_for_every_registered_feature(feature, tmp_path):
+    con, pts = _flat_constructed(feature)
+    f = tmp_path / "pts.txt"
+    f.write_text("\n".join(" ".join(p) for p in pts) + "\n")
+    r = CliRunner().invoke(app, ["fit", feature, str(f), "--criterion", "minimum_zone"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert doc["status"] == "certified" and doc["optimality"] == FLAT[feature]
+    assert sorted(doc["contacts"]["points"]) == sorted(con.contacts)
+    with mp.workdps(50):
+        assert abs(mp.mpf(doc["parameters"]["zone"]) - mp.mpf(con.truth["zone"])) <= \
+            mp.mpf(doc["bounds"]["zone"]) + mp.mpf(con.truth["zone"]) * mp.mpf(10) ** -39
+
+
+@pytest.mark.parametrize("feature", sorted(FLAT))
+def test_post_fits_answers_minimum_zone_for_every_registered_feature(feature, fit_client):
+    con, pts = _flat_constructed(feature, seed=4)
+    r = fit_client.post("/v1/fits", json={"feature": feature, "criterion": "minimum_zone", "points": pts})
+    assert r.status_code == 200, r.text
+    got = r.json()
+    assert got == fit(feature, pts, criterion="minimum_zone").to_dict()
+    assert got["status"] == "certified" and got["optimality"] == FLAT[feature]
+    assert sorted(got["contacts"]["points"]) == sorted(con.contacts)
+    assert "zone" in got["parameters"] and got["certified_digits"] >= 30
+
+
+def test_post_fits_refuses_a_degenerate_minimum_zone_plane_in_one_sentence(fit_client):
+    r = fit_client.post("/v1/fits", json={"feature": "plane", "criterion": "minimum_zone",
+                                          "points": [[0, 0, 0], [1, 1, 1], [2, 2, 2], [3, 3, 3]]})
+    assert r.status_code == 422, r.text
+    assert r.json()["detail"] == "the points are collinear, so they do not determine a plane"
+
+
+def test_an_unprovable_flat_optimum_is_reported_uncertified_not_as_bad_input(monkeypatch):
+    from reference.fitting.minimax import _contact
+
+    con, pts = _flat_constructed("cylinder", seed=5)
+    monkeypatch.setattr(_contact, "exchange_and_certify", lambda *a, **k: (None, []))
+    res = fit("cylinder", pts, criterion="minimum_zone")
+    assert res.status == "uncertified" and "could not be certified" in res.message
+
+
 def test_post_fits_refuses_bad_contact_based_requests_in_one_sentence(fit_client):
     r = fit_client.post("/v1/fits", json={"feature": "circle2d", "criterion": "minimum_zone",
                                           "points": [[0, 0], [1, 1], [2, 2], [3, 3]]})
@@ -58,7 +113,6 @@ def test_post_fits_refuses_bad_contact_based_requests_in_one_sentence(fit_client
 
 # --- the catalogue, evaluations, fitref compare and test runs -------------------------------------------------
 
-import pytest  # noqa: E402
 from fastapi.testclient import TestClient  # noqa: E402
 
 from service.config import Settings  # noqa: E402
@@ -104,6 +158,16 @@ def test_the_catalogue_lists_and_filters_the_contact_based_datasets(client, docs
     assert "certified local optimum" in html and "zone (objective)" in html
     page = client.get("/datasets", params={"criterion": "minimum_zone"})
     assert page.status_code == 200 and docs[0]["id"] in page.text
+
+
+def test_the_catalogue_offers_minimum_zone_for_every_registered_feature(client):
+    body = client.get("/v1/features").json()
+    feats = {f["name"]: f for f in (body["data"] if isinstance(body, dict) else body)}
+    for feature in FLAT:
+        assert "minimum_zone" in feats[feature]["criteria"], feature
+        assert "minimum_circumscribed" not in feats[feature]["criteria"], feature
+        assert [p["name"] for p in feats[feature]["criterion_parameters"]["minimum_zone"]] == ["zone"], feature
+        assert "zone_difference" in feats[feature]["measures"], feature
 
 
 def test_an_evaluation_scores_the_zone_difference_and_the_zone_of_a_result_without_one(client, docs):
@@ -152,6 +216,75 @@ def test_a_test_run_hands_out_and_scores_minimum_zone_circles(client, make_parti
                       json={"software": {"name": "ZoneFit", "version": "1"}, "results": results}).json()
     assert rep["verdict"] == "conformance", rep
     assert all(e["criterion"] == "minimum_zone" and "zone_difference" in e["measures"] for e in rep["evaluations"])
+
+
+@pytest.mark.parametrize("feature", sorted(FLAT))
+def test_a_minimum_zone_test_run_hands_out_constructed_datasets_of_every_registered_feature(
+        feature, client, make_participant_here):
+    key = make_participant_here()
+    r = client.post("/v1/test-runs", headers={"X-API-Key": key},
+                    json={"features": [feature], "criteria": {feature: "minimum_zone"}, "datasets_per_feature": 2,
+                          "difficulty": "higher", "mpe": {"length": "0.0000001"}})
+    assert r.status_code == 201, r.text
+    view = r.json()
+    assert [d["criterion"] for d in view["datasets"]] == ["minimum_zone", "minimum_zone"]
+    assert all("reference" not in d for d in view["datasets"])        # blind: the answer is withheld
+    ours = [fit(feature, d["points"], criterion="minimum_zone") for d in view["datasets"]]
+    assert [f.status for f in ours] == ["certified", "certified"]
+    results = [{"dataset_id": d["id"], "parameters": f.parameters} for d, f in zip(view["datasets"], ours)]
+    # the second result: the least-squares feature, whose zone over the data is wider than the minimum
+    ls = fit(feature, view["datasets"][1]["points"])
+    results[1] = {"dataset_id": view["datasets"][1]["id"], "parameters": ls.parameters}
+    rep = client.post(f"/v1/test-runs/{view['id']}/results", headers={"X-API-Key": key},
+                      json={"software": {"name": "FormFit", "version": "2"}, "results": results}).json()
+    evs = rep["evaluations"]
+    assert [e["criterion"] for e in evs] == ["minimum_zone", "minimum_zone"]
+    assert evs[0]["verdict"] == "conformance" and evs[0]["measures"]["zone_difference"]["value"] == "0"
+    assert mp.mpf(evs[1]["measures"]["zone_difference"]["value"]) > 0
+    assert evs[1]["verdict"] == "non-conformance" and rep["verdict"] == "non-conformance"
+
+
+@pytest.fixture(scope="module")
+def flat_client(tmp_path_factory):
+    from reference.datasets.dataset_file import DATASETS_DIR
+
+    docs = [json.loads((DATASETS_DIR / "open" / f"{f}-minimum-zone-average-003.json").read_text(encoding="ascii"))
+            for f in sorted(FLAT)]
+    suite = write_suite(tmp_path_factory.mktemp("flatsuite"), docs)
+    settings = Settings(data_dir=tmp_path_factory.mktemp("flatdata"), datasets_dir=suite, secret_key="test-secret")
+    with TestClient(create_app(settings)) as c:
+        yield c, docs
+
+
+def test_the_flat_minimum_zone_datasets_are_listed_shown_and_scored(flat_client):
+    client, docs = flat_client
+    body = client.get("/v1/datasets", params={"criterion": "minimum_zone"}).json()
+    assert sorted(d["id"] for d in body["data"]) == sorted(d["id"] for d in docs)
+    for d in docs:
+        r = client.get(f"/datasets/{d['id']}")
+        assert r.status_code == 200, (d["id"], r.text[:300])
+        assert f"certified {FLAT[d['feature']]} optimum" in r.text and "zone (objective)" in r.text
+        r = client.get(f"/datasets/{d['id']}/picture.svg")
+        assert r.status_code == 200 and "<svg" in r.text, (d["id"], r.text[:300])
+        e = client.post("/v1/evaluations", json={"dataset_id": d["id"], "parameters": d["reference"]["parameters"],
+                                                  "mpe": {"length": "0.000001", "angle": "0.000001"}})
+        assert e.status_code == 201, e.text
+        assert e.json()["measures"]["zone_difference"]["value"] == "0" and e.json()["verdict"] == "conformance"
+
+
+@pytest.mark.parametrize("feature", ["plane", "cone"])
+def test_fitref_compare_scores_a_flat_minimum_zone_dataset(feature, tmp_path):
+    from reference.datasets.dataset_file import DATASETS_DIR
+
+    text = (DATASETS_DIR / "open" / f"{feature}-minimum-zone-average-003.json").read_text(encoding="ascii")
+    doc = json.loads(text)
+    ds, res = tmp_path / "ds.json", tmp_path / "res.json"
+    ds.write_text(text)
+    res.write_text(json.dumps({"feature": feature, "parameters": fit(feature, doc["points"]).parameters}))
+    r = CliRunner().invoke(app, ["compare", str(ds), str(res), "--json"])
+    assert r.exit_code in (0, 1), r.output
+    out = json.loads(r.stdout)
+    assert out["criterion"] == "minimum_zone" and mp.mpf(out["measures"]["zone_difference"]["value"]) > 0
 
 
 @pytest.fixture

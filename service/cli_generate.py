@@ -32,7 +32,7 @@ def generate_command(
     from reference.errors import FitrefError
     from reference.datasets.suites import SUITES, suite_entries, write_suite
 
-    names = suite or list(SUITES)
+    names = list(dict.fromkeys(suite)) if suite else list(SUITES)   # a suite named twice is generated once
     root = out if out is not None else DATASETS_DIR
     if jobs < 1:
         typer.echo(f"fitref: jobs must be at least 1, got {jobs}", err=True)

@@ -21,6 +21,7 @@ import pytest
 
 from reference.compare import compare_dataset
 from reference.compare.submission import parse_submission
+from reference.fitting.minimax import CONTACT_CRITERIA
 
 OPEN = Path(__file__).resolve().parents[2] / "datasets" / "open"
 DIRS = ("direction", "normal")
@@ -86,6 +87,8 @@ def _cases():
         ds = json.loads(Path(f).read_text())
         if ds.get("criterion") == "directional":
             continue   # the same centre separation and radius as the orthogonal sphere, over polar rows
+        if ds.get("criterion") in CONTACT_CRITERIA:
+            continue   # scored by reference.compare.zone, with `zone`: tests/reference/test_compare_zone_features.py
         for kind in _boxes(ds):
             out.append((f, kind))
     # and every axis-aligned plane and cone of the suite, as repr strings (a plane's separation was inflated 1.8e6

@@ -96,5 +96,6 @@ def test_coplanar_points_are_refused_and_the_inscribed_sphere_is_not_offered():
     with pytest.raises(DegenerateDataError, match="coplanar"):
         fit("sphere", pts, criterion="minimum_zone")
     assert "maximum_inscribed" not in CRITERIA["sphere"]
-    with pytest.raises(UnknownFeatureError, match="available: orthogonal, directional, minimum_zone"):
+    with pytest.raises(UnknownFeatureError, match="available: orthogonal, directional, squared_lengths, quadratic_coefficients, minimum_zone, "
+                       "minimum_circumscribed"):
         fit("sphere", pts, criterion="maximum_inscribed")

@@ -153,6 +153,19 @@ def test_the_command_line_regenerates_a_dataset_and_its_manifest_row(tmp_path):
     assert json.loads((tmp_path / "manifest.json").read_text())["datasets"] == [row]
 
 
+def test_a_suite_named_twice_on_the_command_line_is_generated_once(tmp_path):
+    from typer.testing import CliRunner
+
+    from service.cli import app
+
+    row = SAMPLE[0]
+    args = ["generate", "--suite", row["suite"], "--suite", row["suite"], "--id", row["id"], "--out", str(tmp_path)]
+    out = CliRunner().invoke(app, args)
+    assert out.exit_code == 0, out.output
+    assert "1 datasets written" in out.output
+    assert json.loads((tmp_path / "manifest.json").read_text())["datasets"] == [row]
+
+
 def test_the_command_line_rejects_an_unknown_suite(tmp_path):
     from typer.testing import CliRunner
 

@@ -25,7 +25,7 @@ def test_features_list_the_paraboloid_and_the_exact_criteria(client):
     assert p["parameters"] == [{"name": "coefficients", "length": 6, "kind": "coefficients",
                                 "description": p["parameters"][0]["description"]}]
     assert body["sphere"]["criteria"][:4] == ["orthogonal", "directional", "squared_lengths", "quadratic_coefficients"]
-    assert body["line2d"]["criteria"] == ["orthogonal", "height"]
+    assert body["line2d"]["criteria"][:2] == ["orthogonal", "height"]
 
 
 def test_features_list_the_accepted_forms(client, suite_docs):

@@ -40,10 +40,11 @@ def secret_numbers(doc: dict) -> set[str]:
     """Significant-digit strings (3 or more digits) of the numbers a revealed document adds to the blind view."""
     out = set()
     design = {k: v for k, v in doc["design"].items() if k not in ("n_points", "decimals", "generator_version")}
+    public = {str(doc["n_points"])}   # the description opens with the point count, which the blind view shows too
     for text in [doc.get("description", ""), *_leaves(design), *_leaves(doc["reference"].get("parameters", {}))]:
         for tok in NUMBER.findall(text):
             sig = _significant(tok)
-            if len(sig) >= 3:
+            if len(sig) >= 3 and tok not in public:
                 out.add(sig[:6])
     return out
 

@@ -36,7 +36,7 @@ def test_the_solver_finds_the_constructed_optimum_to_28_digits_within_its_bounds
     res = fit("circle2d", [list(p) for p in con.points], criterion=criterion, digits=28)
     assert res.status == "certified" and res.certified_digits >= 28
     assert sorted(res.contact["points"]) == sorted(con.contacts)
-    assert res.optimality == ("global" if criterion == "minimum_circumscribed" else "local")
+    assert res.optimality == ("local" if criterion == "minimum_zone" else "global")
     assert set(res.parameters) == set(con.truth)
     with mp.workdps(60):
         for name, truth in con.truth.items():
@@ -170,7 +170,7 @@ def test_on_a_short_arc_the_inscribed_circle_is_centred_on_the_hull_and_a_constr
     r = 10 + rng.uniform(-0.05, 0.05, 40)
     pts = [[f"{ri * np.cos(ti):.5f}", f"{ri * np.sin(ti):.5f}"] for ri, ti in zip(r, t)]
     res = fit("circle2d", pts, criterion="maximum_inscribed")
-    assert res.status == "certified" and res.optimality == "local"
+    assert res.status == "certified" and res.optimality == "global"
     assert "hull edge" in res.contact["certificate"]
     x = np.array([[float(v) for v in p] for p in pts])
     eq = ConvexHull(x).equations
@@ -207,3 +207,141 @@ def test_duplicated_contact_points_are_handled():
         assert res.status == "certified", criterion
     res = fit("circle2d", pts, criterion="minimum_circumscribed")
     assert [mp.mpf(v) for v in res.parameters["center"]] == [0, 0] and mp.mpf(res.parameters["radius"]) == 1
+
+
+# ---------------------------------------------------------------- the global certificate of the inscribed circle
+
+def _exact_brute_force_inscribed(pts):
+    """The largest empty circle centred in the hull, by every candidate: all triples' circumcentres inside
+    the hull and every crossing of a pair's bisector with a hull edge, compared exactly."""
+    from itertools import combinations
+
+    from flint import fmpq
+    from scipy.spatial import ConvexHull
+
+    from reference.fitting.minimax.exact import circumcentre, read_points, sq_dist
+
+    Q = read_points(pts, 2, 3, "circle").q
+    hull = ConvexHull(np.array([[float(v) for v in p] for p in pts])).vertices.tolist()   # counter-clockwise
+    H = [(Q[hull[k]], Q[hull[(k + 1) % len(hull)]]) for k in range(len(hull))]
+
+    def inside(c):
+        return all((B[0] - A[0]) * (c[1] - A[1]) - (B[1] - A[1]) * (c[0] - A[0]) >= 0 for A, B in H)
+
+    def empty(c, r2):
+        return all(sq_dist(p, c) >= r2 for p in Q)
+
+    best = fmpq(0)
+    for tri in combinations(range(len(Q)), 3):
+        c = circumcentre([Q[i] for i in tri])
+        if c is not None and len(c) == 2 and inside(c):
+            r2 = sq_dist(Q[tri[0]], c)
+            if r2 > best and empty(c, r2):
+                best = r2
+    for i, j in combinations(range(len(Q)), 2):
+        P, R = Q[i], Q[j]
+        for A, B in H:
+            e = (B[0] - A[0], B[1] - A[1])
+            # A + t e equidistant from P and R: 2 (R − P)·(A + t e) = |R|² − |P|²
+            den = 2 * ((R[0] - P[0]) * e[0] + (R[1] - P[1]) * e[1])
+            if den == 0:
+                continue
+            t = ((R[0] ** 2 + R[1] ** 2 - P[0] ** 2 - P[1] ** 2)
+                 - 2 * ((R[0] - P[0]) * A[0] + (R[1] - P[1]) * A[1])) / den
+            if 0 <= t <= 1:
+                c = [A[0] + t * e[0], A[1] + t * e[1]]
+                r2 = sq_dist(P, c)
+                if r2 > best and empty(c, r2):
+                    best = r2
+    return best
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_global_inscribed_circle_agrees_with_an_exact_brute_force_over_every_candidate(seed):
+    rng = np.random.default_rng([14, 2, seed])
+    n = int(rng.integers(4, 16))
+    if seed % 2:
+        t = rng.uniform(0, 1.5, n)                      # a partial arc: the optimum tends to sit on the hull
+        x = np.c_[np.cos(t), np.sin(t)] * rng.uniform(0.95, 1.05, (n, 1))
+    else:
+        x = rng.uniform(-1, 1, (n, 2))
+    pts = [[f"{v:.3f}" for v in p] for p in x]
+    res = fit("circle2d", pts, criterion="maximum_inscribed", digits=30)
+    assert res.status == "certified" and res.optimality == "global"
+    assert "global: the Delaunay triangulation was verified exactly" in res.contact["certificate"]
+    best = _exact_brute_force_inscribed(pts)
+    with mp.workdps(60):
+        truth = mp.sqrt(mp.mpf(int(best.p)) / int(best.q))
+        assert abs(mp.mpf(res.parameters["radius"]) - truth) <= mp.mpf(res.bounds["radius"])
+        assert abs(mp.mpf(res.parameters["radius"]) - truth) <= truth * mp.mpf(10) ** -29
+
+
+def test_a_cocircular_grid_is_verified_delaunay_despite_its_ties():
+    pts = [[str(i), str(j)] for i in range(5) for j in range(4)]
+    res = fit("circle2d", pts, criterion="maximum_inscribed")
+    assert res.optimality == "global"
+    with mp.workdps(60):                                                # a unit square's half diagonal
+        assert abs(mp.mpf(res.parameters["radius"]) - mp.sqrt(mp.mpf("0.5"))) <= mp.mpf(res.bounds["radius"])
+
+
+def _kite():
+    # the diagonal 0–2 of this quadrilateral is not Delaunay: 3 lies inside the circle through 0, 1, 2
+    return [["0", "0"], ["4", "0"], ["4.2", "3"], ["0.5", "1"]]
+
+
+def test_the_exact_verification_rejects_a_triangulation_that_is_not_delaunay():
+    from types import SimpleNamespace
+
+    from scipy.spatial import Delaunay
+
+    from reference.fitting.minimax._delaunay2d import global_bound, verified_delaunay
+    from reference.fitting.minimax.exact import read_points
+
+    pts = read_points(_kite(), 2, 3, "circle")
+    good = verified_delaunay(pts.q, Delaunay(pts.x))
+    assert not isinstance(good, str)
+    bad = SimpleNamespace(simplices=np.array([[0, 1, 2], [0, 2, 3]]))
+    assert verified_delaunay(pts.q, bad) == "an interior edge is not locally Delaunay (exact in-circle test)"
+    overlapping = SimpleNamespace(simplices=np.array([[0, 1, 2], [0, 2, 3], [1, 2, 3]]))
+    assert isinstance(verified_delaunay(pts.q, overlapping), str)
+    # a radius below the true optimum cannot be proven global
+    from flint import fmpq
+    assert global_bound(pts.q, good, fmpq(1, 100)) is not None
+
+
+def _flip_one_edge(x, tri):
+    """The triangulation with one interior edge of a convex quadrilateral flipped (no longer Delaunay)."""
+    from types import SimpleNamespace
+
+    S = tri.simplices
+    for t in range(len(S)):
+        for j in range(3):
+            u = tri.neighbors[t, j]
+            if u < 0:
+                continue
+            c = S[t, j]
+            a, b = [v for k, v in enumerate(S[t]) if k != j]
+            d = [v for v in S[u] if v not in (a, b)][0]
+            def o(p, q, r):
+                return (x[q, 0] - x[p, 0]) * (x[r, 1] - x[p, 1]) - (x[q, 1] - x[p, 1]) * (x[r, 0] - x[p, 0])
+            if o(c, d, a) * o(c, d, b) < 0:                # c–d crosses a–b: the quadrilateral is convex
+                rest = [row for k, row in enumerate(S.tolist()) if k not in (t, u)]
+                return SimpleNamespace(simplices=np.array(rest + [[c, d, a], [c, d, b]]))
+    raise AssertionError("no flippable edge")
+
+
+def test_when_the_verification_fails_the_inscribed_circle_falls_back_to_local_with_a_warning(monkeypatch):
+    from reference.fitting.minimax import circle2d
+
+    rng = np.random.default_rng(7)
+    pts = [[f"{v:.3f}" for v in p] for p in rng.uniform(-1, 1, (25, 2))]
+    honest = circle2d.maximum_inscribed(pts)
+    assert honest.optimality == "global"
+    real = circle2d.verified_delaunay
+    monkeypatch.setattr(circle2d, "verified_delaunay", lambda q, tri: real(q, _flip_one_edge(tri.points, tri)))
+    res = circle2d.maximum_inscribed(pts)
+    assert res.optimality == "local"
+    assert any("the global certificate failed (an interior edge is not locally Delaunay" in w
+               for w in res.warnings)
+    assert "a strict local maximum" in res.certificate
+    assert res.parameters == honest.parameters

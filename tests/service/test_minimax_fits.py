@@ -47,7 +47,7 @@ def test_post_fits_answers_the_certified_contact_based_fit(fit_client):
         got = r.json()
         assert got == fit("circle2d", pts, criterion=criterion).to_dict()
         assert got["status"] == "certified" and sorted(got["contacts"]["points"]) == sorted(con.contacts)
-        assert got["optimality"] == ("global" if criterion == "minimum_circumscribed" else "local")
+        assert got["optimality"] == ("local" if criterion == "minimum_zone" else "global")
 
 
 # the features whose only contact-based criterion is minimum_zone (line2d, plane: global; the others: local)

@@ -40,6 +40,7 @@ from scipy.spatial import ConvexHull, Delaunay, QhullError
 from ...errors import CertificationError, DegenerateDataError
 from ...numerics.arith import arb_precision
 from .common import ContactSolution
+from ._delaunay2d import global_bound, verified_delaunay
 from .exact import Publisher, barycentric, circumcentre, circumscribed, lower_str, q_str, read_points, sq_dist
 from .radial import concentric_zone
 
@@ -250,16 +251,27 @@ def maximum_inscribed(points, *, digits: int = 30) -> ContactSolution:
     if len(on) > len(positive):
         warnings.append(f"{len(on)} points lie exactly on the inscribed circle; "
                         f"{len(on) - len(positive)} of them carry multiplier 0")
+    verified = verified_delaunay(pts.q, tri)
+    failure = verified if isinstance(verified, str) else global_bound(pts.q, verified, got["r2"])
+    if failure is None:
+        optimality = "global"
+        search = ("global: the Delaunay triangulation was verified exactly (positive triangles tiling the hull, "
+                  "every interior edge locally Delaunay by the exact in-circle test), and no Voronoi vertex "
+                  "inside the hull nor crossing of a Voronoi edge with its boundary gives a larger empty circle "
+                  "(exact comparison of squared radii)")
+    else:
+        optimality = "local"
+        search = ("a strict local maximum; the search compared every Voronoi candidate (Delaunay circumcentres "
+                  "inside the hull and Voronoi edges crossing its boundary) in float64 and proved the best exactly")
+        warnings.append(f"the global certificate failed ({failure}); the result is certified local only")
     return ContactSolution(
         feature="circle2d", criterion="maximum_inscribed",
         parameters={"center": [s for s, _ in centre], "radius": radius[0]},
         bounds={"center": [b for _, b in centre], "radius": radius[1]},
-        optimality="local", contacts=tuple(on),
+        optimality=optimality, contacts=tuple(on),
         multipliers=tuple(q_str(got["lam"][i]) for i in on),
         margin=margin,
-        certificate=(f"exact: no point lies inside the circle, {how}: a strict local maximum; the search "
-                     f"compared every Voronoi candidate (Delaunay circumcentres inside the hull and Voronoi "
-                     f"edges crossing its boundary) in float64 and proved the best exactly"),
+        certificate=f"exact: no point lies inside the circle, {how}; {search}",
         warnings=tuple(warnings),
     )
 

@@ -13,7 +13,9 @@ conditions are exact rationals (inscribed, circumscribed) or Arb balls
   nearest-point Voronoi diagram (a Delaunay circumcentre) or a crossing of a
   Voronoi edge with the hull's boundary.  Delaunay in float64 proposes every
   such candidate; the best is proven exactly (empty circle, the centre inside
-  the hull, positive multipliers: a strict local maximum).
+  the hull, positive multipliers: a strict local maximum), and then global:
+  :mod:`._delaunay2d` verifies the triangulation exactly and bounds every
+  Voronoi candidate by the proven radius (``local`` with a warning if not).
 * ``minimum_zone`` — two concentric circles of least radial separation:
   sequential linear programming (``scipy.optimize.linprog``) from several
   starts, an exchange over the near-active points' 2+2, 3+1 and 1+3 contact
@@ -21,7 +23,7 @@ conditions are exact rationals (inscribed, circumscribed) or Arb balls
   as positive multipliers; four independent active constraints with positive
   multipliers make it a strict local minimum).
 
-The two last are stated ``local``: the search covers the candidates named,
+``minimum_zone`` is stated ``local``: the search covers the candidates named,
 but no exhaustive argument is checked in exact arithmetic.
 
 References

@@ -17,6 +17,11 @@ re-certifies the published points and must find the same contacts.
   rim points at 120° whose circle is a great circle of the circumscribed
   sphere.
 
+* ``maximum_inscribed`` — four contacts on a whole sphere (a jittered
+  tetrahedron of directions, the centre inside their tetrahedron: positive
+  barycentric weights), every other point rounded and kept only where it lies
+  strictly outside, in a thin shell about the inscribed sphere.
+
 References
 ----------
 seed 000_* §1 (the sphere); seed 002_* §5.3.
@@ -35,7 +40,8 @@ from ...fitting.minimax.radial import exact_centre, zone_multipliers
 from .circle2d import _assemble, _extent, _fmt, _loguniform, _q, _recertify, _truth
 from .common import Construction
 
-__all__ = ["CONSTRUCTIONS", "construct_minimum_zone", "construct_minimum_circumscribed"]
+__all__ = ["CONSTRUCTIONS", "construct_minimum_zone", "construct_minimum_circumscribed",
+           "construct_maximum_inscribed"]
 
 _ATTEMPTS = 20
 
@@ -199,7 +205,49 @@ def construct_minimum_circumscribed(rng, level: str, n_points: int, decimals: in
     raise GenerationError("no minimum-circumscribed sphere construction was re-certified in the attempts allowed")
 
 
+def construct_maximum_inscribed(rng, level: str, n_points: int, decimals: int) -> Construction:
+    """Four contacts around the centre on a whole sphere, the rest strictly outside the inscribed sphere."""
+    for _ in range(_ATTEMPTS):
+        c0, R0, rel, _cap, tie = _design(rng, level)
+        w = max(rel * R0, 1e3 * 10.0 ** -decimals)
+        rot = Rotation.random(random_state=rng).as_matrix()
+        tet = [(0, 0), (109.47, 0), (109.47, 120), (109.47, 240)]
+        spread = {"lower": 5, "average": 10, "higher": 20}[level]
+        dirs = [_dir(t + rng.uniform(-spread, spread), p + rng.uniform(-spread, spread)) for t, p in tet]
+        cps = [_point(c0, R0, u, rot, decimals) for u in dirs]
+        Q = [[_q(v) for v in p] for p in cps]
+        c = circumcentre(Q)
+        if c is None:
+            continue
+        lam = barycentric(c, Q)
+        if lam is None or not all(v > 0 for v in lam):
+            continue
+        r2 = sq_dist(Q[0], c)
+        rf = math.sqrt(float(r2))
+        cf = np.array([float(v) for v in c])
+
+        def keep(q):
+            return sq_dist(q, c) > r2
+        n_other = max(n_points - 4, 0)
+        others = _fill(rng, n_other, cf, rot, 180.0, rf + 0.02 * w, rf + w, decimals, keep)
+        if tie:
+            others = _with_tie(rng, others, cf, rot, 180.0, rf + max(1e-4 * w, 3 * 10.0 ** -decimals),
+                               decimals, keep)
+        if len(others) < n_other:
+            continue
+        points, idx = _assemble(rng, cps, others)
+        truth = _truth(_extent(points), c, lambda: arb(r2).sqrt())
+        if not _recertify("maximum_inscribed", points, truth, idx, feature="sphere"):
+            continue
+        return Construction(points=tuple(points), truth=truth, contacts=tuple(idx),
+                            description=(f"{len(points)} points on a whole sphere about an inscribed sphere of "
+                                         f"radius {rf:.4g} with four contacts around its centre"
+                                         + (", one point nearly tied" if tie else "")))
+    raise GenerationError("no maximum-inscribed sphere construction was re-certified in the attempts allowed")
+
+
 CONSTRUCTIONS = {
     "minimum_zone": construct_minimum_zone,
     "minimum_circumscribed": construct_minimum_circumscribed,
+    "maximum_inscribed": construct_maximum_inscribed,
 }

@@ -1,4 +1,4 @@
-"""Contact-based spheres (issue 14): minimum zone and minimum circumscribed.
+"""Contact-based spheres (issue 14): minimum zone, minimum circumscribed and maximum inscribed.
 
 Constructed cases with the exact optimum known (reference.datasets.contacts.sphere),
 an independent float64 search from perturbed starts, an exact rigid motion, and
@@ -37,6 +37,8 @@ def test_the_solver_finds_the_constructed_sphere_to_28_digits_within_its_bounds(
     assert res.status == "certified" and res.certified_digits >= 28
     assert sorted(res.contact["points"]) == sorted(con.contacts)
     assert res.optimality == ("global" if criterion == "minimum_circumscribed" else "local")
+    if criterion == "maximum_inscribed":
+        assert "a strict local maximum" in res.contact["certificate"] and mp.mpf(res.contact["margin"]) > 0
     with mp.workdps(60):
         for name, truth in con.truth.items():
             for t, g, b in zip(_flat(truth), _flat(res.parameters[name]), _flat(res.bounds[name])):
@@ -59,20 +61,33 @@ def test_an_slsqp_search_from_perturbed_starts_reaches_the_constructed_sphere(cr
         def dist(v):
             return np.sqrt(((x - v[:3]) ** 2).sum(1))
         zone = criterion == "minimum_zone"
-        cons = [{"type": "ineq", "fun": lambda v: v[3] - dist(v)}]
+        inscribed = criterion == "maximum_inscribed"
+        if inscribed:
+            # max r with |p − c| ≥ r for every point and c inside the hull (scipy's facet equations)
+            from scipy.spatial import ConvexHull
+            eq = ConvexHull(x).equations
+            cons = [{"type": "ineq", "fun": lambda v: dist(v) - v[3]},
+                    {"type": "ineq", "fun": lambda v: -(eq[:, :3] @ v[:3] + eq[:, 3])}]
+        else:
+            cons = [{"type": "ineq", "fun": lambda v: v[3] - dist(v)}]
         if zone:
             cons.append({"type": "ineq", "fun": lambda v: dist(v) - v[4]})
         rng = np.random.default_rng(k)
         for _ in range(3):
             c0 = rng.normal(size=3) * 0.01 * size
             d0 = dist(np.r_[c0, 0.0])
-            v0 = np.r_[c0, d0.max(), d0.min()] if zone else np.r_[c0, d0.max()]
-            r = minimize(lambda v: v[3] - v[4] if zone else v[3], v0, method="SLSQP", constraints=cons,
-                         options={"ftol": 1e-15 * size, "maxiter": 1000})
+            v0 = np.r_[c0, d0.max(), d0.min()] if zone else np.r_[c0, d0.min() if inscribed else d0.max()]
+            r = minimize(lambda v: v[3] - v[4] if zone else (-v[3] if inscribed else v[3]), v0, method="SLSQP",
+                         constraints=cons, options={"ftol": 1e-15 * size, "maxiter": 1000})
             d = dist(r.x)
-            got = d.max() - d.min() if zone else d.max()      # the float answer's true objective
-            assert got >= ref - 1e-11 * size
-            assert got <= ref + max(1e-6 * ref, 1e-9 * size), (got, ref)
+            got = d.max() - d.min() if zone else (d.min() if inscribed else d.max())   # its true objective
+            if inscribed:
+                assert np.all(eq[:, :3] @ r.x[:3] + eq[:, 3] <= 1e-9 * size)
+                assert got <= ref + 1e-11 * size
+                assert got >= ref - max(1e-6 * ref, 1e-9 * size), (got, ref)
+            else:
+                assert got >= ref - 1e-11 * size
+                assert got <= ref + max(1e-6 * ref, 1e-9 * size), (got, ref)
 
 
 def test_an_exact_rigid_motion_keeps_the_zone():
@@ -91,10 +106,38 @@ def test_an_exact_rigid_motion_keeps_the_zone():
                 mp.mpf(r0.bounds[key]) + mp.mpf(r1.bounds[key])
 
 
-def test_coplanar_points_are_refused_and_the_inscribed_sphere_is_not_offered():
+def test_coplanar_points_are_refused_for_every_contact_criterion():
     pts = [["0", "0", "1"], ["1", "0", "1"], ["0", "1", "1"], ["1", "1", "1"], ["2", "3", "1"], ["5", "1", "1"]]
-    with pytest.raises(DegenerateDataError, match="coplanar"):
-        fit("sphere", pts, criterion="minimum_zone")
-    assert "maximum_inscribed" not in CRITERIA["sphere"]
-    with pytest.raises(UnknownFeatureError, match="available: orthogonal, directional, minimum_zone"):
-        fit("sphere", pts, criterion="maximum_inscribed")
+    assert "maximum_inscribed" in CRITERIA["sphere"]
+    for criterion in ("minimum_zone", "maximum_inscribed"):
+        with pytest.raises(DegenerateDataError, match="coplanar"):
+            fit("sphere", pts, criterion=criterion)
+
+
+def test_an_exact_rigid_motion_keeps_the_inscribed_sphere():
+    con = _build("maximum_inscribed", "average", 1)
+    Rm = [[Decimal("0.36"), Decimal("0.48"), Decimal("-0.8")], [Decimal("-0.8"), Decimal("0.6"), Decimal(0)],
+          [Decimal("0.48"), Decimal("0.64"), Decimal("0.6")]]
+    moved = [[str(sum(Rm[i][j] * Decimal(p[j]) for j in range(3)) - Decimal("7.25")) for i in range(3)]
+             for p in con.points]
+    r0 = fit("sphere", [list(p) for p in con.points], criterion="maximum_inscribed")
+    r1 = fit("sphere", moved, criterion="maximum_inscribed")
+    assert sorted(r0.contact["points"]) == sorted(r1.contact["points"]) == sorted(con.contacts)
+    with mp.workdps(60):
+        assert abs(mp.mpf(r0.parameters["radius"]) - mp.mpf(r1.parameters["radius"])) <= \
+            mp.mpf(r0.bounds["radius"]) + mp.mpf(r1.bounds["radius"])
+
+
+def test_an_inscribed_sphere_centred_on_the_hull_boundary_is_refused_not_misreported():
+    """A thin cap: the largest empty sphere centred in the hull sits on its flat face, which is not certified."""
+    from reference.errors import CertificationError
+    from reference.fitting.minimax.sphere import maximum_inscribed
+
+    rng = np.random.default_rng(4)
+    th, ph = rng.uniform(0, 0.5, 40), rng.uniform(0, 2 * np.pi, 40)
+    x = 10 * np.c_[np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)]
+    pts = [[f"{v:.5f}" for v in p] for p in x]
+    with pytest.raises(CertificationError, match="on the hull's boundary"):
+        maximum_inscribed(pts)
+    res = fit("sphere", pts, criterion="maximum_inscribed")
+    assert res.status == "uncertified" and res.parameters == {}

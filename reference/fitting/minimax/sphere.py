@@ -166,11 +166,11 @@ def maximum_inscribed(points, *, digits: int = 30) -> ContactSolution:
         got = _prove(pts, tet)
         if got is not None and (best is None or got["r2"] > best[1]["r2"]):
             best = (value, got)
-    if best is None:
-        raise CertificationError("no inscribed sphere among the Delaunay circumcentres could be proven optimal")
-    if boundary > best[0] * (1 + 1e-9):
+    if boundary > (0.0 if best is None else best[0] * (1 + 1e-9)):
         raise CertificationError("the largest empty sphere has its centre on the hull's boundary, "
                                  "which fitref does not certify for spheres")
+    if best is None:
+        raise CertificationError("no inscribed sphere among the Delaunay circumcentres could be proven optimal")
     got = best[1]
     pub = Publisher(digits, pts.extent)
     centre = [pub.rational(v, position=True) for v in got["c"]]

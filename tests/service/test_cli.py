@@ -191,7 +191,7 @@ def test_unknown_criterion(tmp_path):
     f = _write(tmp_path, _sphere_points())
     _bad(["fit", "sphere", f, "--criterion", "minimax"],
          "the criterion 'minimax' is not available for a sphere; available: orthogonal, directional, squared_lengths, "
-         "quadratic_coefficients, minimum_zone, minimum_circumscribed")
+         "quadratic_coefficients, minimum_zone, minimum_circumscribed, maximum_inscribed")
 
 
 def test_bad_digits_and_sigma(tmp_path):

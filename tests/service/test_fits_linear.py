@@ -47,7 +47,8 @@ def test_fitref_fit_names_the_new_criteria_when_one_is_wrong(tmp_path):
     r = runner.invoke(app, ["fit", "sphere", str(f), "--criterion", "height"])
     assert r.exit_code == 2
     assert r.stderr == ("fitref: the criterion 'height' is not available for a sphere; available: orthogonal, "
-                        "directional, squared_lengths, quadratic_coefficients, minimum_zone, minimum_circumscribed\n")
+                        "directional, squared_lengths, quadratic_coefficients, minimum_zone, minimum_circumscribed, "
+                        "maximum_inscribed\n")
 
 
 def test_post_fits_by_squared_lengths_and_paraboloid_height(fit_client):

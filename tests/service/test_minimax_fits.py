@@ -299,3 +299,23 @@ def make_participant_here(client):
         with Session(client.app.state.engine) as s, s.begin():
             return crud.create_participant(session=s, name=f"zone-{secrets.token_hex(4)}")[1]
     return make
+
+
+def test_the_maximum_inscribed_sphere_through_fitref_fit_and_post_fits(tmp_path, fit_client):
+    from reference.datasets.contacts.sphere import CONSTRUCTIONS as SPHERES
+
+    con = SPHERES["maximum_inscribed"](np.random.default_rng(7), "average", 30, 6)
+    pts = [list(p) for p in con.points]
+    f = tmp_path / "pts.txt"
+    f.write_text("\n".join(" ".join(p) for p in pts) + "\n")
+    r = CliRunner().invoke(app, ["fit", "sphere", str(f), "--criterion", "maximum_inscribed"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert doc["status"] == "certified" and doc["optimality"] == "local"
+    assert sorted(doc["contacts"]["points"]) == sorted(con.contacts)
+    with mp.workdps(50):
+        assert abs(mp.mpf(doc["parameters"]["radius"]) - mp.mpf(con.truth["radius"])) <= \
+            mp.mpf(doc["bounds"]["radius"]) + mp.mpf(con.truth["radius"]) * mp.mpf(10) ** -39
+    got = fit_client.post("/v1/fits", json={"feature": "sphere", "criterion": "maximum_inscribed", "points": pts})
+    assert got.status_code == 200, got.text
+    assert got.json() == fit("sphere", pts, criterion="maximum_inscribed").to_dict()

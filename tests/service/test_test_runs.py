@@ -123,7 +123,8 @@ def test_a_run_can_ask_for_a_criterion_per_feature(client, make_participant):
     assert e["detail"] == "a criterion is given for 'circle3d', which is not among the run's features"
     e = error_of(_order(client, key, criteria={"sphere": "chebyshev"}), 422)
     assert e["detail"] == ("the criterion 'chebyshev' is not available for a sphere; available: orthogonal, "
-                           "directional, squared_lengths, quadratic_coefficients, minimum_zone, minimum_circumscribed")
+                           "directional, squared_lengths, quadratic_coefficients, minimum_zone, minimum_circumscribed, "
+                           "maximum_inscribed")
 
 
 def test_a_run_of_the_exact_criteria_hands_out_blind_datasets_and_scores_them_by_their_criterion(

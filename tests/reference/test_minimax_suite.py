@@ -206,6 +206,15 @@ def _slsqp(criterion, x, c0, size):
 
     def dist(v):
         return np.sqrt(((x - v[:3]) ** 2).sum(1))
+    if criterion == "maximum_inscribed":
+        # max r with every point at least r away and the centre inside the hull
+        from scipy.spatial import ConvexHull
+        eq = ConvexHull(x).equations
+        cons = [{"type": "ineq", "fun": lambda v: dist(v) - v[3]},
+                {"type": "ineq", "fun": lambda v: -(eq[:, :3] @ v[:3] + eq[:, 3])}]
+        r = minimize(lambda v: -v[3], np.r_[c0, dist(np.r_[c0, 0.0]).min()], method="SLSQP", constraints=cons,
+                     options={"ftol": 1e-15 * size, "maxiter": 1000})
+        return r.x[:3]
     cons = [{"type": "ineq", "fun": lambda v: v[3] - dist(v)}]
     if zone:
         cons.append({"type": "ineq", "fun": lambda v: dist(v) - v[4]})

@@ -345,3 +345,16 @@ def test_when_the_verification_fails_the_inscribed_circle_falls_back_to_local_wi
                for w in res.warnings)
     assert "a strict local maximum" in res.certificate
     assert res.parameters == honest.parameters
+
+
+def test_over_the_exact_work_budget_the_inscribed_circle_falls_back_to_local(monkeypatch):
+    from reference.fitting.minimax import _delaunay2d, circle2d
+
+    rng = np.random.default_rng(9)
+    t = rng.uniform(0, 1.2, 30)                 # an arc: thin triangles with circumcircles larger than the optimum
+    pts = [[f"{10 * np.cos(a):.4f}", f"{10 * np.sin(a):.4f}"] for a in t]
+    assert circle2d.maximum_inscribed(pts).optimality == "global"
+    monkeypatch.setattr(_delaunay2d, "CLIP_BUDGET", 0)
+    res = circle2d.maximum_inscribed(pts)
+    assert res.optimality == "local"
+    assert any("exceeds the budget" in w for w in res.warnings)

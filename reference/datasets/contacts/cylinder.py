@@ -13,6 +13,21 @@ rounding, the truth is recomputed from the rounded contacts: the six equations
 (each contact's distance to the axis equal to its radius) solved at 80 digits
 by mpmath, the multipliers re-checked positive and every other point checked
 inside by half the margin.  The optimum is local.
+
+The minimum-circumscribed cylinder (a shaft's circumscribed size): five
+contacts on the cylinder of radius R, two at the ends of the length, their
+directions vᵢ and positions tᵢ drawn until Σ λᵢvᵢ = 0, Σ λᵢtᵢvᵢ = 0 has a
+solution with every λᵢ clearly positive (the contact directions positively
+span the plane normal to the axis, moments included: the pattern of
+:func:`reference.datasets.contacts.line3d.pattern`); every other point lies
+at a distance in [R − f, R − 2m] from the axis (f the form deviation, m the
+margin), i.e. near the surface like a measured shaft.  After rounding the
+truth is recomputed from the rounded contacts (five equal distances to the
+axis at 80 digits, :func:`reference.datasets.contacts.line3d.enclosing_axis`),
+the multipliers re-checked positive and every other point inside by half the
+margin.  The optimum is local; a drawing where a float64 search from 27 axis
+directions finds a smaller cylinder about another axis (few points on a short
+shaft) is rejected and drawn again.
 """
 from __future__ import annotations
 
@@ -25,10 +40,11 @@ import numpy as np
 from reference.datasets.contacts.common import Construction
 from reference.datasets.contacts.line2d import canonical, common_margin, grid_vector, loguniform, settings, text, \
     truth_strings
+from reference.datasets.contacts.line3d import enclosing_axis, pattern
 from reference.errors import GenerationError, InputError
 from reference.numerics.numbers import centroid
 
-__all__ = ["CONSTRUCTIONS", "construct_minimum_zone"]
+__all__ = ["CONSTRUCTIONS", "construct_minimum_zone", "construct_minimum_circumscribed"]
 
 SIDES = (1, -1, 1, -1, 1, -1)
 LENGTH = {"lower": (1.0, 2.0), "average": (0.5, 3.0), "higher": (0.2, 1.0)}
@@ -157,4 +173,71 @@ def _truth(strings, contact_pos, centre, u, e1, e2, R, w, m) -> dict:
                              ("point",), ("direction",), ext)
 
 
-CONSTRUCTIONS = {"minimum_zone": construct_minimum_zone}
+# a shaft's length over its radius, by level (short shafts determine their axis less well)
+SHAFT_LENGTH = {"lower": (1.5, 3.0), "average": (1.0, 3.0), "higher": (0.5, 1.5)}
+
+
+def _better_axis_found(strings, R2: float) -> bool:
+    """True if a float64 search (SLSQP from the three principal axes and 24 fixed directions) finds a cylinder
+    containing the points with R² smaller than R2 by more than 1e-9 (relative): another, better local optimum."""
+    from reference.fitting.minimax.line3d import float_search
+
+    X = np.array([[float(x) for x in p] for p in strings])
+    Y = X - X.mean(axis=0)
+    dirs = list(np.linalg.svd(Y, full_matrices=False)[2]) + list(np.random.default_rng(0).normal(size=(24, 3)))
+    best = float_search(Y, [(np.zeros(3), v) for v in dirs])
+    return best[0] < R2 * (1 - 1e-9)
+
+
+def construct_minimum_circumscribed(rng: np.random.Generator, level: str, n_points: int,
+                                    decimals: int) -> Construction:
+    """A point set with a known locally optimal minimum circumscribed cylinder (see the module text)."""
+    st = settings(level)
+    if n_points < 5:
+        raise InputError(f"a minimum-circumscribed cylinder construction needs at least 5 points, got {n_points}")
+    step = 10.0 ** -decimals
+    for _ in range(20):
+        R = loguniform(rng, *st["size"])
+        f = max(R * loguniform(rng, *st["zone"]), 2000 * step)
+        R = max(R, 10 * f)
+        L = R * rng.uniform(*SHAFT_LENGTH[level])
+        m = common_margin(st, f, decimals) / 2
+        Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        u, e1, e2 = Q[:, 0], Q[:, 1], Q[:, 2]
+        centre = rng.uniform(*st["position"], size=3)
+        t, phi, _ = pattern(rng, L)
+        contacts = [grid_vector(centre + ti * u + R * (math.cos(a) * e1 + math.sin(a) * e2), decimals)
+                    for ti, a in zip(t, phi)]
+        inner = []
+        while len(inner) < n_points - 5:
+            ti = rng.uniform(-L / 2, L / 2)
+            rho = rng.uniform(R - f, R - 2 * m)
+            a = rng.uniform(0, 2 * math.pi)
+            inner.append(grid_vector(centre + ti * u + rho * (math.cos(a) * e1 + math.sin(a) * e2), decimals))
+        pts = contacts + inner
+        order = rng.permutation(len(pts))
+        published = [pts[i] for i in order]
+        where = {int(j): k for k, j in enumerate(order)}
+        contact_idx = tuple(sorted(where[i] for i in range(5)))
+        strings = [[text(x, decimals) for x in p] for p in published]
+        with mp.workdps(80):
+            point, dh, s2, ext = enclosing_axis(strings, contact_idx, centre, u, e1, e2, R, m)
+            truth = truth_strings({"point": point, "direction": dh, "radius": mp.sqrt(s2)}, ("point",),
+                                  ("direction",), ext)
+        # few points on a short shaft can fit a smaller cylinder about another axis: draw again
+        if not _better_axis_found(strings, float(s2)):
+            break
+    else:
+        raise GenerationError("every drawn shaft had a smaller enclosing cylinder about another axis")
+    return Construction(
+        points=tuple(tuple(p) for p in strings),
+        truth=truth,
+        contacts=contact_idx,
+        description=(f"A minimum-circumscribed cylinder (a shaft) of radius {R:.3g} and length {L:.3g}: five "
+                     f"contacts on it, two at its ends, with positive multipliers, {n_points - 5} points within "
+                     f"{f:.2g} of the surface and inside by at least {m:.2g}; no smaller cylinder about another "
+                     f"axis was found by a float64 search from 27 directions."),
+    )
+
+
+CONSTRUCTIONS = {"minimum_zone": construct_minimum_zone, "minimum_circumscribed": construct_minimum_circumscribed}

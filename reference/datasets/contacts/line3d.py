@@ -31,7 +31,7 @@ from reference.datasets.contacts.line2d import (
 from reference.errors import GenerationError, InputError
 from reference.numerics.numbers import centroid
 
-__all__ = ["CONSTRUCTIONS", "construct_minimum_zone"]
+__all__ = ["CONSTRUCTIONS", "construct_minimum_zone", "enclosing_axis", "pattern"]
 
 N_CONTACTS = 5
 
@@ -41,7 +41,8 @@ def _frame(rng):
     return Q[:, 0], Q[:, 1], Q[:, 2]
 
 
-def _pattern(rng, L):
+def pattern(rng, L):
+    """Axial positions (two at the ends) and angles of five contacts whose multipliers are positive."""
     for _ in range(500):
         t = np.concatenate([[-L / 2, L / 2], rng.uniform(-L / 2, L / 2, size=3)])
         phi = rng.uniform(0, 2 * np.pi, size=5)
@@ -74,7 +75,7 @@ def construct_minimum_zone(rng: np.random.Generator, level: str, n_points: int, 
     m = common_margin(st, w, decimals) / 2
     u, e1, e2 = _frame(rng)
     centre = rng.uniform(*st["position"], size=3)
-    t, phi, _ = _pattern(rng, L)
+    t, phi, _ = pattern(rng, L)
     contacts = [grid_vector(centre + ti * u + R * (math.cos(f) * e1 + math.sin(f) * e2), decimals)
                 for ti, f in zip(t, phi)]
     inner = []
@@ -101,6 +102,20 @@ def construct_minimum_zone(rng: np.random.Generator, level: str, n_points: int, 
 
 
 def _truth(strings, contact_idx, centre, u, e1, e2, R, m) -> dict:
+    with mp.workdps(80):
+        point, dh, s, ext = enclosing_axis(strings, contact_idx, centre, u, e1, e2, R, m)
+        return truth_strings({"point": point, "direction": dh, "zone": 2 * mp.sqrt(s)}, ("point",),
+                             ("direction",), ext)
+
+
+def enclosing_axis(strings, contact_idx, centre, u, e1, e2, R, m):
+    """The axis and R² of the cylinder through the rounded contacts, at 80 digits, re-checked.
+
+    Returns (point, unit direction, R², the data's extent about its centroid)
+    as mpmath numbers; raises GenerationError when a multiplier is not
+    positive or a point is not inside by half the margin m.  Shared with the
+    cylinder's minimum-circumscribed construction.
+    """
     with mp.workdps(80):
         P = [[_mpf(x) for x in p] for p in strings]
         C = [P[i] for i in contact_idx]
@@ -144,8 +159,7 @@ def _truth(strings, contact_idx, centre, u, e1, e2, R, m) -> dict:
         tt = sum((c0[k] - a[k]) * dh[k] for k in range(3))
         point = [a[k] + tt * dh[k] for k in range(3)]
         ext = max(abs(x - ci) for p in P for x, ci in zip(p, c0))
-        return truth_strings({"point": point, "direction": dh, "zone": 2 * mp.sqrt(s)}, ("point",),
-                             ("direction",), ext)
+        return point, dh, s, ext
 
 
 CONSTRUCTIONS = {"minimum_zone": construct_minimum_zone}

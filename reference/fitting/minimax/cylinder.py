@@ -23,12 +23,13 @@ import numpy as np
 from flint import arb, fmpq
 from scipy.optimize import minimize
 
-from reference.errors import CertificationError, DegenerateDataError, FitrefError
+from reference.errors import CertificationError, DegenerateDataError, FitrefError, InputError
 from reference.fitting.minimax import _contact, _flat
 from reference.fitting.minimax.common import ContactSolution
-from reference.fitting.minimax.line3d import _complement, _constraint_jacobian, _line_of, chart_of
+from reference.fitting.minimax.line3d import _complement, _constraint_jacobian, _line_of, certified_enclosing, \
+    chart_of
 
-__all__ = ["SOLVERS", "solve_minimum_zone"]
+__all__ = ["SOLVERS", "solve_minimum_zone", "solve_minimum_circumscribed"]
 
 N_Q = 4
 
@@ -188,4 +189,76 @@ def _publish(ip, chart, got, contacts, digits, n_starts) -> ContactSolution:
     )
 
 
-SOLVERS = {"minimum_zone": solve_minimum_zone}
+def solve_minimum_circumscribed(points, *, digits: int = 30) -> ContactSolution:
+    """The smallest cylinder containing every point (ISO 14405's circumscribed size of a shaft); local.
+
+    min R over axes (a, u) with every point's distance to the axis at most R:
+    the same problem as line3d's minimum zone (whose ``zone`` is 2R), solved
+    and certified by :func:`reference.fitting.minimax.line3d.certified_enclosing`
+    (SLSQP on the epigraph form in R² from the least-squares line, its
+    principal axis, rotations of it and axes through extreme points, and —
+    for short, wide shafts whose axis is not the principal one — the
+    least-squares cylinder's axis, rotations of it and all three principal
+    axes, as for the minimum zone above; the
+    contact exchange; Krawczyk on the contacts' KKT system, positive
+    multipliers, every other point strictly inside, second-order sufficiency
+    when fewer than five contacts).  Generically five contacts, their
+    directions about the axis spread so that the multipliers are positive.
+    Only the published ``radius`` differs: R itself.
+    """
+    if isinstance(points, (list, tuple)) and len(points) < 5:
+        raise InputError(f"a minimum-circumscribed cylinder needs at least 5 points, got {len(points)}")
+    ip, chart, got, contacts, n_starts = certified_enclosing(points, digits=digits, feature="cylinder",
+                                                             more_starts=_starts)
+    with _flat.with_precision(digits):
+        return _publish_circumscribed(ip, chart, got, contacts, digits, n_starts)
+
+
+def _axis_of(ip, chart, q):
+    """The canonical axis (a point nearest the data's centroid offset, a unit direction with a sign) in arb."""
+    a0, u0, e1, e2 = chart
+    a = [arb(a0[k]) + q[0] * e1[k] + q[1] * e2[k] for k in range(3)]
+    u = [arb(u0[k]) + q[2] * e1[k] + q[3] * e2[k] for k in range(3)]
+    big = max(range(3), key=lambda k: abs(float(u[k].mid())))
+    if not (u[big] > 0 or u[big] < 0):
+        raise CertificationError("the cylinder's direction could not be given a sign")
+    if u[big] < 0:
+        u = [-x for x in u]
+    norm = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt()
+    d = [x / norm for x in u]
+    t = a[0] * d[0] + a[1] * d[1] + a[2] * d[2]
+    c0 = [fmpq(*Decimal(c).as_integer_ratio()) for c in ip.c0]
+    return [arb(c0[k]) + a[k] - t * d[k] for k in range(3)], d
+
+
+def _publish_circumscribed(ip, chart, got, contacts, digits, n_starts) -> ContactSolution:
+    sig = digits + 6
+    point, d = _axis_of(ip, chart, got.box[:N_Q])
+    R = got.box[N_Q].sqrt()
+    mids = [_flat.fmpq_of_arb(x.mid()) for x in point]
+    pub_p = _flat.publish_arb(point, _flat.position_scale(ip, mids), sig)
+    pub_d = _flat.publish_arb(d, fmpq(1), sig)
+    pub_r = _flat.publish_arb([R], _flat.fmpq_of_arb(R.mid()), sig)
+    # the margin is certified on squared distances, R² − dᵢ² ≥ m, so R − dᵢ ≥ m / (R + dᵢ) ≥ m / (2R)
+    margin = got.margin / (2 * R)
+    how = ("the Lagrangian's Hessian proven positive definite on the contacts' tangent space" if got.second_order
+           else "the contacts pin the optimum (a regular square active set: first-order sufficient)")
+    cert = (f"the optimality conditions of {len(contacts)} contacts on the cylinder enclosed by Krawczyk's "
+            f"test in ball arithmetic, every multiplier proven positive and every other point proven strictly "
+            f"inside; {how}; the search ran SLSQP from {n_starts} starts (least squares, the principal axis and "
+            f"rotations of it, axes through the extreme points, the least-squares cylinder's axis and rotations of it, "
+            f"the three principal axes) and certified the best")
+    return ContactSolution(
+        feature="cylinder",
+        criterion="minimum_circumscribed",
+        parameters={"point": pub_p.text, "direction": pub_d.text, "radius": pub_r.text[0]},
+        bounds={"point": pub_p.bound, "direction": pub_d.bound, "radius": pub_r.bound[0]},
+        optimality="local",
+        contacts=tuple(contacts),
+        multipliers=tuple(_flat.lower_decimal(x) for x in got.multipliers),
+        margin=_flat.lower_decimal(margin),
+        certificate=cert,
+    )
+
+
+SOLVERS = {"minimum_zone": solve_minimum_zone, "minimum_circumscribed": solve_minimum_circumscribed}

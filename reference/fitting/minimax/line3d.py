@@ -163,11 +163,26 @@ def _contacts_of(r_vals, s, tol=1e-7):
 
 def solve_minimum_zone(points, *, digits: int = 30) -> ContactSolution:
     """The narrowest cylinder containing every point, around a line; a local certificate."""
-    ip = _flat.integer_points(points, 3, "line3d", 5)
+    ip, chart, got, contacts, n_starts = certified_enclosing(points, digits=digits, feature="line3d")
+    with _flat.with_precision(digits):
+        return _publish(ip, chart, got, contacts, digits, n_starts)
+
+
+def certified_enclosing(points, *, digits: int, feature: str, more_starts=None):
+    """The smallest cylinder containing every point, certified locally: (ip, chart, Certified, contacts, starts).
+
+    Shared by line3d's minimum zone (its diameter) and the cylinder's minimum
+    circumscribed feature (its radius): both minimise R with every point's
+    distance to the axis at most R.  ``more_starts(points, Y, c0)`` adds
+    starting axes [(a, u)] (in the centred coordinates Y) to line3d's own.
+    """
+    ip = _flat.integer_points(points, 3, feature, 5)
     Y = ip.floats
     if np.linalg.matrix_rank(Y - Y[0], tol=1e-12 * max(np.abs(Y).max(), 1e-300)) < 2:
-        raise DegenerateDataError("the points are collinear or coincide, so their minimum zone is not a cylinder")
-    starts = _starts(points, Y, np.array([float(c) for c in ip.c0]))
+        raise DegenerateDataError(f"the points are collinear or coincide, so they do not determine a {feature}'s "
+                                  f"enclosing cylinder")
+    c0 = np.array([float(c) for c in ip.c0])
+    starts = _starts(points, Y, c0) + (list(more_starts(points, Y, c0)) if more_starts else [])
     s, a, u = float_search(Y, starts)
     with _flat.with_precision(digits):
         bits = _flat.arb_bits(digits)
@@ -181,10 +196,9 @@ def solve_minimum_zone(points, *, digits: int = 30) -> ContactSolution:
         got, contacts = _contact.exchange_and_certify(prob, pts, cols, [s], proposed, bits, s)
         if got is None:
             raise CertificationError(
-                "the minimum-zone line3d could not be certified: its contacts are tied or degenerate "
-                "(more contacts than parameters, or a multiplier that is not provably positive)")
-        contacts = [i for i, _ in contacts]
-        return _publish(ip, chart, got, contacts, digits, len(starts))
+                f"the smallest cylinder around the {feature}'s points could not be certified: its contacts are "
+                f"tied or degenerate (more contacts than parameters, or a multiplier that is not provably positive)")
+        return ip, chart, got, [i for i, _ in contacts], len(starts)
 
 
 def _publish(ip, chart, got, contacts, digits, n_starts) -> ContactSolution:

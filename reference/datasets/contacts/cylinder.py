@@ -174,7 +174,7 @@ def _truth(strings, contact_pos, centre, u, e1, e2, R, w, m) -> dict:
 
 
 # a shaft's length over its radius, by level (short shafts determine their axis less well)
-SHAFT_LENGTH = {"lower": (1.5, 3.0), "average": (1.0, 3.0), "higher": (0.5, 1.5)}
+SHAFT_LENGTH = {"lower": (1.5, 3.0), "average": (1.0, 3.0), "higher": (0.8, 2.0)}
 
 
 def _better_axis_found(strings, R2: float) -> bool:
@@ -196,7 +196,7 @@ def construct_minimum_circumscribed(rng: np.random.Generator, level: str, n_poin
     if n_points < 5:
         raise InputError(f"a minimum-circumscribed cylinder construction needs at least 5 points, got {n_points}")
     step = 10.0 ** -decimals
-    for _ in range(20):
+    for _ in range(40):
         R = loguniform(rng, *st["size"])
         f = max(R * loguniform(rng, *st["zone"]), 2000 * step)
         R = max(R, 10 * f)

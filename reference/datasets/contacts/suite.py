@@ -48,14 +48,17 @@ class ContactDesign:
 
 
 # a feature whose contacts outnumber a level's fewest points: at least its contacts (the cone's seven,
-# reference.datasets.contacts.cone); the others' designs are untouched by this
-_FEWEST = {"cone": 7}
+# reference.datasets.contacts.cone); the others' designs are untouched by this.  A (feature, criterion) key:
+# the circumscribed cylinder needs 16 points, since a handful of points on a shaft usually fits a smaller
+# cylinder about another axis (reference.datasets.contacts.cylinder rejects such drawings)
+_FEWEST = {"cone": 7, ("cylinder", "minimum_circumscribed"): 16}
 
 
 def contact_design(feature, criterion, level, rng) -> ContactDesign:
     (lo, hi), decimals = _LEVELS[level]
     n = int(np.exp(rng.uniform(np.log(lo), np.log(hi + 1))))
-    return ContactDesign(feature, criterion, level, max(n, lo, _FEWEST.get(feature, 0)), decimals,
+    return ContactDesign(feature, criterion, level, max(n, lo, _FEWEST.get(feature, 0), _FEWEST.get((feature, criterion), 0)),
+                         decimals,
                          int(rng.integers(0, 2**31 - 1)))
 
 

@@ -90,7 +90,8 @@ def test_a_float64_minimax_search_from_perturbed_starts_reaches_the_reference(ro
         assert got <= ref + max(1e-6 * ref, 1e-10 * size), (row["id"], got, ref)
 
 
-# --- the features with an axis or a normal (minimum zone only): SLSQP on the smooth form of the zone ---------
+# --- the features with an axis or a normal (minimum zone; the circumscribed cylinder as the zone of a line in
+# space): SLSQP on the smooth form of the zone ---------
 
 _AXIAL = ("line2d", "plane", "line3d", "cylinder", "cone")
 
@@ -171,7 +172,13 @@ def _check_axial(row, doc):
     g = x.mean(axis=0)
     x = x - g
     size = float(np.max(np.abs(x)))
-    ref = float(P["zone"])
+    if (feature, row["criterion"]) == ("cylinder", "minimum_circumscribed"):
+        # the smallest enclosing cylinder is a line in space's minimum zone: its diameter is that zone
+        feature, ref = "line3d", 2 * float(P["radius"])
+        pert = 0.01 * float(P["radius"])        # perturbed starts: 1 % of the radius (a diameter is no small step)
+    else:
+        ref = float(P["zone"])
+        pert = max(ref, 1e-6 * size)
     if feature == "line2d":     # the strip's normal
         u_ref = np.array([-float(P["direction"][1]), float(P["direction"][0])])
     else:
@@ -187,16 +194,18 @@ def _check_axial(row, doc):
     B = _complement(u_ref / np.linalg.norm(u_ref))
     for _ in range(3):
         # a start a few zones off the optimum: the axis moved by about the zone, tilted by about zone/extent
-        u0 = u_ref + (rng.normal(size=len(B)) * 3 * max(ref, 1e-6 * size) / size) @ B
+        u0 = u_ref + (rng.normal(size=len(B)) * 3 * pert / size) @ B
         u0 = u0 / np.linalg.norm(u0)
-        a0 = a_ref + (rng.normal(size=len(B)) * max(ref, 1e-6 * size) @ B if feature not in ("line2d", "plane")
+        a0 = a_ref + (rng.normal(size=len(B)) * pert @ B if feature not in ("line2d", "plane")
                       else 0)
         p0 = None if psi is None else psi * (1 + 1e-3 * rng.normal())
         assert _axial_zone(feature, x, a0, u0, p0) > ref, row["id"]        # the start is not the optimum
         a, u, p = a0, u0, p0
-        for _ in range(4):      # re-charted about the last answer: the tilt chart is only good near its centre
-            a, u, p = _axial_slsqp(feature, x, a, u, p, size)
         got = _axial_zone(feature, x, a, u, p)
+        for _ in range(8):      # re-charted about the last answer: the tilt chart is only good near its centre
+            a, u, p = _axial_slsqp(feature, x, a, u, p, size)
+            # SLSQP's first step can jump off a kinked objective and come back later: the best iterate counts
+            got = min(got, _axial_zone(feature, x, a, u, p))
         assert got >= ref - 1e-11 * size, (row["id"], got, ref)      # nothing better than the certified optimum
         assert got <= ref + max(1e-6 * ref, 1e-10 * size), (row["id"], got, ref)
 

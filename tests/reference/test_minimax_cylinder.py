@@ -83,3 +83,145 @@ def test_a_partial_sector_is_certified_within_its_bounds():
     sol = solve(pts)
     assert sol.contacts == con.contacts
     assert_within_truth(sol, con.truth, max(abs(float(x)) for p in pts for x in p))
+
+
+# --- minimum_circumscribed: the smallest cylinder containing every point (a shaft's circumscribed size) ------
+
+from reference.datasets.contacts.cylinder import construct_minimum_circumscribed  # noqa: E402
+from reference.fitting.fit import fit  # noqa: E402
+
+circumscribed = SOLVERS["minimum_circumscribed"]
+CIRC = {"minimum_zone": construct_minimum_circumscribed}     # the shape test_minimax_line2d.construction reads
+CIRC_CASES = [(level, seed) for level in ("lower", "average", "higher") for seed in range(2)]
+
+
+def _dist(points, point, direction):
+    """Every point's distance to the axis, at 60 digits, from the published strings (independent of the solver)."""
+    with mp.workdps(60):
+        a = [mp.mpf(x) for x in point]
+        u = [mp.mpf(x) for x in direction]
+        nu = mp.sqrt(sum(x * x for x in u))
+        u = [x / nu for x in u]
+        out = []
+        for p in points:
+            w = [mp.mpf(x) - ai for x, ai in zip(p, a)]
+            t = sum(x * y for x, y in zip(w, u))
+            out.append(mp.sqrt(sum(x * x for x in w) - t * t))
+        return out
+
+
+@pytest.mark.parametrize("level,seed", CIRC_CASES)
+def test_constructed_shafts_are_certified_locally_to_28_digits_within_their_bounds(level, seed):
+    con = construction(CIRC, level, seed, n=int(np.random.default_rng(seed).integers(16, 60)))
+    pts = [list(p) for p in con.points]
+    sol = circumscribed(pts)
+    assert sol.criterion == "minimum_circumscribed" and sol.optimality == "local"
+    assert set(sol.parameters) == {"point", "direction", "radius"}
+    assert sol.contacts == con.contacts
+    assert len(sol.multipliers) == 5 and all(Decimal(x) > 0 for x in sol.multipliers)
+    assert certified_digits(sol, pts) >= 28
+    # the truth: five equal distances solved at 80 digits by mpmath (reference.datasets.contacts.line3d)
+    assert_within_truth(sol, con.truth, max(abs(float(x)) for p in pts for x in p))
+    # at 60 digits, from the published axis: the contacts are at the radius and the others inside, within bounds
+    with mp.workdps(60):
+        d = _dist(pts, sol.parameters["point"], sol.parameters["direction"])
+        R = mp.mpf(sol.parameters["radius"])
+        slack = mp.mpf(sol.bounds["radius"]) + 2 * max(mp.mpf(b) for b in sol.bounds["point"]) + \
+            2 * R * max(mp.mpf(b) for b in sol.bounds["direction"]) * 10
+        assert max(abs(d[i] - R) for i in sol.contacts) <= slack
+        others = [d[i] for i in range(len(pts)) if i not in sol.contacts]
+        assert max(others) <= R - mp.mpf(sol.margin) + slack
+
+
+def test_the_circumscribed_cylinder_is_reached_through_fit_with_its_certificate():
+    con = construction(CIRC, "average", 5, n=25)
+    res = fit("cylinder", [list(p) for p in con.points], criterion="minimum_circumscribed")
+    assert res.status == "certified" and res.optimality == "local"
+    assert sorted(res.contact["points"]) == sorted(con.contacts)
+    assert "5 contacts on the cylinder" in res.contact["certificate"]
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_the_circumscribed_radius_is_invariant_under_rigid_motions(seed):
+    con = construction(CIRC, "average", seed, n=30, decimals=4)
+    pts = [list(p) for p in con.points]
+    a = circumscribed(pts)
+    b = circumscribed(_rigid(pts, ("-250.5", "17.25", "3")))
+    assert abs(mp.mpf(a.parameters["radius"]) - mp.mpf(b.parameters["radius"])) <= (
+        mp.mpf(a.bounds["radius"]) + mp.mpf(b.bounds["radius"]))
+    assert a.contacts == b.contacts
+
+
+def _slsqp_circumscribed(Y, a, u):
+    """An independent float64 search: scipy's SLSQP on min s with ρᵢ² ≤ s over a chart of the axis
+    (finite-difference derivatives), re-charted about its answer, the best iterate kept."""
+    from scipy.optimize import minimize
+
+    def rho2(v, a, u, B):
+        aa, uu = a + v[:2] @ B, u + v[2:4] @ B
+        c = np.cross(Y - aa, uu)
+        return np.einsum("ij,ij->i", c, c) / (uu @ uu)
+
+    best = None
+    for _ in range(6):
+        u = u / np.linalg.norm(u)
+        B = np.linalg.svd(u[None, :])[2][1:]
+        s0 = rho2(np.zeros(4), a, u, B).max()
+        r = minimize(lambda w: w[4], np.r_[0, 0, 0, 0, s0], method="SLSQP",
+                     constraints=[{"type": "ineq", "fun": lambda w: w[4] - rho2(w[:4], a, u, B)}],
+                     bounds=[(-0.1 * np.sqrt(s0), 0.1 * np.sqrt(s0))] * 2 + [(-0.1, 0.1)] * 2 + [(None, None)],
+                     options={"ftol": 1e-16 * s0, "maxiter": 500})
+        a, u = a + r.x[:2] @ B, u + r.x[2:4] @ B
+        got = float(np.sqrt(rho2(np.zeros(4), a, u / np.linalg.norm(u), B).max()))
+        best = got if best is None else min(best, got)
+    return best
+
+
+@pytest.mark.parametrize("level,seed", [("average", 0), ("higher", 1)])
+def test_an_independent_float64_slsqp_search_from_perturbed_starts_reaches_the_same_radius(level, seed):
+    con = construction(CIRC, level, seed, n=40)
+    X = np.array([[float(x) for x in p] for p in con.points])
+    g = X.mean(axis=0)
+    Y = X - g
+    d = np.array([float(x) for x in con.truth["direction"]])
+    p0 = np.array([float(x) for x in con.truth["point"]]) - g
+    R = float(con.truth["radius"])
+    rng = np.random.default_rng(seed)
+    for _ in range(3):
+        start_u = d + rng.normal(scale=1e-2, size=3)
+        start_a = p0 + rng.normal(scale=1e-2 * R, size=3)
+        got = _slsqp_circumscribed(Y, start_a, start_u)
+        assert got >= R * (1 - 1e-11)            # nothing smaller than the certified optimum
+        assert got <= R * (1 + 1e-7)
+
+
+@pytest.mark.parametrize("points,error,words", [
+    ([["0", "0", "0"], ["1", "2", "3"], ["2", "1", "0"], ["3", "3", "3"]], InputError, "at least 5 points"),
+    ([[str(i), str(2 * i), str(3 * i)] for i in range(8)], DegenerateDataError, "collinear"),
+])
+def test_bad_circumscribed_input_is_refused_with_one_sentence(points, error, words):
+    with pytest.raises(error) as exc:
+        circumscribed(points)
+    msg = str(exc.value)
+    assert words in msg and msg.count(". ") == 0 and "\n" not in msg
+
+
+def test_a_circumscribed_dataset_scores_itself_zero_and_a_perturbed_axis_as_a_different_answer():
+    from reference.compare.core import compare_dataset
+    from reference.datasets.dataset_file import DATASETS_DIR
+    import json
+
+    doc = json.loads((DATASETS_DIR / "open" / "cylinder-minimum-circumscribed-average-002.json")
+                     .read_text(encoding="ascii"))
+    ref = doc["reference"]["parameters"]
+    c = compare_dataset(doc, {"feature": "cylinder", "parameters": ref})
+    assert c.criterion == "minimum_circumscribed" and "zone_difference" not in c.measures
+    for name, m in c.measures.items():
+        assert abs(m.value) <= m.bound, name
+    assert abs(c.objective_excess) <= mp.mpf(10) ** -30 and c.deviation_kind == "numerical error"
+    # the axis moved by 1e-4 of the radius: the cylinder about it must grow to hold the points
+    R = mp.mpf(ref["radius"])
+    moved = dict(ref, point=[str(mp.mpf(ref["point"][0]) + R * mp.mpf("1e-4"))] + ref["point"][1:])
+    c = compare_dataset(doc, {"feature": "cylinder", "parameters": moved})
+    assert c.objective_excess > mp.mpf(10) ** -6 and c.deviation_kind == "different answer"
+    assert c.measures["separation"].value > c.measures["separation"].bound

@@ -165,7 +165,8 @@ def test_the_catalogue_offers_minimum_zone_for_every_registered_feature(client):
     feats = {f["name"]: f for f in (body["data"] if isinstance(body, dict) else body)}
     for feature in FLAT:
         assert "minimum_zone" in feats[feature]["criteria"], feature
-        assert "minimum_circumscribed" not in feats[feature]["criteria"], feature
+        # the cylinder alone of these has a circumscribed feature (a shaft's size)
+        assert ("minimum_circumscribed" in feats[feature]["criteria"]) == (feature == "cylinder"), feature
         assert [p["name"] for p in feats[feature]["criterion_parameters"]["minimum_zone"]] == ["zone"], feature
         assert "zone_difference" in feats[feature]["measures"], feature
 
@@ -299,3 +300,62 @@ def make_participant_here(client):
         with Session(client.app.state.engine) as s, s.begin():
             return crud.create_participant(session=s, name=f"zone-{secrets.token_hex(4)}")[1]
     return make
+
+
+# --- the minimum circumscribed cylinder through the command line, POST /v1/fits and a test run ---------------
+
+def _shaft(seed=3, n=24):
+    from reference.datasets.contacts.cylinder import construct_minimum_circumscribed
+
+    con = construct_minimum_circumscribed(np.random.default_rng(seed), "average", n, 5)
+    return con, [list(p) for p in con.points]
+
+
+def test_fitref_fit_takes_the_minimum_circumscribed_cylinder(tmp_path):
+    con, pts = _shaft()
+    f = tmp_path / "pts.txt"
+    f.write_text("\n".join(" ".join(p) for p in pts) + "\n")
+    r = CliRunner().invoke(app, ["fit", "cylinder", str(f), "--criterion", "minimum_circumscribed"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert doc["status"] == "certified" and doc["optimality"] == "local" and doc["criterion"] == "minimum_circumscribed"
+    assert sorted(doc["contacts"]["points"]) == sorted(con.contacts)
+    with mp.workdps(50):
+        assert abs(mp.mpf(doc["parameters"]["radius"]) - mp.mpf(con.truth["radius"])) <= \
+            mp.mpf(doc["bounds"]["radius"]) + mp.mpf(con.truth["radius"]) * mp.mpf(10) ** -39
+
+
+def test_post_fits_answers_the_minimum_circumscribed_cylinder(fit_client):
+    con, pts = _shaft(seed=4)
+    r = fit_client.post("/v1/fits", json={"feature": "cylinder", "criterion": "minimum_circumscribed", "points": pts})
+    assert r.status_code == 200, r.text
+    got = r.json()
+    assert got == fit("cylinder", pts, criterion="minimum_circumscribed").to_dict()
+    assert got["status"] == "certified" and got["optimality"] == "local" and got["certified_digits"] >= 30
+    assert sorted(got["contacts"]["points"]) == sorted(con.contacts) and "zone" not in got["parameters"]
+    r = fit_client.post("/v1/fits", json={"feature": "cylinder", "criterion": "minimum_circumscribed",
+                                          "points": [[0, 0, 0], [1, 2, 3], [2, 4, 6], [3, 6, 9], [4, 8, 12]]})
+    assert r.status_code == 422 and "collinear" in r.json()["detail"]
+
+
+def test_a_test_run_hands_out_and_scores_minimum_circumscribed_cylinders(client, make_participant_here):
+    key = make_participant_here()
+    r = client.post("/v1/test-runs", headers={"X-API-Key": key},
+                    json={"features": ["cylinder"], "criteria": {"cylinder": "minimum_circumscribed"},
+                          "datasets_per_feature": 2, "difficulty": "average", "mpe": {"length": "0.0000001"}})
+    assert r.status_code == 201, r.text
+    view = r.json()
+    assert [d["criterion"] for d in view["datasets"]] == ["minimum_circumscribed"] * 2
+    assert all("reference" not in d for d in view["datasets"])
+    ours = [fit("cylinder", d["points"], criterion="minimum_circumscribed") for d in view["datasets"]]
+    assert [f.status for f in ours] == ["certified", "certified"]
+    results = [{"dataset_id": d["id"], "parameters": f.parameters} for d, f in zip(view["datasets"], ours)]
+    # the second result: the least-squares cylinder, smaller than the circumscribed one (points lie outside it)
+    ls = fit("cylinder", view["datasets"][1]["points"])
+    results[1] = {"dataset_id": view["datasets"][1]["id"], "parameters": ls.parameters}
+    rep = client.post(f"/v1/test-runs/{view['id']}/results", headers={"X-API-Key": key},
+                      json={"software": {"name": "ShaftFit", "version": "1"}, "results": results}).json()
+    evs = rep["evaluations"]
+    assert [e["criterion"] for e in evs] == ["minimum_circumscribed"] * 2
+    assert evs[0]["verdict"] == "conformance"
+    assert evs[1]["verdict"] == "non-conformance" and rep["verdict"] == "non-conformance"

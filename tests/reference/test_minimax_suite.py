@@ -91,7 +91,7 @@ def test_a_float64_minimax_search_from_perturbed_starts_reaches_the_reference(ro
 
 
 # --- the features with an axis or a normal (minimum zone; the circumscribed cylinder as the zone of a line in
-# space): SLSQP on the smooth form of the zone ---------
+# space, the inscribed one as a "bore": minus its radius): SLSQP on the smooth form of the zone ---------
 
 _AXIAL = ("line2d", "plane", "line3d", "cylinder", "cone")
 
@@ -111,6 +111,8 @@ def _axial_zone(feature, x, a, u, psi=None):
     rho = np.sqrt(np.maximum((y ** 2).sum(1) - z ** 2, 0))
     if feature == "line3d":
         return 2 * rho.max()
+    if feature == "bore":       # the inscribed cylinder, as a quantity to minimise: minus its radius
+        return -rho.min()
     if feature == "cylinder":
         return rho.max() - rho.min()
     d = rho * np.cos(psi) - z * np.sin(psi)     # the signed normal distance to the cone through a, up to a constant
@@ -138,7 +140,7 @@ def _axial_slsqp(feature, x, a0, u0, psi0, size):
         if flat:
             return z
         r2 = (y ** 2).sum(1) - z ** 2
-        if feature == "line3d":
+        if feature in ("line3d", "bore"):
             return r2
         rho = np.sqrt(np.maximum(r2, 0))
         return rho if feature == "cylinder" else rho * np.cos(psi) - z * np.sin(psi)
@@ -151,6 +153,10 @@ def _axial_slsqp(feature, x, a0, u0, psi0, size):
         w0 = np.r_[v0, s0.max()]
         cons = [{"type": "ineq", "fun": lambda w: w[-1] - signed(w[:-1])}]
         obj = lambda w: w[-1]  # noqa: E731
+    elif feature == "bore":     # max s with ρᵢ² ≥ s
+        w0 = np.r_[v0, s0.min()]
+        cons = [{"type": "ineq", "fun": lambda w: signed(w[:-1]) - w[-1]}]
+        obj = lambda w: -w[-1]  # noqa: E731
     else:
         w0 = np.r_[v0, s0.min(), s0.max()]
         cons = [{"type": "ineq", "fun": lambda w: w[-1] - signed(w[:-2])},
@@ -158,7 +164,8 @@ def _axial_slsqp(feature, x, a0, u0, psi0, size):
         obj = lambda w: w[-1] - w[-2]  # noqa: E731
     # a trust region of a quarter radian of tilt and one extent of shift: the width of a point set has other,
     # far-off local minima (other faces of its hull) that an unbounded first step can jump to
-    bounds = [(-0.25, 0.25)] * k + [(-size, size)] * nb + [(0.0, np.pi / 2)] * (feature == "cone") \
+    tilt, shift = (0.05, 0.05 * size) if feature == "bore" else (0.25, size)   # a bore's problem is unbounded
+    bounds = [(-tilt, tilt)] * k + [(-shift, shift)] * nb + [(0.0, np.pi / 2)] * (feature == "cone") \
         + [(None, None)] * (len(w0) - len(v0))
     r = minimize(obj, w0, method="SLSQP", constraints=cons, bounds=bounds,
                  options={"ftol": 1e-16 * size, "maxiter": 2000})
@@ -176,6 +183,9 @@ def _check_axial(row, doc):
         # the smallest enclosing cylinder is a line in space's minimum zone: its diameter is that zone
         feature, ref = "line3d", 2 * float(P["radius"])
         pert = 0.01 * float(P["radius"])        # perturbed starts: 1 % of the radius (a diameter is no small step)
+    elif (feature, row["criterion"]) == ("cylinder", "maximum_inscribed"):
+        feature, ref = "bore", -float(P["radius"])
+        pert = 0.01 * float(P["radius"])
     else:
         ref = float(P["zone"])
         pert = max(ref, 1e-6 * size)
@@ -205,9 +215,19 @@ def _check_axial(row, doc):
         for _ in range(8):      # re-charted about the last answer: the tilt chart is only good near its centre
             a, u, p = _axial_slsqp(feature, x, a, u, p, size)
             # SLSQP's first step can jump off a kinked objective and come back later: the best iterate counts
-            got = min(got, _axial_zone(feature, x, a, u, p))
+            # (a bore's only while its axis stays inside the points' hull between the contacts, as required)
+            if feature != "bore" or _axis_in_hull(x, a, u, doc["reference"]["contacts"]["points"]):
+                got = min(got, _axial_zone(feature, x, a, u, p))
         assert got >= ref - 1e-11 * size, (row["id"], got, ref)      # nothing better than the certified optimum
-        assert got <= ref + max(1e-6 * ref, 1e-10 * size), (row["id"], got, ref)
+        assert got <= ref + max(1e-6 * abs(ref), 1e-10 * size), (row["id"], got, ref)
+
+
+def _axis_in_hull(x, a, u, contacts):
+    from scipy.spatial import Delaunay
+
+    u = u / np.linalg.norm(u)
+    t = (x[contacts] - a) @ u
+    return bool(np.all(Delaunay(x).find_simplex(np.array([a + t.min() * u, a + t.max() * u])) >= 0))
 
 
 def _slsqp(criterion, x, c0, size):

@@ -28,6 +28,14 @@ the multipliers re-checked positive and every other point inside by half the
 margin.  The optimum is local; a drawing where a float64 search from 27 axis
 directions finds a smaller cylinder about another axis (few points on a short
 shaft) is rejected and drawn again.
+
+The maximum-inscribed cylinder (a bore's inscribed size) is built the same
+way with every other point outside: at a distance in [R + 2m, R + f] from the
+axis and spread over 1.6 times the contacts' length, so that the bore goes on
+past the outermost contacts; the truth the same five equal distances, every
+other point re-checked outside by half the margin, and the axis at the
+outermost contacts' positions checked (in float64) inside a Delaunay
+tetrahedron of the points — the solver proves it in ball arithmetic.
 """
 from __future__ import annotations
 
@@ -240,4 +248,67 @@ def construct_minimum_circumscribed(rng: np.random.Generator, level: str, n_poin
     )
 
 
-CONSTRUCTIONS = {"minimum_zone": construct_minimum_zone, "minimum_circumscribed": construct_minimum_circumscribed}
+def _axis_ends_in_hull(strings, point, dh, contact_idx) -> bool:
+    """float64: the axis at the outermost contacts' axial positions falls in a Delaunay simplex of the points."""
+    from scipy.spatial import Delaunay
+
+    X = np.array([[float(x) for x in p] for p in strings])
+    a = np.array([float(x) for x in point])
+    d = np.array([float(x) for x in dh])
+    t = (X[list(contact_idx)] - a) @ d
+    ends = np.array([a + t.min() * d, a + t.max() * d])
+    return bool(np.all(Delaunay(X).find_simplex(ends) >= 0))
+
+
+def construct_maximum_inscribed(rng: np.random.Generator, level: str, n_points: int,
+                                decimals: int) -> Construction:
+    """A bore with a known locally optimal maximum inscribed cylinder (see the module text)."""
+    st = settings(level)
+    if n_points < 5:
+        raise InputError(f"a maximum-inscribed cylinder construction needs at least 5 points, got {n_points}")
+    step = 10.0 ** -decimals
+    for _ in range(40):
+        R = loguniform(rng, *st["size"])
+        f = max(R * loguniform(rng, *st["zone"]), 2000 * step)
+        R = max(R, 10 * f)
+        L = R * rng.uniform(*SHAFT_LENGTH[level])
+        m = common_margin(st, f, decimals) / 2
+        Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        u, e1, e2 = Q[:, 0], Q[:, 1], Q[:, 2]
+        centre = rng.uniform(*st["position"], size=3)
+        t, phi, _ = pattern(rng, L)
+        contacts = [grid_vector(centre + ti * u + R * (math.cos(a) * e1 + math.sin(a) * e2), decimals)
+                    for ti, a in zip(t, phi)]
+        outer = []
+        while len(outer) < n_points - 5:
+            ti = rng.uniform(-0.8 * L, 0.8 * L)      # the bore goes on past the outermost contacts
+            rho = rng.uniform(R + 2 * m, R + f)
+            a = rng.uniform(0, 2 * math.pi)
+            outer.append(grid_vector(centre + ti * u + rho * (math.cos(a) * e1 + math.sin(a) * e2), decimals))
+        pts = contacts + outer
+        order = rng.permutation(len(pts))
+        published = [pts[i] for i in order]
+        where = {int(j): k for k, j in enumerate(order)}
+        contact_idx = tuple(sorted(where[i] for i in range(5)))
+        strings = [[text(x, decimals) for x in p] for p in published]
+        with mp.workdps(80):
+            point, dh, s2, ext = enclosing_axis(strings, contact_idx, centre, u, e1, e2, R, m, outside=True)
+            truth = truth_strings({"point": point, "direction": dh, "radius": mp.sqrt(s2)}, ("point",),
+                                  ("direction",), ext)
+        if _axis_ends_in_hull(strings, point, dh, contact_idx):
+            break
+    else:
+        raise GenerationError("no drawn bore had its axis inside the points' hull between its outermost contacts")
+    return Construction(
+        points=tuple(tuple(p) for p in strings),
+        truth=truth,
+        contacts=contact_idx,
+        description=(f"A maximum-inscribed cylinder (a bore) of radius {R:.3g}, its contacts over a length of "
+                     f"{L:.3g}: five contacts on it, two at the ends of that length, with positive multipliers, "
+                     f"{n_points - 5} points within {f:.2g} of the surface and outside by at least {m:.2g}, the "
+                     f"bore going on past the outermost contacts."),
+    )
+
+
+CONSTRUCTIONS = {"minimum_zone": construct_minimum_zone, "minimum_circumscribed": construct_minimum_circumscribed,
+                 "maximum_inscribed": construct_maximum_inscribed}

@@ -108,13 +108,14 @@ def _truth(strings, contact_idx, centre, u, e1, e2, R, m) -> dict:
                              ("direction",), ext)
 
 
-def enclosing_axis(strings, contact_idx, centre, u, e1, e2, R, m):
+def enclosing_axis(strings, contact_idx, centre, u, e1, e2, R, m, outside: bool = False):
     """The axis and R² of the cylinder through the rounded contacts, at 80 digits, re-checked.
 
     Returns (point, unit direction, R², the data's extent about its centroid)
     as mpmath numbers; raises GenerationError when a multiplier is not
-    positive or a point is not inside by half the margin m.  Shared with the
-    cylinder's minimum-circumscribed construction.
+    positive or a point is not inside by half the margin m (``outside``: not
+    outside by half the margin — the inscribed cylinder, whose optimality
+    conditions are the same system).  Shared with the cylinder's constructions.
     """
     with mp.workdps(80):
         P = [[_mpf(x) for x in p] for p in strings]
@@ -150,7 +151,10 @@ def enclosing_axis(strings, contact_idx, centre, u, e1, e2, R, m):
         if min(lam) <= 0:
             raise GenerationError("a contact's multiplier is not positive after rounding")
         inside = [i for i in range(len(P)) if i not in contact_idx]
-        if inside and max(_dist2(a, d, P[i]) for i in inside) >= (mp.sqrt(s) - mp.mpf(m) / 2) ** 2:
+        if outside:
+            if inside and min(_dist2(a, d, P[i]) for i in inside) <= (mp.sqrt(s) + mp.mpf(m) / 2) ** 2:
+                raise GenerationError("a point is not outside the cylinder by the margin after rounding")
+        elif inside and max(_dist2(a, d, P[i]) for i in inside) >= (mp.sqrt(s) - mp.mpf(m) / 2) ** 2:
             raise GenerationError("a point is not inside the zone by the margin after rounding")
         dd = canonical(d)
         nd = mp.sqrt(sum(v * v for v in dd))

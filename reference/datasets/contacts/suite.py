@@ -50,8 +50,9 @@ class ContactDesign:
 # a feature whose contacts outnumber a level's fewest points: at least its contacts (the cone's seven,
 # reference.datasets.contacts.cone); the others' designs are untouched by this.  A (feature, criterion) key:
 # the circumscribed cylinder needs 16 points, since a handful of points on a shaft usually fits a smaller
-# cylinder about another axis (reference.datasets.contacts.cylinder rejects such drawings)
-_FEWEST = {"cone": 7, ("cylinder", "minimum_circumscribed"): 16}
+# cylinder about another axis (reference.datasets.contacts.cylinder rejects such drawings); the inscribed one
+# too, for a hull that holds its axis
+_FEWEST = {"cone": 7, ("cylinder", "minimum_circumscribed"): 16, ("cylinder", "maximum_inscribed"): 16}
 
 
 def contact_design(feature, criterion, level, rng) -> ContactDesign:

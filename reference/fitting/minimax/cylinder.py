@@ -28,8 +28,10 @@ from reference.fitting.minimax import _contact, _flat
 from reference.fitting.minimax.common import ContactSolution
 from reference.fitting.minimax.line3d import _complement, _constraint_jacobian, _line_of, certified_enclosing, \
     chart_of
+from reference.fitting.minimax.line3d import residual_in as squared_residual_in
 
-__all__ = ["SOLVERS", "solve_minimum_zone", "solve_minimum_circumscribed"]
+__all__ = ["SOLVERS", "solve_minimum_zone", "solve_minimum_circumscribed", "solve_maximum_inscribed",
+           "axis_in_hull"]
 
 N_Q = 4
 
@@ -261,4 +263,161 @@ def _publish_circumscribed(ip, chart, got, contacts, digits, n_starts) -> Contac
     )
 
 
-SOLVERS = {"minimum_zone": solve_minimum_zone, "minimum_circumscribed": solve_minimum_circumscribed}
+# --- maximum_inscribed: the largest cylinder with no point strictly inside, its axis inside the points' hull --
+
+def _slsqp_inscribed(Y, a, u, rounds: int = 4):
+    """max s = R² with every squared distance rᵢ ≥ s, SLSQP in a trust region (the unconstrained problem is
+    unbounded: an axis far from the data has every point far from it), re-charted about its answer."""
+    cols = (Y[:, 0], Y[:, 1], Y[:, 2])
+    best = None
+    for _ in range(rounds):
+        chart = chart_of(a, u)
+        r = squared_residual_in(chart)
+        s0 = float(np.min(r([0.0] * 4, cols)))
+        jac = _constraint_jacobian(chart, Y)
+        step = 0.2 * np.sqrt(max(s0, 1e-300))
+        res = minimize(lambda x: -x[4], np.array([0, 0, 0, 0, s0]), method="SLSQP",
+                       jac=lambda x: np.array([0, 0, 0, 0, -1.0]),
+                       constraints=[{"type": "ineq", "fun": lambda x: r(x[:4], cols) - x[4],
+                                     "jac": lambda x: -jac(x)}],
+                       bounds=[(-step, step)] * 2 + [(-0.2, 0.2)] * 2 + [(None, None)],
+                       options={"maxiter": 300, "ftol": 1e-16})
+        q = res.x[:4]
+        s = float(np.min(r(q, cols)))
+        a, u = _line_of(chart, q)
+        if best is not None and s <= best[0] * (1 + 1e-15):
+            break
+        best = (s, a, u / np.linalg.norm(u))
+    return best
+
+
+def _barycentric_positive(tet, x) -> bool:
+    """x (arb 3-vector) strictly inside the tetrahedron tet (4 arb 3-vectors), proven in ball arithmetic."""
+    def det3(c1, c2, c3):
+        return (c1[0] * (c2[1] * c3[2] - c2[2] * c3[1]) - c2[0] * (c1[1] * c3[2] - c1[2] * c3[1])
+                + c3[0] * (c1[1] * c2[2] - c1[2] * c2[1]))
+
+    v = [[tet[j][k] - tet[0][k] for k in range(3)] for j in (1, 2, 3)]
+    w = [x[k] - tet[0][k] for k in range(3)]
+    D = det3(*v)
+    if not (D > 0 or D < 0):
+        return False
+    lam = [det3(w, v[1], v[2]) / D, det3(v[0], w, v[2]) / D, det3(v[0], v[1], w) / D]
+    return all(t > 0 for t in lam) and 1 - lam[0] - lam[1] - lam[2] > 0
+
+
+def axis_in_hull(Y, pts, ends) -> bool:
+    """Both ends (arb 3-vectors, centred coordinates) proven strictly inside a tetrahedron of the points (a
+    Delaunay simplex found in float64, verified in ball arithmetic): by convexity the whole segment between them
+    then lies in the interior of the points' convex hull."""
+    from scipy.spatial import Delaunay, QhullError
+
+    try:
+        tri = Delaunay(Y)
+    except QhullError:
+        return False
+    for e in ends:
+        k = int(tri.find_simplex(np.array([[float(c.mid()) for c in e]]))[0])
+        if k < 0 or not _barycentric_positive([pts[i] for i in tri.simplices[k]], e):
+            return False
+    return True
+
+
+def solve_maximum_inscribed(points, *, digits: int = 30) -> ContactSolution:
+    """The largest cylinder with no point strictly inside it whose axis lies inside the points' hull; local.
+
+    max R over axes (a, u) with every point's distance to the axis at least
+    R, in epigraph form in s = R² (:mod:`reference.fitting.minimax._contact`:
+    objective −s, constraints s − rᵢ ≤ 0, rᵢ the squared distance charted as
+    in :mod:`reference.fitting.minimax.line3d`).  Generically five contacts,
+    their directions about the axis spread so that the multipliers are
+    positive.  The requirement on the axis: the segment of it between the
+    outermost contacts' axial positions lies in the interior of the points'
+    convex hull, proven by putting both of its ends strictly inside
+    tetrahedra of data points in ball arithmetic (the hull is convex).  The
+    search: SLSQP in a trust region from the least-squares cylinder's axis,
+    rotations of it and the principal axes; the contact exchange and the
+    certificate as for the minimum zone.
+    """
+    if isinstance(points, (list, tuple)) and len(points) < 5:
+        raise InputError(f"a maximum-inscribed cylinder needs at least 5 points, got {len(points)}")
+    ip = _flat.integer_points(points, 3, "cylinder", 5)
+    Y = ip.floats
+    if np.linalg.matrix_rank(Y - Y[0], tol=1e-12 * max(np.abs(Y).max(), 1e-300)) < 3:
+        raise DegenerateDataError("the points are coplanar, so their hull holds no inscribed cylinder")
+    starts = _starts(points, Y, np.array([float(c) for c in ip.c0]))
+    best = None
+    for a, u in starts:
+        got = _slsqp_inscribed(Y, np.asarray(a, float), np.asarray(u, float))
+        if got is not None and (best is None or got[0] > best[0]):
+            best = got
+    s, a, u = best
+    with _flat.with_precision(digits):
+        bits = _flat.arb_bits(digits)
+        scale10 = fmpq(10) ** ip.k
+        pts = [tuple(arb(fmpq(v) / scale10) for v in p) for p in ip.N]
+        cols = (Y[:, 0], Y[:, 1], Y[:, 2])
+        chart = chart_of(a, u)
+        prob = _contact.Problem(squared_residual_in(chart), N_Q, (-1.0,), {"inner": (-1, (1.0,))})
+        rv = prob.residual([0.0] * 4, cols)
+        proposed = [(int(i), "inner") for i in np.nonzero(rv <= s * (1 + 1e-7))[0]]
+        got, contacts = _contact.exchange_and_certify(prob, pts, cols, [s], proposed, bits, s)
+        if got is None:
+            raise CertificationError(
+                "the maximum-inscribed cylinder could not be certified: its contacts are tied or degenerate "
+                "(more contacts than parameters, or a multiplier that is not provably positive)")
+        contacts = [i for i, _ in contacts]
+        a0, u0, e1, e2 = chart
+        q = got.box[:N_Q]
+        ac = [arb(a0[k]) + q[0] * e1[k] + q[1] * e2[k] for k in range(3)]
+        uc = [arb(u0[k]) + q[2] * e1[k] + q[3] * e2[k] for k in range(3)]
+        nu = (uc[0] * uc[0] + uc[1] * uc[1] + uc[2] * uc[2]).sqrt()
+        dc = [x / nu for x in uc]
+        ts = [sum(((pts[i][k] - ac[k]) * dc[k] for k in range(3)), arb(0)) for i in contacts]
+        lo = min(ts, key=lambda t: float(t.mid()))
+        hi = max(ts, key=lambda t: float(t.mid()))
+        ends = [[ac[k] + t * dc[k] for k in range(3)] for t in (lo, hi)]
+        if not axis_in_hull(Y, pts, ends):
+            raise CertificationError(
+                "the maximum-inscribed cylinder found has an axis not proven inside the points' hull between "
+                "its outermost contacts, so it is not the inscribed feature the standards define")
+        R = got.box[N_Q].sqrt()
+        used = set(contacts)
+        margin = None
+        for i in range(len(pts)):
+            if i not in used:
+                gap = prob.residual(q, pts[i]).sqrt() - R
+                margin = gap if margin is None else margin.min(gap)
+        return _publish_inscribed(ip, chart, got, contacts, digits, len(starts), R,
+                                  margin if margin is not None else arb(0))
+
+
+def _publish_inscribed(ip, chart, got, contacts, digits, n_starts, R, margin) -> ContactSolution:
+    sig = digits + 6
+    point, d = _axis_of(ip, chart, got.box[:N_Q])
+    mids = [_flat.fmpq_of_arb(x.mid()) for x in point]
+    pub_p = _flat.publish_arb(point, _flat.position_scale(ip, mids), sig)
+    pub_d = _flat.publish_arb(d, fmpq(1), sig)
+    pub_r = _flat.publish_arb([R], _flat.fmpq_of_arb(R.mid()), sig)
+    how = ("the Lagrangian's Hessian proven positive definite on the contacts' tangent space" if got.second_order
+           else "the contacts pin the optimum (a regular square active set: first-order sufficient)")
+    cert = (f"the optimality conditions of {len(contacts)} contacts on the cylinder enclosed by Krawczyk's "
+            f"test in ball arithmetic, every multiplier proven positive and every other point proven strictly "
+            f"outside; {how}; the axis between the outermost contacts proven inside the points' convex hull; the "
+            f"search ran SLSQP in a trust region from {n_starts} starts (the least-squares cylinder's axis and "
+            f"rotations of it, the three principal axes) and certified the best")
+    return ContactSolution(
+        feature="cylinder",
+        criterion="maximum_inscribed",
+        parameters={"point": pub_p.text, "direction": pub_d.text, "radius": pub_r.text[0]},
+        bounds={"point": pub_p.bound, "direction": pub_d.bound, "radius": pub_r.bound[0]},
+        optimality="local",
+        contacts=tuple(contacts),
+        multipliers=tuple(_flat.lower_decimal(x) for x in got.multipliers),
+        margin=_flat.lower_decimal(margin),
+        certificate=cert,
+    )
+
+
+SOLVERS = {"minimum_zone": solve_minimum_zone, "minimum_circumscribed": solve_minimum_circumscribed,
+           "maximum_inscribed": solve_maximum_inscribed}

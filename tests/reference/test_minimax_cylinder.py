@@ -225,3 +225,139 @@ def test_a_circumscribed_dataset_scores_itself_zero_and_a_perturbed_axis_as_a_di
     c = compare_dataset(doc, {"feature": "cylinder", "parameters": moved})
     assert c.objective_excess > mp.mpf(10) ** -6 and c.deviation_kind == "different answer"
     assert c.measures["separation"].value > c.measures["separation"].bound
+
+
+# --- maximum_inscribed: the largest cylinder with no point inside, its axis inside the points' hull ----------
+
+from reference.datasets.contacts.cylinder import construct_maximum_inscribed  # noqa: E402
+from reference.errors import CertificationError  # noqa: E402
+
+inscribed = SOLVERS["maximum_inscribed"]
+BORE = {"minimum_zone": construct_maximum_inscribed}
+
+
+@pytest.mark.parametrize("level,seed", CIRC_CASES)
+def test_constructed_bores_are_certified_locally_to_28_digits_within_their_bounds(level, seed):
+    con = construction(BORE, level, seed, n=int(np.random.default_rng(seed).integers(16, 60)))
+    pts = [list(p) for p in con.points]
+    sol = inscribed(pts)
+    assert sol.criterion == "maximum_inscribed" and sol.optimality == "local"
+    assert sol.contacts == con.contacts
+    assert len(sol.multipliers) == 5 and all(Decimal(x) > 0 for x in sol.multipliers)
+    assert certified_digits(sol, pts) >= 28
+    assert_within_truth(sol, con.truth, max(abs(float(x)) for p in pts for x in p))
+    assert "proven inside the points' convex hull" in sol.certificate
+    with mp.workdps(60):
+        d = _dist(pts, sol.parameters["point"], sol.parameters["direction"])
+        R = mp.mpf(sol.parameters["radius"])
+        slack = mp.mpf(sol.bounds["radius"]) + 2 * max(mp.mpf(b) for b in sol.bounds["point"]) + \
+            2 * R * max(mp.mpf(b) for b in sol.bounds["direction"]) * 10
+        assert max(abs(d[i] - R) for i in sol.contacts) <= slack
+        others = [d[i] for i in range(len(pts)) if i not in sol.contacts]
+        assert min(others) >= R + mp.mpf(sol.margin) - slack and mp.mpf(sol.margin) > 0
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_the_inscribed_radius_is_invariant_under_rigid_motions(seed):
+    con = construction(BORE, "average", seed, n=30, decimals=4)
+    pts = [list(p) for p in con.points]
+    a = inscribed(pts)
+    b = inscribed(_rigid(pts, ("-250.5", "17.25", "3")))
+    assert abs(mp.mpf(a.parameters["radius"]) - mp.mpf(b.parameters["radius"])) <= (
+        mp.mpf(a.bounds["radius"]) + mp.mpf(b.bounds["radius"]))
+    assert a.contacts == b.contacts
+
+
+def _slsqp_inscribed_check(Y, a, u, contacts):
+    """An independent float64 search: SLSQP on max s with ρᵢ² ≥ s in a small trust region, re-charted, the
+    best iterate whose axis stays inside the hull (Delaunay) between the contacts kept."""
+    from scipy.optimize import minimize
+    from scipy.spatial import Delaunay
+
+    tri = Delaunay(Y)
+
+    def rho2(v, a, u, B):
+        aa, uu = a + v[:2] @ B, u + v[2:4] @ B
+        c = np.cross(Y - aa, uu)
+        return np.einsum("ij,ij->i", c, c) / (uu @ uu)
+
+    best = None
+    for _ in range(6):
+        u = u / np.linalg.norm(u)
+        B = np.linalg.svd(u[None, :])[2][1:]
+        s0 = rho2(np.zeros(4), a, u, B).min()
+        r = minimize(lambda w: -w[4], np.r_[0, 0, 0, 0, s0], method="SLSQP",
+                     constraints=[{"type": "ineq", "fun": lambda w: rho2(w[:4], a, u, B) - w[4]}],
+                     bounds=[(-0.05 * np.sqrt(s0), 0.05 * np.sqrt(s0))] * 2 + [(-0.05, 0.05)] * 2 + [(None, None)],
+                     options={"ftol": 1e-16 * s0, "maxiter": 500})
+        a, u = a + r.x[:2] @ B, u + r.x[2:4] @ B
+        un = u / np.linalg.norm(u)
+        t = (Y[list(contacts)] - a) @ un
+        if np.all(tri.find_simplex(np.array([a + t.min() * un, a + t.max() * un])) >= 0):
+            got = float(np.sqrt(rho2(np.zeros(4), a, un, B).min()))
+            best = got if best is None else max(best, got)
+    return best
+
+
+@pytest.mark.parametrize("level,seed", [("average", 0), ("higher", 1)])
+def test_an_independent_float64_slsqp_search_from_perturbed_starts_reaches_the_same_inscribed_radius(level, seed):
+    con = construction(BORE, level, seed, n=40)
+    X = np.array([[float(x) for x in p] for p in con.points])
+    g = X.mean(axis=0)
+    Y = X - g
+    d = np.array([float(x) for x in con.truth["direction"]])
+    p0 = np.array([float(x) for x in con.truth["point"]]) - g
+    R = float(con.truth["radius"])
+    rng = np.random.default_rng(seed)
+    for _ in range(3):
+        got = _slsqp_inscribed_check(Y, p0 + rng.normal(scale=1e-2 * R, size=3), d + rng.normal(scale=1e-2, size=3),
+                                     con.contacts)
+        assert got <= R * (1 + 1e-11)            # nothing larger than the certified optimum
+        assert got >= R * (1 - 1e-7)
+
+
+@pytest.mark.parametrize("points,error,words", [
+    ([["0", "0", "0"], ["1", "2", "3"], ["2", "1", "0"], ["3", "3", "3"]], InputError, "at least 5 points"),
+    ([[str(i), str(i * i), "2"] for i in range(8)], DegenerateDataError, "coplanar"),
+])
+def test_bad_inscribed_input_is_refused_with_one_sentence(points, error, words):
+    with pytest.raises(error) as exc:
+        inscribed(points)
+    msg = str(exc.value)
+    assert words in msg and msg.count(". ") == 0 and "\n" not in msg
+
+
+def test_an_inscribed_axis_outside_the_hull_is_not_certified():
+    # a bore cut short: the points only over the contacts' own length, so the axis at the end contacts
+    # lies on the hull's end caps, not strictly inside: the standards' inscribed feature is not proven
+    rng = np.random.default_rng(11)
+    R, L = 10.0, 20.0
+    from reference.datasets.contacts.line3d import pattern
+
+    t, phi, _ = pattern(rng, L)
+    pts = [[f"{ti:.5f}", f"{R * np.cos(f):.5f}", f"{R * np.sin(f):.5f}"] for ti, f in zip(t, phi)]
+    for _ in range(20):
+        ti, f, rho = rng.uniform(-L / 2, L / 2), rng.uniform(0, 2 * np.pi), rng.uniform(R + 0.05, R + 0.2)
+        pts.append([f"{ti:.5f}", f"{rho * np.cos(f):.5f}", f"{rho * np.sin(f):.5f}"])
+    with pytest.raises(CertificationError) as exc:
+        inscribed(pts)
+    assert "not proven inside the points' hull" in str(exc.value)
+
+
+def test_an_inscribed_dataset_scores_itself_zero_and_a_moved_axis_as_a_different_answer():
+    from reference.compare.core import compare_dataset
+    from reference.datasets.dataset_file import DATASETS_DIR
+    import json
+
+    doc = json.loads((DATASETS_DIR / "open" / "cylinder-maximum-inscribed-average-002.json")
+                     .read_text(encoding="ascii"))
+    ref = doc["reference"]["parameters"]
+    c = compare_dataset(doc, {"feature": "cylinder", "parameters": ref})
+    assert c.criterion == "maximum_inscribed" and "zone_difference" not in c.measures
+    for name, m in c.measures.items():
+        assert abs(m.value) <= m.bound, name
+    assert abs(c.objective_excess) <= mp.mpf(10) ** -30 and c.deviation_kind == "numerical error"
+    R = mp.mpf(ref["radius"])
+    moved = dict(ref, point=[str(mp.mpf(ref["point"][0]) + R * mp.mpf("1e-4"))] + ref["point"][1:])
+    c = compare_dataset(doc, {"feature": "cylinder", "parameters": moved})
+    assert c.objective_excess > mp.mpf(10) ** -6 and c.deviation_kind == "different answer"

@@ -165,8 +165,9 @@ def test_the_catalogue_offers_minimum_zone_for_every_registered_feature(client):
     feats = {f["name"]: f for f in (body["data"] if isinstance(body, dict) else body)}
     for feature in FLAT:
         assert "minimum_zone" in feats[feature]["criteria"], feature
-        # the cylinder alone of these has a circumscribed feature (a shaft's size)
+        # the cylinder alone of these has circumscribed and inscribed features (a shaft's and a bore's size)
         assert ("minimum_circumscribed" in feats[feature]["criteria"]) == (feature == "cylinder"), feature
+        assert ("maximum_inscribed" in feats[feature]["criteria"]) == (feature == "cylinder"), feature
         assert [p["name"] for p in feats[feature]["criterion_parameters"]["minimum_zone"]] == ["zone"], feature
         assert "zone_difference" in feats[feature]["measures"], feature
 
@@ -357,5 +358,52 @@ def test_a_test_run_hands_out_and_scores_minimum_circumscribed_cylinders(client,
                       json={"software": {"name": "ShaftFit", "version": "1"}, "results": results}).json()
     evs = rep["evaluations"]
     assert [e["criterion"] for e in evs] == ["minimum_circumscribed"] * 2
+    assert evs[0]["verdict"] == "conformance"
+    assert evs[1]["verdict"] == "non-conformance" and rep["verdict"] == "non-conformance"
+
+
+# --- the maximum inscribed cylinder through POST /v1/fits, the command line and a test run --------------------
+
+def _bore(seed=3, n=24):
+    from reference.datasets.contacts.cylinder import construct_maximum_inscribed
+
+    con = construct_maximum_inscribed(np.random.default_rng(seed), "average", n, 5)
+    return con, [list(p) for p in con.points]
+
+
+def test_post_fits_and_fitref_fit_answer_the_maximum_inscribed_cylinder(fit_client, tmp_path):
+    con, pts = _bore(seed=4)
+    r = fit_client.post("/v1/fits", json={"feature": "cylinder", "criterion": "maximum_inscribed", "points": pts})
+    assert r.status_code == 200, r.text
+    got = r.json()
+    assert got == fit("cylinder", pts, criterion="maximum_inscribed").to_dict()
+    assert got["status"] == "certified" and got["optimality"] == "local" and got["certified_digits"] >= 30
+    assert sorted(got["contacts"]["points"]) == sorted(con.contacts)
+    f = tmp_path / "pts.txt"
+    f.write_text("\n".join(" ".join(p) for p in pts) + "\n")
+    r = CliRunner().invoke(app, ["fit", "cylinder", str(f), "--criterion", "maximum_inscribed"])
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["parameters"] == got["parameters"]
+
+
+def test_a_test_run_hands_out_and_scores_maximum_inscribed_cylinders(client, make_participant_here):
+    key = make_participant_here()
+    r = client.post("/v1/test-runs", headers={"X-API-Key": key},
+                    json={"features": ["cylinder"], "criteria": {"cylinder": "maximum_inscribed"},
+                          "datasets_per_feature": 2, "difficulty": "average", "mpe": {"length": "0.0000001"}})
+    assert r.status_code == 201, r.text
+    view = r.json()
+    assert [d["criterion"] for d in view["datasets"]] == ["maximum_inscribed"] * 2
+    assert all("reference" not in d for d in view["datasets"])
+    ours = [fit("cylinder", d["points"], criterion="maximum_inscribed") for d in view["datasets"]]
+    assert [f.status for f in ours] == ["certified", "certified"]
+    results = [{"dataset_id": d["id"], "parameters": f.parameters} for d, f in zip(view["datasets"], ours)]
+    # the second result: the least-squares cylinder, larger than the inscribed one (points lie inside it)
+    ls = fit("cylinder", view["datasets"][1]["points"])
+    results[1] = {"dataset_id": view["datasets"][1]["id"], "parameters": ls.parameters}
+    rep = client.post(f"/v1/test-runs/{view['id']}/results", headers={"X-API-Key": key},
+                      json={"software": {"name": "BoreFit", "version": "1"}, "results": results}).json()
+    evs = rep["evaluations"]
+    assert [e["criterion"] for e in evs] == ["maximum_inscribed"] * 2
     assert evs[0]["verdict"] == "conformance"
     assert evs[1]["verdict"] == "non-conformance" and rep["verdict"] == "non-conformance"

@@ -1,4 +1,10 @@
-"""Minimum-zone cylinder (cylindricity): two coaxial cylinders, the thinnest shell holding every point.
+"""Cylinders by the contact-based criteria: minimum zone, minimum circumscribed, maximum inscribed.
+
+``minimum_circumscribed`` (a shaft's size: :func:`solve_minimum_circumscribed`)
+and ``maximum_inscribed`` (a bore's: :func:`solve_maximum_inscribed`) are at
+the end of this module; the minimum zone first.
+
+Minimum-zone cylinder (cylindricity): two coaxial cylinders, the thinnest shell holding every point.
 
 ISO 12180 cylindricity: minimise U − L over axes (a, u) and radii L ≤ U with
 L ≤ dᵢ ≤ U for every point's distance dᵢ to the axis.  The axis is charted as

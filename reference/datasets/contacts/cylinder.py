@@ -13,6 +13,29 @@ rounding, the truth is recomputed from the rounded contacts: the six equations
 (each contact's distance to the axis equal to its radius) solved at 80 digits
 by mpmath, the multipliers re-checked positive and every other point checked
 inside by half the margin.  The optimum is local.
+
+The minimum-circumscribed cylinder (a shaft's circumscribed size): five
+contacts on the cylinder of radius R, two at the ends of the length, their
+directions vᵢ and positions tᵢ drawn until Σ λᵢvᵢ = 0, Σ λᵢtᵢvᵢ = 0 has a
+solution with every λᵢ clearly positive (the contact directions positively
+span the plane normal to the axis, moments included: the pattern of
+:func:`reference.datasets.contacts.line3d.pattern`); every other point lies
+at a distance in [R − f, R − 2m] from the axis (f the form deviation, m the
+margin), i.e. near the surface like a measured shaft.  After rounding the
+truth is recomputed from the rounded contacts (five equal distances to the
+axis at 80 digits, :func:`reference.datasets.contacts.line3d.enclosing_axis`),
+the multipliers re-checked positive and every other point inside by half the
+margin.  The optimum is local; a drawing where a float64 search from 27 axis
+directions finds a smaller cylinder about another axis (few points on a short
+shaft) is rejected and drawn again.
+
+The maximum-inscribed cylinder (a bore's inscribed size) is built the same
+way with every other point outside: at a distance in [R + 2m, R + f] from the
+axis and spread over 1.6 times the contacts' length, so that the bore goes on
+past the outermost contacts; the truth the same five equal distances, every
+other point re-checked outside by half the margin, and the axis at the
+outermost contacts' positions checked (in float64) inside a Delaunay
+tetrahedron of the points — the solver proves it in ball arithmetic.
 """
 from __future__ import annotations
 
@@ -25,10 +48,11 @@ import numpy as np
 from reference.datasets.contacts.common import Construction
 from reference.datasets.contacts.line2d import canonical, common_margin, grid_vector, loguniform, settings, text, \
     truth_strings
+from reference.datasets.contacts.line3d import enclosing_axis, pattern
 from reference.errors import GenerationError, InputError
 from reference.numerics.numbers import centroid
 
-__all__ = ["CONSTRUCTIONS", "construct_minimum_zone"]
+__all__ = ["CONSTRUCTIONS", "construct_minimum_zone", "construct_minimum_circumscribed"]
 
 SIDES = (1, -1, 1, -1, 1, -1)
 LENGTH = {"lower": (1.0, 2.0), "average": (0.5, 3.0), "higher": (0.2, 1.0)}
@@ -157,4 +181,134 @@ def _truth(strings, contact_pos, centre, u, e1, e2, R, w, m) -> dict:
                              ("point",), ("direction",), ext)
 
 
-CONSTRUCTIONS = {"minimum_zone": construct_minimum_zone}
+# a shaft's length over its radius, by level (short shafts determine their axis less well)
+SHAFT_LENGTH = {"lower": (1.5, 3.0), "average": (1.0, 3.0), "higher": (0.8, 2.0)}
+
+
+def _better_axis_found(strings, R2: float) -> bool:
+    """True if a float64 search (SLSQP from the three principal axes and 24 fixed directions) finds a cylinder
+    containing the points with R² smaller than R2 by more than 1e-9 (relative): another, better local optimum."""
+    from reference.fitting.minimax.line3d import float_search
+
+    X = np.array([[float(x) for x in p] for p in strings])
+    Y = X - X.mean(axis=0)
+    dirs = list(np.linalg.svd(Y, full_matrices=False)[2]) + list(np.random.default_rng(0).normal(size=(24, 3)))
+    best = float_search(Y, [(np.zeros(3), v) for v in dirs])
+    return best[0] < R2 * (1 - 1e-9)
+
+
+def construct_minimum_circumscribed(rng: np.random.Generator, level: str, n_points: int,
+                                    decimals: int) -> Construction:
+    """A point set with a known locally optimal minimum circumscribed cylinder (see the module text)."""
+    st = settings(level)
+    if n_points < 5:
+        raise InputError(f"a minimum-circumscribed cylinder construction needs at least 5 points, got {n_points}")
+    step = 10.0 ** -decimals
+    for _ in range(40):
+        R = loguniform(rng, *st["size"])
+        f = max(R * loguniform(rng, *st["zone"]), 2000 * step)
+        R = max(R, 10 * f)
+        L = R * rng.uniform(*SHAFT_LENGTH[level])
+        m = common_margin(st, f, decimals) / 2
+        Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        u, e1, e2 = Q[:, 0], Q[:, 1], Q[:, 2]
+        centre = rng.uniform(*st["position"], size=3)
+        t, phi, _ = pattern(rng, L)
+        contacts = [grid_vector(centre + ti * u + R * (math.cos(a) * e1 + math.sin(a) * e2), decimals)
+                    for ti, a in zip(t, phi)]
+        inner = []
+        while len(inner) < n_points - 5:
+            ti = rng.uniform(-L / 2, L / 2)
+            rho = rng.uniform(R - f, R - 2 * m)
+            a = rng.uniform(0, 2 * math.pi)
+            inner.append(grid_vector(centre + ti * u + rho * (math.cos(a) * e1 + math.sin(a) * e2), decimals))
+        pts = contacts + inner
+        order = rng.permutation(len(pts))
+        published = [pts[i] for i in order]
+        where = {int(j): k for k, j in enumerate(order)}
+        contact_idx = tuple(sorted(where[i] for i in range(5)))
+        strings = [[text(x, decimals) for x in p] for p in published]
+        with mp.workdps(80):
+            point, dh, s2, ext = enclosing_axis(strings, contact_idx, centre, u, e1, e2, R, m)
+            truth = truth_strings({"point": point, "direction": dh, "radius": mp.sqrt(s2)}, ("point",),
+                                  ("direction",), ext)
+        # few points on a short shaft can fit a smaller cylinder about another axis: draw again
+        if not _better_axis_found(strings, float(s2)):
+            break
+    else:
+        raise GenerationError("every drawn shaft had a smaller enclosing cylinder about another axis")
+    return Construction(
+        points=tuple(tuple(p) for p in strings),
+        truth=truth,
+        contacts=contact_idx,
+        description=(f"A minimum-circumscribed cylinder (a shaft) of radius {R:.3g} and length {L:.3g}: five "
+                     f"contacts on it, two at its ends, with positive multipliers, {n_points - 5} points within "
+                     f"{f:.2g} of the surface and inside by at least {m:.2g}; no smaller cylinder about another "
+                     f"axis was found by a float64 search from 27 directions."),
+    )
+
+
+def _axis_ends_in_hull(strings, point, dh, contact_idx) -> bool:
+    """float64: the axis at the outermost contacts' axial positions falls in a Delaunay simplex of the points."""
+    from scipy.spatial import Delaunay
+
+    X = np.array([[float(x) for x in p] for p in strings])
+    a = np.array([float(x) for x in point])
+    d = np.array([float(x) for x in dh])
+    t = (X[list(contact_idx)] - a) @ d
+    ends = np.array([a + t.min() * d, a + t.max() * d])
+    return bool(np.all(Delaunay(X).find_simplex(ends) >= 0))
+
+
+def construct_maximum_inscribed(rng: np.random.Generator, level: str, n_points: int,
+                                decimals: int) -> Construction:
+    """A bore with a known locally optimal maximum inscribed cylinder (see the module text)."""
+    st = settings(level)
+    if n_points < 5:
+        raise InputError(f"a maximum-inscribed cylinder construction needs at least 5 points, got {n_points}")
+    step = 10.0 ** -decimals
+    for _ in range(40):
+        R = loguniform(rng, *st["size"])
+        f = max(R * loguniform(rng, *st["zone"]), 2000 * step)
+        R = max(R, 10 * f)
+        L = R * rng.uniform(*SHAFT_LENGTH[level])
+        m = common_margin(st, f, decimals) / 2
+        Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        u, e1, e2 = Q[:, 0], Q[:, 1], Q[:, 2]
+        centre = rng.uniform(*st["position"], size=3)
+        t, phi, _ = pattern(rng, L)
+        contacts = [grid_vector(centre + ti * u + R * (math.cos(a) * e1 + math.sin(a) * e2), decimals)
+                    for ti, a in zip(t, phi)]
+        outer = []
+        while len(outer) < n_points - 5:
+            ti = rng.uniform(-0.8 * L, 0.8 * L)      # the bore goes on past the outermost contacts
+            rho = rng.uniform(R + 2 * m, R + f)
+            a = rng.uniform(0, 2 * math.pi)
+            outer.append(grid_vector(centre + ti * u + rho * (math.cos(a) * e1 + math.sin(a) * e2), decimals))
+        pts = contacts + outer
+        order = rng.permutation(len(pts))
+        published = [pts[i] for i in order]
+        where = {int(j): k for k, j in enumerate(order)}
+        contact_idx = tuple(sorted(where[i] for i in range(5)))
+        strings = [[text(x, decimals) for x in p] for p in published]
+        with mp.workdps(80):
+            point, dh, s2, ext = enclosing_axis(strings, contact_idx, centre, u, e1, e2, R, m, outside=True)
+            truth = truth_strings({"point": point, "direction": dh, "radius": mp.sqrt(s2)}, ("point",),
+                                  ("direction",), ext)
+        if _axis_ends_in_hull(strings, point, dh, contact_idx):
+            break
+    else:
+        raise GenerationError("no drawn bore had its axis inside the points' hull between its outermost contacts")
+    return Construction(
+        points=tuple(tuple(p) for p in strings),
+        truth=truth,
+        contacts=contact_idx,
+        description=(f"A maximum-inscribed cylinder (a bore) of radius {R:.3g}, its contacts over a length of "
+                     f"{L:.3g}: five contacts on it, two at the ends of that length, with positive multipliers, "
+                     f"{n_points - 5} points within {f:.2g} of the surface and outside by at least {m:.2g}, the "
+                     f"bore going on past the outermost contacts."),
+    )
+
+
+CONSTRUCTIONS = {"minimum_zone": construct_minimum_zone, "minimum_circumscribed": construct_minimum_circumscribed,
+                 "maximum_inscribed": construct_maximum_inscribed}

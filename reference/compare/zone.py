@@ -25,6 +25,8 @@ features).
 from __future__ import annotations
 
 from dataclasses import replace
+
+import numpy as np
 from mpmath import iv, mp
 
 from ..errors import InputError
@@ -41,6 +43,10 @@ __all__ = ["compare_contact", "ZONE_MEASURE"]
 ZONE_MEASURE = "zone_difference"
 # below this relative objective excess a submission is taken for the same optimum, numerically perturbed
 _SAME_OPTIMUM = mp.mpf(10) ** -9
+# ... and below this fraction of the data's largest coordinate, whatever the relative excess: 2^-44 is 512 units
+# of float64 rounding of the coordinates, the least a float64 solver can be expected to leave in a contact-decided
+# objective (a 3e-5 mm roundness zone at 500 mm from the origin is only resolved to about 1e-13 mm, i.e. 3e-9 of it)
+_FLOAT64_FLOOR = mp.mpf(2) ** -44
 
 
 def _split(doc):
@@ -171,8 +177,12 @@ def _finish(base, feature, criterion, ref, sub, z_ref, z_ref_bound, z_sub, P, mp
             "maximum_inscribed": "inscribed radius about its centre"}[criterion]
     if feature in ("cylinder", "line3d", "cone"):
         name = name.replace("centre", "axis")
-    kind, sentence = _kind(excess, name)
-    if excess < -_SAME_OPTIMUM:
+    # the data's largest coordinate in its own frame (the frame a float64 solver rounds in)
+    scale = P._memoised(("largest-coordinate",),
+                        lambda: float(np.max(np.abs(P.hi + np.array([float(c) for c in P.c0])))))
+    floor = _FLOAT64_FLOOR * mp.mpf(scale)
+    kind, sentence = _kind(excess, name, obj_T - obj_R, floor)
+    if excess < -_SAME_OPTIMUM and abs(obj_T - obj_R) > floor:
         optimality = ref.get("optimality") if ref.get("optimality") in ("global", "local") else \
             ("global" if criterion == "minimum_circumscribed" else "local")
         warnings.append(f"the result's {name} is better than the reference's, which is a certified "
@@ -185,13 +195,19 @@ def _finish(base, feature, criterion, ref, sub, z_ref, z_ref_bound, z_sub, P, mp
                    deviation_assessment=sentence)
 
 
-def _kind(excess, name):
+def _kind(excess, name, difference, floor):
+    """Numerical error or different answer, from the relative excess and the absolute difference of the objective:
+    within 1e-9 (relative) or within what float64 coordinates of the data's size resolve (``floor``)."""
     if not mp.isfinite(excess):
         return None, None
     x = mp.nstr(excess, 3)
     if abs(excess) <= _SAME_OPTIMUM:
         return NUMERICAL_ERROR, (f"The result's {name} equals the reference's within {x} (relative): the same "
                                  f"optimum, so its deviation is a numerical error.")
+    if abs(difference) <= floor:
+        return NUMERICAL_ERROR, (f"The result's {name} differs from the reference's by {mp.nstr(difference, 3)}, "
+                                 f"within what float64 coordinates of this size resolve ({mp.nstr(floor, 3)}): the "
+                                 f"same optimum, so its deviation is a numerical error.")
     return DIFFERENT_ANSWER, (f"The result's {name} differs from the reference's by {x} (relative): a different "
                               f"answer (another criterion, another local optimum, an unconverged search), not a "
                               f"numerical error of this one.")

@@ -300,3 +300,5 @@ def test_linprog_minimum_zone_lands_within_the_float64_limit(feature):
     for ds in _suite(feature, "minimum_zone"):
         res = _submit(ds, *_linprog_zone(_x(ds)))
         _assert_float64_exact(res, ds, "linprog", zone=True)
+        # a zone of 3e-5 mm 500 mm out, right to 1e-13 mm, is 3e-9 off relatively: still float64 rounding
+        assert res.deviation_kind == NUMERICAL_ERROR, (ds["id"], res.deviation_assessment)

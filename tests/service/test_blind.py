@@ -75,6 +75,11 @@ def test_nothing_readable_about_an_open_runs_datasets_carries_a_number_of_the_an
     from reference.fitting.fit import fit
 
     _, key = make_participant("adversary")
+    # what the run-independent pages show before the run exists carries nothing of its datasets (the catalogue's
+    # counts and sizes can coincide with a 3-digit design value: not a leak)
+    shared = {"catalogue": "/v1/datasets?limit=1000", "catalogue-blind": "/v1/datasets?suite=blind",
+              "web-catalogue": "/datasets?suite=blind", "home": "/"}
+    before = {name: readable_numbers(client.get(url).text, []) for name, url in shared.items()}
     order = {"features": ["sphere", "cylinder"], "datasets_per_feature": 1, "difficulty": "average"}
     r = client.post("/v1/test-runs", json=order, headers={"X-API-Key": key})
     assert r.status_code == 201, r.text
@@ -138,7 +143,7 @@ def test_nothing_readable_about_an_open_runs_datasets_carries_a_number_of_the_an
         assert revealed["description"] in page.replace("&#39;", "'")
         for name, text in seen.items():
             assert revealed["description"] not in text, name
-            leaked = secrets_ & readable_numbers(text, points)
+            leaked = (secrets_ & readable_numbers(text, points)) - before.get(name, set())
             assert not leaked, (name, sorted(leaked), d["id"])
 
 

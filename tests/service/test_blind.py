@@ -15,7 +15,8 @@ import pytest
 from .conftest import error_of
 
 NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?")
-NOISE = (re.compile(r"[0-9a-f]{16,}"), re.compile(r"run_[0-9a-f]+[-\w]*"),
+NOISE = (re.compile(r"<style[^>]*>.*?</style>", re.S),     # the pages' stylesheet: rgba(250, 251, 252, 0) is no leak
+         re.compile(r"[0-9a-f]{16,}"), re.compile(r"run_[0-9a-f]+[-\w]*"),
          re.compile(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d(\.\d+)?(\+00:00|Z)?"))
 
 
@@ -134,6 +135,9 @@ def test_nothing_readable_about_an_open_runs_datasets_carries_a_number_of_the_an
                       json={"software": {"name": "honest", "version": "1"}, "results": results})
     assert rep.status_code == 201, rep.text
     points = [row for d in view["datasets"] for row in d["points"]]
+    # the blind view publishes every dataset's point count: a page showing 256 leaks nothing when one has 256 points
+    # (a design value of 25.6 or 2.56 has the same significant digits)
+    counts = {_significant(str(d["n_points"])) for d in view["datasets"]}
     for d in view["datasets"]:
         revealed = client.get(f"/v1/datasets/{d['id']}").json()
         assert revealed["description"] and revealed["design"] and revealed["reference"]   # the reveal
@@ -143,7 +147,7 @@ def test_nothing_readable_about_an_open_runs_datasets_carries_a_number_of_the_an
         assert revealed["description"] in page.replace("&#39;", "'")
         for name, text in seen.items():
             assert revealed["description"] not in text, name
-            leaked = (secrets_ & readable_numbers(text, points)) - before.get(name, set())
+            leaked = (secrets_ & readable_numbers(text, points)) - before.get(name, set()) - counts
             assert not leaked, (name, sorted(leaked), d["id"])
 
 

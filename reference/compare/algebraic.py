@@ -52,7 +52,7 @@ its own (:func:`compare_paraboloid`):
 
 References
 ----------
-seed 002 (``../shared/seeds/002_*``) §3 (height fields), §5.2 (squared
+seed 002 (Eberly, least-squares fitting) §3 (height fields), §5.2 (squared
 lengths), §5.3 (quadratic coefficients), §9 (paraboloid, eq. 166–169);
 docs/conventions.md, "Comparison measures" and "Objective excess".
 """

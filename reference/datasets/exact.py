@@ -24,7 +24,7 @@ never the vertical ones of the orthogonal suites.
 
 References
 ----------
-seed 002 (``../shared/seeds/002_*``) §3 (height fields), §5.2–5.3 (squared
+seed 002 (Eberly, least-squares fitting) §3 (height fields), §5.2–5.3 (squared
 lengths, quadratic coefficients), §9 (paraboloid, eq. 166–169).
 """
 from __future__ import annotations

@@ -64,7 +64,7 @@ def _rounded(p, k):
     return {n: ([_sig(x, k) for x in v] if isinstance(v, list) else _sig(v, k)) for n, v in p.items()}
 
 
-# --- the measures written here from their definitions (DESIGN.md, "Comparison"), not from reference.compare ---
+# --- the measures written from their definitions (docs/conventions.md, "Comparison measures"), not reference.compare
 
 def _dot(a, b):
     return mp.fsum(x * y for x, y in zip(a, b))

@@ -16,7 +16,7 @@ and it is attained only in the strip's direction (any other direction is wider
 for the triangle).  The truth is computed from the contacts at 80 digits
 (mpmath) and published with 60 significant digits; the point is the foot of
 the frame origin (:func:`reference.numerics.numbers.centroid`) on the middle
-line.  Lines as in ``../shared/seeds/002_e5041368c441e4f6.txt`` §3.1.
+line.  Lines as in seed 002 (Eberly) §3.1.
 """
 from __future__ import annotations
 

@@ -24,7 +24,7 @@ exactly that the other six are strictly larger; so the minimum width is w, in
 the slab's direction only.  The truth is computed from the contacts at 80
 digits (mpmath), published with 60 significant digits; the point is the foot
 of the frame origin on the middle plane.  Planes as in
-``../shared/seeds/002_e5041368c441e4f6.txt`` §3.2.
+seed 002 (Eberly) §3.2.
 """
 from __future__ import annotations
 

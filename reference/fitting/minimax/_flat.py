@@ -11,7 +11,7 @@ the exact distance from the string to the ball, rounded up.
 
 The representation of a line (point, unit direction) and of a plane (point,
 unit normal) and their orthogonal distances follow
-``../shared/seeds/002_e5041368c441e4f6.txt`` §3.1 and §3.2.
+seed 002 (Eberly) §3.1 and §3.2.
 """
 from __future__ import annotations
 

@@ -13,7 +13,7 @@ projects onto it away from the apex, as on any measured cone patch.
 
 Published as the least-squares cone is (docs/conventions.md): ``point`` on the
 axis nearest the frame origin (the cone located near the data, not at its
-apex: ``../shared/seeds/001_936ea22e38b621c3.txt``, "Discussion"), ``direction`` toward increasing radius,
+apex: seed 001 (Hopp), "Discussion"), ``direction`` toward increasing radius,
 ``radius`` of the mean cone (c = (L + U)/2) at ``point``, ``apex_angle_deg`` = 2ψ,
 and ``zone`` = U − L.  The optimum is *local*: starts from the least-squares
 cone (:func:`reference.fitting.fit.fit`) and rotations of its axis, SLSQP on the

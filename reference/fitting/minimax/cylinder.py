@@ -19,7 +19,7 @@ The optimum is *local*: starts from the least-squares cylinder
 (:func:`reference.fitting.fit.fit`), rotations of its axis, and the data's
 principal axes; SLSQP on the epigraph form from each, the best kept; then the
 contact exchange and the certificate.  Cylinder geometry as in
-``../shared/seeds/002_e5041368c441e4f6.txt`` §7.1.
+seed 002 (Eberly) §7.1.
 """
 from __future__ import annotations
 

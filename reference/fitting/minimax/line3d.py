@@ -7,9 +7,9 @@ the parameters are a chart of the line around a float64 candidate — the point
 a = a₀ + α₁e₁ + α₂e₂ and the direction u = u₀ + β₁e₁ + β₂e₂, with e₁, e₂ an
 orthonormal complement of u₀ (four parameters, no singularity near the
 candidate: the axis located in the plane through a fixed point normal to its
-direction, as in ``../shared/seeds/001_936ea22e38b621c3.txt``, "A better
+direction, as in seed 001 (Hopp), "A better
 representation" and "Locating the axis"; the line of
-``../shared/seeds/002_e5041368c441e4f6.txt`` §4.1) — and one
+seed 002 (Eberly) §4.1) — and one
 bound s = R²; each point gives r_i, w = p_i − a (its
 squared distance, evaluated as ‖w × u‖²/‖u‖²), and the constraint r_i − s ≤ 0.  Generically five contacts
 pin the optimum.

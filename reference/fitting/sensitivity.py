@@ -169,6 +169,9 @@ def canonical_covariance(feat, q_mp, chart, rows, sigma, objective=None, resolut
     extended evaluation.
     """
     with _working_precision():
+        fast = _ball_covariance(feat, q_mp, chart, rows, sigma, objective, resolution)
+        if fast is not None:
+            return fast
         B, q, X = _extended_inputs(feat, q_mp, rows)
         if sigma is None:
             sigma = feat.residual_sigma(q, chart, X, B, objective)
@@ -187,6 +190,188 @@ def canonical_covariance(feat, q_mp, chart, rows, sigma, objective=None, resolut
         matrix = [[float(_resolved(cov, i, j) * s2) for j in range(cov.cols)] for i in range(cov.rows)]
         cond = scaled_condition(feat.condition_matrix(q, chart, X, B, J))
         return matrix, canonical_names(feat), float(sigma), source, cond
+
+
+def _ball_covariance(feat, q_mp, chart, rows, sigma, objective, resolution):
+    """:func:`canonical_covariance`'s result from double-double balls, or None where they cannot decide it.
+
+    J and Σ_i B_i B_iᵀ are evaluated by the feature's own formulas in
+    :data:`~reference.numerics.ddball.DDB` (each entry a midpoint with a
+    rigorous radius, at numpy speed), the p×p algebra on their midpoints at
+    :data:`WORK_BITS` bits as in the MPFR route, and the entries' errors are
+    bounded from the radii (:func:`_covariance_bounds`).  The result is
+    returned only when every published string is decided by its bound: each
+    entry's 7-digit string (the same at both ends of its interval), each
+    correlation's side of :data:`CORRELATION_FLOOR`, the condition number's
+    4-digit and 2-digit strings and its side of the ill-conditioning limit.
+    Otherwise (or when a formula cannot run on balls: a comparison, an
+    enclosure reaching a square root's or quotient's singularity) the caller
+    takes the MPFR route, which then decides the strings.  Published bytes are
+    those of the exact quantity rounded once either way.
+    """
+    from ..numerics.ddball import DDB, ddb
+    if not feat.fast_intervals:
+        return None
+    try:
+        q = [ddb(x) for x in q_mp]
+        X = DDB.array(rows)
+        if sigma is None:
+            if objective is None:
+                return None
+            sig = feat.residual_sigma(q, chart, X, DDB, objective)
+            if sig < resolution:
+                sig = 0.0
+            source = "residuals"
+        else:
+            sig, source = sigma, "stated"
+        J, gram = feat.hessian_and_mixed_gram(q, chart, X, DDB, feat.noise_coordinates)
+        Jm, Jr = _mid_rad(J)
+        Sm, Sr = _mid_rad(gram)
+        Hm, Hr = (Jm, Jr) if feat.condition_matrix(q, chart, X, DDB, J) is J else \
+            _mid_rad(feat.condition_matrix(q, chart, X, DDB, J))
+    except (TypeError, ValueError, ArithmeticError, ZeroDivisionError):
+        return None
+    Gc = _mp_matrix(_canonical_jacobian_mp(feat, q_mp, chart))
+    try:
+        bounds = _covariance_bounds(Jm, Jr, Sm, Sr, Gc)
+    except ZeroDivisionError:
+        return None
+    if bounds is None:
+        return None
+    cov, err = bounds
+    s2 = mp.mpf(sig) ** 2
+    matrix = []
+    for i in range(cov.rows):
+        row = []
+        for j in range(cov.cols):
+            got = _decided_entry(cov, err, i, j, s2)
+            if got is None:
+                return None
+            row.append(got)
+        matrix.append(row)
+    cond = _decided_condition(Hm, Hr)
+    if cond is None:
+        return None
+    return matrix, canonical_names(feat), float(sig), source, cond
+
+
+def _mid_rad(A):
+    """(midpoints, radii) of a matrix of balls (a DDBall or an object array of ball scalars) as mp matrices."""
+    from ..numerics.ddball import ddb, mid_rad_mpf
+    A = ddb(np.asarray(A, dtype=object) if not hasattr(A, "hi") else A)
+    n, m = A.shape
+    mid, rad = mp.matrix(n, m), mp.matrix(n, m)
+    for i in range(n):
+        for j in range(m):
+            mid[i, j], rad[i, j] = mid_rad_mpf(A[i, j])
+    return mid, rad
+
+
+def _abs_matrix(A):
+    return mp.matrix([[abs(A[i, j]) for j in range(A.cols)] for i in range(A.rows)])
+
+
+def _covariance_bounds(Jm, Jr, Sm, Sr, Gc):
+    """(cov, err): the covariance (unscaled by σ²) from the midpoints and an elementwise bound of its error.
+
+    With J* = Jm + ΔJ, |ΔJ| ≤ Jr, and S* = Sm + ΔS, |ΔS| ≤ Sr (the balls),
+    J*⁻¹ − Jm⁻¹ = −Jm⁻¹ ΔJ Jm⁻¹ + Jm⁻¹ ΔJ Jm⁻¹ ΔJ J*⁻¹, so elementwise
+    |J*⁻¹ − Jm⁻¹| ≤ |Jm⁻¹| Jr |Jm⁻¹| + ‖Jm⁻¹‖∞ η²/(1 − η) with
+    η = ‖ |Jm⁻¹| Jr ‖∞ (required < 1/2); then with G = Gc Jm⁻¹ and
+    |G* − G| ≤ |Gc| |J*⁻¹ − Jm⁻¹| =: D, every term of G* S* G*ᵀ − G Sm Gᵀ has
+    a Δ factor, so the error is at most (|G| + D)(|Sm| + Sr)(|G| + D)ᵀ − |G||Sm||G|ᵀ.
+    The rounding of the p×p algebra itself at :data:`WORK_BITS` bits is covered
+    by adding 2⁻¹⁰⁰ · (1 + Skeel's condition ‖|Jm⁻¹||Jm|‖∞) of |G||Sm||G|ᵀ
+    (the computed inverse's backward error is a few units of 2⁻¹²⁸ of |Jm|).
+    None when η is not small.
+    """
+    Jinv = mp.inverse(Jm)
+    Ai = _abs_matrix(Jinv)
+    X = Ai * Jr
+    eta = mp.mnorm(X, "inf")
+    if not eta < mp.mpf("1e-6"):
+        return None
+    second = mp.mnorm(Jinv, "inf") * eta**2 / (1 - eta)
+    p = Jm.rows
+    dJinv = Ai * Jr * Ai + mp.matrix([[second] * p for _ in range(p)])
+    G = Gc * Jinv
+    Ga = _abs_matrix(G)
+    D = _abs_matrix(Gc) * dJinv
+    Sa = _abs_matrix(Sm)
+    base = Ga * Sa * Ga.T
+    wide = (Ga + D) * (Sa + Sr) * (Ga + D).T
+    skeel = mp.mnorm(Ai * _abs_matrix(Jm), "inf")
+    rnd = mp.mpf(2) ** -100 * (1 + skeel)
+    cov = G * Sm * G.T
+    err = mp.matrix(cov.rows, cov.cols)
+    for i in range(cov.rows):
+        for j in range(cov.cols):
+            err[i, j] = (wide[i, j] - base[i, j]) * (1 + mp.mpf(2) ** -90) + rnd * base[i, j]
+    return cov, err
+
+
+def _decided_entry(cov, err, i, j, s2):
+    """The published float of entry (i, j) scaled by s2, or None when its bound does not decide its string."""
+    c, e = cov[i, j], err[i, j]
+    if i != j:
+        lo_ii = mp.fsub(abs(cov[i, i]), err[i, i], rounding="d")
+        lo_jj = mp.fsub(abs(cov[j, j]), err[j, j], rounding="d")
+        hi_ii = mp.fadd(abs(cov[i, i]), err[i, i], rounding="u")
+        hi_jj = mp.fadd(abs(cov[j, j]), err[j, j], rounding="u")
+        small_hi = mp.fadd(abs(c), e, rounding="u")
+        big_lo = mp.fsub(abs(c), e, rounding="d")
+        if lo_ii >= 0 and lo_jj >= 0 and small_hi * (1 + mp.mpf(2) ** -100) <= CORRELATION_FLOOR * mp.sqrt(lo_ii * lo_jj) * (1 - mp.mpf(2) ** -100):
+            return 0.0
+        if not big_lo * (1 - mp.mpf(2) ** -100) > CORRELATION_FLOOR * mp.sqrt(hi_ii * hi_jj) * (1 + mp.mpf(2) ** -100):
+            return None
+    lo = mp.fmul(mp.fsub(c, e, rounding="d"), s2, rounding="d")
+    hi = mp.fmul(mp.fadd(c, e, rounding="u"), s2, rounding="u")
+    if f"{float(lo):.6e}" != f"{float(hi):.6e}":
+        return None
+    return float(c * s2)
+
+
+def _decided_condition(Hm, Hr):
+    """:func:`scaled_condition` of the exact matrix within balls (Hm, Hr), or None when they do not decide its strings.
+
+    The scaled matrix is enclosed in mpmath intervals; by Weyl's inequality
+    every singular value of any matrix in the enclosure is within δ = the
+    Frobenius norm of its radii (plus the SVD's own rounding) of those of its
+    midpoint, which bounds the condition number.  Decided when both ends give
+    the same 4-digit string, the same 2-digit string (the warning) and the same
+    side of 1e8.
+    """
+    from mpmath import iv
+    n = Hm.rows
+    saved = iv.prec
+    iv.prec = WORK_BITS
+    try:
+        Hi = [[iv.mpf([mp.fsub(Hm[i, j], Hr[i, j], rounding="d"), mp.fadd(Hm[i, j], Hr[i, j], rounding="u")])
+               for j in range(n)] for i in range(n)]
+        d = []
+        for i in range(n):
+            a = abs(Hi[i][i])
+            if not mp.make_mpf(a._mpi_[0]) > mp.mpf("1e-300"):
+                return None
+            d.append(iv.sqrt(a))
+        Hs = [[Hi[i][j] / (d[i] * d[j]) for j in range(n)] for i in range(n)]
+    finally:
+        iv.prec = saved
+    ends = [[(mp.make_mpf(x._mpi_[0]), mp.make_mpf(x._mpi_[1])) for x in row] for row in Hs]
+    if not all(mp.isfinite(a) and mp.isfinite(b) for row in ends for a, b in row):
+        return None
+    mid = mp.matrix([[(a + b) / 2 for a, b in row] for row in ends])
+    delta = mp.sqrt(sum(((b - a) / 2 * (1 + mp.mpf(2) ** -100)) ** 2 for row in ends for a, b in row))
+    s = mp.svd_r(mid, compute_uv=False)
+    smax, smin = max(s), min(s)
+    delta = delta + mp.mpf(2) ** -100 * smax * n
+    if not smin > 2 * delta:
+        return None
+    lo = float(mp.fdiv(smax - delta, smin + delta, rounding="d"))
+    hi = float(mp.fdiv(smax + delta, smin - delta, rounding="u"))
+    if f"{lo:.3e}" != f"{hi:.3e}" or f"{lo:.1e}" != f"{hi:.1e}" or (lo < 1e8) != (hi < 1e8):
+        return None
+    return float(smax / smin)
 
 
 #: a correlation below this is 0 within what the WORK_BITS evaluation resolves (its rounding over 10⁵

@@ -367,14 +367,24 @@ class Feature:
             wG = wcol(pt.hP) * Gh
             pairs.append((wG, GP))
             pairs.append((GP, wG))
-        for r in range(off):
-            for c in range(r, off):
-                acc = None
-                for A, C in pairs:
-                    t = np.dot(A[:, r], C[:, c])
-                    acc = t if acc is None else acc + t
-                if acc is not None:
-                    H[r, c] = acc
+        if getattr(B, "matmul_sums", False) and pairs:
+            # a backend whose sums need no fixed order (balls): every entry from one product
+            blk = None
+            for A, C in pairs:
+                t = A.T @ C
+                blk = t if blk is None else blk + t
+            for r in range(off):
+                for c in range(r, off):
+                    H[r, c] = blk[r, c]
+        else:
+            for r in range(off):
+                for c in range(r, off):
+                    acc = None
+                    for A, C in pairs:
+                        t = np.dot(A[:, r], C[:, c])
+                        acc = t if acc is None else acc + t
+                    if acc is not None:
+                        H[r, c] = acc
         # second derivatives of h and P themselves, weighted by φ_h and φ_P
         I = np.eye(d, dtype=int)
         if _z(pt.h):
@@ -674,6 +684,9 @@ def _dot_cols(w, A, B):
 
 def _gram(A) -> np.ndarray:
     """A Aᵀ for a (k, m) array: k(k+1)/2 dot products, each summed in order (object arrays: exactly so in any build)."""
+    fused = getattr(A, "outer_sum", None)
+    if fused is not None:       # balls: one product over all pairs (their sums need no fixed order)
+        return fused()
     k = A.shape[0]
     S = np.empty((k, k), dtype=A.dtype)
     for r in range(k):

@@ -1,0 +1,612 @@
+"""Double-double balls: numpy arrays of (hi + lo) ± rad with a rigorous radius.
+
+The published covariance, σ̂ and condition number are the exact quantities at
+the certified minimiser rounded once to 7 (or 4) digits.  Evaluating them in
+128-bit MPFR object arrays costs about 0.2 µs per element operation; the same
+sums in double-double (about 106 bits) on float64 numpy arrays cost a few per
+cent of that.  :class:`DDB` carries, for every element, an unevaluated sum
+``hi + lo`` of two float64 numbers (the midpoint, an exact real) and a float64
+radius ``rad`` such that the exact value of the formula lies in
+[hi + lo − rad, hi + lo + rad].  A caller that needs a printed digit checks
+that the whole ball rounds to it, and otherwise falls back to MPFR
+(:func:`reference.fitting.sensitivity.canonical_covariance`).
+
+**Why the radius is rigorous.**  Every float64 operation rounds to nearest, so
+its error is at most u = 2⁻⁵³ of its computed result's magnitude.  The
+error-free transformations are exact in float64 whenever nothing overflows
+or underflows:
+
+* TwoSum (Knuth; Møller): s = fl(a + b), e exactly a + b − s (6 operations,
+  no condition on the operands);
+* TwoProduct (Dekker, with Veltkamp's splitting by 2²⁷ + 1): p = fl(a·b) and
+  e exactly a·b − p, for |a|, |b| below 2⁹⁹⁵.
+
+Addition of (a_h + a_l) and (b_h + b_l): s + e = a_h + b_h exactly, t = fl(a_l
++ b_l), w = fl(e + t), and the new midpoint is s + w (renormalised by TwoSum,
+exactly); the midpoint's error is at most u(|t| + |w|).  Multiplication:
+p + e = a_h·b_h exactly, c = fl(fl(a_h b_l) + fl(a_l b_h)), w = fl(e + c); the
+error is at most |a_l b_l| + u(|a_h b_l| + |a_l b_h| + |c| + |w|), and the
+balls add |mid_a| r_b + |mid_b| r_a + r_a r_b.  The radius itself is computed
+in float64 from nonnegative terms, each rounding to nearest, and is then
+multiplied by 1 + 2⁻⁴⁶ (more than the relative error of the dozen operations
+that formed it) and increased by 2⁻¹⁰⁰⁰ (for any product's low part lost to
+underflow).  Quotients and square roots are taken by a residual: for a
+double-double candidate z, a/b − z = (a − z b)/b and √a − z = (a − z²)/(√a + z),
+whose numerators are evaluated as balls by the operations above, so
+|a/b − z| ≤ |a − z b| / min|b| and |√a − z| ≤ |a − z²| / z.  Sums over an axis
+are pairwise trees of ball additions.  sin and cos are evaluated per element
+at 160 bits by mpmath from the exact midpoint, the ball widened by the
+argument's radius (both functions are 1-Lipschitz) and 2⁻¹⁵⁰.
+
+Decimal inputs are split exactly: hi = float(x) (correctly rounded), lo =
+float(x − hi) with x − hi computed exactly in Decimal, rad = 2⁻⁵²|lo|.  mpmath
+numbers are split exactly the same way with mpmath's exact subtraction.
+
+Comparisons, ``bool``, ``float`` and ``abs`` of a ball that straddles 0 raise
+``TypeError``; an operand beyond 2⁹⁹⁵, a square root of a ball reaching below
+0 and a quotient by one containing 0 raise ``ArithmeticError``.  The caller
+treats any of them as "this route cannot evaluate the formula" and takes the
+MPFR route.
+
+References
+----------
+T. J. Dekker, A floating-point technique for extending the available
+precision, Numer. Math. 18 (1971) 224–242; D. E. Knuth, TAOCP vol. 2, §4.2.2;
+J.-M. Muller et al., *Handbook of Floating-Point Arithmetic*, 2nd ed. (2018),
+§4.3–4.4 (TwoSum, Veltkamp splitting, Dekker's product); S. M. Rump,
+Verification methods, Acta Numerica 19 (2010), §3 (midpoint-radius
+arithmetic).
+"""
+from __future__ import annotations
+
+import decimal
+from dataclasses import dataclass
+from decimal import Decimal
+
+import mpmath
+import numpy as np
+from mpmath import libmp
+
+__all__ = ["DDB", "DDBall", "ddb", "from_decimals", "to_mpf", "mid_rad_mpf", "outer_sum"]
+
+_U = 2.0**-53
+_K_ADD = 1.0 + 2.0**-48
+_K_MUL = 1.0 + 2.0**-46
+_ETA = 2.0**-1000
+_BIG = 2.0**995
+_SPLIT = 134217729.0  # 2**27 + 1
+_TRIG_BITS = 160
+_TRIG_ERR = 2.0**-150
+_DEC = decimal.Context(prec=1200, traps=[decimal.Inexact, decimal.InvalidOperation, decimal.Overflow])
+
+
+def _quiet():
+    return np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore")
+
+
+def _two_sum(a, b):
+    s = a + b
+    bb = s - a
+    e = (a - (s - bb)) + (b - bb)
+    return s, e
+
+
+def _split(a):
+    c = _SPLIT * a
+    ah = c - (c - a)
+    return ah, a - ah
+
+
+def _two_prod(a, b):
+    p = a * b
+    ah, al = _split(a)
+    bh, bl = _split(b)
+    e = ((ah * bh - p) + ah * bl + al * bh) + al * bl
+    return p, e
+
+
+def _check_range(*xs):
+    for x in xs:
+        if np.any(~(np.abs(x) < _BIG)):
+            raise ArithmeticError("a double-double operand is not finite or too large to split exactly")
+
+
+class DDBall:
+    """An array of balls (hi + lo) ± rad, float64 components of one shape."""
+
+    __slots__ = ("hi", "lo", "rad")
+    __array_ufunc__ = None  # numpy's binary operators defer to ours
+    __hash__ = None
+    dtype = object          # containers built from a ball's dtype hold ball scalars
+
+    def __init__(self, hi, lo=None, rad=None):
+        hi = np.asarray(hi, dtype=float)
+        lo = np.zeros_like(hi) if lo is None else np.asarray(lo, dtype=float)
+        rad = np.zeros_like(hi) if rad is None else np.asarray(rad, dtype=float)
+        if not (hi.shape == lo.shape == rad.shape):
+            hi, lo, rad = np.broadcast_arrays(hi, lo, rad)
+        self.hi, self.lo, self.rad = hi, lo, rad
+
+    # -- array protocol -------------------------------------------------------
+    @property
+    def shape(self):
+        return self.hi.shape
+
+    @property
+    def ndim(self):
+        return self.hi.ndim
+
+    @property
+    def size(self):
+        return self.hi.size
+
+    def __len__(self):
+        if self.hi.ndim == 0:
+            raise TypeError("len() of a scalar ball")
+        return self.hi.shape[0]
+
+    def __iter__(self):
+        if self.hi.ndim == 0:
+            raise TypeError("iteration over a scalar ball")
+        return (self[i] for i in range(self.hi.shape[0]))
+
+    def __getitem__(self, key):
+        return DDBall(self.hi[key], self.lo[key], self.rad[key])
+
+    def __setitem__(self, key, value):
+        v = ddb(value)
+        for name in ("hi", "lo", "rad"):
+            arr = getattr(self, name)
+            if not arr.flags.writeable:          # a broadcast view: give this ball its own array
+                arr = arr.copy()
+                setattr(self, name, arr)
+            arr[key] = getattr(v, name)
+
+    def copy(self):
+        return DDBall(self.hi.copy(), self.lo.copy(), self.rad.copy())
+
+    @property
+    def T(self):
+        return DDBall(self.hi.T, self.lo.T, self.rad.T)
+
+    def transpose(self, *axes):
+        return DDBall(self.hi.transpose(*axes), self.lo.transpose(*axes), self.rad.transpose(*axes))
+
+    def reshape(self, *shape):
+        return DDBall(self.hi.reshape(*shape), self.lo.reshape(*shape), self.rad.reshape(*shape))
+
+    def __repr__(self):
+        return f"DDBall(hi={self.hi!r}, lo={self.lo!r}, rad={self.rad!r})"
+
+    # -- what a ball cannot answer ------------------------------------------------
+    def _undecided(self, *_):
+        raise TypeError("a ball has no order or truth value; this formula needs MPFR")
+
+    __lt__ = __le__ = __gt__ = __ge__ = __eq__ = __ne__ = _undecided
+    __bool__ = __float__ = __int__ = __index__ = _undecided
+
+    # -- arithmetic --------------------------------------------------------------
+    def __neg__(self):
+        return DDBall(-self.hi, -self.lo, self.rad)
+
+    def __pos__(self):
+        return self
+
+    def __abs__(self):
+        if np.any(~(np.abs(self.hi) - np.abs(self.lo) * 2 > self.rad * 2)):
+            raise TypeError("the sign of a ball that reaches 0 is undecided")
+        s = np.sign(self.hi)
+        return DDBall(s * self.hi, s * self.lo, self.rad)
+
+    def __add__(self, other):
+        return _add(self, ddb(other))
+
+    __radd__ = __add__
+
+    def __sub__(self, other):
+        return _add(self, -ddb(other))
+
+    def __rsub__(self, other):
+        return _add(ddb(other), -self)
+
+    def __mul__(self, other):
+        return _mul(self, ddb(other))
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, other):
+        return _div(self, ddb(other))
+
+    def __rtruediv__(self, other):
+        return _div(ddb(other), self)
+
+    def __pow__(self, n):
+        if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)):
+            raise TypeError(f"DDBall supports integer powers only, got {n!r}")
+        n = int(n)
+        if n < 0:
+            return _div(DDBall(np.ones(self.shape)), self ** (-n))
+        if n == 0:
+            return DDBall(np.ones(self.shape))
+        out = self
+        for _ in range(n - 1):
+            out = _mul(out, self)
+        return out
+
+    def __matmul__(self, other):
+        return _matmul(self, ddb(other))
+
+    def __rmatmul__(self, other):
+        return _matmul(ddb(other), self)
+
+    def sum(self, axis=None):
+        return _sum(self, axis)
+
+    def __array_function__(self, func, types, args, kwargs):
+        impl = _FUNCTIONS.get(func)
+        if impl is None:
+            return NotImplemented
+        return impl(*args, **kwargs)
+
+
+# --- conversion ------------------------------------------------------------------------
+def _split_mpf(x) -> tuple[float, float, float]:
+    """(hi, lo, rad) of an mpf exactly: hi + lo + t = x with |t| ≤ rad."""
+    return _split_raw(x._mpf_)
+
+
+def _split_raw(raw) -> tuple[float, float, float]:
+    if raw in (libmp.fnan, libmp.finf, libmp.fninf):
+        raise ArithmeticError("a non-finite number has no ball")
+    hi = libmp.to_float(raw)
+    r1 = libmp.mpf_sub(raw, libmp.from_float(hi))           # exact (no precision given)
+    lo = libmp.to_float(r1)
+    r2 = libmp.mpf_sub(r1, libmp.from_float(lo))
+    if r2 == libmp.fzero:
+        rad = 0.0
+    else:
+        rad = libmp.to_float(libmp.mpf_abs(r2), rnd=libmp.round_ceiling) * 2 + _ETA
+    return hi, lo, rad
+
+
+def _scalar(x) -> tuple[float, float, float]:
+    if isinstance(x, DDBall):
+        if x.ndim != 0:
+            raise ValueError("an array ball inside an object array")
+        return float(x.hi), float(x.lo), float(x.rad)
+    if isinstance(x, (bool, np.bool_)):
+        raise TypeError("a truth value is not a number")
+    if isinstance(x, (float, np.floating)):
+        if not np.isfinite(x):
+            raise ArithmeticError("a non-finite number has no ball")
+        return float(x), 0.0, 0.0
+    if isinstance(x, (int, np.integer)):
+        x = int(x)
+        if abs(x) <= 2**53:
+            return float(x), 0.0, 0.0
+        return _split_raw(libmp.from_int(x))
+    if isinstance(x, mpmath.mpf):
+        return _split_mpf(x)
+    if isinstance(x, (str, Decimal)):
+        return _split_decimal(Decimal(x))
+    raise TypeError(f"cannot convert {type(x).__name__} to a ball")
+
+
+def _split_decimal(x: Decimal) -> tuple[float, float, float]:
+    if not x.is_finite():
+        raise ArithmeticError("a non-finite number has no ball")
+    hi = float(x)                                    # correctly rounded
+    rem = _DEC.subtract(x, Decimal(hi))              # exact (Inexact traps)
+    lo = float(rem)
+    rad = abs(lo) * 2.0**-52 + (_ETA if rem and not lo else 0.0)
+    return hi, lo, rad
+
+
+def ddb(x) -> DDBall:
+    """x as a ball: exact for floats and small ints, split exactly for mpf, Decimal and strings."""
+    if isinstance(x, DDBall):
+        return x
+    if isinstance(x, np.ndarray):
+        k = x.dtype.kind
+        if k == "f":
+            if not np.all(np.isfinite(x)):
+                raise ArithmeticError("a non-finite number has no ball")
+            return DDBall(x.astype(float))
+        if k in "iu":
+            if x.size and np.max(np.abs(x)) > 2**53:
+                return _from_objects(x.astype(object))
+            return DDBall(x.astype(float))
+        if k == "O":
+            return _from_objects(x)
+        raise TypeError(f"cannot convert an array of {x.dtype} to balls")
+    return DDBall(*(np.float64(c) for c in _scalar(x)))
+
+
+def _from_objects(arr: np.ndarray) -> DDBall:
+    flat = arr.ravel()
+    out = np.empty((3, flat.size))
+    for i, x in enumerate(flat):
+        out[:, i] = _scalar(x)
+    return DDBall(*(c.reshape(arr.shape) for c in out))
+
+
+def from_decimals(rows) -> DDBall:
+    """Balls of exact decimal values (nested rows of Decimal or str), split exactly.
+
+    A value N/D in lowest terms with |N|, D ≤ 2⁵³ (every coordinate of a few
+    decimals) is split on arrays: hi = fl(N/D) is the correctly rounded value
+    (IEEE division of exact operands), N − hi·D = (N − p) − e exactly with
+    p + e = hi·D by TwoProduct and N − p exact (Sterbenz: p is within a factor
+    2 of N), renormalised by TwoSum into r + r'; lo = fl(r/D), and
+    |x − hi − lo| ≤ u|lo| + |r'|/D, which the radius covers twice over.  Other
+    values are split one by one in Decimal.
+    """
+    arr = np.asarray(rows, dtype=object)
+    flat = arr.ravel()
+    num = np.empty(flat.size, dtype=np.int64)
+    den = np.empty(flat.size, dtype=np.int64)
+    big = []
+    for i, v in enumerate(flat):
+        d = v if isinstance(v, Decimal) else Decimal(v)
+        if not d.is_finite():
+            raise ArithmeticError("a non-finite number has no ball")
+        a, b = d.as_integer_ratio()
+        if abs(a) <= 2**53 and b <= 2**53:
+            num[i], den[i] = a, b
+        else:
+            num[i], den[i] = 0, 1
+            big.append((i, d))
+    N = num.astype(float)
+    D = den.astype(float)
+    with _quiet():
+        hi = N / D
+        p, e = _two_prod(hi, D)
+        r, r2 = _two_sum(N - p, -e)
+        lo = r / D
+        rad = (np.abs(lo) * 2.0**-52 + np.abs(r2) / D * 2) * _K_ADD
+        rad = np.where((lo == 0) & (r != 0), rad + _ETA, rad)
+    for i, d in big:
+        hi[i], lo[i], rad[i] = _split_decimal(d)
+    return DDBall(hi.reshape(arr.shape), lo.reshape(arr.shape), rad.reshape(arr.shape))
+
+
+def outer_sum(A: DDBall) -> np.ndarray:
+    """A Aᵀ for a (k, m) ball array, summed over m in one pass: a (k, k) object array of ball scalars."""
+    k = A.shape[0]
+    S = _sum(_mul(A[:, None, :], A[None, :, :]), 2)
+    out = np.empty((k, k), dtype=object)
+    for r in range(k):
+        for c in range(k):
+            out[r, c] = S[min(r, c), max(r, c)]
+    return out
+
+
+def to_mpf(x: DDBall):
+    """The exact midpoint hi + lo of a scalar ball as an mpf."""
+    return mpmath.mp.make_mpf(libmp.mpf_add(libmp.from_float(float(x.hi)), libmp.from_float(float(x.lo))))
+
+
+def mid_rad_mpf(x):
+    """(midpoint, radius) of a scalar ball (or 0-d object holding one) as exact mpf numbers."""
+    x = ddb(x)
+    return to_mpf(x), mpmath.mp.make_mpf(libmp.from_float(float(x.rad)))
+
+
+# --- the operations ------------------------------------------------------------------------
+def _add(a: DDBall, b: DDBall) -> DDBall:
+    with _quiet():
+        s, e = _two_sum(a.hi, b.hi)
+        t = a.lo + b.lo
+        w = e + t
+        hi, lo = _two_sum(s, w)
+        rad = (a.rad + b.rad + _U * (np.abs(t) + np.abs(w))) * _K_ADD
+    if not np.all(np.isfinite(hi)):
+        raise ArithmeticError("a double-double sum overflowed")
+    return DDBall(hi, lo, rad)
+
+
+def _mul(a: DDBall, b: DDBall) -> DDBall:
+    _check_range(a.hi, b.hi)
+    with _quiet():
+        p, e = _two_prod(a.hi, b.hi)
+        c1 = a.hi * b.lo
+        c2 = a.lo * b.hi
+        c = c1 + c2
+        w = e + c
+        hi, lo = _two_sum(p, w)
+        err = np.abs(a.lo * b.lo) + _U * (np.abs(c1) + np.abs(c2) + np.abs(c) + np.abs(w))
+        ball = (np.abs(a.hi) + np.abs(a.lo)) * b.rad + (np.abs(b.hi) + np.abs(b.lo)) * a.rad + a.rad * b.rad
+        rad = (err + ball) * _K_MUL + _ETA
+    if not np.all(np.isfinite(hi)) or not np.all(np.isfinite(rad)):
+        raise ArithmeticError("a double-double product overflowed")
+    return DDBall(hi, lo, rad)
+
+
+def _abs_upper(x: DDBall):
+    """An upper bound of |value| over the ball."""
+    return (np.abs(x.hi) + np.abs(x.lo) + x.rad) * _K_ADD
+
+
+def _div(a: DDBall, b: DDBall) -> DDBall:
+    with _quiet():
+        # a lower bound of |b| over the ball: the 2⁻⁵⁰ margins exceed the three roundings
+        low_b = np.abs(b.hi) * (1 - 2.0**-50) - (np.abs(b.lo) + b.rad) * (1 + 2.0**-50)
+        if np.any(~(low_b > 0)):
+            raise ArithmeticError("a double-double quotient by a ball that may contain 0")
+        z1 = a.hi / b.hi
+        r = _add(a, -_mul(DDBall(z1), b))
+        z2 = (r.hi + r.lo) / b.hi
+        zh, zl = _two_sum(z1, z2)
+        z = DDBall(zh, zl)
+        rho = _add(a, -_mul(z, b))
+        rad = (_abs_upper(rho) / low_b) * _K_MUL + _ETA
+    return DDBall(zh, zl, rad)
+
+
+def dsqrt(x) -> DDBall:
+    """√x; a ball reaching below 0 raises ArithmeticError."""
+    x = ddb(x)
+    with _quiet():
+        # hi ≥ fl((|lo| + rad)(1 + 2⁻⁵⁰)) implies hi ≥ |lo| + rad exactly: the ball lies in [0, ∞)
+        if np.any(~(x.hi >= (np.abs(x.lo) + x.rad) * (1 + 2.0**-50))):
+            raise ArithmeticError("square root of a ball that reaches below 0")
+        s = np.sqrt(x.hi)
+        pos = s > 0
+        safe = np.where(pos, s, 1.0)
+        p, e = _two_prod(safe, safe)
+        corr = ((x.hi - p) - e + x.lo) / (2 * safe)
+        zh, zl = _two_sum(np.where(pos, s, 0.0), np.where(pos, corr, 0.0))
+        z = DDBall(zh, zl)
+        rho = _add(x, -_mul(z, z))
+        zlow = (zh - np.abs(zl)) * (1 - 2.0**-50)
+        rad_pos = (_abs_upper(rho) / np.where(pos, zlow, 1.0)) * _K_MUL + _ETA
+        # a ball around 0 (x ≥ 0 on it): √x ∈ [0, √(|mid| + rad)]
+        rad_zero = np.sqrt(_abs_upper(x)) * _K_MUL + _ETA
+        if np.any(pos & ~(zlow > 0)):
+            raise ArithmeticError("square root of a ball too close to 0")
+        rad = np.where(pos, rad_pos, rad_zero)
+    return DDBall(zh, zl, rad)
+
+
+def _trig(x, fn) -> DDBall:
+    x = ddb(x)
+    out = np.empty((3, x.size))
+    hi, lo, rad = x.hi.ravel(), x.lo.ravel(), x.rad.ravel()
+    with mpmath.workprec(_TRIG_BITS):
+        for i in range(x.size):
+            m = mpmath.mp.make_mpf(libmp.mpf_add(libmp.from_float(float(hi[i])), libmp.from_float(float(lo[i]))))
+            h, l, r = _split_mpf(fn(m))
+            out[:, i] = h, l, (r + float(rad[i]) + _TRIG_ERR) * _K_ADD
+    return DDBall(*(c.reshape(x.shape) for c in out))
+
+
+def dsin(x) -> DDBall:
+    return _trig(x, mpmath.sin)
+
+
+def dcos(x) -> DDBall:
+    return _trig(x, mpmath.cos)
+
+
+def _sum(x: DDBall, axis=None) -> DDBall:
+    if axis is None:
+        x, axis = x.reshape(-1), 0
+    if axis < 0:
+        axis += x.ndim
+    hi, lo, rad = (np.moveaxis(c, axis, 0) for c in (x.hi, x.lo, x.rad))
+    cur = DDBall(hi, lo, rad)
+    if cur.shape[0] == 0:
+        return DDBall(np.zeros(cur.shape[1:]))
+    while cur.shape[0] > 1:
+        m = cur.shape[0]
+        half = m // 2
+        paired = _add(cur[0:half], cur[half:2 * half])
+        if m % 2:
+            paired = _concatenate([paired, cur[2 * half:]], axis=0)
+        cur = paired
+    return cur[0]
+
+
+def _matmul(a: DDBall, b: DDBall) -> DDBall:
+    if a.ndim == 0 or b.ndim == 0:
+        raise ValueError("matmul: scalar operands are not allowed")
+    if a.ndim > 2 or b.ndim > 2:
+        raise ValueError("DDBall matmul supports 1-D and 2-D operands")
+    if a.ndim == 1 and b.ndim == 1:
+        return _sum(_mul(a, b), 0)
+    if b.ndim == 1:                      # (n, k) @ (k,)
+        return _sum(_mul(a, b[None, :]), 1)
+    if a.ndim == 1:                      # (k,) @ (k, m)
+        return _sum(_mul(a[:, None], b), 0)
+    return _sum(_mul(a[:, :, None], b[None, :, :]), 1)
+
+
+def _dot(a, b, out=None):
+    if out is not None:
+        raise TypeError("np.dot(out=) is not supported for balls")
+    a, b = ddb(a), ddb(b)
+    if a.ndim == 0 or b.ndim == 0:
+        return _mul(a, b)
+    return _matmul(a, b)
+
+
+def _outer(a, b, out=None):
+    if out is not None:
+        raise TypeError("np.outer(out=) is not supported for balls")
+    a, b = ddb(a).reshape(-1), ddb(b).reshape(-1)
+    return _mul(a[:, None], b[None, :])
+
+
+def _tensordot(a, b, axes=2):
+    a, b = ddb(a), ddb(b)
+    if isinstance(axes, (int, np.integer)):
+        ax_a = list(range(a.ndim - axes, a.ndim))
+        ax_b = list(range(axes))
+    else:
+        ax_a, ax_b = axes
+        ax_a = [ax_a] if isinstance(ax_a, (int, np.integer)) else list(ax_a)
+        ax_b = [ax_b] if isinstance(ax_b, (int, np.integer)) else list(ax_b)
+    ax_a = [x % a.ndim for x in ax_a]
+    ax_b = [x % b.ndim for x in ax_b]
+    free_a = [i for i in range(a.ndim) if i not in ax_a]
+    free_b = [i for i in range(b.ndim) if i not in ax_b]
+    sa = [a.shape[i] for i in free_a]
+    sb = [b.shape[i] for i in free_b]
+    k = int(np.prod([a.shape[i] for i in ax_a])) if ax_a else 1
+    A = a.transpose(*(free_a + ax_a)).reshape(int(np.prod(sa)) if sa else 1, k)
+    B = b.transpose(*(ax_b + free_b)).reshape(k, int(np.prod(sb)) if sb else 1)
+    return _matmul(A, B).reshape(*(sa + sb)) if (sa or sb) else _matmul(A, B).reshape(())
+
+
+def _stack(arrays, axis=0, out=None, **kw):
+    if out is not None or kw:
+        raise TypeError("np.stack options are not supported for balls")
+    xs = [ddb(x) for x in arrays]
+    return DDBall(*(np.stack([getattr(x, c) for x in xs], axis=axis) for c in ("hi", "lo", "rad")))
+
+
+def _concatenate(arrays, axis=0, out=None, **kw):
+    if out is not None or kw:
+        raise TypeError("np.concatenate options are not supported for balls")
+    xs = [ddb(x) for x in arrays]
+    return DDBall(*(np.concatenate([getattr(x, c) for x in xs], axis=axis) for c in ("hi", "lo", "rad")))
+
+
+_FUNCTIONS = {
+    np.dot: _dot,
+    np.outer: _outer,
+    np.tensordot: _tensordot,
+    np.stack: _stack,
+    np.concatenate: _concatenate,
+}
+
+
+@dataclass(frozen=True, eq=False)
+class _DDBackend:
+    """The backend interface of :mod:`reference.numerics.arith` over :class:`DDBall`."""
+
+    name: str = "ddb"
+    dtype: object = object  # small parameter vectors stay object arrays of ball scalars
+    #: sums of products over the points may be taken as one matrix product (the order of a sum of
+    #: balls changes only the radius, never whether the exact value is enclosed)
+    matmul_sums: bool = True
+
+    number = staticmethod(ddb)
+    sqrt = staticmethod(dsqrt)
+    sin = staticmethod(dsin)
+    cos = staticmethod(dcos)
+
+    def array(self, values) -> DDBall:
+        return from_decimals(values)
+
+    def zeros(self, shape) -> DDBall:
+        return DDBall(np.zeros(shape))
+
+    def square(self, x):
+        return x**2
+
+
+DDB = _DDBackend()
+
+
+DDBall.outer_sum = lambda self: outer_sum(self)

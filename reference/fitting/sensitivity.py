@@ -153,7 +153,7 @@ def canonical_sensitivities(feat, q_mp, chart, rows) -> np.ndarray:
         return np.vectorize(float, otypes=[float])(Sc)
 
 
-def canonical_covariance(feat, q_mp, chart, rows, sigma, objective=None, resolution: float = 0.0):
+def canonical_covariance(feat, q_mp, chart, rows, sigma, objective=None, resolution: float = 0.0, balls: bool = True):
     """(covariance as nested float lists, names, σ used, 'stated' | 'residuals', condition number).
 
     cov(c) = σ² G (Σ_i S_i S_iᵀ) Gᵀ, every step at :data:`WORK_BITS` bits; with
@@ -167,9 +167,14 @@ def canonical_covariance(feat, q_mp, chart, rows, sigma, objective=None, resolut
     direction of a line, exactly uncorrelated, came out as ±6e-46).  The scaled
     condition number of ``Feature.condition_matrix`` comes from the same
     extended evaluation.
+
+    With ``balls`` (the default) the sums over the points are first evaluated
+    as double-double balls (:func:`_ball_covariance`), whose result is used
+    when their radii decide every published string; ``balls=False`` takes the
+    MPFR route directly (the tests' independent evaluation).
     """
     with _working_precision():
-        fast = _ball_covariance(feat, q_mp, chart, rows, sigma, objective, resolution)
+        fast = _ball_covariance(feat, q_mp, chart, rows, sigma, objective, resolution) if balls else None
         if fast is not None:
             return fast
         B, q, X = _extended_inputs(feat, q_mp, rows)
@@ -210,7 +215,7 @@ def _ball_covariance(feat, q_mp, chart, rows, sigma, objective, resolution):
     those of the exact quantity rounded once either way.
     """
     from ..numerics.ddball import DDB, ddb
-    if not feat.fast_intervals:
+    if not (feat.fast_intervals and feat.ball_covariance):
         return None
     try:
         q = [ddb(x) for x in q_mp]

@@ -106,6 +106,10 @@ class Feature:
     # fit may polish in MPFR and certify in Arb and float64 interval arrays
     # (reference.fitting.certify); False keeps mpmath throughout
     fast_intervals: ClassVar[bool] = True
+    # True when the covariance's sums over the points may first be tried in double-double balls
+    # (reference.numerics.ddball; reference.fitting.sensitivity falls back to MPFR when they cannot
+    # decide a printed digit); False for a feature whose per-point formulas the balls evaluate slowly
+    ball_covariance: ClassVar[bool] = True
 
     # -- to be provided by each feature -------------------------------------
     def F(self, h, P, ext, B, order: int) -> Partials:

@@ -132,6 +132,8 @@ class RangeSphere(Feature):
     canonical_shape = {"center": 3, "radius": 0}
     position_entries = ("center",)
     centred = False
+    # the bearings' sines and cosines would be taken per point at 160 bits: slower than MPFR's covariance
+    ball_covariance = False
     data_coordinates = ("d", "phi", "theta")
     noise_coordinates = (0,)
 

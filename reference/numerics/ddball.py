@@ -572,7 +572,41 @@ def _concatenate(arrays, axis=0, out=None, **kw):
     return DDBall(*(np.concatenate([getattr(x, c) for x in xs], axis=axis) for c in ("hi", "lo", "rad")))
 
 
+def _einsum(subscripts, *operands, **kw):
+    """Two-operand (or one-operand) ``np.einsum`` with explicit output: a broadcast product, then sums."""
+    if kw or "->" not in subscripts or "." in subscripts:
+        raise TypeError("only explicit einsum subscripts without options are supported for balls")
+    ins, out = subscripts.replace(" ", "").split("->")
+    terms = ins.split(",")
+    if len(terms) != len(operands) or len(terms) > 2:
+        raise TypeError("einsum on balls takes one or two operands")
+    letters = []
+    for t in terms:
+        for c in t:
+            if c not in letters:
+                letters.append(c)
+    full = []
+    for t, op in zip(terms, operands):
+        x = ddb(op)
+        if len(set(t)) != len(t) or len(t) != x.ndim:
+            raise TypeError("einsum on balls: repeated or mismatched indices")
+        order = [t.index(c) for c in letters if c in t]
+        x = x.transpose(*order)
+        shape = []
+        it = iter(x.shape)
+        for c in letters:
+            shape.append(next(it) if c in t else 1)
+        full.append(x.reshape(*shape))
+    prod = full[0] if len(full) == 1 else _mul(full[0], full[1])
+    summed = [i for i, c in enumerate(letters) if c not in out]
+    for i in reversed(summed):
+        prod = _sum(prod, i)
+    kept = [c for c in letters if c in out]
+    return prod.transpose(*[kept.index(c) for c in out])
+
+
 _FUNCTIONS = {
+    np.einsum: _einsum,
     np.dot: _dot,
     np.outer: _outer,
     np.tensordot: _tensordot,

@@ -117,7 +117,8 @@ def test_covariance_from_residuals_when_sigma_is_not_stated():
 
 
 def test_the_published_covariance_is_the_exact_one_rounded():
-    """At WORK_BITS the covariance agrees with the same formulas at 256 bits to far beyond its 7 printed digits.
+    """The published covariance (double-double balls, else WORK_BITS MPFR) agrees with the MPFR route at 256 bits
+    to far beyond its 7 printed digits.
 
     plane-higher-003 holds the entry float64 GEMM got wrong in the 7th digit (4.328705e-12 for 4.328704009e-12).
     """
@@ -130,7 +131,7 @@ def test_the_published_covariance_is_the_exact_one_rounded():
     saved = sensitivity.WORK_BITS
     try:
         sensitivity.WORK_BITS = 256
-        fine = sensitivity.canonical_covariance(feat, q, chart, centred, None, objective)[0]
+        fine = sensitivity.canonical_covariance(feat, q, chart, centred, None, objective, balls=False)[0]
     finally:
         sensitivity.WORK_BITS = saved
     for row, frow in zip(got, fine):

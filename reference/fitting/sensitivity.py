@@ -245,6 +245,8 @@ def _ball_covariance(feat, q_mp, chart, rows, sigma, objective, resolution):
         return None
     cov, err = bounds
     s2 = mp.mpf(sig) ** 2
+    if not (s2 > 0 and all(mp.isfinite(x) for x in list(cov) + list(err))):
+        return None     # σ̂ = 0 (exact data) or a singular J: the MPFR route says what is printed then
     matrix = []
     for i in range(cov.rows):
         row = []

@@ -373,11 +373,11 @@ def from_decimals(rows) -> DDBall:
 def outer_sum(A: DDBall) -> np.ndarray:
     """A Aᵀ for a (k, m) ball array, summed over m in one pass: a (k, k) object array of ball scalars."""
     k = A.shape[0]
-    S = _sum(_mul(A[:, None, :], A[None, :, :]), 2)
+    rows, cols = np.triu_indices(k)
+    S = _sum(_mul(A[rows], A[cols]), 1)          # the upper triangle only: k(k+1)/2 products
     out = np.empty((k, k), dtype=object)
-    for r in range(k):
-        for c in range(k):
-            out[r, c] = S[min(r, c), max(r, c)]
+    for i, (r, c) in enumerate(zip(rows, cols)):
+        out[r, c] = out[c, r] = S[i]
     return out
 
 

@@ -371,15 +371,15 @@ class Feature:
             wG = wcol(pt.hP) * Gh
             pairs.append((wG, GP))
             pairs.append((GP, wG))
-        if getattr(B, "matmul_sums", False) and pairs:
-            # a backend whose sums need no fixed order (balls): every entry from one product
-            blk = None
-            for A, C in pairs:
-                t = A.T @ C
-                blk = t if blk is None else blk + t
-            for r in range(off):
-                for c in range(r, off):
-                    H[r, c] = blk[r, c]
+        fused = getattr(B, "pair_sums", None)
+        if fused is not None and pairs:
+            # a backend whose sums need no fixed order (balls): the upper triangle in a few array products,
+            # the φ_hP pair once for both of its terms
+            sym = pairs[:-2] if _z(pt.hP) else pairs
+            cross = pairs[-2:-1] if _z(pt.hP) else []
+            got = fused(sym, cross, off)
+            for i, (r, c) in enumerate(zip(*np.triu_indices(off))):
+                H[r, c] = got[i]
         else:
             for r in range(off):
                 for c in range(r, off):

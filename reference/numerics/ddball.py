@@ -25,8 +25,10 @@ Addition of (a_h + a_l) and (b_h + b_l): s + e = a_h + b_h exactly, t = fl(a_l
 + b_l), w = fl(e + t), and the new midpoint is s + w (renormalised by TwoSum,
 exactly); the midpoint's error is at most u(|t| + |w|).  Multiplication:
 p + e = a_h·b_h exactly, c = fl(fl(a_h b_l) + fl(a_l b_h)), w = fl(e + c); the
-error is at most |a_l b_l| + u(|a_h b_l| + |a_l b_h| + |c| + |w|), and the
-balls add |mid_a| r_b + |mid_b| r_a + r_a r_b.  The radius itself is computed
+error is at most |a_l b_l| + u(|a_h b_l| + |a_l b_h| + |c| + |w|), which
+with |a_l| ≤ u|a_h| and |b_l| ≤ u|b_h| (TwoSum's output always satisfies it)
+is at most 8u²|a_h b_h|(1 + O(u)), taken as 10u²|p|; the balls add
+|a_h| r_b + |b_h| r_a + r_a r_b (times 1 + u for the low parts).  The radius itself is computed
 in float64 from nonnegative terms, each rounding to nearest, and is then
 multiplied by 1 + 2⁻⁴⁶ (more than the relative error of the dozen operations
 that formed it) and increased by 2⁻¹⁰⁰⁰ (for any product's low part lost to
@@ -67,7 +69,7 @@ import mpmath
 import numpy as np
 from mpmath import libmp
 
-__all__ = ["DDB", "DDBall", "ddb", "from_decimals", "to_mpf", "mid_rad_mpf", "outer_sum"]
+__all__ = ["DDB", "DDBall", "ddb", "from_decimals", "to_mpf", "mid_rad_mpf", "outer_sum", "pair_sums"]
 
 _U = 2.0**-53
 _K_ADD = 1.0 + 2.0**-48
@@ -107,12 +109,16 @@ def _two_prod(a, b):
 
 def _check_range(*xs):
     for x in xs:
-        if np.any(~(np.abs(x) < _BIG)):
+        if x.size and not np.abs(x).max() < _BIG:     # NaN fails the comparison too
             raise ArithmeticError("a double-double operand is not finite or too large to split exactly")
 
 
 class DDBall:
-    """An array of balls (hi + lo) ± rad, float64 components of one shape."""
+    """An array of balls (hi + lo) ± rad, float64 components of one shape.
+
+    Every operation here returns pairs with |lo| ≤ 2⁻⁵³|hi| (TwoSum's), and the product's error bound
+    relies on it: a ball built by hand must keep it (lo = 0 always does).
+    """
 
     __slots__ = ("hi", "lo", "rad")
     __array_ufunc__ = None  # numpy's binary operators defer to ours
@@ -370,11 +376,30 @@ def from_decimals(rows) -> DDBall:
     return DDBall(hi.reshape(arr.shape), lo.reshape(arr.shape), rad.reshape(arr.shape))
 
 
+def pair_sums(sym, cross, k):
+    """Upper triangle (np.triu_indices(k) order) of Σ_{(A, C) in sym} AᵀC + Σ_{(A, C) in cross} (AᵀC + CᵀA).
+
+    Each A, C is an (n, k) ball array; a symmetric pair's product is taken for
+    the upper triangle only and a cross pair's once for both of its terms.
+    """
+    rows, cols = np.triu_indices(k)
+    acc = None
+    for A, C in sym:
+        t = _sum(_mul(A[:, rows], C[:, cols]), 0)
+        acc = t if acc is None else _add(acc, t)
+    for A, C in cross:
+        T = _sum(_mul(A[:, :, None], C[:, None, :]), 0)
+        t = _add(T[rows, cols], T[cols, rows])
+        acc = t if acc is None else _add(acc, t)
+    return acc
+
+
 def outer_sum(A: DDBall) -> np.ndarray:
     """A Aᵀ for a (k, m) ball array, summed over m in one pass: a (k, k) object array of ball scalars."""
     k = A.shape[0]
     rows, cols = np.triu_indices(k)
-    S = _sum(_mul(A[rows], A[cols]), 1)          # the upper triangle only: k(k+1)/2 products
+    At = A.T                                      # points first: the tree sums contiguous halves
+    S = _sum(_mul(At[:, rows], At[:, cols]), 0)   # the upper triangle only: k(k+1)/2 products
     out = np.empty((k, k), dtype=object)
     for i, (r, c) in enumerate(zip(rows, cols)):
         out[r, c] = out[c, r] = S[i]
@@ -400,7 +425,7 @@ def _add(a: DDBall, b: DDBall) -> DDBall:
         w = e + t
         hi, lo = _two_sum(s, w)
         rad = (a.rad + b.rad + _U * (np.abs(t) + np.abs(w))) * _K_ADD
-    if not np.all(np.isfinite(hi)):
+    if not np.all(np.isfinite(rad)):            # an overflow of s makes w, and so rad, NaN
         raise ArithmeticError("a double-double sum overflowed")
     return DDBall(hi, lo, rad)
 
@@ -409,15 +434,13 @@ def _mul(a: DDBall, b: DDBall) -> DDBall:
     _check_range(a.hi, b.hi)
     with _quiet():
         p, e = _two_prod(a.hi, b.hi)
-        c1 = a.hi * b.lo
-        c2 = a.lo * b.hi
-        c = c1 + c2
+        c = a.hi * b.lo + a.lo * b.hi
         w = e + c
         hi, lo = _two_sum(p, w)
-        err = np.abs(a.lo * b.lo) + _U * (np.abs(c1) + np.abs(c2) + np.abs(c) + np.abs(w))
-        ball = (np.abs(a.hi) + np.abs(a.lo)) * b.rad + (np.abs(b.hi) + np.abs(b.lo)) * a.rad + a.rad * b.rad
-        rad = (err + ball) * _K_MUL + _ETA
-    if not np.all(np.isfinite(hi)) or not np.all(np.isfinite(rad)):
+        # with |lo| ≤ u|hi| for both operands the midpoint's error (a_l b_l dropped, four roundings) is at
+        # most 8u²|a_h b_h|(1 + O(u)) ≤ 10u²|p|
+        rad = ((_U * _U * 10) * np.abs(p) + np.abs(a.hi) * b.rad + np.abs(b.hi) * a.rad + a.rad * b.rad) * _K_MUL + _ETA
+    if not np.all(np.isfinite(rad)):
         raise ArithmeticError("a double-double product overflowed")
     return DDBall(hi, lo, rad)
 
@@ -518,7 +541,8 @@ def _matmul(a: DDBall, b: DDBall) -> DDBall:
         return _sum(_mul(a, b[None, :]), 1)
     if a.ndim == 1:                      # (k,) @ (k, m)
         return _sum(_mul(a[:, None], b), 0)
-    return _sum(_mul(a[:, :, None], b[None, :, :]), 1)
+    # the contracted axis first, so that the tree sums contiguous halves
+    return _sum(_mul(a.T[:, :, None], b[:, None, :]), 0)
 
 
 def _dot(a, b, out=None):
@@ -621,9 +645,9 @@ class _DDBackend:
 
     name: str = "ddb"
     dtype: object = object  # small parameter vectors stay object arrays of ball scalars
-    #: sums of products over the points may be taken as one matrix product (the order of a sum of
+    #: sums of products over the points may be taken as a few array products (the order of a sum of
     #: balls changes only the radius, never whether the exact value is enclosed)
-    matmul_sums: bool = True
+    pair_sums = staticmethod(lambda sym, cross, k: pair_sums(sym, cross, k))
 
     number = staticmethod(ddb)
     sqrt = staticmethod(dsqrt)

@@ -165,3 +165,32 @@ def test_an_entry_whose_interval_straddles_a_printed_digit_or_the_floor_is_undec
         at_floor = mp.matrix([[mp.mpf(1), mp.mpf("1e-24")], [mp.mpf("1e-24"), mp.mpf(1)]])
         err = mp.matrix([[mp.mpf("1e-40"), mp.mpf("1e-30")], [mp.mpf("1e-30"), mp.mpf("1e-40")]])
         assert sensitivity._decided_entry(at_floor, err, 0, 1, mp.mpf(1)) is None
+
+
+def test_fused_sums_over_points_enclose_the_exact_sums():
+    """pair_sums, outer_sum, @ and einsum (the covariance's sums over points) against exact rational sums."""
+    rng = np.random.default_rng(11)
+    n, k = 37, 4
+    a = rng.standard_normal((n, k)) * 10.0 ** rng.integers(-3, 4, (n, k))
+    c = rng.standard_normal((n, k))
+    A = ddb(a) * ddb(1 + 2.0**-40) + ddb(a * 1e-20)       # low parts that are not zero
+    C = ddb(c) / 3
+    fa = _frac(a) * Fraction(1 + 2.0**-40) + _frac(a * 1e-20)
+    fc = _frac(c) / 3
+    assert _encloses(A, fa) and _encloses(C, fc)
+    rows, cols = np.triu_indices(k)
+    got = ddball.pair_sums([(A, C)], [(C, A)], k)
+    want = [sum(fa[i, r] * fc[i, c_] + fc[i, r] * fa[i, c_] + fc[i, c_] * fa[i, r] for i in range(n))
+            for r, c_ in zip(rows, cols)]
+    assert _encloses(got, np.array(want, dtype=object))
+    outer = ddball.outer_sum(A.T)
+    for r in range(k):
+        for c_ in range(k):
+            assert _encloses(outer[r, c_].reshape(1), np.array([sum(fa[i, r] * fa[i, c_] for i in range(n))],
+                                                                 dtype=object))
+    mm = A.T @ C
+    assert _encloses(mm, np.array([[sum(fa[i, r] * fc[i, c_] for i in range(n)) for c_ in range(k)]
+                                   for r in range(k)], dtype=object))
+    es = np.einsum("nk,nj->kj", A, C)
+    assert _encloses(es, np.array([[sum(fa[i, r] * fc[i, c_] for i in range(n)) for c_ in range(k)]
+                                   for r in range(k)], dtype=object))

@@ -106,6 +106,10 @@ class Feature:
     # fit may polish in MPFR and certify in Arb and float64 interval arrays
     # (reference.fitting.certify); False keeps mpmath throughout
     fast_intervals: ClassVar[bool] = True
+    # True when the covariance's sums over the points may first be tried in double-double balls
+    # (reference.numerics.ddball; reference.fitting.sensitivity falls back to MPFR when they cannot
+    # decide a printed digit); False for a feature whose per-point formulas the balls evaluate slowly
+    ball_covariance: ClassVar[bool] = True
 
     # -- to be provided by each feature -------------------------------------
     def F(self, h, P, ext, B, order: int) -> Partials:
@@ -367,14 +371,24 @@ class Feature:
             wG = wcol(pt.hP) * Gh
             pairs.append((wG, GP))
             pairs.append((GP, wG))
-        for r in range(off):
-            for c in range(r, off):
-                acc = None
-                for A, C in pairs:
-                    t = np.dot(A[:, r], C[:, c])
-                    acc = t if acc is None else acc + t
-                if acc is not None:
-                    H[r, c] = acc
+        fused = getattr(B, "pair_sums", None)
+        if fused is not None and pairs:
+            # a backend whose sums need no fixed order (balls): the upper triangle in a few array products,
+            # the φ_hP pair once for both of its terms
+            sym = pairs[:-2] if _z(pt.hP) else pairs
+            cross = pairs[-2:-1] if _z(pt.hP) else []
+            got = fused(sym, cross, off)
+            for i, (r, c) in enumerate(zip(*np.triu_indices(off))):
+                H[r, c] = got[i]
+        else:
+            for r in range(off):
+                for c in range(r, off):
+                    acc = None
+                    for A, C in pairs:
+                        t = np.dot(A[:, r], C[:, c])
+                        acc = t if acc is None else acc + t
+                    if acc is not None:
+                        H[r, c] = acc
         # second derivatives of h and P themselves, weighted by φ_h and φ_P
         I = np.eye(d, dtype=int)
         if _z(pt.h):
@@ -674,6 +688,9 @@ def _dot_cols(w, A, B):
 
 def _gram(A) -> np.ndarray:
     """A Aᵀ for a (k, m) array: k(k+1)/2 dot products, each summed in order (object arrays: exactly so in any build)."""
+    fused = getattr(A, "outer_sum", None)
+    if fused is not None:       # balls: one product over all pairs (their sums need no fixed order)
+        return fused()
     k = A.shape[0]
     S = np.empty((k, k), dtype=A.dtype)
     for r in range(k):

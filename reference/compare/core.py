@@ -322,12 +322,15 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
         sub_only = M.measures(feature, Rpt, Tbox, ipts, I)
     else:
         screens = {}
-        joint = _screened_measures(feature, P, Rbox, Tbox, I, Rbox, Tbox, screens)
-        ref_only = _screened_measures(feature, P, Rbox, Tpt, I, Rbox, Tpt, screens)
-        sub_only = _screened_measures(feature, P, Rpt, Tbox, I, Rpt, Tbox, screens)
+        # what the reference's side makes once per dataset: R's box (Rbox), its written point (Rpt), its mp value
+        box, point, value = (("box",) + rkey, ("point",) + rkey, ("value",) + rkey)
+        joint = _screened_measures(feature, P, Rbox, Tbox, I, Rbox, Tbox, screens, reference_key=box)
+        ref_only = _screened_measures(feature, P, Rbox, Tpt, I, Rbox, Tpt, screens, reference_key=box)
+        sub_only = _screened_measures(feature, P, Rpt, Tbox, I, Rpt, Tbox, screens, reference_key=point)
         # the reported separation need only be good to far below its bound
         width = iv_hi(joint["separation"]) - iv_lo(joint["separation"])
-        values = _screened_measures(feature, P, Rm, Tm, B, Rpt, Tpt, screens, tol=width * mp.mpf(10) ** -6)
+        values = _screened_measures(feature, P, Rm, Tm, B, Rpt, Tpt, screens, tol=width * mp.mpf(10) ** -6,
+                                    reference_key=value)
 
     # the quantization's half-width per submitted parameter (its box alone): which one dominates (.explain)
     per_parameter = {name: {} for name in M.MEASURES[feature]}
@@ -340,7 +343,7 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
         if exhaustive:
             only = M.measures(feature, Rpt, Tj, ipts, I)
         else:
-            only = _screened_measures(feature, P, Rpt, Tj, I, Rpt, Tj, screens)
+            only = _screened_measures(feature, P, Rpt, Tj, I, Rpt, Tj, screens, reference_key=point)
         for name in per_parameter:
             per_parameter[name][pname] = enclosure_bound(values[name], only[name])
 
@@ -421,7 +424,7 @@ _OBJECTIVE_REL = mp.mpf(10) ** -20
 _EXCESS_ABS = mp.mpf(10) ** -20
 
 
-def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None):
+def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None, reference_key=None):
     """:func:`measures.measures` over the points that can attain the maxima over the data.
 
     ``Rs``, ``Ts`` are ``mpmath.iv`` geometries (boxes) that contain ``Rg``,
@@ -434,21 +437,33 @@ def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None):
     (mpmath, ``tol`` given) the others may change the maximum by at most the
     gap to their float64 upper ends, and when that gap exceeds ``tol``.  Else
     all candidates are evaluated.
+
+    ``reference_key`` names ``Rg`` and ``Rs`` (the reference's geometry and
+    box, and the working precision) for the prepared points' memo: what
+    depends on the reference alone (the axial screen and the candidates'
+    positions, n̂_R, a cone's radius at the centroid) is then computed once per
+    dataset and reference, not per submission; None computes it here.
     """
     kind = M._SEPARATION[feature]
     g = P.centroid(B) if feature == "cone" else None
+
+    def reference_parts():
+        make = lambda: M.reference_parts(feature, Rg, [], B, centroid=g)   # noqa: E731
+        return make() if reference_key is None else P._memoised(("parts", B.interval) + reference_key, make)
+
     if kind == "centre":
         return M.measures(feature, Rg, Tg, [], B)
     pts_of = P.iv_points if B.interval else P.mp_points
     I_ = M.Arith(iv)
     cap = S.MAX_EXACT
     if kind == "axis":
-        key = ("axis", id(Rs))
-        if key not in screens:
-            screens[key] = S.axial(P, Rs)
-        sc = screens[key]
-        top, bottom = sc.max_candidates(), sc.min_candidates()
-        for attempt in (cap, None):
+        def ends(attempt):
+            # the reference's side only (the screen over R's box, the candidates' positions along R's axis)
+            key = ("axis", id(Rs))
+            if key not in screens:
+                screens[key] = S.axial(P, Rs)
+            sc = screens[key]
+            top, bottom = sc.max_candidates(), sc.min_candidates()
             ktop, kbot = top[:attempt], bottom[:attempt]
             idx = np.union1d(ktop, kbot)
             pos = dict(zip(idx.tolist(), M.axial_positions(Rg, pts_of(idx), B)))
@@ -456,6 +471,11 @@ def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None):
             tmin = B.min([pos[i] for i in kbot.tolist()])
             rest_hi = mp.mpf(float(np.max(sc.hi[top[cap:]]))) if len(top) > cap and attempt else None
             rest_lo = mp.mpf(float(np.min(sc.lo[bottom[cap:]]))) if len(bottom) > cap and attempt else None
+            return tmax, tmin, rest_hi, rest_lo
+
+        for attempt in (cap, None):
+            tmax, tmin, rest_hi, rest_lo = ends(attempt) if reference_key is None else P._memoised(
+                ("axis-ends", attempt, B.interval) + reference_key, lambda: ends(attempt))
             if attempt is None or (rest_hi is None and rest_lo is None):
                 break
             if B.interval:
@@ -473,8 +493,9 @@ def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None):
             gap = max(rest_hi - tmax if rest_hi is not None else 0, tmin - rest_lo if rest_lo is not None else 0)
             if gap <= tol:
                 break
-        sep = M.axis_separation(Rg, Tg, tmin, tmax, B)
-        return M.measures(feature, Rg, Tg, [], B, centroid=g, separation=sep)
+        parts = reference_parts()
+        sep = M.axis_separation(Rg, Tg, tmin, tmax, B, parts.get("nR"))
+        return M.measures(feature, Rg, Tg, [], B, centroid=g, separation=sep, parts=parts)
     key = ("plane", id(Rs), id(Ts))
     if key not in screens:
         screens[key] = S.plane(P, Rs, Ts)
@@ -501,7 +522,7 @@ def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None):
                 break
         elif up - sep <= tol:
             break
-    return M.measures(feature, Rg, Tg, [], B, centroid=g, separation=sep)
+    return M.measures(feature, Rg, Tg, [], B, centroid=g, separation=sep, parts=reference_parts())
 
 
 def _digits_known(v, e) -> bool:

@@ -57,7 +57,8 @@ from ..numerics.numbers import shown
 from .enclose import axial_offset, intersect, unit_box
 
 __all__ = ["Arith", "MEASURES", "LENGTH", "ANGLE", "geometry", "measures", "distances", "objective", "polar_points",
-           "centred_points", "axial_positions", "axis_separation", "plane_separations"]
+           "centred_points", "axial_positions", "axis_separation", "plane_separations", "plane_feet",
+           "reference_parts"]
 
 LENGTH = "length"
 ANGLE = "angle"
@@ -285,9 +286,12 @@ def axial_positions(R: dict, pts, B: Arith) -> list:
     return [B.dot(_sub(p, R["pos"]), nR) for p in pts]
 
 
-def axis_separation(R: dict, T: dict, tmin, tmax, B: Arith):
-    """max over t ∈ {tmin, tmax} of ‖(a_R + t n̂_R − a_T) × n̂_T‖ (convex in t: the ends of the extent suffice)."""
-    nR, nT = B.unit(R["dir"]), B.unit(T["dir"])
+def axis_separation(R: dict, T: dict, tmin, tmax, B: Arith, nR=None):
+    """max over t ∈ {tmin, tmax} of ‖(a_R + t n̂_R − a_T) × n̂_T‖ (convex in t: the ends of the extent suffice).
+
+    ``nR``: n̂_R when already computed (:func:`reference_parts`), the same value.
+    """
+    nR, nT = B.unit(R["dir"]) if nR is None else nR, B.unit(T["dir"])
 
     def dist(t):
         w = [a + t * n - b for a, n, b in zip(R["pos"], nR, T["pos"])]
@@ -296,39 +300,93 @@ def axis_separation(R: dict, T: dict, tmin, tmax, B: Arith):
     return B.max([dist(tmin), dist(tmax)])
 
 
-def plane_separations(R: dict, T: dict, pts, B: Arith):
-    """|(f_i − a_T)·n_T / (n̂_R·n_T)| at the feet f_i of the points on R; None when the denominator is 0 (mp)."""
-    nR = B.unit(R["dir"])
-    den = B.dot(nR, T["dir"])
-    if not B.interval and den == 0:
-        return None
-    seps = []
+def plane_feet(R: dict, pts, B: Arith, nR=None) -> list:
+    """The feet f_i = p_i − ((p_i − a_R)·n̂_R) n̂_R of the points on plane R."""
+    nR = B.unit(R["dir"]) if nR is None else nR
+    feet = []
     for p in pts:
         u = _sub(p, R["pos"])
         h = B.dot(u, nR)
-        f = [x - h * n for x, n in zip(p, nR)]
-        seps.append(abs(B.dot(_sub(f, T["pos"]), T["dir"]) / den))
-    return seps
+        feet.append([x - h * n for x, n in zip(p, nR)])
+    return feet
 
 
-def measures(feature: str, R: dict, T: dict, pts, B: Arith, *, centroid=None, separation=None) -> dict:
+def plane_separations(R: dict, T: dict, pts, B: Arith, *, nR=None, feet=None):
+    """|(f_i − a_T)·n_T / (n̂_R·n_T)| at the feet f_i of the points on R; None when the denominator is 0 (mp).
+
+    ``nR`` and ``feet`` (of ``pts``): the reference's side when already computed (:func:`reference_parts`).
+    """
+    nR = B.unit(R["dir"]) if nR is None else nR
+    den = B.dot(nR, T["dir"])
+    if not B.interval and den == 0:
+        return None
+    if feet is None:
+        feet = plane_feet(R, pts, B, nR)
+    return [abs(B.dot(_sub(f, T["pos"]), T["dir"]) / den) for f in feet]
+
+
+def _radius_at(G: dict, g, B: Arith):
+    """A cone's radius at the point g's axial position: r + ((g − a)·n̂) tan(half)."""
+    n = B.unit(G["dir"])
+    offset = B.dot(_sub(g, G["pos"]), n)
+    if B.interval and G.get("mvf"):
+        # the axial offset of the centroid by its mean-value form too, which keeps the direction's
+        # components correlated (enclose.axial_offset); both enclose it
+        f = G["mvf"]
+        mvf = axial_offset(_sub(g, G["pos"]), _sub(g, f["pos0"]), f["dir_box"], f["dir0"])
+        if mvf is not None:
+            offset = intersect(offset, mvf)
+    return G["r"] + offset * B.tan(G["half"])
+
+
+def reference_parts(feature: str, R: dict, pts, B: Arith, *, centroid=None) -> dict:
+    """What :func:`measures` computes from the reference and the points alone, for reuse with many submissions.
+
+    ``{"nR": n̂_R, "extent": (t_min, t_max) over pts (axes), "feet": the feet of pts (planes), "radius_at": the
+    cone's radius at the centroid}``, each computed exactly as :func:`measures` computes it, so that
+    ``measures(..., parts=reference_parts(...))`` returns the same numbers.
+    """
+    parts = {}
+    kind = _SEPARATION[feature]
+    if R["dir"] is not None:
+        parts["nR"] = B.unit(R["dir"])
+    if kind == "axis" and pts:
+        ts = axial_positions(R, pts, B)
+        parts["extent"] = (B.min(ts), B.max(ts))
+    elif kind == "plane" and pts:
+        parts["feet"] = plane_feet(R, pts, B, parts["nR"])
+    if feature == "cone":
+        parts["radius_at"] = _radius_at(R, centroid if centroid is not None else _centroid(pts, B), B)
+    return parts
+
+
+def measures(feature: str, R: dict, T: dict, pts, B: Arith, *, centroid=None, separation=None,
+             parts=None) -> dict:
     """Every measure of ``feature`` for reference R and test T over points ``pts``.
 
     ``pts`` need only hold the points that can attain the maxima over the data
     (:mod:`reference.compare.screen`) when the cone's ``centroid`` (of all the
-    points) is given; a ``separation`` computed elsewhere is taken as it is.
+    points) is given; a ``separation`` computed elsewhere is taken as it is;
+    ``parts`` is :func:`reference_parts` of the same R, pts, arithmetic and
+    centroid (the reference's side, made once for many submissions).
     """
     out = {}
     kind = _SEPARATION[feature]
+    parts = parts or {}
+    nR = parts.get("nR")
     if separation is not None:
         out["separation"] = separation
     elif kind == "centre":
         out["separation"] = B.norm(_sub(T["pos"], R["pos"]))
     elif kind == "axis":
-        ts = axial_positions(R, pts, B)
-        out["separation"] = axis_separation(R, T, B.min(ts), B.max(ts), B)
+        if "extent" in parts:
+            tmin, tmax = parts["extent"]
+        else:
+            ts = axial_positions(R, pts, B)
+            tmin, tmax = B.min(ts), B.max(ts)
+        out["separation"] = axis_separation(R, T, tmin, tmax, B, nR)
     else:
-        seps = plane_separations(R, T, pts, B)
+        seps = plane_separations(R, T, pts, B, nR=nR, feet=parts.get("feet"))
         if seps is None:
             # T's normal is perpendicular to R's: along R's normal T is never reached
             out["separation"] = B.ctx.inf
@@ -340,20 +398,8 @@ def measures(feature: str, R: dict, T: dict, pts, B: Arith, *, centroid=None, se
         out["tilt"] = B.atan2(s, c if feature == "cone" else abs(c))
     if feature == "cone":
         g = centroid if centroid is not None else _centroid(pts, B)
-
-        def r_at(G):
-            n = B.unit(G["dir"])
-            offset = B.dot(_sub(g, G["pos"]), n)
-            if B.interval and G.get("mvf"):
-                # the axial offset of the centroid by its mean-value form too, which keeps the direction's
-                # components correlated (enclose.axial_offset); both enclose it
-                f = G["mvf"]
-                mvf = axial_offset(_sub(g, G["pos"]), _sub(g, f["pos0"]), f["dir_box"], f["dir0"])
-                if mvf is not None:
-                    offset = intersect(offset, mvf)
-            return G["r"] + offset * B.tan(G["half"])
-
-        out["radius_difference"] = r_at(T) - r_at(R)
+        r_ref = parts["radius_at"] if "radius_at" in parts else _radius_at(R, g, B)
+        out["radius_difference"] = _radius_at(T, g, B) - r_ref
         out["apex_angle_difference"] = 2 * (T["half"] - R["half"])
     elif R["r"] is not None:
         out["radius_difference"] = T["r"] - R["r"]

@@ -97,13 +97,8 @@ def _perturbed(Rm, names, step):
     return G
 
 
-def _separations_f64(feature, Rm, Tm, X, names, eps):
-    """The separation for R moved by each row of ``eps`` (draws × parameters), in float64 over the points X.
-
-    The same formulas as :func:`measures.axis_separation` and
-    :func:`measures.plane_separations`, vectorised over the draws; float64
-    suffices for an RMS of changes the size of the noise.
-    """
+def _reference_f64(feature, Rm, X, names, eps):
+    """The reference's side of :func:`_separations_f64`: R moved by each draw, and what that gives over X alone."""
     pos = np.array([float(x) for x in Rm["pos"]])
     d = np.array([float(x) for x in Rm["dir"]])
     dim = len(pos)
@@ -120,21 +115,34 @@ def _separations_f64(feature, Rm, Tm, X, names, eps):
     a = pos + dpos                                               # draws × dim
     n = d + ddir
     n /= np.linalg.norm(n, axis=1)[:, None]
+    t = np.einsum("dik,dk->di", X[None, :, :] - a[:, None, :], n)       # draws × points
+    if M._SEPARATION[feature] == "axis":
+        return [a + tt[:, None] * n for tt in (t.min(axis=1), t.max(axis=1))], n
+    return X[None, :, :] - t[:, :, None] * n[:, None, :], n        # the feet: draws × points × dim
+
+
+def _separations_f64(feature, Tm, reference):
+    """The separation for R moved by each draw (``reference``: :func:`_reference_f64`), in float64.
+
+    The same formulas as :func:`measures.axis_separation` and
+    :func:`measures.plane_separations`, vectorised over the draws; float64
+    suffices for an RMS of changes the size of the noise.
+    """
     aT = np.array([float(x) for x in Tm["pos"]])
     nT = np.array([float(x) for x in Tm["dir"]])
     nT_hat = nT / np.linalg.norm(nT)
-    t = np.einsum("dik,dk->di", X[None, :, :] - a[:, None, :], n)       # draws × points
     if M._SEPARATION[feature] == "axis":
-        best = np.zeros(len(eps))
-        for tt in (t.min(axis=1), t.max(axis=1)):
-            w = a + tt[:, None] * n - aT
-            if dim == 2:
+        ends, _ = reference
+        best = np.zeros(len(ends[0]))
+        for foot in ends:
+            w = foot - aT
+            if len(aT) == 2:
                 dist = np.abs(w[:, 0] * nT_hat[1] - w[:, 1] * nT_hat[0])
             else:
                 dist = np.linalg.norm(np.cross(w, nT_hat), axis=1)
             best = np.maximum(best, dist)
         return best
-    feet = X[None, :, :] - t[:, :, None] * n[:, None, :]          # draws × points × dim
+    feet, n = reference
     num = np.abs((feet - aT) @ nT)
     den = np.abs(n @ nT)
     return (num / den[:, None]).max(axis=1)
@@ -146,16 +154,32 @@ def propagated_uncertainties(feature, names, cov, Rm, Tm, P, *, centroid=None) -
     ``Rm``, ``Tm`` are the mp geometries (:func:`measures.geometry`), ``P``
     the prepared points.  A measure whose sigma points all leave it unchanged
     gets 0.  Evaluated at 20 digits: the changes are those of the noise, and
-    three digits of u are reported.
+    three digits of u are reported.  The reference's side (the eigenpairs, the
+    sigma points, the perturbed references' parts of every measure and the
+    Monte Carlo draws) is made once per dataset, reference and covariance and
+    kept with the prepared points.
     """
     with mp.workdps(20):
         Rm = {k: ([+x for x in v] if isinstance(v, list) else (+v if v is not None else None)) for k, v in Rm.items()}
         Tm = {k: ([+x for x in v] if isinstance(v, list) else (+v if v is not None else None)) for k, v in Tm.items()}
-        out = _propagated(feature, names, cov, Rm, Tm, P, centroid)
+        key = ("propagation", feature, tuple(names), _exact_key(cov), _exact_key(sorted(Rm.items())),
+               _exact_key(centroid), mp.prec)
+        ref = P._memoised(key, lambda: _reference_side(feature, names, cov, Rm, P, centroid))
+        out = _propagated(feature, Rm, Tm, ref)
     return {k: +v for k, v in out.items()}
 
 
-def _propagated(feature, names, cov, Rm, Tm, P, centroid):
+def _exact_key(x):
+    """A hashable key of nested lists/tuples of mp numbers that tells every two distinct values apart (cheaply)."""
+    if isinstance(x, (list, tuple)):
+        return tuple(_exact_key(v) for v in x)
+    if isinstance(x, mp.mpf):
+        return x._mpf_
+    return x
+
+
+def _reference_side(feature, names, cov, Rm, P, centroid):
+    """Everything :func:`_propagated` needs that the submission does not change."""
     B = M.Arith(mp)
     S = np.array([[float(x) for x in row] for row in cov])
     S = (S + S.T) / 2
@@ -164,8 +188,7 @@ def _propagated(feature, names, cov, Rm, Tm, P, centroid):
     pts = P.mp_points(idx) if idx else []
     if feature == "cone" and centroid is None:
         centroid = P.centroid(B)
-    m0 = M.measures(feature, Rm, Tm, pts, B, centroid=centroid)
-    acc = {k: mp.zero for k in m0}
+    sigma = []       # per sigma point: (moved reference, its parts of the measures)
     top = max(float(lam.max()), 0.0)
     for k in range(len(lam)):
         if not lam[k] > 1e-30 * top:      # the directions Σ does not move (a unit vector's length, a known radius)
@@ -173,15 +196,29 @@ def _propagated(feature, names, cov, Rm, Tm, P, centroid):
         s = float(np.sqrt(lam[k]))
         for sign in (1, -1):
             G = _perturbed(Rm, names, sign * s * V[:, k])
-            m = M.measures(feature, G, Tm, pts, B, centroid=centroid)
-            for name in acc:
-                acc[name] += (m[name] - m0[name]) ** 2 / 2
-    out = {name: mp.sqrt(v) for name, v in acc.items()}
-    if M._SEPARATION[feature] != "centre" and "separation" in m0 and idx:
+            sigma.append((G, M.reference_parts(feature, G, pts, B, centroid=centroid)))
+    f64 = None
+    if M._SEPARATION[feature] != "centre" and idx:
         rng = np.random.default_rng(20261216)
         L = V * np.sqrt(np.clip(lam, 0, None))
         eps = rng.standard_normal((DRAWS, len(lam))) @ L.T
-        seps = _separations_f64(feature, Rm, Tm, np.array([[float(x) for x in p] for p in pts]), names, eps)
+        f64 = _reference_f64(feature, Rm, np.array([[float(x) for x in p] for p in pts]), names, eps)
+    return {"pts": pts, "centroid": centroid, "parts": M.reference_parts(feature, Rm, pts, B, centroid=centroid),
+            "sigma": sigma, "f64": f64, "separated": bool(idx)}
+
+
+def _propagated(feature, Rm, Tm, ref):
+    B = M.Arith(mp)
+    pts, centroid = ref["pts"], ref["centroid"]
+    m0 = M.measures(feature, Rm, Tm, pts, B, centroid=centroid, parts=ref["parts"])
+    acc = {k: mp.zero for k in m0}
+    for G, parts in ref["sigma"]:
+        m = M.measures(feature, G, Tm, pts, B, centroid=centroid, parts=parts)
+        for name in acc:
+            acc[name] += (m[name] - m0[name]) ** 2 / 2
+    out = {name: mp.sqrt(v) for name, v in acc.items()}
+    if M._SEPARATION[feature] != "centre" and "separation" in m0 and ref["separated"]:
+        seps = _separations_f64(feature, Tm, ref["f64"])
         mc = mp.sqrt(mp.mpf(float(np.mean((seps - float(m0["separation"])) ** 2))))
         out["separation"] = max(out["separation"], mc)
     return out

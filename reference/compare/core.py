@@ -451,6 +451,13 @@ def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None, referen
         make = lambda: M.reference_parts(feature, Rg, [], B, centroid=g)   # noqa: E731
         return make() if reference_key is None else P._memoised(("parts", B.interval) + reference_key, make)
 
+    def submission_parts():
+        # n̂_T and a cone's radius at the centroid: once per geometry of this submission (``screens`` is per request)
+        key = ("submission-parts", id(Tg), B.interval)
+        if key not in screens:
+            screens[key] = (Tg, M.submission_parts(feature, Tg, B, centroid=g))
+        return screens[key][1]
+
     if kind == "centre":
         return M.measures(feature, Rg, Tg, [], B)
     pts_of = P.iv_points if B.interval else P.mp_points
@@ -494,8 +501,9 @@ def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None, referen
             if gap <= tol:
                 break
         parts = reference_parts()
-        sep = M.axis_separation(Rg, Tg, tmin, tmax, B, parts.get("nR"))
-        return M.measures(feature, Rg, Tg, [], B, centroid=g, separation=sep, parts=parts)
+        tparts = submission_parts()
+        sep = M.axis_separation(Rg, Tg, tmin, tmax, B, parts.get("nR"), tparts.get("nT"))
+        return M.measures(feature, Rg, Tg, [], B, centroid=g, separation=sep, parts=parts, tparts=tparts)
     key = ("plane", id(Rs), id(Ts))
     if key not in screens:
         screens[key] = S.plane(P, Rs, Ts)

@@ -58,7 +58,7 @@ from .enclose import axial_offset, intersect, unit_box
 
 __all__ = ["Arith", "MEASURES", "LENGTH", "ANGLE", "geometry", "measures", "distances", "objective", "polar_points",
            "centred_points", "axial_positions", "axis_separation", "plane_separations", "plane_feet",
-           "reference_parts"]
+           "reference_parts", "submission_parts"]
 
 LENGTH = "length"
 ANGLE = "angle"
@@ -286,12 +286,13 @@ def axial_positions(R: dict, pts, B: Arith) -> list:
     return [B.dot(_sub(p, R["pos"]), nR) for p in pts]
 
 
-def axis_separation(R: dict, T: dict, tmin, tmax, B: Arith, nR=None):
+def axis_separation(R: dict, T: dict, tmin, tmax, B: Arith, nR=None, nT=None):
     """max over t ∈ {tmin, tmax} of ‖(a_R + t n̂_R − a_T) × n̂_T‖ (convex in t: the ends of the extent suffice).
 
-    ``nR``: n̂_R when already computed (:func:`reference_parts`), the same value.
+    ``nR``, ``nT``: n̂_R, n̂_T when already computed (:func:`reference_parts`, :func:`submission_parts`).
     """
-    nR, nT = B.unit(R["dir"]) if nR is None else nR, B.unit(T["dir"])
+    nR = B.unit(R["dir"]) if nR is None else nR
+    nT = B.unit(T["dir"]) if nT is None else nT
 
     def dist(t):
         w = [a + t * n - b for a, n, b in zip(R["pos"], nR, T["pos"])]
@@ -360,19 +361,32 @@ def reference_parts(feature: str, R: dict, pts, B: Arith, *, centroid=None) -> d
     return parts
 
 
+def submission_parts(feature: str, T: dict, B: Arith, *, centroid=None) -> dict:
+    """What :func:`measures` computes from the submission alone (n̂_T for axes, a cone's radius at the centroid),
+    for one submission measured against many references (the noise propagation's sigma points)."""
+    parts = {}
+    if _SEPARATION[feature] == "axis":
+        parts["nT"] = B.unit(T["dir"])
+    if feature == "cone" and centroid is not None:
+        parts["radius_at"] = _radius_at(T, centroid, B)
+    return parts
+
+
 def measures(feature: str, R: dict, T: dict, pts, B: Arith, *, centroid=None, separation=None,
-             parts=None) -> dict:
+             parts=None, tparts=None) -> dict:
     """Every measure of ``feature`` for reference R and test T over points ``pts``.
 
     ``pts`` need only hold the points that can attain the maxima over the data
     (:mod:`reference.compare.screen`) when the cone's ``centroid`` (of all the
     points) is given; a ``separation`` computed elsewhere is taken as it is;
     ``parts`` is :func:`reference_parts` of the same R, pts, arithmetic and
-    centroid (the reference's side, made once for many submissions).
+    centroid (the reference's side, made once for many submissions), ``tparts``
+    :func:`submission_parts` of the same T, arithmetic and centroid.
     """
     out = {}
     kind = _SEPARATION[feature]
     parts = parts or {}
+    tparts = tparts or {}
     nR = parts.get("nR")
     if separation is not None:
         out["separation"] = separation
@@ -384,7 +398,7 @@ def measures(feature: str, R: dict, T: dict, pts, B: Arith, *, centroid=None, se
         else:
             ts = axial_positions(R, pts, B)
             tmin, tmax = B.min(ts), B.max(ts)
-        out["separation"] = axis_separation(R, T, tmin, tmax, B, nR)
+        out["separation"] = axis_separation(R, T, tmin, tmax, B, nR, tparts.get("nT"))
     else:
         seps = plane_separations(R, T, pts, B, nR=nR, feet=parts.get("feet"))
         if seps is None:
@@ -399,7 +413,8 @@ def measures(feature: str, R: dict, T: dict, pts, B: Arith, *, centroid=None, se
     if feature == "cone":
         g = centroid if centroid is not None else _centroid(pts, B)
         r_ref = parts["radius_at"] if "radius_at" in parts else _radius_at(R, g, B)
-        out["radius_difference"] = _radius_at(T, g, B) - r_ref
+        r_sub = tparts["radius_at"] if "radius_at" in tparts else _radius_at(T, g, B)
+        out["radius_difference"] = r_sub - r_ref
         out["apex_angle_difference"] = 2 * (T["half"] - R["half"])
     elif R["r"] is not None:
         out["radius_difference"] = T["r"] - R["r"]

@@ -210,10 +210,11 @@ def _reference_side(feature, names, cov, Rm, P, centroid):
 def _propagated(feature, Rm, Tm, ref):
     B = M.Arith(mp)
     pts, centroid = ref["pts"], ref["centroid"]
-    m0 = M.measures(feature, Rm, Tm, pts, B, centroid=centroid, parts=ref["parts"])
+    tparts = M.submission_parts(feature, Tm, B, centroid=centroid)
+    m0 = M.measures(feature, Rm, Tm, pts, B, centroid=centroid, parts=ref["parts"], tparts=tparts)
     acc = {k: mp.zero for k in m0}
     for G, parts in ref["sigma"]:
-        m = M.measures(feature, G, Tm, pts, B, centroid=centroid, parts=parts)
+        m = M.measures(feature, G, Tm, pts, B, centroid=centroid, parts=parts, tparts=tparts)
         for name in acc:
             acc[name] += (m[name] - m0[name]) ** 2 / 2
     out = {name: mp.sqrt(v) for name, v in acc.items()}

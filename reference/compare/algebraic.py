@@ -233,8 +233,10 @@ def compare(feature, reference, submission, points, *, criterion, units, coordin
     if coordinates != "cartesian":
         raise InputError(f"the {criterion} criterion compares Cartesian points, not {coordinates!r} rows")
     P = points if isinstance(points, PreparedPoints) else prepare(feature, points)
+    # the measures only: the objective, its excess, the kind and the noise's sentence are the criterion's own
     base = geometric(feature, reference, submission, P, criterion="orthogonal", units=units, mpe_length=mpe_length,
-                     mpe_angle=mpe_angle, coverage_factor=coverage_factor, exhaustive=exhaustive)
+                     mpe_angle=mpe_angle, coverage_factor=coverage_factor, exhaustive=exhaustive,
+                     measures_only=True)
     R = parse_reference(feature, reference)
     T = parse_submission(feature, submission)
     with mp.workdps(50):
@@ -243,12 +245,11 @@ def compare(feature, reference, submission, points, *, criterion, units, coordin
         known = len(reference.get("known") or {})
         kind, sentence = (None, None) if same else deviation_kind(feature, excess, ER, P.n, known)
         sentence = _own_words(sentence, criterion)
-        noise = base.noise
-        if noise is not None:
-            B = M.Arith(mp)
-            Rm, Tm = M.geometry(R, B, P.c0, False), M.geometry(T, B, P.c0, False)
-            noise = noise_comparison(feature, reference, Rm, Tm, {k: m.value for k, m in base.measures.items()},
-                                     P, verdict=base.verdict, kind=kind, kind_sentence=sentence)
+        B = M.Arith(mp)
+        Rm, Tm = M.geometry(R, B, P.c0, False), M.geometry(T, B, P.c0, False)
+        # None when the reference carries no usable covariance
+        noise = noise_comparison(feature, reference, Rm, Tm, {k: m.value for k, m in base.measures.items()},
+                                 P, verdict=base.verdict, kind=kind, kind_sentence=sentence)
     kept = tuple(w for w in base.warnings if not w.startswith(_ORTHOGONAL_WARNING))
     return replace(base, criterion=criterion, objective_submission=ET, objective_reference=ER,
                    objective_excess=excess, objective_excess_plane=None, warnings=kept + tuple(warnings),

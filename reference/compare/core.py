@@ -174,7 +174,8 @@ def _mpe(x, what):
 @exclusive_precision
 def compare(feature: str, reference, submission, points, *, criterion: str = "orthogonal", units: str = "mm",
             coordinates: str = "cartesian", mpe_length=None, mpe_angle=None,
-            coverage_factor: int = COVERAGE_FACTOR, exhaustive: bool = False) -> Comparison:
+            coverage_factor: int = COVERAGE_FACTOR, exhaustive: bool = False,
+            measures_only: bool = False) -> Comparison:
     """Score a submitted fit against the certified reference over the data points.
 
     Parameters
@@ -206,6 +207,11 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
     exhaustive : bool
         Evaluate every data point in mpmath and ``mpmath.iv`` (the direct
         path, slow; kept as the oracle the fast path is tested against).
+    measures_only : bool
+        Leave out what a criterion's own module replaces (``.zone``,
+        ``.algebraic``): the least-squares objective and its excess, the
+        deviation's kind and the noise comparison are not computed (None in
+        the Comparison).
 
     Returns
     -------
@@ -299,12 +305,12 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
         mp.dps = WORKING_DIGITS
         iv.prec = mp.prec   # equal precisions: interval endpoints convert to mpf exactly
         return _compare(feature, criterion, units, R, T, P, mpes, coverage_factor, reference.get("status"),
-                        exhaustive, reference)
+                        exhaustive, reference, measures_only)
     finally:
         mp.prec, iv.prec = saved
 
 
-def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, reference):
+def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, reference, measures_only=False):
     B, I = M.Arith(mp), M.Arith(iv)
     c0 = P.c0
     origin = [-mp.mpf(str(c)) for c in c0]    # the data frame's origin (a scanner's position), centred
@@ -378,18 +384,21 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
                 f"the {label} verdict {verdict!r} rests on the expanded uncertainty U = {_up(U)}; "
                 f"with the guaranteed bound {_up(G)} it would be {by_bound!r}")
 
-    # objective excess
+    # objective excess (not when the criterion's own module supplies its objective)
     same = R.names == T.names and R.values == T.values and T.convention == "fitref"
-    stages, start = (None, WORKING_DIGITS) if exhaustive else _objectives_fast(feature, criterion, P, R, T, Rm, Tm,
-                                                                                  rkey, origin, same)
-    if stages is None:
-        stages, settled = _objectives_mp(feature, criterion, P, R, T, same, start)
-        if not settled:
-            warnings.append(f"the result equals the reference so closely that {_MP_DIGITS[-1]}-digit sums do not "
-                            f"settle the objective excess: its printed digits are not significant")
+    if measures_only:
+        stages = [(None, None, None)]
+    else:
+        stages, start = (None, WORKING_DIGITS) if exhaustive else _objectives_fast(
+            feature, criterion, P, R, T, Rm, Tm, rkey, origin, same)
+        if stages is None:
+            stages, settled = _objectives_mp(feature, criterion, P, R, T, same, start)
+            if not settled:
+                warnings.append(f"the result equals the reference so closely that {_MP_DIGITS[-1]}-digit sums do "
+                                f"not settle the objective excess: its printed digits are not significant")
     plane_excess = stages[0][2] if len(stages) == 2 else None
     ET, ER, excess = stages[-1]
-    if plane_excess is None and excess < -_WARN_EXCESS:
+    if plane_excess is None and excess is not None and excess < -_WARN_EXCESS:
         warnings.append("the result's sum of squared distances is smaller than the reference's: "
                         "check that the result was fitted with the dataset's criterion")
     if feature == "cone":
@@ -404,14 +413,15 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
     digits = _digits(P._memoised(("digits",) + rkey, lambda: _digits_reference(R)), normalised)
     verdict = overall(m.verdict for m in out.values())
     known = len((reference.get("known") or {}) if isinstance(reference, dict) else {})
-    kind, kind_sentence = deviation_kind(feature, excess, ER, P.n, known) if not same else (None, None)
+    kind, kind_sentence = deviation_kind(feature, excess, ER, P.n, known) if not (same or measures_only) \
+        else (None, None)
     return Comparison(
         feature=feature, criterion=criterion, units=units, measures=out, digits=digits,
         objective_submission=ET, objective_reference=ER, objective_excess=excess,
         objective_excess_plane=plane_excess, coverage_factor=k,
         verdict=verdict, warnings=tuple(warnings), normalised=normalised,
-        noise=noise_comparison(feature, reference, Rm, Tm, values, P, verdict=verdict, kind=kind,
-                               kind_sentence=kind_sentence),
+        noise=None if measures_only else noise_comparison(feature, reference, Rm, Tm, values, P, verdict=verdict,
+                                                          kind=kind, kind_sentence=kind_sentence),
         deviation_kind=kind, deviation_assessment=kind_sentence,
     )
 

@@ -115,9 +115,10 @@ def compare_contact(compare, feature, reference, submission, points, *, criterio
     if criterion != "minimum_zone" and z_sub is not None:
         raise InputError(f"the {criterion} criterion has no zone; leave 'zone' out of the result")
     P = points if isinstance(points, PreparedPoints) else prepare(feature, points, coordinates=coordinates)
+    # the least-squares measures only: the objective, its excess, the kind and the noise are this module's own
     base = compare(feature, ref, sub, P, criterion="orthogonal", units=units, coordinates=coordinates,
                    mpe_length=mpe_length, mpe_angle=mpe_angle, coverage_factor=coverage_factor,
-                   exhaustive=exhaustive)
+                   exhaustive=exhaustive, measures_only=True)
     saved = (mp.prec, iv.prec)
     try:
         mp.dps = 50

@@ -63,6 +63,13 @@ class Settings(BaseSettings):
     queue_in_process: bool = Field(
         default=True, description="The server process drains the job queue itself (fit_concurrency fits at a time); "
                                   "false when `fitref worker` processes drain it.")
+    scoring_queue_size: int = Field(
+        default=1_000_000, description="Evaluation requests whose scoring is larger than this (data points × results, "
+                                       "summed over the request's results) are scored as jobs on the job queue, like "
+                                       "reference fits: bounded by queue_max (503 with Retry-After), drained by "
+                                       "`fitref serve` or `fitref worker`, stopped when the client hangs up.")
+    scoring_timeout_s: float = Field(default=300.0, description="Wall-clock limit of one queued scoring job, in "
+                                                                "seconds (answered 422 past it).")
     evaluation_concurrency: int = Field(
         default=2, description="Evaluation requests handled at the same time by one server process (threads: the "
                                "database work, and waiting for a scoring worker).")

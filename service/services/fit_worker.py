@@ -1,7 +1,8 @@
 """A fit worker: reads one JSON request per line on stdin, answers one JSON line on stdout.
 
-Two tasks: ``fit`` (the default; ``reference.fitting.fit.fit`` of the user's points)
-and ``blind`` (a test run's blind dataset, ``service.services.blind``).  An
+Three tasks: ``fit`` (the default; ``reference.fitting.fit.fit`` of the user's points),
+``blind`` (a test run's blind dataset, ``service.services.blind``) and ``score``
+(a large evaluation request's comparisons, ``service.services.evaluations``).  An
 error the caller should see comes back by its class name and its sentence,
 with ``source`` saying which hierarchy it belongs to.
 """
@@ -24,7 +25,14 @@ def _blind(req: dict) -> dict:
     return blind_dataset(**req["arguments"])
 
 
-TASKS = {"fit": _fit, "blind": _blind}
+def _score(req: dict) -> list:
+    """The reports of a queued scoring job (``service.services.evaluations.scoring_job``), in its items' order."""
+    from service.services.evaluations import score_job
+
+    return score_job(req)
+
+
+TASKS = {"fit": _fit, "blind": _blind, "score": _score}
 
 
 def main() -> None:

@@ -20,7 +20,7 @@ from reference import errors as ref_errors
 
 from ..errors import GenerationFailed, LimitExceeded
 
-__all__ = ["FitPool", "FitCancelled", "run_fit", "run_blind", "fit_answer", "fit_request"]
+__all__ = ["FitPool", "FitCancelled", "run_fit", "run_blind", "fit_answer", "fit_request", "interpret"]
 
 
 class FitCancelled(Exception):
@@ -144,7 +144,7 @@ def fit_answer(msg: dict | None, timeout_s: float) -> dict:
     """The fit document of a worker's answer (None: it ran out of time), or the error it stands for."""
     if msg is None:
         raise LimitExceeded(_too_slow(timeout_s))
-    return _interpret(msg)
+    return interpret(msg)
 
 
 def run_blind(*, pool: FitPool, timeout_s: float, **arguments) -> dict:
@@ -167,10 +167,11 @@ def _answer(pool: FitPool, req: dict, timeout_s: float, too_slow: str) -> dict:
         msg = pool.run(req, timeout_s)
     except TimeoutError:
         raise LimitExceeded(too_slow) from None
-    return _interpret(msg)
+    return interpret(msg)
 
 
-def _interpret(msg: dict) -> dict:
+def interpret(msg: dict):
+    """A fit worker's answer: its result, or the error it stands for (a crash: RuntimeError, the service's 500)."""
     from .. import errors as service_errors
 
     if msg["status"] == "ok":

@@ -18,7 +18,7 @@ from reference.numerics.numbers import JSONNumber
 
 from ..crud import new_id
 
-__all__ = ["measures_for", "score", "evaluation_document", "plain", "PreparedCache", "PREPARED"]
+__all__ = ["measures_for", "score", "evaluation_document", "wrap_report", "plain", "PreparedCache", "PREPARED"]
 
 
 class PreparedCache:
@@ -99,6 +99,13 @@ def evaluation_document(*, dataset: dict, parameters: dict, convention: str = "f
     """Score (in ``pool``'s worker processes, else here) and wrap the report as the served evaluation (not yet stored)."""
     arguments = dict(parameters=parameters, convention=convention, mpe=mpe, numbers=numbers)
     report = pool.score(dataset=dataset, **arguments) if pool is not None else score(dataset=dataset, **arguments)
+    return wrap_report(report, dataset=dataset, software=software, test_run_id=test_run_id, **arguments)
+
+
+def wrap_report(report: dict, *, dataset: dict, parameters: dict, convention: str = "fitref", mpe: dict | None = None,
+                software: dict | None = None, test_run_id: str | None = None, numbers: str | None = None) -> dict:
+    """A comparison report (:func:`score`) as the served evaluation (not yet stored): its id, time, the dataset's
+    points hash, the software and the submission as received."""
     doc = {"id": new_id("ev"), **report}
     doc["created_at"] = datetime.now(timezone.utc).isoformat(timespec="microseconds")
     doc["points_sha256"] = dataset["points_sha256"]

@@ -147,24 +147,25 @@ def fit_answer(msg: dict | None, timeout_s: float) -> dict:
     return interpret(msg)
 
 
-def run_blind(*, pool: FitPool, timeout_s: float, **arguments) -> dict:
+def run_blind(*, pool: FitPool, timeout_s: float, cancelled=None, **arguments) -> dict:
     """``service.services.blind.blind_dataset(**arguments)`` computed in a worker, or the error it raised.
 
     A worker process of its own: the certification holds the library's
     precision lock (``reference.numerics.arith.exclusive_precision``) for its whole fit,
     which in the server's threads would hold up every evaluation meanwhile.
+    ``cancelled()`` true (the client hung up) stops it: FitCancelled.
     """
     try:
         return _answer(pool, {"task": "blind", "arguments": arguments}, timeout_s,
                        f"a blind dataset was not certified within the {timeout_s:g} s limit; ask for fewer datasets "
-                       f"or try again")
+                       f"or try again", cancelled)
     except ref_errors.GenerationError as exc:   # the generator refused every design: the service's failing
         raise GenerationFailed(f"a blind dataset could not be certified ({exc}); please try again") from None
 
 
-def _answer(pool: FitPool, req: dict, timeout_s: float, too_slow: str) -> dict:
+def _answer(pool: FitPool, req: dict, timeout_s: float, too_slow: str, cancelled=None) -> dict:
     try:
-        msg = pool.run(req, timeout_s)
+        msg = pool.run(req, timeout_s) if cancelled is None else pool.run(req, timeout_s, cancelled)
     except TimeoutError:
         raise LimitExceeded(too_slow) from None
     return interpret(msg)

@@ -11,14 +11,17 @@ process's fit worker subprocesses (:class:`~service.services.fitting.FitPool`).
 
 Bounded: a job is refused with :class:`~service.errors.QueueFull` (503 and
 Retry-After) when ``FITREF_QUEUE_MAX`` jobs already wait.  Cancellable: a
-job whose client gave up is revoked; one still waiting is never run, one
-running is noticed within 0.1 s by the process computing it, which kills the
-fit's worker subprocess and stores no result.
+job whose client gave up is revoked (a fit or a large scoring waited for on
+the event loop, :meth:`Jobs.run_async`; a test run's blind datasets waited
+for in a thread, :meth:`Jobs.run` with ``cancelled``); one still waiting is
+never run, one running is noticed within 0.1 s by the process computing it,
+which kills the fit's worker subprocess and stores no result.
 """
 from __future__ import annotations
 
 import math
 import threading
+import time
 
 import anyio
 from huey import PostgresHuey, SqliteHuey
@@ -99,13 +102,22 @@ class Jobs:
         result.revoke()
         result.get(preserve=False)
 
-    def run(self, request: dict, timeout_s: float) -> dict:
+    def run(self, request: dict, timeout_s: float, cancelled=None) -> dict:
         """Submit and wait in this thread (the FitPool interface of ``run_fit``/``run_blind``); TimeoutError when
-        the job does not finish within its time limit after it starts."""
+        the job does not finish within its time limit after it starts.
+
+        ``cancelled()``, asked before the job is queued and every few tens of milliseconds while it waits or runs,
+        says the client gave up: the job is then abandoned (never run, or stopped) and FitCancelled raised.
+        """
+        if cancelled is not None and cancelled():
+            raise FitCancelled
         result = self.submit(request, timeout_s)
         wait = timeout_s * (self.max_queued + 2) / max(1, self.settings.fit_concurrency) + 5
         try:
-            answer = result.get(blocking=True, timeout=wait, max_delay=0.2)
+            if cancelled is None:
+                answer = result.get(blocking=True, timeout=wait, max_delay=0.2)
+            else:
+                answer = self._poll(result, wait, cancelled)
         except ResultTimeout:
             self.abandon(result)
             raise TimeoutError from None
@@ -115,6 +127,22 @@ class Jobs:
         if answer.get("status") == "timeout":
             raise TimeoutError
         return answer
+
+    @staticmethod
+    def _poll(result, wait: float, cancelled) -> dict:
+        """The job's answer, asking ``cancelled()`` between looks (FitCancelled; ResultTimeout after ``wait`` s)."""
+        end = time.monotonic() + wait
+        delay = 0.01
+        while True:
+            answer = result.get()
+            if answer is not None:
+                return answer
+            if cancelled():
+                raise FitCancelled
+            if time.monotonic() > end:
+                raise ResultTimeout
+            time.sleep(delay)
+            delay = min(delay * 1.5, 0.05)
 
     async def run_async(self, request: dict, timeout_s: float, gave_up) -> dict | None:
         """Submit and wait on the event loop, asking ``await gave_up()`` meanwhile; None (job revoked) if it says

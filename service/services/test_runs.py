@@ -51,9 +51,13 @@ def canonical_sha256(doc: dict) -> str:
 
 
 def order_run(*, session: Session, participant: Participant, order: TestRunCreate, secret: str, max_datasets: int,
-              max_points: int, pool: FitPool, timeout_s: float, quota: Quota) -> TestRun:
+              max_points: int, pool: FitPool, timeout_s: float, quota: Quota, cancelled=None) -> TestRun:
     """Reserve the run within the participant's quota, generate its blind datasets (in the fit workers, one at a
-    time), then store them with it in one transaction."""
+    time), then store them with it in one transaction.
+
+    ``cancelled()`` true (the client hung up) stops the generation (FitCancelled): the job computing is
+    stopped, no later one is queued, and the reserved slot is given back.
+    """
     features = list(dict.fromkeys(order.features))
     for f in features:
         if f not in FEATURES:
@@ -76,7 +80,7 @@ def order_run(*, session: Session, participant: Participant, order: TestRunCreat
         for f in features:
             for j in range(1, order.datasets_per_feature + 1):
                 docs.append(run_blind(
-                    pool=pool, timeout_s=timeout_s, feature=f, criterion=criteria[f], difficulty=order.difficulty,
+                    pool=pool, timeout_s=timeout_s, cancelled=cancelled, feature=f, criterion=criteria[f], difficulty=order.difficulty,
                     seed=seed_for(secret, run_id, f, j), dataset_id=f"{run_id}-{f}-{j:02d}", max_points=max_points,
                     data=order.data,
                 ))

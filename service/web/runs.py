@@ -9,8 +9,9 @@ from __future__ import annotations
 import json
 from typing import Annotated
 
+import anyio
 from fastapi import APIRouter, Depends, File, Form, Query, Request, UploadFile
-from fastapi.responses import HTMLResponse, RedirectResponse
+from fastapi.responses import HTMLResponse, RedirectResponse, Response
 from pydantic import ValidationError
 from sqlalchemy import select
 
@@ -24,6 +25,7 @@ from ..errors import AuthenticationRequired, ServiceError
 from ..models import Participant, TestRun
 from ..schemas import TestRunCreate, TestRunResultsCreate
 from ..security import same_origin
+from ..services.fitting import FitCancelled
 from ..services.test_runs import issuer_url, order_run, owned_run, quota_of, report_of, run_view, submit_results
 from .templating import templates
 
@@ -140,7 +142,11 @@ def order_page(
         run = order_run(session=session, participant=participant, order=body, secret=request.app.state.secret_key,
                         max_datasets=settings.run_max_datasets,
                         max_points=settings.run_max_scan_points if body.data == "scanned" else settings.run_max_points,
-                        pool=request.app.state.jobs, timeout_s=settings.fit_timeout_s, quota=quota_of(settings))
+                        pool=request.app.state.jobs, timeout_s=settings.fit_timeout_s, quota=quota_of(settings),
+                        cancelled=lambda: anyio.from_thread.run(request.is_disconnected))
+    except FitCancelled:    # the browser went away: the blind dataset's job was stopped, the order dropped
+        session.rollback()
+        return Response(status_code=499)
     except (ServiceError, FitrefError, ValidationError) as exc:
         session.rollback()
         message, status = _sentence(exc)

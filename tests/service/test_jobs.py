@@ -166,3 +166,77 @@ def test_fitref_worker_drains_the_queue_from_another_process(tmp_path, suite_dir
         _, err = worker.communicate(timeout=60)
         jobs.close()
     assert "draining the job queue" in err
+
+
+def test_an_abandoned_blind_dataset_order_is_stopped_and_the_run_dropped(tmp_path, suite_dir):
+    from sqlalchemy import text
+    from sqlalchemy.orm import Session
+
+    from service import crud
+
+    app = create_app(_settings(tmp_path, suite_dir, fit_concurrency=1).model_copy(update={"fit_timeout_s": 3600}))
+    order = json.dumps({"features": ["sphere"], "datasets_per_feature": 1, "difficulty": "lower"}).encode()
+
+    def runs():
+        with app.state.engine.connect() as c:
+            return (c.execute(text("select count(*) from test_runs")).scalar(),
+                    c.execute(text("select count(*) from datasets where blind")).scalar())
+
+    async def scenario():
+        async with app.router.lifespan_context(app):
+            jobs = app.state.jobs
+            with Session(app.state.engine) as s, s.begin():
+                _, key = crud.create_participant(session=s, name="orderer")
+            # one order first, so that the pool has an idle worker; freeze it, so that the next order's job, given
+            # to it, is still computing when its client hangs up however fast the machine is
+            first, sent0 = _order(app, order, key, asyncio.Event())
+            await first
+            assert next(m for m in sent0 if m["type"] == "http.response.start")["status"] == 201
+            assert runs() == (1, 1)
+            (worker,) = list(jobs.pool._all)
+            os.kill(worker.proc.pid, signal.SIGSTOP)
+            hang_up = asyncio.Event()
+            call, sent = _order(app, order, key, hang_up)
+            task = asyncio.ensure_future(call)
+            await asyncio.to_thread(_wait_for, lambda: jobs.huey.pending_count() == 0 and not jobs.pool._idle.qsize()
+                                    and runs()[0] == 2, "the job's start")
+            assert worker.alive()
+            hang_up.set()
+            await task
+            await asyncio.to_thread(_wait_for, lambda: not worker.alive(), "the stop of the blind dataset's worker", 30)
+            assert worker.proc.returncode == -signal.SIGKILL
+            assert jobs.huey.result_count() == 0 and jobs.huey.pending_count() == 0
+            assert runs() == (1, 1)                  # the abandoned order's reservation is given back
+            # the pool is free again: the next order is certified (by a new worker) and answered
+            again, sent2 = _order(app, order, key, asyncio.Event())
+            await again
+            assert next(m for m in sent2 if m["type"] == "http.response.start")["status"] == 201
+            assert runs() == (2, 2)
+            return sent
+
+    sent = asyncio.run(scenario())
+    assert not any(m.get("status") == 201 for m in sent)
+
+
+def _order(app, body: bytes, key: str, hang_up: asyncio.Event):
+    """POST /v1/test-runs with the participant's key through the ASGI interface; hangs up once ``hang_up`` is set."""
+    sent = []
+    delivered = False
+
+    async def receive():
+        nonlocal delivered
+        if not delivered:
+            delivered = True
+            return {"type": "http.request", "body": body, "more_body": False}
+        await hang_up.wait()
+        return {"type": "http.disconnect"}
+
+    async def send(message):
+        sent.append(message)
+
+    scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1", "method": "POST", "scheme": "http",
+             "path": "/v1/test-runs", "raw_path": b"/v1/test-runs", "query_string": b"", "root_path": "",
+             "headers": [(b"host", b"testserver"), (b"content-type", b"application/json"),
+                         (b"content-length", str(len(body)).encode()), (b"x-api-key", key.encode())],
+             "client": ("127.0.0.1", 1), "server": ("testserver", 80)}
+    return app(scope, receive, send), sent

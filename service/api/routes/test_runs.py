@@ -4,6 +4,8 @@ from __future__ import annotations
 import json
 from typing import Annotated, Literal
 
+import anyio
+
 from fastapi import APIRouter, Body, Query, Request
 from fastapi.responses import HTMLResponse, JSONResponse, Response
 
@@ -11,6 +13,7 @@ from ... import crud
 from ...errors import CertificateNotFound, ResultsPending, error_responses
 from ...schemas import SignedCertificatePublic, TestRunCreate, TestRunPublic, TestRunReportPublic, TestRunResultsCreate
 from ...services import certificate
+from ...services.fitting import FitCancelled
 from ...services.test_runs import (certificate_text, issuer_url, order_run, owned_run, quota_of, report_of, run_view,
                                    submit_results)
 from ..decimal_json import DecimalRoute
@@ -28,13 +31,18 @@ def create_test_run(body: Annotated[TestRunCreate, Body(openapi_examples=TEST_RU
     """Generate fresh blind datasets (from the service's secret seed) for the features asked for.
 
     Their references stay inside the service until the run's results are in.  A participant has at most
-    ``run_max_open`` runs open and orders at most ``runs_per_hour`` an hour (429 with Retry-After).
+    ``run_max_open`` runs open and orders at most ``runs_per_hour`` an hour (429 with Retry-After).  The datasets
+    are certified by jobs on the service's queue (503 with Retry-After when it is full); a client that hangs up
+    stops them, and the order is dropped.
     """
-    run = order_run(session=session, participant=participant, order=body, secret=request.app.state.secret_key,
-                    max_datasets=settings.run_max_datasets,
-                    max_points=settings.run_max_scan_points if body.data == "scanned" else settings.run_max_points,
-                    pool=request.app.state.jobs, timeout_s=settings.fit_timeout_s,
-                    quota=quota_of(settings))
+    try:
+        run = order_run(session=session, participant=participant, order=body, secret=request.app.state.secret_key,
+                        max_datasets=settings.run_max_datasets,
+                        max_points=settings.run_max_scan_points if body.data == "scanned" else settings.run_max_points,
+                        pool=request.app.state.jobs, timeout_s=settings.fit_timeout_s,
+                        quota=quota_of(settings), cancelled=lambda: anyio.from_thread.run(request.is_disconnected))
+    except FitCancelled:    # the client hung up: the blind dataset's job was stopped, the run's slot given back
+        return Response(status_code=499)
     view = run_view(session=session, run=crud.get_test_run(session=session, run_id=run.id))
     return JSONResponse(view, status_code=201, headers={"Location": f"/v1/test-runs/{run.id}"})
 

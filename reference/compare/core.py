@@ -336,7 +336,7 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
         # the reported separation need only be good to far below its bound
         width = iv_hi(joint["separation"]) - iv_lo(joint["separation"])
         values = _screened_measures(feature, P, Rm, Tm, B, Rpt, Tpt, screens, tol=width * mp.mpf(10) ** -6,
-                                    reference_key=value)
+                                    reference_key=value, screen_key=point)
 
     # the quantization's half-width per submitted parameter (its box alone): which one dominates (.explain)
     per_parameter = {name: {} for name in M.MEASURES[feature]}
@@ -434,7 +434,7 @@ _OBJECTIVE_REL = mp.mpf(10) ** -20
 _EXCESS_ABS = mp.mpf(10) ** -20
 
 
-def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None, reference_key=None):
+def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None, reference_key=None, screen_key=None):
     """:func:`measures.measures` over the points that can attain the maxima over the data.
 
     ``Rs``, ``Ts`` are ``mpmath.iv`` geometries (boxes) that contain ``Rg``,
@@ -451,9 +451,13 @@ def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None, referen
     ``reference_key`` names ``Rg`` and ``Rs`` (the reference's geometry and
     box, and the working precision) for the prepared points' memo: what
     depends on the reference alone (the axial screen and the candidates'
-    positions, n̂_R, a cone's radius at the centroid) is then computed once per
-    dataset and reference, not per submission; None computes it here.
+    positions, n̂_R, a cone's radius at the centroid, the
+    points' feet on a plane) is then computed once per dataset and reference,
+    not per submission; None computes it here.  ``screen_key`` names ``Rs``
+    the same way (default: ``reference_key``, when ``Rs`` is ``Rg``).
     """
+    if screen_key is None and Rs is Rg:
+        screen_key = reference_key
     kind = M._SEPARATION[feature]
     g = P.centroid(B) if feature == "cone" else None
 
@@ -516,7 +520,10 @@ def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None, referen
         return M.measures(feature, Rg, Tg, [], B, centroid=g, separation=sep, parts=parts, tparts=tparts)
     key = ("plane", id(Rs), id(Ts))
     if key not in screens:
-        screens[key] = S.plane(P, Rs, Ts)
+        # n̂_R and a_R·n̂_R over R's box: the reference's side of the screen, once per dataset and reference
+        side = None if screen_key is None else P._memoised(("plane-screen",) + screen_key,
+                                                             lambda: S.plane_reference(Rs))
+        screens[key] = S.plane(P, Rs, Ts, side)
     sc, w, k, den = screens[key]
     top = sc.max_candidates()
     dlo = min(abs(iv_lo(den)), abs(iv_hi(den))) if not (iv_lo(den) <= 0 <= iv_hi(den)) else mp.zero
@@ -525,7 +532,15 @@ def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None, referen
             # the screen's affine form num_i = p_i·w + k, enclosed over the same boxes (see screen.plane)
             seps = [abs(I_.dot(p, w) + k) / abs(den) for p in pts_of(top[:attempt])]
         else:
-            seps = M.plane_separations(Rg, Tg, pts_of(top[:attempt]), B)
+            idx = top[:attempt].tolist()
+            if reference_key is None:
+                seps = M.plane_separations(Rg, Tg, pts_of(idx), B)
+            else:
+                # the points' feet on R, each made once per dataset and reference
+                nR = reference_parts()["nR"]
+                feet = [P._memoised(("foot", i) + reference_key, lambda i=i: M.plane_feet(Rg, pts_of([i]), B, nR)[0])
+                        for i in idx]
+                seps = M.plane_separations(Rg, Tg, [], B, nR=nR, feet=feet)
         if seps is None:
             sep = B.ctx.inf
             break

@@ -51,7 +51,7 @@ from mpmath import iv
 
 from .fast import _INFL, _TINY, ball, gamma
 
-__all__ = ["MAX_EXACT", "Screen", "axial", "plane"]
+__all__ = ["MAX_EXACT", "Screen", "axial", "plane", "plane_reference"]
 
 MAX_EXACT = 8
 
@@ -123,7 +123,16 @@ def axial(P, R: dict) -> Screen:
     return _affine(P, mv, rv, mk, rk, sign=-1.0)
 
 
-def plane(P, R: dict, T: dict) -> tuple[Screen, list, object, object]:
+def plane_reference(R: dict) -> tuple:
+    """(n̂_R, a_R·n̂_R) over R's box: what :func:`plane` needs of the reference alone."""
+    from .measures import Arith
+
+    I = Arith(iv)
+    nR = I.unit(R["dir"])
+    return nR, I.dot(R["pos"], nR)
+
+
+def plane(P, R: dict, T: dict, reference=None) -> tuple[Screen, list, object, object]:
     """|num_i| of the plane separation over the boxes of R and T, and the common denominator n̂_R·n_T.
 
     num_i = (f_i − a_T)·n_T with the foot f_i = p_i − ((p_i − a_R)·n̂_R) n̂_R is
@@ -132,15 +141,16 @@ def plane(P, R: dict, T: dict) -> tuple[Screen, list, object, object]:
     [max(lo, 0), hi] of the absolute value) and the intervals of w, k and the
     denominator, with which ``|p_i·w + k| / |den|`` encloses each point's
     separation in ``mpmath.iv`` the way the screen does in float64.
+    ``reference``: :func:`plane_reference` of R, when already made.
     """
     from .measures import Arith
 
     I = Arith(iv)
-    nR = I.unit(R["dir"])
+    nR, kR = plane_reference(R) if reference is None else reference
     nT = T["dir"]
     den = I.dot(nR, nT)
     w = [t - den * r for t, r in zip(nT, nR)]
-    k = I.dot(R["pos"], nR) * den - I.dot(T["pos"], nT)
+    k = kR * den - I.dot(T["pos"], nT)
     mv, rv = _balls(w)
     mk, rk = ball(k)
     s = _affine(P, mv, rv, mk, rk)

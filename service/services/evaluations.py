@@ -15,7 +15,8 @@ from ..errors import LimitExceeded, ReferenceWithheld, ServiceError
 from ..schemas import EvaluationCreate
 from .datasets import dataset_info
 from .fitting import interpret
-from .scoring import evaluation_document, score, wrap_report
+from . import scoring
+from .scoring import evaluation_document, wrap_report
 
 __all__ = ["create", "prefixed", "Large", "scoring_size", "scoring_job", "score_job",
            "job_reports", "store"]
@@ -107,7 +108,7 @@ def scoring_job(plans: list[dict], batch: bool) -> dict:
 def score_job(request: dict) -> list[dict]:
     """A scoring job's reports, in its items' order (run by a fit worker: ``service.services.fit_worker``)."""
     datasets, items, batch = pickle.loads(base64.b64decode(request["payload"]))
-    return _each(items, batch, lambda it: score(dataset=datasets[it[0]], **it[1]))
+    return _each(items, batch, lambda it: scoring.score(dataset=datasets[it[0]], **it[1]))
 
 
 def store(*, engine, plans: list[dict], reports: list[dict], participant_id: int | None,
@@ -148,7 +149,7 @@ def create(*, engine, items: list[EvaluationCreate], participant_id: int | None,
         def one(p):
             arguments = p["arguments"]
             return pool.score(dataset=p["dataset"], **arguments) if pool is not None else \
-                score(dataset=p["dataset"], **arguments)
+                scoring.score(dataset=p["dataset"], **arguments)
 
         reports = _each(plans, batch, one)
         return _store(conn, plans, reports, participant_id, batch)

@@ -174,7 +174,8 @@ def _mpe(x, what):
 @exclusive_precision
 def compare(feature: str, reference, submission, points, *, criterion: str = "orthogonal", units: str = "mm",
             coordinates: str = "cartesian", mpe_length=None, mpe_angle=None,
-            coverage_factor: int = COVERAGE_FACTOR, exhaustive: bool = False) -> Comparison:
+            coverage_factor: int = COVERAGE_FACTOR, exhaustive: bool = False,
+            measures_only: bool = False) -> Comparison:
     """Score a submitted fit against the certified reference over the data points.
 
     Parameters
@@ -206,6 +207,11 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
     exhaustive : bool
         Evaluate every data point in mpmath and ``mpmath.iv`` (the direct
         path, slow; kept as the oracle the fast path is tested against).
+    measures_only : bool
+        Leave out what a criterion's own module replaces (``.zone``,
+        ``.algebraic``): the least-squares objective and its excess, the
+        deviation's kind and the noise comparison are not computed (None in
+        the Comparison).
 
     Returns
     -------
@@ -299,12 +305,12 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
         mp.dps = WORKING_DIGITS
         iv.prec = mp.prec   # equal precisions: interval endpoints convert to mpf exactly
         return _compare(feature, criterion, units, R, T, P, mpes, coverage_factor, reference.get("status"),
-                        exhaustive, reference)
+                        exhaustive, reference, measures_only)
     finally:
         mp.prec, iv.prec = saved
 
 
-def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, reference):
+def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, reference, measures_only=False):
     B, I = M.Arith(mp), M.Arith(iv)
     c0 = P.c0
     origin = [-mp.mpf(str(c)) for c in c0]    # the data frame's origin (a scanner's position), centred
@@ -322,12 +328,15 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
         sub_only = M.measures(feature, Rpt, Tbox, ipts, I)
     else:
         screens = {}
-        joint = _screened_measures(feature, P, Rbox, Tbox, I, Rbox, Tbox, screens)
-        ref_only = _screened_measures(feature, P, Rbox, Tpt, I, Rbox, Tpt, screens)
-        sub_only = _screened_measures(feature, P, Rpt, Tbox, I, Rpt, Tbox, screens)
+        # what the reference's side makes once per dataset: R's box (Rbox), its written point (Rpt), its mp value
+        box, point, value = (("box",) + rkey, ("point",) + rkey, ("value",) + rkey)
+        joint = _screened_measures(feature, P, Rbox, Tbox, I, Rbox, Tbox, screens, reference_key=box)
+        ref_only = _screened_measures(feature, P, Rbox, Tpt, I, Rbox, Tpt, screens, reference_key=box)
+        sub_only = _screened_measures(feature, P, Rpt, Tbox, I, Rpt, Tbox, screens, reference_key=point)
         # the reported separation need only be good to far below its bound
         width = iv_hi(joint["separation"]) - iv_lo(joint["separation"])
-        values = _screened_measures(feature, P, Rm, Tm, B, Rpt, Tpt, screens, tol=width * mp.mpf(10) ** -6)
+        values = _screened_measures(feature, P, Rm, Tm, B, Rpt, Tpt, screens, tol=width * mp.mpf(10) ** -6,
+                                    reference_key=value, screen_key=point)
 
     # the quantization's half-width per submitted parameter (its box alone): which one dominates (.explain)
     per_parameter = {name: {} for name in M.MEASURES[feature]}
@@ -340,7 +349,7 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
         if exhaustive:
             only = M.measures(feature, Rpt, Tj, ipts, I)
         else:
-            only = _screened_measures(feature, P, Rpt, Tj, I, Rpt, Tj, screens)
+            only = _screened_measures(feature, P, Rpt, Tj, I, Rpt, Tj, screens, reference_key=point)
         for name in per_parameter:
             per_parameter[name][pname] = enclosure_bound(values[name], only[name])
 
@@ -375,18 +384,21 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
                 f"the {label} verdict {verdict!r} rests on the expanded uncertainty U = {_up(U)}; "
                 f"with the guaranteed bound {_up(G)} it would be {by_bound!r}")
 
-    # objective excess
+    # objective excess (not when the criterion's own module supplies its objective)
     same = R.names == T.names and R.values == T.values and T.convention == "fitref"
-    stages, start = (None, WORKING_DIGITS) if exhaustive else _objectives_fast(feature, criterion, P, R, T, Rm, Tm,
-                                                                                  rkey, origin, same)
-    if stages is None:
-        stages, settled = _objectives_mp(feature, criterion, P, R, T, same, start)
-        if not settled:
-            warnings.append(f"the result equals the reference so closely that {_MP_DIGITS[-1]}-digit sums do not "
-                            f"settle the objective excess: its printed digits are not significant")
+    if measures_only:
+        stages = [(None, None, None)]
+    else:
+        stages, start = (None, WORKING_DIGITS) if exhaustive else _objectives_fast(
+            feature, criterion, P, R, T, Rm, Tm, rkey, origin, same)
+        if stages is None:
+            stages, settled = _objectives_mp(feature, criterion, P, R, T, same, start)
+            if not settled:
+                warnings.append(f"the result equals the reference so closely that {_MP_DIGITS[-1]}-digit sums do "
+                                f"not settle the objective excess: its printed digits are not significant")
     plane_excess = stages[0][2] if len(stages) == 2 else None
     ET, ER, excess = stages[-1]
-    if plane_excess is None and excess < -_WARN_EXCESS:
+    if plane_excess is None and excess is not None and excess < -_WARN_EXCESS:
         warnings.append("the result's sum of squared distances is smaller than the reference's: "
                         "check that the result was fitted with the dataset's criterion")
     if feature == "cone":
@@ -401,14 +413,15 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
     digits = _digits(P._memoised(("digits",) + rkey, lambda: _digits_reference(R)), normalised)
     verdict = overall(m.verdict for m in out.values())
     known = len((reference.get("known") or {}) if isinstance(reference, dict) else {})
-    kind, kind_sentence = deviation_kind(feature, excess, ER, P.n, known) if not same else (None, None)
+    kind, kind_sentence = deviation_kind(feature, excess, ER, P.n, known) if not (same or measures_only) \
+        else (None, None)
     return Comparison(
         feature=feature, criterion=criterion, units=units, measures=out, digits=digits,
         objective_submission=ET, objective_reference=ER, objective_excess=excess,
         objective_excess_plane=plane_excess, coverage_factor=k,
         verdict=verdict, warnings=tuple(warnings), normalised=normalised,
-        noise=noise_comparison(feature, reference, Rm, Tm, values, P, verdict=verdict, kind=kind,
-                               kind_sentence=kind_sentence),
+        noise=None if measures_only else noise_comparison(feature, reference, Rm, Tm, values, P, verdict=verdict,
+                                                          kind=kind, kind_sentence=kind_sentence),
         deviation_kind=kind, deviation_assessment=kind_sentence,
     )
 
@@ -421,7 +434,7 @@ _OBJECTIVE_REL = mp.mpf(10) ** -20
 _EXCESS_ABS = mp.mpf(10) ** -20
 
 
-def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None):
+def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None, reference_key=None, screen_key=None):
     """:func:`measures.measures` over the points that can attain the maxima over the data.
 
     ``Rs``, ``Ts`` are ``mpmath.iv`` geometries (boxes) that contain ``Rg``,
@@ -434,21 +447,44 @@ def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None):
     (mpmath, ``tol`` given) the others may change the maximum by at most the
     gap to their float64 upper ends, and when that gap exceeds ``tol``.  Else
     all candidates are evaluated.
+
+    ``reference_key`` names ``Rg`` and ``Rs`` (the reference's geometry and
+    box, and the working precision) for the prepared points' memo: what
+    depends on the reference alone (the axial screen and the candidates'
+    positions, n̂_R, a cone's radius at the centroid, the
+    points' feet on a plane) is then computed once per dataset and reference,
+    not per submission; None computes it here.  ``screen_key`` names ``Rs``
+    the same way (default: ``reference_key``, when ``Rs`` is ``Rg``).
     """
+    if screen_key is None and Rs is Rg:
+        screen_key = reference_key
     kind = M._SEPARATION[feature]
     g = P.centroid(B) if feature == "cone" else None
+
+    def reference_parts():
+        make = lambda: M.reference_parts(feature, Rg, [], B, centroid=g)   # noqa: E731
+        return make() if reference_key is None else P._memoised(("parts", B.interval) + reference_key, make)
+
+    def submission_parts():
+        # n̂_T and a cone's radius at the centroid: once per geometry of this submission (``screens`` is per request)
+        key = ("submission-parts", id(Tg), B.interval)
+        if key not in screens:
+            screens[key] = (Tg, M.submission_parts(feature, Tg, B, centroid=g))
+        return screens[key][1]
+
     if kind == "centre":
         return M.measures(feature, Rg, Tg, [], B)
     pts_of = P.iv_points if B.interval else P.mp_points
     I_ = M.Arith(iv)
     cap = S.MAX_EXACT
     if kind == "axis":
-        key = ("axis", id(Rs))
-        if key not in screens:
-            screens[key] = S.axial(P, Rs)
-        sc = screens[key]
-        top, bottom = sc.max_candidates(), sc.min_candidates()
-        for attempt in (cap, None):
+        def ends(attempt):
+            # the reference's side only (the screen over R's box, the candidates' positions along R's axis)
+            key = ("axis", id(Rs))
+            if key not in screens:
+                screens[key] = S.axial(P, Rs)
+            sc = screens[key]
+            top, bottom = sc.max_candidates(), sc.min_candidates()
             ktop, kbot = top[:attempt], bottom[:attempt]
             idx = np.union1d(ktop, kbot)
             pos = dict(zip(idx.tolist(), M.axial_positions(Rg, pts_of(idx), B)))
@@ -456,6 +492,11 @@ def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None):
             tmin = B.min([pos[i] for i in kbot.tolist()])
             rest_hi = mp.mpf(float(np.max(sc.hi[top[cap:]]))) if len(top) > cap and attempt else None
             rest_lo = mp.mpf(float(np.min(sc.lo[bottom[cap:]]))) if len(bottom) > cap and attempt else None
+            return tmax, tmin, rest_hi, rest_lo
+
+        for attempt in (cap, None):
+            tmax, tmin, rest_hi, rest_lo = ends(attempt) if reference_key is None else P._memoised(
+                ("axis-ends", attempt, B.interval) + reference_key, lambda: ends(attempt))
             if attempt is None or (rest_hi is None and rest_lo is None):
                 break
             if B.interval:
@@ -473,11 +514,16 @@ def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None):
             gap = max(rest_hi - tmax if rest_hi is not None else 0, tmin - rest_lo if rest_lo is not None else 0)
             if gap <= tol:
                 break
-        sep = M.axis_separation(Rg, Tg, tmin, tmax, B)
-        return M.measures(feature, Rg, Tg, [], B, centroid=g, separation=sep)
+        parts = reference_parts()
+        tparts = submission_parts()
+        sep = M.axis_separation(Rg, Tg, tmin, tmax, B, parts.get("nR"), tparts.get("nT"))
+        return M.measures(feature, Rg, Tg, [], B, centroid=g, separation=sep, parts=parts, tparts=tparts)
     key = ("plane", id(Rs), id(Ts))
     if key not in screens:
-        screens[key] = S.plane(P, Rs, Ts)
+        # n̂_R and a_R·n̂_R over R's box: the reference's side of the screen, once per dataset and reference
+        side = None if screen_key is None else P._memoised(("plane-screen",) + screen_key,
+                                                             lambda: S.plane_reference(Rs))
+        screens[key] = S.plane(P, Rs, Ts, side)
     sc, w, k, den = screens[key]
     top = sc.max_candidates()
     dlo = min(abs(iv_lo(den)), abs(iv_hi(den))) if not (iv_lo(den) <= 0 <= iv_hi(den)) else mp.zero
@@ -486,7 +532,15 @@ def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None):
             # the screen's affine form num_i = p_i·w + k, enclosed over the same boxes (see screen.plane)
             seps = [abs(I_.dot(p, w) + k) / abs(den) for p in pts_of(top[:attempt])]
         else:
-            seps = M.plane_separations(Rg, Tg, pts_of(top[:attempt]), B)
+            idx = top[:attempt].tolist()
+            if reference_key is None:
+                seps = M.plane_separations(Rg, Tg, pts_of(idx), B)
+            else:
+                # the points' feet on R, each made once per dataset and reference
+                nR = reference_parts()["nR"]
+                feet = [P._memoised(("foot", i) + reference_key, lambda i=i: M.plane_feet(Rg, pts_of([i]), B, nR)[0])
+                        for i in idx]
+                seps = M.plane_separations(Rg, Tg, [], B, nR=nR, feet=feet)
         if seps is None:
             sep = B.ctx.inf
             break
@@ -501,7 +555,7 @@ def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None):
                 break
         elif up - sep <= tol:
             break
-    return M.measures(feature, Rg, Tg, [], B, centroid=g, separation=sep)
+    return M.measures(feature, Rg, Tg, [], B, centroid=g, separation=sep, parts=reference_parts())
 
 
 def _digits_known(v, e) -> bool:

@@ -20,7 +20,7 @@ from reference import errors as ref_errors
 
 from ..errors import GenerationFailed, LimitExceeded
 
-__all__ = ["FitPool", "FitCancelled", "run_fit", "run_blind", "fit_answer", "fit_request"]
+__all__ = ["FitPool", "FitCancelled", "run_fit", "run_blind", "fit_answer", "fit_request", "interpret"]
 
 
 class FitCancelled(Exception):
@@ -144,33 +144,35 @@ def fit_answer(msg: dict | None, timeout_s: float) -> dict:
     """The fit document of a worker's answer (None: it ran out of time), or the error it stands for."""
     if msg is None:
         raise LimitExceeded(_too_slow(timeout_s))
-    return _interpret(msg)
+    return interpret(msg)
 
 
-def run_blind(*, pool: FitPool, timeout_s: float, **arguments) -> dict:
+def run_blind(*, pool: FitPool, timeout_s: float, cancelled=None, **arguments) -> dict:
     """``service.services.blind.blind_dataset(**arguments)`` computed in a worker, or the error it raised.
 
     A worker process of its own: the certification holds the library's
     precision lock (``reference.numerics.arith.exclusive_precision``) for its whole fit,
     which in the server's threads would hold up every evaluation meanwhile.
+    ``cancelled()`` true (the client hung up) stops it: FitCancelled.
     """
     try:
         return _answer(pool, {"task": "blind", "arguments": arguments}, timeout_s,
                        f"a blind dataset was not certified within the {timeout_s:g} s limit; ask for fewer datasets "
-                       f"or try again")
+                       f"or try again", cancelled)
     except ref_errors.GenerationError as exc:   # the generator refused every design: the service's failing
         raise GenerationFailed(f"a blind dataset could not be certified ({exc}); please try again") from None
 
 
-def _answer(pool: FitPool, req: dict, timeout_s: float, too_slow: str) -> dict:
+def _answer(pool: FitPool, req: dict, timeout_s: float, too_slow: str, cancelled=None) -> dict:
     try:
-        msg = pool.run(req, timeout_s)
+        msg = pool.run(req, timeout_s) if cancelled is None else pool.run(req, timeout_s, cancelled)
     except TimeoutError:
         raise LimitExceeded(too_slow) from None
-    return _interpret(msg)
+    return interpret(msg)
 
 
-def _interpret(msg: dict) -> dict:
+def interpret(msg: dict):
+    """A fit worker's answer: its result, or the error it stands for (a crash: RuntimeError, the service's 500)."""
     from .. import errors as service_errors
 
     if msg["status"] == "ok":

@@ -75,6 +75,7 @@ def generate_command(
                 total += len(rows)
             except FitrefError as exc:
                 # the other suites are still generated; the exit status says that one was not whole
+                total += getattr(exc, "written", 0)
                 failed.append(str(exc))
     typer.echo(f"{total} datasets written to {root} in {time.perf_counter() - t0:.1f} s")
     for message in failed:

@@ -55,7 +55,7 @@ import numpy as np
 
 from ..numerics.arith import exclusive_precision
 from .dataset_file import DATASETS_DIR, dump_document
-from ..errors import InputError
+from ..errors import FitrefError, InputError
 from .generate import (
     EXACT_PAIRS,
     GENERATED_PAIRS,
@@ -496,8 +496,12 @@ def write_suite(name: str, root=DATASETS_DIR, *, progress=None, jobs: int = 1, o
     ``progress(entry)`` is called after each dataset is written; ``jobs`` > 1
     generates in that many processes (the files are the same either way);
     ``only`` limits the work to the given ids.  The manifest keeps the rows of
-    other suites.  A dataset that cannot be certified is left out and named in
-    the GenerationError raised at the end, after everything else is written.
+    other suites.  A dataset whose construction or certification fails (any
+    :class:`~reference.errors.FitrefError`: a refused design, an uncertified
+    fit) is named in the GenerationError raised at the end, after everything
+    else is written and the manifest updated; its earlier file and manifest
+    row, if any, are kept as they were, so nothing is lost or half-written.
+    The error's ``written`` attribute counts the datasets that were written.
     """
     root = Path(root)
     entries = suite_entries(name)
@@ -521,8 +525,10 @@ def write_suite(name: str, root=DATASETS_DIR, *, progress=None, jobs: int = 1, o
     def attempt(e, get):
         try:
             text = get()
-        except GenerationError as exc:
-            failures.append(str(exc))
+        except FitrefError as exc:
+            # one sentence naming the dataset; the generation errors already begin with it
+            message = str(exc)
+            failures.append((e.id, message if message.startswith(f"dataset {e.id}") else f"dataset {e.id}: {message}"))
             if progress is not None:
                 progress(e)
             return
@@ -538,13 +544,18 @@ def write_suite(name: str, root=DATASETS_DIR, *, progress=None, jobs: int = 1, o
     else:
         for e in entries:
             attempt(e, lambda e=e: build_entry(e))
+    failed = {i for i, _ in failures}
     if only is None:
-        # a whole suite regenerated: files of datasets it no longer has go
+        # a whole suite regenerated: files of datasets it no longer has go (a failed one it still has stays)
         for stale in (root / name).glob("*.json"):
-            if stale.stem not in rows:
+            if stale.stem not in rows and stale.stem not in failed:
                 stale.unlink()
-    keep = [r for r in _existing_rows(root) if r["id"] not in rows and (r["suite"] != name or only is not None)]
+    keep = [r for r in _existing_rows(root)
+            if r["id"] not in rows and (r["suite"] != name or only is not None or r["id"] in failed)]
     write_manifest(root, keep + list(rows.values()))
     if failures:
-        raise GenerationError(f"{len(failures)} of {len(entries)} datasets were not generated: " + "; ".join(failures))
+        exc = GenerationError(f"{len(failures)} of {len(entries)} datasets were not generated: "
+                              + "; ".join(m for _, m in failures))
+        exc.written = len(rows)
+        raise exc
     return [rows[e.id] for e in entries]

@@ -13,6 +13,7 @@ points only, and no propagation through the contacts' equations is offered.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from mpmath import mp
@@ -75,7 +76,10 @@ def contact_fit(feature, points, *, criterion, coordinates, radius, digits, sigm
     try:
         sol = solve(rows, digits=digits)
     except CertificationError as exc:
-        return _failure(feat, criterion, n, "uncertified", str(exc))
+        # the solver's sentence says which proof failed (a hull, a sign, the contacts' conditions): lead with
+        # it, not with the least-squares wording about an enclosure
+        return replace(_failure(feat, criterion, n, "uncertified", str(exc)),
+                       message=f"the {criterion} {feature} could not be certified: {exc}")
     # the solver has read every coordinate exactly; float64 copies suffice for the extent and the rms
     X = np.array([[float(v) for v in r] for r in rows], dtype=float)
     Xc = X - X.mean(axis=0)
@@ -83,7 +87,9 @@ def contact_fit(feature, points, *, criterion, coordinates, radius, digits, sigm
     certified = min(_digits(feat, k, v, sol.bounds[k], extent) for k, v in sol.parameters.items())
     certified = min(certified, digits + 6)
     status = "certified" if certified >= digits else "uncertified"
-    message = STATUS_MESSAGES[status] + ("" if status == "certified" else f" (certified {certified} of {digits} digits)")
+    message = STATUS_MESSAGES[status] if status == "certified" else (
+        f"the optimality of the contacts is proven, but the parameters are certified to {certified} of the "
+        f"{digits} requested digits")
     objective_name = "zone" if criterion == "minimum_zone" else "radius"
     return FitResult(
         feature=feature, criterion=criterion, n_points=n,

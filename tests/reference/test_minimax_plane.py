@@ -181,3 +181,18 @@ def test_points_on_a_shallow_cap_all_hull_vertices_match_the_brute_force_width(s
         w2 = _brute_width2(pts)
         exact = mp.sqrt(mp.mpf(w2.numerator) / w2.denominator)
         assert abs(mp.mpf(sol.parameters["zone"]) - exact) <= mp.mpf(sol.bounds["zone"])
+
+
+def test_an_unverified_hull_is_named_in_the_uncertified_message(monkeypatch):
+    """When the hull proof fails, the fit's message says so, not that an enclosure could not be verified."""
+    from reference.fitting.fit import fit
+    from reference.fitting.minimax import plane
+
+    pts = [list(p) for p in construction(CONSTRUCTIONS, "lower", 0).points]
+    assert fit("plane", pts, criterion="minimum_zone").status == "certified"
+    monkeypatch.setattr(plane, "_verified_hull", lambda ip: None)
+    res = fit("plane", pts, criterion="minimum_zone")
+    assert res.status == "uncertified" and res.parameters == {}
+    assert res.message.startswith("the minimum_zone plane could not be certified: the convex hull of these points "
+                                  "could not be verified exactly")
+    assert "enclosure" not in res.message

@@ -141,3 +141,7 @@ def test_an_inscribed_sphere_centred_on_the_hull_boundary_is_refused_not_misrepo
         maximum_inscribed(pts)
     res = fit("sphere", pts, criterion="maximum_inscribed")
     assert res.status == "uncertified" and res.parameters == {}
+    # the message says what failed (the centre's place), not the least-squares wording about an enclosure
+    assert res.message.startswith("the maximum_inscribed sphere could not be certified: the largest empty sphere "
+                                  "has its centre on the hull's boundary")
+    assert "enclosure" not in res.message

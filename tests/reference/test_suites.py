@@ -196,6 +196,46 @@ def test_writing_one_dataset_keeps_the_other_manifest_rows(tmp_path):
     assert {r["id"] for r in got} == {r["id"] for r in rows} | {target["id"]}
 
 
+def test_a_construction_refused_with_an_input_error_is_named_and_the_rest_is_written(tmp_path, monkeypatch):
+    """A construction raising InputError costs its own dataset only: one sentence, the others and the manifest written."""
+    from typer.testing import CliRunner
+
+    from reference.datasets import contacts
+    from reference.errors import InputError
+    from service.cli import app
+
+    ids = [f"line2d-minimum-zone-lower-00{i}" for i in (1, 2, 3)]
+    by_id = {r["id"]: r for r in ROWS}
+    # the failing dataset was generated before: its file and row must survive the failed attempt
+    (tmp_path / "open").mkdir()
+    (tmp_path / by_id[ids[0]]["file"]).write_bytes((DATASETS_DIR / by_id[ids[0]]["file"]).read_bytes())
+    (tmp_path / "manifest.json").write_text(json.dumps({"generator_version": "1", "count": 1,
+                                                        "datasets": [by_id[ids[0]]]}))
+    real = contacts.CONSTRUCTIONS[("line2d", "minimum_zone")]
+    calls = []
+
+    def refuse_first(*args, **kw):
+        calls.append(1)
+        if len(calls) == 1:
+            raise InputError("the drawn contacts are collinear")
+        return real(*args, **kw)
+
+    monkeypatch.setitem(contacts.CONSTRUCTIONS, ("line2d", "minimum_zone"), refuse_first)
+    args = ["generate", "--suite", "open", "--out", str(tmp_path)] + [a for i in ids for a in ("--id", i)]
+    out = CliRunner().invoke(app, args)
+    assert out.exit_code == 1, out.output
+    assert out.exception is None or isinstance(out.exception, SystemExit)
+    assert "Traceback" not in out.output
+    assert f"dataset {ids[0]}: the drawn contacts are collinear" in out.output
+    assert "1 of 3 datasets were not generated" in out.output
+    assert "2 datasets written" in out.output
+    got = {r["id"]: r for r in json.loads((tmp_path / "manifest.json").read_text())["datasets"]}
+    assert set(got) == set(ids)
+    for i in ids:
+        assert got[i] == by_id[i]
+        assert (tmp_path / by_id[i]["file"]).read_bytes() == (DATASETS_DIR / by_id[i]["file"]).read_bytes()
+
+
 @pytest.mark.parametrize("row", SAMPLE, ids=lambda r: r["id"])
 def test_a_sample_of_references_refits_to_its_published_digits(row):
     """A refit at 40 digits agrees with every published value within the published bound."""

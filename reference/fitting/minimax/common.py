@@ -31,7 +31,9 @@ class ContactSolution:
         > 0) of its multiplier in the optimality conditions; empty where the
         certificate is combinatorial rather than by multipliers.
     margin : a certified lower bound of how far every non-contact point lies
-        inside the zone (or on the allowed side of the feature).
+        inside the zone (or on the allowed side of the feature).  Where every
+        point is a contact there is no other point, and "0" is published (a
+        true but empty bound; committed datasets carry it, so it is kept).
     certificate : one sentence saying how optimality was proven.
     """
 

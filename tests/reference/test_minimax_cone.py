@@ -1,9 +1,6 @@
 """cone minimum_zone: local certificates against constructions, rigid motions, an independent float64 LP solver."""
 from __future__ import annotations
 
-from decimal import Decimal
-
-import mpmath as mp
 import numpy as np
 import pytest
 from scipy.optimize import linprog
@@ -12,8 +9,8 @@ from reference.datasets.contacts.cone import CONSTRUCTIONS
 from reference.errors import DegenerateDataError, InputError
 from reference.fitting.minimax.cone import SOLVERS
 
-from .test_minimax_line2d import assert_within_truth, certified_digits, construction
-from .test_minimax_plane import _rigid
+from .contact_cases import check_constructed, check_partial_sector, check_refused, check_rigid_motion, constructed, \
+    construction
 
 solve = SOLVERS["minimum_zone"]
 CASES = [(level, seed) for level in ("lower", "average", "higher") for seed in range(2)]
@@ -21,27 +18,14 @@ CASES = [(level, seed) for level in ("lower", "average", "higher") for seed in r
 
 @pytest.mark.parametrize("level,seed", CASES)
 def test_constructed_cone_zones_are_certified_locally_to_28_digits_within_their_bounds(level, seed):
-    con = construction(CONSTRUCTIONS, level, seed, n=int(np.random.default_rng(seed).integers(9, 50)))
-    pts = [list(p) for p in con.points]
+    con, pts = constructed(CONSTRUCTIONS, level, seed, 9, 50)
     sol = solve(pts)
-    assert sol.optimality == "local"
-    assert sol.contacts == con.contacts
-    assert len(sol.multipliers) == 7 and all(Decimal(x) > 0 for x in sol.multipliers)
-    assert certified_digits(sol, pts) >= 28
-    assert_within_truth(sol, con.truth, max(abs(float(x)) for p in pts for x in p))
+    check_constructed(sol, con, pts, criterion="minimum_zone", n_contacts=7, certificate="4 outer and 3 inner contacts")
     assert 0 < float(sol.parameters["apex_angle_deg"]) < 180
-    assert "4 outer and 3 inner contacts" in sol.certificate
 
 
 def test_zone_radius_and_angle_are_invariant_under_rigid_motions():
-    con = construction(CONSTRUCTIONS, "average", 0, n=30, decimals=4)
-    pts = [list(p) for p in con.points]
-    a = solve(pts)
-    b = solve(_rigid(pts, ("-250.5", "17.25", "3")))
-    for name in ("zone", "apex_angle_deg"):
-        assert abs(mp.mpf(a.parameters[name]) - mp.mpf(b.parameters[name])) <= (
-            mp.mpf(a.bounds[name]) + mp.mpf(b.bounds[name]))
-    assert a.contacts == b.contacts
+    check_rigid_motion(solve, construction(CONSTRUCTIONS, "average", 0, n=30, decimals=4), ("zone", "apex_angle_deg"))
 
 
 def _slp_cone(X, a, u, psi, iterations=300):
@@ -110,20 +94,8 @@ def test_an_independent_float64_lp_solver_from_perturbed_starts_reaches_the_same
     ([[str(i), str(i * i), "2"] for i in range(9)], DegenerateDataError, "coplanar"),
 ])
 def test_bad_input_is_refused_with_one_sentence(points, error, words):
-    with pytest.raises(error) as exc:
-        solve(points)
-    msg = str(exc.value)
-    assert words in msg and msg.count(". ") == 0 and "\n" not in msg
+    check_refused(solve, points, error, words)
 
 
 def test_a_partial_sector_is_certified_within_its_bounds():
-    # the hard level draws partial sectors (150°–270°) half the time
-    for seed in range(20):
-        con = construction(CONSTRUCTIONS, "higher", seed, n=25)
-        if "360° sector" not in con.description:
-            break
-    assert "° sector" in con.description and "360° sector" not in con.description
-    pts = [list(p) for p in con.points]
-    sol = solve(pts)
-    assert sol.contacts == con.contacts
-    assert_within_truth(sol, con.truth, max(abs(float(x)) for p in pts for x in p))
+    check_partial_sector(solve, CONSTRUCTIONS)

@@ -1,8 +1,6 @@
 """cylinder minimum_zone (cylindricity): local certificates, constructions, rigid motions, an LP solver."""
 from __future__ import annotations
 
-from decimal import Decimal
-
 import mpmath as mp
 import numpy as np
 import pytest
@@ -11,9 +9,9 @@ from reference.datasets.contacts.cylinder import CONSTRUCTIONS
 from reference.errors import DegenerateDataError, InputError
 from reference.fitting.minimax.cylinder import SOLVERS
 
-from .test_minimax_line2d import assert_within_truth, certified_digits, construction
+from .contact_cases import check_constructed, check_one_sided, check_partial_sector, check_refused, \
+    check_rigid_motion, constructed, construction
 from .test_minimax_line3d import _slp_line3d
-from .test_minimax_plane import _rigid
 
 solve = SOLVERS["minimum_zone"]
 CASES = [(level, seed) for level in ("lower", "average", "higher") for seed in range(3)]
@@ -21,28 +19,14 @@ CASES = [(level, seed) for level in ("lower", "average", "higher") for seed in r
 
 @pytest.mark.parametrize("level,seed", CASES)
 def test_constructed_shells_are_certified_locally_to_28_digits_within_their_bounds(level, seed):
-    con = construction(CONSTRUCTIONS, level, seed, n=int(np.random.default_rng(seed).integers(8, 60)))
-    pts = [list(p) for p in con.points]
-    sol = solve(pts)
-    assert sol.optimality == "local"
-    assert sol.contacts == con.contacts
-    assert len(sol.multipliers) == 6 and all(Decimal(x) > 0 for x in sol.multipliers)
-    assert certified_digits(sol, pts) >= 28
-    assert_within_truth(sol, con.truth, max(abs(float(x)) for p in pts for x in p))
-    assert Decimal(sol.margin) > 0
-    assert "3 outer and 3 inner contacts" in sol.certificate
+    con, pts = constructed(CONSTRUCTIONS, level, seed, 8, 60)
+    check_constructed(solve(pts), con, pts, criterion="minimum_zone", n_contacts=6,
+                      certificate="3 outer and 3 inner contacts", margin=True)
 
 
 @pytest.mark.parametrize("seed", range(2))
 def test_zone_and_radius_are_invariant_under_rigid_motions(seed):
-    con = construction(CONSTRUCTIONS, "average", seed, n=30, decimals=4)
-    pts = [list(p) for p in con.points]
-    a = solve(pts)
-    b = solve(_rigid(pts, ("-250.5", "17.25", "3")))
-    for name in ("zone", "radius"):
-        assert abs(mp.mpf(a.parameters[name]) - mp.mpf(b.parameters[name])) <= (
-            mp.mpf(a.bounds[name]) + mp.mpf(b.bounds[name]))
-    assert a.contacts == b.contacts
+    check_rigid_motion(solve, construction(CONSTRUCTIONS, "average", seed, n=30, decimals=4), ("zone", "radius"))
 
 
 @pytest.mark.parametrize("seed", range(2))
@@ -66,23 +50,11 @@ def test_an_independent_float64_lp_solver_from_perturbed_starts_reaches_the_same
     ([[str(i), str(i * i), "2"] for i in range(8)], DegenerateDataError, "coplanar"),
 ])
 def test_bad_input_is_refused_with_one_sentence(points, error, words):
-    with pytest.raises(error) as exc:
-        solve(points)
-    msg = str(exc.value)
-    assert words in msg and msg.count(". ") == 0 and "\n" not in msg
+    check_refused(solve, points, error, words)
 
 
 def test_a_partial_sector_is_certified_within_its_bounds():
-    # the hard level draws partial sectors (150°–270°) half the time
-    for seed in range(20):
-        con = construction(CONSTRUCTIONS, "higher", seed, n=25)
-        if "360° sector" not in con.description:
-            break
-    assert "° sector" in con.description and "360° sector" not in con.description
-    pts = [list(p) for p in con.points]
-    sol = solve(pts)
-    assert sol.contacts == con.contacts
-    assert_within_truth(sol, con.truth, max(abs(float(x)) for p in pts for x in p))
+    check_partial_sector(solve, CONSTRUCTIONS)
 
 
 # --- minimum_circumscribed: the smallest cylinder containing every point (a shaft's circumscribed size) ------
@@ -95,42 +67,15 @@ CIRC = {"minimum_zone": construct_minimum_circumscribed}     # the shape test_mi
 CIRC_CASES = [(level, seed) for level in ("lower", "average", "higher") for seed in range(2)]
 
 
-def _dist(points, point, direction):
-    """Every point's distance to the axis, at 60 digits, from the published strings (independent of the solver)."""
-    with mp.workdps(60):
-        a = [mp.mpf(x) for x in point]
-        u = [mp.mpf(x) for x in direction]
-        nu = mp.sqrt(sum(x * x for x in u))
-        u = [x / nu for x in u]
-        out = []
-        for p in points:
-            w = [mp.mpf(x) - ai for x, ai in zip(p, a)]
-            t = sum(x * y for x, y in zip(w, u))
-            out.append(mp.sqrt(sum(x * x for x in w) - t * t))
-        return out
-
-
 @pytest.mark.parametrize("level,seed", CIRC_CASES)
 def test_constructed_shafts_are_certified_locally_to_28_digits_within_their_bounds(level, seed):
-    con = construction(CIRC, level, seed, n=int(np.random.default_rng(seed).integers(16, 60)))
-    pts = [list(p) for p in con.points]
+    con, pts = constructed(CIRC, level, seed, 16, 60)
     sol = circumscribed(pts)
-    assert sol.criterion == "minimum_circumscribed" and sol.optimality == "local"
     assert set(sol.parameters) == {"point", "direction", "radius"}
-    assert sol.contacts == con.contacts
-    assert len(sol.multipliers) == 5 and all(Decimal(x) > 0 for x in sol.multipliers)
-    assert certified_digits(sol, pts) >= 28
     # the truth: five equal distances solved at 80 digits by mpmath (reference.datasets.contacts.line3d)
-    assert_within_truth(sol, con.truth, max(abs(float(x)) for p in pts for x in p))
+    check_constructed(sol, con, pts, criterion="minimum_circumscribed", n_contacts=5)
     # at 60 digits, from the published axis: the contacts are at the radius and the others inside, within bounds
-    with mp.workdps(60):
-        d = _dist(pts, sol.parameters["point"], sol.parameters["direction"])
-        R = mp.mpf(sol.parameters["radius"])
-        slack = mp.mpf(sol.bounds["radius"]) + 2 * max(mp.mpf(b) for b in sol.bounds["point"]) + \
-            2 * R * max(mp.mpf(b) for b in sol.bounds["direction"]) * 10
-        assert max(abs(d[i] - R) for i in sol.contacts) <= slack
-        others = [d[i] for i in range(len(pts)) if i not in sol.contacts]
-        assert max(others) <= R - mp.mpf(sol.margin) + slack
+    check_one_sided(sol, pts, outside=False)
 
 
 def test_the_circumscribed_cylinder_is_reached_through_fit_with_its_certificate():
@@ -143,13 +88,7 @@ def test_the_circumscribed_cylinder_is_reached_through_fit_with_its_certificate(
 
 @pytest.mark.parametrize("seed", range(2))
 def test_the_circumscribed_radius_is_invariant_under_rigid_motions(seed):
-    con = construction(CIRC, "average", seed, n=30, decimals=4)
-    pts = [list(p) for p in con.points]
-    a = circumscribed(pts)
-    b = circumscribed(_rigid(pts, ("-250.5", "17.25", "3")))
-    assert abs(mp.mpf(a.parameters["radius"]) - mp.mpf(b.parameters["radius"])) <= (
-        mp.mpf(a.bounds["radius"]) + mp.mpf(b.bounds["radius"]))
-    assert a.contacts == b.contacts
+    check_rigid_motion(circumscribed, construction(CIRC, "average", seed, n=30, decimals=4), ("radius",))
 
 
 def _slsqp_circumscribed(Y, a, u):
@@ -200,10 +139,7 @@ def test_an_independent_float64_slsqp_search_from_perturbed_starts_reaches_the_s
     ([[str(i), str(2 * i), str(3 * i)] for i in range(8)], DegenerateDataError, "collinear"),
 ])
 def test_bad_circumscribed_input_is_refused_with_one_sentence(points, error, words):
-    with pytest.raises(error) as exc:
-        circumscribed(points)
-    msg = str(exc.value)
-    assert words in msg and msg.count(". ") == 0 and "\n" not in msg
+    check_refused(circumscribed, points, error, words)
 
 
 def test_a_circumscribed_dataset_scores_itself_zero_and_a_perturbed_axis_as_a_different_answer():
@@ -238,34 +174,16 @@ BORE = {"minimum_zone": construct_maximum_inscribed}
 
 @pytest.mark.parametrize("level,seed", CIRC_CASES)
 def test_constructed_bores_are_certified_locally_to_28_digits_within_their_bounds(level, seed):
-    con = construction(BORE, level, seed, n=int(np.random.default_rng(seed).integers(16, 60)))
-    pts = [list(p) for p in con.points]
+    con, pts = constructed(BORE, level, seed, 16, 60)
     sol = inscribed(pts)
-    assert sol.criterion == "maximum_inscribed" and sol.optimality == "local"
-    assert sol.contacts == con.contacts
-    assert len(sol.multipliers) == 5 and all(Decimal(x) > 0 for x in sol.multipliers)
-    assert certified_digits(sol, pts) >= 28
-    assert_within_truth(sol, con.truth, max(abs(float(x)) for p in pts for x in p))
-    assert "proven inside the points' convex hull" in sol.certificate
-    with mp.workdps(60):
-        d = _dist(pts, sol.parameters["point"], sol.parameters["direction"])
-        R = mp.mpf(sol.parameters["radius"])
-        slack = mp.mpf(sol.bounds["radius"]) + 2 * max(mp.mpf(b) for b in sol.bounds["point"]) + \
-            2 * R * max(mp.mpf(b) for b in sol.bounds["direction"]) * 10
-        assert max(abs(d[i] - R) for i in sol.contacts) <= slack
-        others = [d[i] for i in range(len(pts)) if i not in sol.contacts]
-        assert min(others) >= R + mp.mpf(sol.margin) - slack and mp.mpf(sol.margin) > 0
+    check_constructed(sol, con, pts, criterion="maximum_inscribed", n_contacts=5,
+                      certificate="proven inside the points' convex hull")
+    check_one_sided(sol, pts, outside=True)
 
 
 @pytest.mark.parametrize("seed", range(2))
 def test_the_inscribed_radius_is_invariant_under_rigid_motions(seed):
-    con = construction(BORE, "average", seed, n=30, decimals=4)
-    pts = [list(p) for p in con.points]
-    a = inscribed(pts)
-    b = inscribed(_rigid(pts, ("-250.5", "17.25", "3")))
-    assert abs(mp.mpf(a.parameters["radius"]) - mp.mpf(b.parameters["radius"])) <= (
-        mp.mpf(a.bounds["radius"]) + mp.mpf(b.bounds["radius"]))
-    assert a.contacts == b.contacts
+    check_rigid_motion(inscribed, construction(BORE, "average", seed, n=30, decimals=4), ("radius",))
 
 
 def _slsqp_inscribed_check(Y, a, u, contacts):
@@ -321,10 +239,7 @@ def test_an_independent_float64_slsqp_search_from_perturbed_starts_reaches_the_s
     ([[str(i), str(i * i), "2"] for i in range(8)], DegenerateDataError, "coplanar"),
 ])
 def test_bad_inscribed_input_is_refused_with_one_sentence(points, error, words):
-    with pytest.raises(error) as exc:
-        inscribed(points)
-    msg = str(exc.value)
-    assert words in msg and msg.count(". ") == 0 and "\n" not in msg
+    check_refused(inscribed, points, error, words)
 
 
 def test_an_inscribed_axis_outside_the_hull_is_not_certified():

@@ -14,48 +14,10 @@ from reference.errors import DegenerateDataError, InputError
 from reference.fitting.minimax._flat import float_minimum_zone
 from reference.fitting.minimax.line2d import SOLVERS
 
+from .contact_cases import assert_within_truth, certified_digits, construction
+
 solve = SOLVERS["minimum_zone"]
 CASES = [(level, seed) for level in ("lower", "average", "higher") for seed in range(4)]
-
-
-def certified_digits(sol, points, position="point", direction="direction") -> int:
-    """⌊log₁₀(scale/bound)⌋ over every entry, with the scales of docs/conventions.md."""
-    with mp.workdps(60):
-        dim = len(points[0])
-        c = [sum(mp.mpf(p[i]) for p in points) / len(points) for i in range(dim)]
-        extent = max(abs(mp.mpf(x) - ci) for p in points for x, ci in zip(p, c))
-        out = []
-        for name, vals in sol.parameters.items():
-            vec = vals if isinstance(vals, list) else [vals]
-            bnds = sol.bounds[name] if isinstance(vals, list) else [sol.bounds[name]]
-            if name == position:
-                scale = max(max(abs(mp.mpf(v)) for v in vec), extent)
-            elif name == direction:
-                scale = mp.mpf(1)
-            else:
-                scale = max(abs(mp.mpf(v)) for v in vec)
-            for b in bnds:
-                out.append(10**6 if mp.mpf(b) == 0 else int(mp.floor(mp.log10(scale / mp.mpf(b)))))
-        return min(out)
-
-
-def assert_within_truth(sol, truth, scale):
-    """|published − truth| ≤ bound for every entry (the truth has 60 digits: 1e-55 of slack at ``scale``)."""
-    with mp.workdps(80):
-        for name, vals in sol.parameters.items():
-            vec = vals if isinstance(vals, list) else [vals]
-            bnds = sol.bounds[name] if isinstance(vals, list) else [sol.bounds[name]]
-            tru = truth[name] if isinstance(vals, list) else [truth[name]]
-            for v, b, t in zip(vec, bnds, tru):
-                err = abs(mp.mpf(v) - mp.mpf(t))
-                assert err <= mp.mpf(b) + mp.mpf(10) ** -55 * scale, (name, v, b, t)
-
-
-def construction(feature_constructions, level, seed, n=None, decimals=None):
-    rng = np.random.default_rng(1000 + seed)
-    n = n or int(rng.integers(5, 80))
-    decimals = decimals or int(rng.integers(3, 8))
-    return feature_constructions["minimum_zone"](rng, level, n, decimals)
 
 
 @pytest.mark.parametrize("level,seed", CASES)

@@ -1,9 +1,6 @@
 """line3d minimum_zone: local certificates against constructions, rigid motions and an independent float64 LP solver."""
 from __future__ import annotations
 
-from decimal import Decimal
-
-import mpmath as mp
 import numpy as np
 import pytest
 from scipy.optimize import linprog
@@ -12,8 +9,7 @@ from reference.datasets.contacts.line3d import CONSTRUCTIONS
 from reference.errors import DegenerateDataError, InputError
 from reference.fitting.minimax.line3d import SOLVERS
 
-from .test_minimax_line2d import assert_within_truth, certified_digits, construction
-from .test_minimax_plane import _rigid
+from .contact_cases import check_constructed, check_refused, check_rigid_motion, constructed, construction
 
 solve = SOLVERS["minimum_zone"]
 CASES = [(level, seed) for level in ("lower", "average", "higher") for seed in range(3)]
@@ -21,27 +17,13 @@ CASES = [(level, seed) for level in ("lower", "average", "higher") for seed in r
 
 @pytest.mark.parametrize("level,seed", CASES)
 def test_constructed_cylinders_are_certified_locally_to_28_digits_within_their_bounds(level, seed):
-    con = construction(CONSTRUCTIONS, level, seed, n=int(np.random.default_rng(seed).integers(6, 60)))
-    pts = [list(p) for p in con.points]
-    sol = solve(pts)
-    assert sol.optimality == "local"
-    assert sol.contacts == con.contacts
-    assert len(sol.multipliers) == len(sol.contacts) and all(Decimal(x) > 0 for x in sol.multipliers)
-    assert certified_digits(sol, pts) >= 28
-    assert_within_truth(sol, con.truth, max(abs(float(x)) for p in pts for x in p))
-    assert Decimal(sol.margin) > 0
-    assert "Krawczyk" in sol.certificate
+    con, pts = constructed(CONSTRUCTIONS, level, seed, 6, 60)
+    check_constructed(solve(pts), con, pts, criterion="minimum_zone", certificate="Krawczyk", margin=True)
 
 
 @pytest.mark.parametrize("seed", range(2))
 def test_zone_is_invariant_under_rigid_motions(seed):
-    con = construction(CONSTRUCTIONS, "average", seed, n=30, decimals=4)
-    pts = [list(p) for p in con.points]
-    a = solve(pts)
-    b = solve(_rigid(pts, ("-250.5", "17.25", "3")))
-    assert abs(mp.mpf(a.parameters["zone"]) - mp.mpf(b.parameters["zone"])) <= (
-        mp.mpf(a.bounds["zone"]) + mp.mpf(b.bounds["zone"]))
-    assert a.contacts == b.contacts
+    check_rigid_motion(solve, construction(CONSTRUCTIONS, "average", seed, n=30, decimals=4), ("zone",))
 
 
 def _slp_line3d(X, a, u, iterations=200, shell=False):
@@ -117,7 +99,4 @@ def test_an_independent_float64_lp_solver_from_perturbed_starts_reaches_the_same
     ([["0", "0", "0"]] * 3 + [["1", "1", "x"]] * 2, InputError, "coordinate 3 of point 4"),
 ])
 def test_bad_input_is_refused_with_one_sentence(points, error, words):
-    with pytest.raises(error) as exc:
-        solve(points)
-    msg = str(exc.value)
-    assert words in msg and msg.count(". ") == 0 and "\n" not in msg
+    check_refused(solve, points, error, words)

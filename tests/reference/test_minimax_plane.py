@@ -14,7 +14,8 @@ from reference.errors import DegenerateDataError, InputError
 from reference.fitting.minimax._flat import float_minimum_zone
 from reference.fitting.minimax.plane import SOLVERS
 
-from .test_minimax_line2d import assert_within_truth, certified_digits, construction
+from .contact_cases import assert_within_truth, certified_digits, construction
+from .contact_cases import rigid as _rigid
 
 solve = SOLVERS["minimum_zone"]
 CASES = [(level, seed) for level in ("lower", "average", "higher") for seed in range(5)]
@@ -91,26 +92,6 @@ def test_the_constructions_tetrahedron_check_sees_an_edge_edge_minimum():
         exact = mp.sqrt(mp.mpf(best[0].numerator) / best[0].denominator)
         assert abs(mp.mpf(sol.parameters["zone"]) - exact) <= mp.mpf(sol.bounds["zone"])
     assert "edge–edge" in sol.certificate and "projections cross" in sol.certificate
-
-
-# an exact rotation (quaternion (2, 1, 0, 0) then (1, 0, 2, 0), each of norm² 5): decimals stay decimals
-def _quat(a, b, c, d):
-    n = Decimal(a * a + b * b + c * c + d * d)
-    R = [[a * a + b * b - c * c - d * d, 2 * (b * c - a * d), 2 * (b * d + a * c)],
-         [2 * (b * c + a * d), a * a - b * b + c * c - d * d, 2 * (c * d - a * b)],
-         [2 * (b * d - a * c), 2 * (c * d + a * b), a * a - b * b - c * c + d * d]]
-    return [[Decimal(x) / n for x in row] for row in R]
-
-
-def _rigid(pts, shift):
-    R1, R2 = _quat(2, 1, 0, 0), _quat(1, 0, 2, 0)
-    out = []
-    for p in pts:
-        x = [Decimal(v) for v in p]
-        y = [sum(R1[i][j] * x[j] for j in range(3)) for i in range(3)]
-        z = [sum(R2[i][j] * y[j] for j in range(3)) + Decimal(s) for i, s in zip(range(3), shift)]
-        out.append([str(v) for v in z])
-    return out
 
 
 @pytest.mark.parametrize("seed", range(3))

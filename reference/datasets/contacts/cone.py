@@ -23,7 +23,8 @@ import mpmath as mp
 import numpy as np
 
 from reference.datasets.contacts.common import Construction
-from reference.datasets.contacts.line2d import common_margin, grid_vector, loguniform, settings, text, truth_strings
+from reference.datasets.contacts.line2d import common_margin, grid_vector, loguniform, settings, shuffled, \
+    truth_strings
 from reference.errors import GenerationError, InputError
 from reference.numerics.numbers import centroid
 
@@ -117,12 +118,7 @@ def construct_minimum_zone(rng: np.random.Generator, level: str, n_points: int, 
         ti = rng.uniform(-L / 2, L / 2)
         e = rng.uniform(c_mid - w / 2 + 2 * m, c_mid + w / 2 - 2 * m)
         inner.append(grid_vector(surface(ti, rng.uniform(0, sector), e), decimals))
-    pts = contacts + inner
-    order = rng.permutation(len(pts))
-    published = [pts[i] for i in order]
-    where = {int(j): k for k, j in enumerate(order)}
-    contact_pos = [where[i] for i in range(7)]
-    strings = [[text(x, decimals) for x in p] for p in published]
+    strings, contact_pos = shuffled(rng, contacts + inner, 7, decimals)
     truth = _truth(strings, contact_pos, base, e1, e2, psi, c_mid, w, m)
     return Construction(
         points=tuple(tuple(p) for p in strings),

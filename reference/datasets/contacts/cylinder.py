@@ -46,8 +46,8 @@ import mpmath as mp
 import numpy as np
 
 from reference.datasets.contacts.common import Construction
-from reference.datasets.contacts.line2d import canonical, common_margin, grid_vector, loguniform, settings, text, \
-    truth_strings
+from reference.datasets.contacts.line2d import canonical, common_margin, grid_vector, loguniform, settings, \
+    shuffled, truth_strings
 from reference.datasets.contacts.line3d import enclosing_axis, pattern
 from reference.errors import GenerationError, InputError
 from reference.numerics.numbers import centroid
@@ -113,12 +113,7 @@ def construct_minimum_zone(rng: np.random.Generator, level: str, n_points: int, 
         rho = rng.uniform(R - w / 2 + 2 * m, R + w / 2 - 2 * m)
         f = rng.uniform(0, sector)
         inner.append(grid_vector(centre + ti * u + rho * (math.cos(f) * e1 + math.sin(f) * e2), decimals))
-    pts = contacts + inner
-    order = rng.permutation(len(pts))
-    published = [pts[i] for i in order]
-    where = {int(j): k for k, j in enumerate(order)}
-    contact_pos = [where[i] for i in range(6)]
-    strings = [[text(x, decimals) for x in p] for p in published]
+    strings, contact_pos = shuffled(rng, contacts + inner, 6, decimals)
     truth = _truth(strings, contact_pos, centre, u, e1, e2, R, w, m)
     return Construction(
         points=tuple(tuple(p) for p in strings),
@@ -197,41 +192,52 @@ def _better_axis_found(strings, R2: float) -> bool:
     return best[0] < R2 * (1 - 1e-9)
 
 
+def _draw_one_sided(rng, st, level: str, n_points: int, decimals: int, outside: bool):
+    """One drawing of a shaft (``outside`` False: every other point inside the cylinder) or a bore (True: every
+    other point outside it): five contacts on a cylinder of radius R with positive multipliers
+    (:func:`reference.datasets.contacts.line3d.pattern`), the other points within f of its surface and at least
+    2m from it on their side; rounded, shuffled, and the truth recomputed from the rounded contacts at 80 digits.
+    A bore's other points run on past the outermost contacts (0.8 L either way, against L/2 for a shaft)."""
+    step = 10.0 ** -decimals
+    R = loguniform(rng, *st["size"])
+    f = max(R * loguniform(rng, *st["zone"]), 2000 * step)
+    R = max(R, 10 * f)
+    L = R * rng.uniform(*SHAFT_LENGTH[level])
+    m = common_margin(st, f, decimals) / 2
+    Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    u, e1, e2 = Q[:, 0], Q[:, 1], Q[:, 2]
+    centre = rng.uniform(*st["position"], size=3)
+    t, phi, _ = pattern(rng, L)
+    contacts = [grid_vector(centre + ti * u + R * (math.cos(a) * e1 + math.sin(a) * e2), decimals)
+                for ti, a in zip(t, phi)]
+    others = []
+    while len(others) < n_points - 5:
+        if outside:
+            ti = rng.uniform(-0.8 * L, 0.8 * L)
+            rho = rng.uniform(R + 2 * m, R + f)
+        else:
+            ti = rng.uniform(-L / 2, L / 2)
+            rho = rng.uniform(R - f, R - 2 * m)
+        a = rng.uniform(0, 2 * math.pi)
+        others.append(grid_vector(centre + ti * u + rho * (math.cos(a) * e1 + math.sin(a) * e2), decimals))
+    strings, where = shuffled(rng, contacts + others, 5, decimals)
+    contact_idx = tuple(sorted(where))
+    with mp.workdps(80):
+        point, dh, s2, ext = enclosing_axis(strings, contact_idx, centre, u, e1, e2, R, m, outside=outside)
+        truth = truth_strings({"point": point, "direction": dh, "radius": mp.sqrt(s2)}, ("point",),
+                              ("direction",), ext)
+    return strings, contact_idx, truth, (R, L, f, m), (point, dh, s2)
+
+
 def construct_minimum_circumscribed(rng: np.random.Generator, level: str, n_points: int,
                                     decimals: int) -> Construction:
     """A point set with a known locally optimal minimum circumscribed cylinder (see the module text)."""
     st = settings(level)
     if n_points < 5:
         raise InputError(f"a minimum-circumscribed cylinder construction needs at least 5 points, got {n_points}")
-    step = 10.0 ** -decimals
     for _ in range(40):
-        R = loguniform(rng, *st["size"])
-        f = max(R * loguniform(rng, *st["zone"]), 2000 * step)
-        R = max(R, 10 * f)
-        L = R * rng.uniform(*SHAFT_LENGTH[level])
-        m = common_margin(st, f, decimals) / 2
-        Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
-        u, e1, e2 = Q[:, 0], Q[:, 1], Q[:, 2]
-        centre = rng.uniform(*st["position"], size=3)
-        t, phi, _ = pattern(rng, L)
-        contacts = [grid_vector(centre + ti * u + R * (math.cos(a) * e1 + math.sin(a) * e2), decimals)
-                    for ti, a in zip(t, phi)]
-        inner = []
-        while len(inner) < n_points - 5:
-            ti = rng.uniform(-L / 2, L / 2)
-            rho = rng.uniform(R - f, R - 2 * m)
-            a = rng.uniform(0, 2 * math.pi)
-            inner.append(grid_vector(centre + ti * u + rho * (math.cos(a) * e1 + math.sin(a) * e2), decimals))
-        pts = contacts + inner
-        order = rng.permutation(len(pts))
-        published = [pts[i] for i in order]
-        where = {int(j): k for k, j in enumerate(order)}
-        contact_idx = tuple(sorted(where[i] for i in range(5)))
-        strings = [[text(x, decimals) for x in p] for p in published]
-        with mp.workdps(80):
-            point, dh, s2, ext = enclosing_axis(strings, contact_idx, centre, u, e1, e2, R, m)
-            truth = truth_strings({"point": point, "direction": dh, "radius": mp.sqrt(s2)}, ("point",),
-                                  ("direction",), ext)
+        strings, contact_idx, truth, (R, L, f, m), (_, _, s2) = _draw_one_sided(rng, st, level, n_points, decimals,
+                                                                               outside=False)
         # few points on a short shaft can fit a smaller cylinder about another axis: draw again
         if not _better_axis_found(strings, float(s2)):
             break
@@ -266,35 +272,9 @@ def construct_maximum_inscribed(rng: np.random.Generator, level: str, n_points: 
     st = settings(level)
     if n_points < 5:
         raise InputError(f"a maximum-inscribed cylinder construction needs at least 5 points, got {n_points}")
-    step = 10.0 ** -decimals
     for _ in range(40):
-        R = loguniform(rng, *st["size"])
-        f = max(R * loguniform(rng, *st["zone"]), 2000 * step)
-        R = max(R, 10 * f)
-        L = R * rng.uniform(*SHAFT_LENGTH[level])
-        m = common_margin(st, f, decimals) / 2
-        Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
-        u, e1, e2 = Q[:, 0], Q[:, 1], Q[:, 2]
-        centre = rng.uniform(*st["position"], size=3)
-        t, phi, _ = pattern(rng, L)
-        contacts = [grid_vector(centre + ti * u + R * (math.cos(a) * e1 + math.sin(a) * e2), decimals)
-                    for ti, a in zip(t, phi)]
-        outer = []
-        while len(outer) < n_points - 5:
-            ti = rng.uniform(-0.8 * L, 0.8 * L)      # the bore goes on past the outermost contacts
-            rho = rng.uniform(R + 2 * m, R + f)
-            a = rng.uniform(0, 2 * math.pi)
-            outer.append(grid_vector(centre + ti * u + rho * (math.cos(a) * e1 + math.sin(a) * e2), decimals))
-        pts = contacts + outer
-        order = rng.permutation(len(pts))
-        published = [pts[i] for i in order]
-        where = {int(j): k for k, j in enumerate(order)}
-        contact_idx = tuple(sorted(where[i] for i in range(5)))
-        strings = [[text(x, decimals) for x in p] for p in published]
-        with mp.workdps(80):
-            point, dh, s2, ext = enclosing_axis(strings, contact_idx, centre, u, e1, e2, R, m, outside=True)
-            truth = truth_strings({"point": point, "direction": dh, "radius": mp.sqrt(s2)}, ("point",),
-                                  ("direction",), ext)
+        strings, contact_idx, truth, (R, L, f, m), (point, dh, _) = _draw_one_sided(rng, st, level, n_points,
+                                                                                   decimals, outside=True)
         if _axis_ends_in_hull(strings, point, dh, contact_idx):
             break
     else:

@@ -31,8 +31,8 @@ from reference.datasets.contacts.common import Construction
 from reference.errors import GenerationError, InputError
 from reference.numerics.numbers import centroid, decimals_for, fixed
 
-__all__ = ["CONSTRUCTIONS", "construct_minimum_zone", "LEVEL_SETTINGS", "grid", "grid_vector", "truth_strings",
-           "fractions_of"]
+__all__ = ["CONSTRUCTIONS", "construct_minimum_zone", "LEVEL_SETTINGS", "grid", "grid_vector", "shuffled",
+           "truth_strings", "fractions_of"]
 
 TRUTH_DIGITS = 60
 
@@ -69,6 +69,18 @@ def grid_vector(v, decimals: int) -> tuple:
 def text(x: Fraction, decimals: int) -> str:
     d = Decimal(x.numerator) / Decimal(x.denominator)
     return format(d.quantize(Decimal(1).scaleb(-decimals)), "f")
+
+
+def shuffled(rng, pts, n_contacts: int, decimals: int):
+    """The points in a random order, as published decimal strings, and where the first ``n_contacts`` went.
+
+    ``pts``: exact grid points (fractions), the contacts first.  Returns the
+    strings and the contacts' new indices, in the contacts' order.
+    """
+    order = rng.permutation(len(pts))
+    where = {int(j): k for k, j in enumerate(order)}
+    strings = [[text(x, decimals) for x in pts[i]] for i in order]
+    return strings, [where[i] for i in range(n_contacts)]
 
 
 def fractions_of(points) -> list:
@@ -157,12 +169,8 @@ def construct_minimum_zone(rng: np.random.Generator, level: str, n_points: int, 
         h = _cross(D, tuple(a - b for a, b in zip(p, B1)))
         if 0 < h < H:
             inner.append(p)
-    pts = contacts + inner
-    order = rng.permutation(len(pts))
-    published = [pts[i] for i in order]
-    where = {int(j): k for k, j in enumerate(order)}
-    contact_idx = tuple(sorted(where[i] for i in range(n_contacts)))
-    strings = [[text(x, decimals) for x in p] for p in published]
+    strings, where = shuffled(rng, contacts + inner, n_contacts, decimals)
+    contact_idx = tuple(sorted(where))
     truth = _truth(strings, D, B1, H)
     return Construction(
         points=tuple(tuple(p) for p in strings),

@@ -26,7 +26,7 @@ import numpy as np
 
 from reference.datasets.contacts.common import Construction
 from reference.datasets.contacts.line2d import (
-    canonical, common_margin, grid_vector, settings, size_and_zone, text, truth_strings,
+    canonical, common_margin, grid_vector, settings, shuffled, size_and_zone, truth_strings,
 )
 from reference.errors import GenerationError, InputError
 from reference.numerics.numbers import centroid
@@ -84,12 +84,8 @@ def construct_minimum_zone(rng: np.random.Generator, level: str, n_points: int, 
         rho = (R - 2 * m) * math.sqrt(rng.uniform(0, 1))
         f = rng.uniform(0, 2 * math.pi)
         inner.append(grid_vector(centre + ti * u + rho * (math.cos(f) * e1 + math.sin(f) * e2), decimals))
-    pts = contacts + inner
-    order = rng.permutation(len(pts))
-    published = [pts[i] for i in order]
-    where = {int(j): k for k, j in enumerate(order)}
-    contact_idx = tuple(sorted(where[i] for i in range(N_CONTACTS)))
-    strings = [[text(x, decimals) for x in p] for p in published]
+    strings, where = shuffled(rng, contacts + inner, N_CONTACTS, decimals)
+    contact_idx = tuple(sorted(where))
     truth = _truth(strings, contact_idx, centre, u, e1, e2, R, m)
     return Construction(
         points=tuple(tuple(p) for p in strings),

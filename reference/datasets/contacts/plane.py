@@ -37,7 +37,7 @@ import numpy as np
 
 from reference.datasets.contacts.common import Construction
 from reference.datasets.contacts.line2d import (
-    canonical, common_margin, grid_vector, loguniform, settings, text, truth_strings,
+    canonical, common_margin, grid_vector, loguniform, settings, shuffled, truth_strings,
 )
 from reference.errors import GenerationError, InputError
 from reference.numerics.numbers import centroid
@@ -160,12 +160,8 @@ def _attempt(rng, level, st, n_points, decimals, pattern):
         h = _dot(n, _sub(p, B1))
         if 0 < h < H:
             inner.append(p)
-    pts = bottom + top + inner
-    order = rng.permutation(len(pts))
-    published = [pts[i] for i in order]
-    where = {int(j): k for k, j in enumerate(order)}
-    contacts = tuple(sorted(where[i] for i in range(n_contacts)))
-    strings = [[text(x, decimals) for x in p] for p in published]
+    strings, where = shuffled(rng, bottom + top + inner, n_contacts, decimals)
+    contacts = tuple(sorted(where))
     zone = float(H) / math.sqrt(float(_dot(n, n)))
     return Construction(
         points=tuple(tuple(p) for p in strings),

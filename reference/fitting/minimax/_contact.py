@@ -35,15 +35,17 @@ hand-written formulas.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from decimal import Decimal
 
 import mpmath as mp
 import numpy as np
-from flint import arb
+from flint import arb, fmpq
 
 from reference.fitting.certify import interval_cholesky_pd
 from reference.fitting.minimax._flat import fmpq_of_arb
 
-__all__ = ["Jet", "Problem", "Certified", "certify", "exchange_and_certify", "kkt", "newton", "krawczyk", "to_iv"]
+__all__ = ["Jet", "Problem", "Certified", "certify", "exchange_and_certify", "kkt", "newton", "krawczyk", "to_iv",
+           "axis_of", "certificate", "publish_axial"]
 
 
 class Jet:
@@ -393,3 +395,84 @@ def exchange_and_certify(problem, pts, cols, b0, contacts, bits: int, scale: flo
         others = [i for i in range(len(pts)) if i not in used]
         return certify(problem, contacts, pts, z, others), contacts
     return None, contacts
+
+
+# --- publishing a certified axial optimum (line3d, cylinder, cone): one place for all their solvers ---------
+
+_HOW = {True: "the Lagrangian's Hessian proven positive definite on the contacts' tangent space",
+        False: "the contacts pin the optimum (a regular square active set: first-order sufficient)"}
+
+
+def axis_of(ip, chart, q, what: str):
+    """The canonical axis of the chart (a0, u0, e1, e2) at its coordinates q, in arb.
+
+    The point is the axis point nearest the frame origin, moved back by the
+    frame's offset ``ip.c0``; the direction is a unit vector whose largest
+    entry is positive.  ``what`` names the feature in the one sentence raised
+    when that entry's sign cannot be proven.
+    """
+    a0, u0, e1, e2 = chart
+    a = [arb(a0[k]) + q[0] * e1[k] + q[1] * e2[k] for k in range(3)]
+    u = [arb(u0[k]) + q[2] * e1[k] + q[3] * e2[k] for k in range(3)]
+    big = max(range(3), key=lambda k: abs(float(u[k].mid())))
+    if not (u[big] > 0 or u[big] < 0):
+        from reference.errors import CertificationError
+
+        raise CertificationError(f"the {what}'s direction could not be given a sign")
+    if u[big] < 0:
+        u = [-x for x in u]
+    norm = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt()
+    d = [x / norm for x in u]
+    t = a[0] * d[0] + a[1] * d[1] + a[2] * d[2]
+    c0 = [fmpq(*Decimal(c).as_integer_ratio()) for c in ip.c0]
+    return [arb(c0[k]) + a[k] - t * d[k] for k in range(3)], d
+
+
+def certificate(who: str, where: str, second_order: bool, search: str, *, also: str = "") -> str:
+    """The one sentence on how a Krawczyk-certified contact set was proven optimal.
+
+    ``who``: the contacts ("5 contacts on the cylinder"); ``where``: where every
+    other point was proven to lie ("inside", "between the two cones");
+    ``search``: what the search ran ("SLSQP from 9 starts (…)"); ``also``: a
+    further proof, ending in "; ".
+    """
+    return (f"the optimality conditions of {who} enclosed by Krawczyk's test in ball arithmetic, every "
+            f"multiplier proven positive and every other point proven strictly {where}; {_HOW[bool(second_order)]}; "
+            f"{also}the search ran {search} and certified the best")
+
+
+def publish_axial(feature: str, criterion: str, ip, point, direction, scalars: dict, got: Certified, contacts,
+                  margin, cert: str, digits: int):
+    """The :class:`ContactSolution` of a certified axial optimum.
+
+    ``point`` and ``direction`` are arb 3-vectors (:func:`axis_of`),
+    ``scalars`` the further parameters (name → arb, in the order published),
+    ``contacts`` the contact indices, ``margin`` an arb lower bound of every
+    other point's distance from the boundary (in the data's units), ``cert``
+    the certificate sentence.  Each value is published to ``digits`` + 6
+    significant digits with its verified bound; the multipliers and the margin
+    as decimal lower bounds.
+    """
+    from reference.fitting.minimax import _flat
+    from reference.fitting.minimax.common import ContactSolution
+
+    sig = digits + 6
+    mids = [fmpq_of_arb(x.mid()) for x in point]
+    pub_p = _flat.publish_arb(point, _flat.position_scale(ip, mids), sig)
+    pub_d = _flat.publish_arb(direction, fmpq(1), sig)
+    parameters = {"point": pub_p.text, "direction": pub_d.text}
+    bounds = {"point": pub_p.bound, "direction": pub_d.bound}
+    for name, x in scalars.items():
+        pub = _flat.publish_arb([x], fmpq_of_arb(x.mid()), sig)
+        parameters[name], bounds[name] = pub.text[0], pub.bound[0]
+    return ContactSolution(
+        feature=feature,
+        criterion=criterion,
+        parameters=parameters,
+        bounds=bounds,
+        optimality="local",
+        contacts=tuple(contacts),
+        multipliers=tuple(_flat.lower_decimal(x) for x in got.multipliers),
+        margin=_flat.lower_decimal(margin),
+        certificate=cert,
+    )

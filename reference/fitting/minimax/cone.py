@@ -177,7 +177,6 @@ def _exchange(prob, pts, cols, psi, b0, proposed, bits, scale):
 
 
 def _publish(ip, chart, got, contacts, digits, n_starts) -> ContactSolution:
-    sig = digits + 6
     a0, u0, e1, e2 = chart
     q = got.box[:N_Q]
     L, U = got.box[N_Q], got.box[N_Q + 1]
@@ -196,33 +195,13 @@ def _publish(ip, chart, got, contacts, digits, n_starts) -> ContactSolution:
     radius = (L + U) / (2 * psi.cos()) - t * psi.tan()
     apex = 2 * psi * 180 / arb.pi()
     zone = U - L
-    mids = [_flat.fmpq_of_arb(x.mid()) for x in point]
-    pub_p = _flat.publish_arb(point, _flat.position_scale(ip, mids), sig)
-    pub_d = _flat.publish_arb(d, fmpq(1), sig)
-    pub_r = _flat.publish_arb([radius], _flat.fmpq_of_arb(radius.mid()), sig)
-    pub_a = _flat.publish_arb([apex], _flat.fmpq_of_arb(apex.mid()), sig)
-    pub_z = _flat.publish_arb([zone], _flat.fmpq_of_arb(zone.mid()), sig)
     n_out = sum(1 for _, s in contacts if s == "outer")
-    how = ("the Lagrangian's Hessian proven positive definite on the contacts' tangent space" if got.second_order
-           else "the contacts pin the optimum (a regular square active set: first-order sufficient)")
-    cert = (f"the optimality conditions of {n_out} outer and {len(contacts) - n_out} inner contacts enclosed "
-            f"by Krawczyk's test in ball arithmetic, every multiplier proven positive and every other point proven "
-            f"strictly between the two cones; {how}; "
-            f"the search ran SLSQP from {n_starts} starts (least squares and rotations of "
-            f"its axis) and certified the best")
-    return ContactSolution(
-        feature="cone",
-        criterion="minimum_zone",
-        parameters={"point": pub_p.text, "direction": pub_d.text, "radius": pub_r.text[0],
-                    "apex_angle_deg": pub_a.text[0], "zone": pub_z.text[0]},
-        bounds={"point": pub_p.bound, "direction": pub_d.bound, "radius": pub_r.bound[0],
-                "apex_angle_deg": pub_a.bound[0], "zone": pub_z.bound[0]},
-        optimality="local",
-        contacts=tuple(i for i, _ in contacts),
-        multipliers=tuple(_flat.lower_decimal(x) for x in got.multipliers),
-        margin=_flat.lower_decimal(got.margin),
-        certificate=cert,
-    )
+    cert = _contact.certificate(
+        f"{n_out} outer and {len(contacts) - n_out} inner contacts", "between the two cones", got.second_order,
+        f"SLSQP from {n_starts} starts (least squares and rotations of its axis)")
+    return _contact.publish_axial("cone", "minimum_zone", ip, point, d,
+                                  {"radius": radius, "apex_angle_deg": apex, "zone": zone}, got,
+                                  [i for i, _ in contacts], got.margin, cert, digits)
 
 
 SOLVERS = {"minimum_zone": solve_minimum_zone}

@@ -23,7 +23,6 @@ seed 002 (Eberly) §7.1.
 """
 from __future__ import annotations
 
-from decimal import Decimal
 
 import numpy as np
 from flint import arb, fmpq
@@ -153,48 +152,14 @@ def solve_minimum_zone(points, *, digits: int = 30) -> ContactSolution:
 
 
 def _publish(ip, chart, got, contacts, digits, n_starts) -> ContactSolution:
-    sig = digits + 6
-    a0, u0, e1, e2 = chart
-    q = got.box[:N_Q]
+    point, d = _contact.axis_of(ip, chart, got.box[:N_Q], "minimum-zone cylinder")
     L, U = got.box[N_Q], got.box[N_Q + 1]
-    a = [arb(a0[k]) + q[0] * e1[k] + q[1] * e2[k] for k in range(3)]
-    u = [arb(u0[k]) + q[2] * e1[k] + q[3] * e2[k] for k in range(3)]
-    big = max(range(3), key=lambda k: abs(float(u[k].mid())))
-    if not (u[big] > 0 or u[big] < 0):
-        raise CertificationError("the minimum-zone cylinder's direction could not be given a sign")
-    if u[big] < 0:
-        u = [-x for x in u]
-    norm = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt()
-    d = [x / norm for x in u]
-    t = a[0] * d[0] + a[1] * d[1] + a[2] * d[2]
-    c0 = [fmpq(*Decimal(c).as_integer_ratio()) for c in ip.c0]
-    point = [arb(c0[k]) + a[k] - t * d[k] for k in range(3)]
-    radius = (L + U) / 2
-    zone = U - L
-    mids = [_flat.fmpq_of_arb(x.mid()) for x in point]
-    pub_p = _flat.publish_arb(point, _flat.position_scale(ip, mids), sig)
-    pub_d = _flat.publish_arb(d, fmpq(1), sig)
-    pub_r = _flat.publish_arb([radius], _flat.fmpq_of_arb(radius.mid()), sig)
-    pub_z = _flat.publish_arb([zone], _flat.fmpq_of_arb(zone.mid()), sig)
     n_out = sum(1 for _, s in contacts if s == "outer")
-    how = ("the Lagrangian's Hessian proven positive definite on the contacts' tangent space" if got.second_order
-           else "the contacts pin the optimum (a regular square active set: first-order sufficient)")
-    cert = (f"the optimality conditions of {n_out} outer and {len(contacts) - n_out} inner contacts enclosed "
-            f"by Krawczyk's test in ball arithmetic, every multiplier proven positive and every other point proven "
-            f"strictly inside the shell; {how}; "
-            f"the search ran SLSQP from {n_starts} starts (least squares, rotations of its axis, "
-            f"the principal axes) and certified the best")
-    return ContactSolution(
-        feature="cylinder",
-        criterion="minimum_zone",
-        parameters={"point": pub_p.text, "direction": pub_d.text, "radius": pub_r.text[0], "zone": pub_z.text[0]},
-        bounds={"point": pub_p.bound, "direction": pub_d.bound, "radius": pub_r.bound[0], "zone": pub_z.bound[0]},
-        optimality="local",
-        contacts=tuple(i for i, _ in contacts),
-        multipliers=tuple(_flat.lower_decimal(x) for x in got.multipliers),
-        margin=_flat.lower_decimal(got.margin),
-        certificate=cert,
-    )
+    cert = _contact.certificate(
+        f"{n_out} outer and {len(contacts) - n_out} inner contacts", "inside the shell", got.second_order,
+        f"SLSQP from {n_starts} starts (least squares, rotations of its axis, the principal axes)")
+    return _contact.publish_axial("cylinder", "minimum_zone", ip, point, d, {"radius": (L + U) / 2, "zone": U - L},
+                                  got, [i for i, _ in contacts], got.margin, cert, digits)
 
 
 def solve_minimum_circumscribed(points, *, digits: int = 30) -> ContactSolution:
@@ -222,51 +187,16 @@ def solve_minimum_circumscribed(points, *, digits: int = 30) -> ContactSolution:
         return _publish_circumscribed(ip, chart, got, contacts, digits, n_starts)
 
 
-def _axis_of(ip, chart, q):
-    """The canonical axis (a point nearest the data's centroid offset, a unit direction with a sign) in arb."""
-    a0, u0, e1, e2 = chart
-    a = [arb(a0[k]) + q[0] * e1[k] + q[1] * e2[k] for k in range(3)]
-    u = [arb(u0[k]) + q[2] * e1[k] + q[3] * e2[k] for k in range(3)]
-    big = max(range(3), key=lambda k: abs(float(u[k].mid())))
-    if not (u[big] > 0 or u[big] < 0):
-        raise CertificationError("the cylinder's direction could not be given a sign")
-    if u[big] < 0:
-        u = [-x for x in u]
-    norm = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt()
-    d = [x / norm for x in u]
-    t = a[0] * d[0] + a[1] * d[1] + a[2] * d[2]
-    c0 = [fmpq(*Decimal(c).as_integer_ratio()) for c in ip.c0]
-    return [arb(c0[k]) + a[k] - t * d[k] for k in range(3)], d
-
-
 def _publish_circumscribed(ip, chart, got, contacts, digits, n_starts) -> ContactSolution:
-    sig = digits + 6
-    point, d = _axis_of(ip, chart, got.box[:N_Q])
+    point, d = _contact.axis_of(ip, chart, got.box[:N_Q], "cylinder")
     R = got.box[N_Q].sqrt()
-    mids = [_flat.fmpq_of_arb(x.mid()) for x in point]
-    pub_p = _flat.publish_arb(point, _flat.position_scale(ip, mids), sig)
-    pub_d = _flat.publish_arb(d, fmpq(1), sig)
-    pub_r = _flat.publish_arb([R], _flat.fmpq_of_arb(R.mid()), sig)
     # the margin is certified on squared distances, R² − dᵢ² ≥ m, so R − dᵢ ≥ m / (R + dᵢ) ≥ m / (2R)
-    margin = got.margin / (2 * R)
-    how = ("the Lagrangian's Hessian proven positive definite on the contacts' tangent space" if got.second_order
-           else "the contacts pin the optimum (a regular square active set: first-order sufficient)")
-    cert = (f"the optimality conditions of {len(contacts)} contacts on the cylinder enclosed by Krawczyk's "
-            f"test in ball arithmetic, every multiplier proven positive and every other point proven strictly "
-            f"inside; {how}; the search ran SLSQP from {n_starts} starts (least squares, the principal axis and "
-            f"rotations of it, axes through the extreme points, the least-squares cylinder's axis and rotations of it, "
-            f"the three principal axes) and certified the best")
-    return ContactSolution(
-        feature="cylinder",
-        criterion="minimum_circumscribed",
-        parameters={"point": pub_p.text, "direction": pub_d.text, "radius": pub_r.text[0]},
-        bounds={"point": pub_p.bound, "direction": pub_d.bound, "radius": pub_r.bound[0]},
-        optimality="local",
-        contacts=tuple(contacts),
-        multipliers=tuple(_flat.lower_decimal(x) for x in got.multipliers),
-        margin=_flat.lower_decimal(margin),
-        certificate=cert,
-    )
+    cert = _contact.certificate(
+        f"{len(contacts)} contacts on the cylinder", "inside", got.second_order,
+        f"SLSQP from {n_starts} starts (least squares, the principal axis and rotations of it, axes through the "
+        f"extreme points, the least-squares cylinder's axis and rotations of it, the three principal axes)")
+    return _contact.publish_axial("cylinder", "minimum_circumscribed", ip, point, d, {"radius": R}, got, contacts,
+                                  got.margin / (2 * R), cert, digits)
 
 
 # --- maximum_inscribed: the largest cylinder with no point strictly inside, its axis inside the points' hull --
@@ -399,30 +329,14 @@ def solve_maximum_inscribed(points, *, digits: int = 30) -> ContactSolution:
 
 
 def _publish_inscribed(ip, chart, got, contacts, digits, n_starts, R, margin) -> ContactSolution:
-    sig = digits + 6
-    point, d = _axis_of(ip, chart, got.box[:N_Q])
-    mids = [_flat.fmpq_of_arb(x.mid()) for x in point]
-    pub_p = _flat.publish_arb(point, _flat.position_scale(ip, mids), sig)
-    pub_d = _flat.publish_arb(d, fmpq(1), sig)
-    pub_r = _flat.publish_arb([R], _flat.fmpq_of_arb(R.mid()), sig)
-    how = ("the Lagrangian's Hessian proven positive definite on the contacts' tangent space" if got.second_order
-           else "the contacts pin the optimum (a regular square active set: first-order sufficient)")
-    cert = (f"the optimality conditions of {len(contacts)} contacts on the cylinder enclosed by Krawczyk's "
-            f"test in ball arithmetic, every multiplier proven positive and every other point proven strictly "
-            f"outside; {how}; the axis between the outermost contacts proven inside the points' convex hull; the "
-            f"search ran SLSQP in a trust region from {n_starts} starts (the least-squares cylinder's axis and "
-            f"rotations of it, the three principal axes) and certified the best")
-    return ContactSolution(
-        feature="cylinder",
-        criterion="maximum_inscribed",
-        parameters={"point": pub_p.text, "direction": pub_d.text, "radius": pub_r.text[0]},
-        bounds={"point": pub_p.bound, "direction": pub_d.bound, "radius": pub_r.bound[0]},
-        optimality="local",
-        contacts=tuple(contacts),
-        multipliers=tuple(_flat.lower_decimal(x) for x in got.multipliers),
-        margin=_flat.lower_decimal(margin),
-        certificate=cert,
-    )
+    point, d = _contact.axis_of(ip, chart, got.box[:N_Q], "cylinder")
+    cert = _contact.certificate(
+        f"{len(contacts)} contacts on the cylinder", "outside", got.second_order,
+        f"SLSQP in a trust region from {n_starts} starts (the least-squares cylinder's axis and rotations of it, "
+        f"the three principal axes)",
+        also="the axis between the outermost contacts proven inside the points' convex hull; ")
+    return _contact.publish_axial("cylinder", "maximum_inscribed", ip, point, d, {"radius": R}, got, contacts,
+                                  margin, cert, digits)
 
 
 SOLVERS = {"minimum_zone": solve_minimum_zone, "minimum_circumscribed": solve_minimum_circumscribed,

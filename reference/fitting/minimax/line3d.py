@@ -24,8 +24,6 @@ the certificate.
 """
 from __future__ import annotations
 
-from decimal import Decimal
-
 import numpy as np
 from flint import arb, fmpq
 from scipy.optimize import minimize
@@ -202,46 +200,14 @@ def certified_enclosing(points, *, digits: int, feature: str, more_starts=None):
 
 
 def _publish(ip, chart, got, contacts, digits, n_starts) -> ContactSolution:
-    sig = digits + 6
-    a0, u0, e1, e2 = chart
-    q = got.box[:N_Q]
-    s = got.box[N_Q]
-    a = [arb(a0[k]) + q[0] * e1[k] + q[1] * e2[k] for k in range(3)]
-    u = [arb(u0[k]) + q[2] * e1[k] + q[3] * e2[k] for k in range(3)]
-    big = max(range(3), key=lambda k: abs(float(u[k].mid())))
-    if not (u[big] > 0 or u[big] < 0):
-        raise CertificationError("the minimum-zone line3d's direction could not be given a sign")
-    if u[big] < 0:
-        u = [-x for x in u]
-    norm = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt()
-    d = [x / norm for x in u]
-    t = a[0] * d[0] + a[1] * d[1] + a[2] * d[2]
-    c0 = [fmpq(*Decimal(c).as_integer_ratio()) for c in ip.c0]
-    point = [arb(c0[k]) + a[k] - t * d[k] for k in range(3)]
-    R = s.sqrt()
-    zone = 2 * R
-    mids = [_flat.fmpq_of_arb(x.mid()) for x in point]
-    pub_p = _flat.publish_arb(point, _flat.position_scale(ip, mids), sig)
-    pub_d = _flat.publish_arb(d, fmpq(1), sig)
-    pub_z = _flat.publish_arb([zone], _flat.fmpq_of_arb(zone.mid()), sig)
-    margin = got.margin / (2 * R)
-    how = ("the Lagrangian's Hessian proven positive definite on the contacts' tangent space" if got.second_order
-           else "the contacts pin the optimum (a regular square active set: first-order sufficient)")
-    cert = (f"the optimality conditions of {len(contacts)} contacts on the cylinder enclosed by Krawczyk's "
-            f"test in ball arithmetic, every multiplier proven positive and every other point proven strictly inside; "
-            f"{how}; the search ran SLSQP from {n_starts} starts (least squares, its principal axis and rotations "
-            f"of it, axes through the extreme points) and certified the best")
-    return ContactSolution(
-        feature="line3d",
-        criterion="minimum_zone",
-        parameters={"point": pub_p.text, "direction": pub_d.text, "zone": pub_z.text[0]},
-        bounds={"point": pub_p.bound, "direction": pub_d.bound, "zone": pub_z.bound[0]},
-        optimality="local",
-        contacts=tuple(contacts),
-        multipliers=tuple(_flat.lower_decimal(x) for x in got.multipliers),
-        margin=_flat.lower_decimal(margin),
-        certificate=cert,
-    )
+    point, d = _contact.axis_of(ip, chart, got.box[:N_Q], "minimum-zone line3d")
+    R = got.box[N_Q].sqrt()
+    cert = _contact.certificate(
+        f"{len(contacts)} contacts on the cylinder", "inside", got.second_order,
+        f"SLSQP from {n_starts} starts (least squares, its principal axis and rotations of it, axes through the "
+        f"extreme points)")
+    return _contact.publish_axial("line3d", "minimum_zone", ip, point, d, {"zone": 2 * R}, got, contacts,
+                                  got.margin / (2 * R), cert, digits)
 
 
 SOLVERS = {"minimum_zone": solve_minimum_zone}

@@ -28,7 +28,9 @@ Suites
     arcs and more points at ``average``; short arcs with small zones, or few
     points with one all but tied to a boundary, at ``higher``.
 ``stress``
-    Average designs placed 10⁴, 10⁵ and 10⁶ mm from the origin.
+    Average designs placed 10⁴, 10⁵ and 10⁶ mm from the origin; for the
+    contact-based criteria, average constructions moved there exactly
+    (:func:`reference.datasets.contacts.suite.stress_contact_design`).
 ``scale``
     10⁴ points for every (feature, criterion), and 10⁵ for the sphere.
 ``scanned``
@@ -330,6 +332,16 @@ def suite_entries(name: str) -> list[Entry]:
                 d = _design(feature, criterion, "average", i, _rng(id_))
                 d = Design(**{**d.__dict__, "position": pos, "n_points": min(d.n_points, 200)})
                 out.append(Entry(id_, "stress", "higher", d))
+        from .contacts import CONSTRUCTIONS
+        from .contacts.suite import STRESS_LEFT_OUT, stress_contact_design
+
+        for feature, criterion in CONSTRUCTIONS:
+            if (feature, criterion) in STRESS_LEFT_OUT:
+                continue
+            for i, pos in enumerate(STRESS_POSITIONS, 1):
+                id_ = f"{_stem(feature, criterion)}-stress-{i:03d}".replace("_", "-")
+                design = stress_contact_design(feature, criterion, pos, _rng(id_))
+                out.append(Entry(id_, "stress", "higher", design))
     elif name == "scale":
         for feature, criterion in _pairs():
             sizes = [SCALE_POINTS] + ([SCALE_LARGE[(feature, criterion)]] if (feature, criterion) in SCALE_LARGE else [])

@@ -46,14 +46,26 @@ def _digits(feat, name, values, bounds, extent) -> int:
 
 
 def _rms(feat, params, X) -> str:
-    """The rms orthogonal distance of the points to the published feature, in float64 (an indication)."""
-    with np.errstate(all="ignore"):
-        p64 = {k: (np.array([float(x) for x in v]) if isinstance(v, list) else float(v))
-               for k, v in params.items() if k != "zone"}
-        chart = feat.chart_for(p64)
-        q = feat.from_canonical(p64, chart)
-        r = np.asarray(feat.residuals(q, chart, X, F64), dtype=float)
-    return f"{float(np.sqrt(np.mean(r ** 2))):.6e}" if np.all(np.isfinite(r)) else ""
+    """The rms orthogonal distance of the points to the published feature, in float64 (an indication).
+
+    Far from the origin a float64 distance can cancel to the square root of a
+    negative number (a line in space 10⁵ mm out); then the points and the
+    feature's position are taken about the points' mean first.  Where the
+    direct sum is finite it is kept as it is, so published values do not move.
+    """
+    def rms(X, shift):
+        with np.errstate(all="ignore"):
+            p64 = {k: (np.array([float(x) for x in v]) if isinstance(v, list) else float(v))
+                   for k, v in params.items() if k != "zone"}
+            for k in feat.position_entries:
+                if k in p64:
+                    p64[k] = p64[k] - shift
+            chart = feat.chart_for(p64)
+            q = feat.from_canonical(p64, chart)
+            r = np.asarray(feat.residuals(q, chart, X - shift, F64), dtype=float)
+        return f"{float(np.sqrt(np.mean(r ** 2))):.6e}" if np.all(np.isfinite(r)) else ""
+
+    return rms(X, 0.0) or rms(X, X.mean(axis=0))
 
 
 def contact_fit(feature, points, *, criterion, coordinates, radius, digits, sigma):

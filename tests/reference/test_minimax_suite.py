@@ -1,4 +1,4 @@
-"""The contact-based criteria's open datasets (issue 14): counts, truth, and an independent float64 check."""
+"""The contact-based criteria's open and stress datasets (issue 14): counts, truth, and an independent float64 check."""
 from __future__ import annotations
 
 import json
@@ -53,6 +53,18 @@ def test_each_reference_is_the_constructed_optimum_to_28_digits_within_its_bound
                     assert err <= scale * mp.mpf(10) ** -28, (row["id"], k)
 
 
+def _shifted(points, origin):
+    """The points less ``origin`` (decimal strings), subtracted exactly and then rounded to float64: far from the
+    origin (the stress suite, 10⁶ mm) a float64 copy of the coordinates themselves would be off by 1e-10 mm, more
+    than the tolerance these searches are held to."""
+    from decimal import Decimal, localcontext
+
+    with localcontext() as ctx:
+        ctx.prec = 100
+        o = [Decimal(c) for c in origin]
+        return np.array([[float(Decimal(v) - oc) for v, oc in zip(p, o)] for p in points])
+
+
 def _objective(criterion, x):
     def f(c):
         d = np.sqrt(((x - c) ** 2).sum(axis=1))
@@ -67,8 +79,7 @@ def test_a_float64_minimax_search_from_perturbed_starts_reaches_the_reference(ro
     doc = _doc(row)
     if row["feature"] in _AXIAL:
         return _check_axial(row, doc)
-    c_ref = np.array([float(v) for v in doc["reference"]["parameters"]["center"]])
-    x = np.array([[float(v) for v in p] for p in doc["points"]]) - c_ref
+    x = _shifted(doc["points"], doc["reference"]["parameters"]["center"])
     key = "zone" if row["criterion"] == "minimum_zone" else "radius"
     ref = float(doc["reference"]["parameters"][key])
     size = float(doc["reference"]["parameters"]["radius"])
@@ -175,7 +186,8 @@ def _axial_slsqp(feature, x, a0, u0, psi0, size):
 def _check_axial(row, doc):
     feature = row["feature"]
     P = doc["reference"]["parameters"]
-    x = np.array([[float(v) for v in p] for p in doc["points"]])
+    origin = doc["points"][0]
+    x = _shifted(doc["points"], origin)
     g = x.mean(axis=0)
     x = x - g
     size = float(np.max(np.abs(x)))
@@ -193,7 +205,7 @@ def _check_axial(row, doc):
         u_ref = np.array([-float(P["direction"][1]), float(P["direction"][0])])
     else:
         u_ref = np.array([float(v) for v in P["direction" if "direction" in P else "normal"]])
-    a_ref = np.array([float(v) for v in P["point"]]) - g if "point" in P else np.zeros(len(g))
+    a_ref = _shifted([P["point"]], origin)[0] - g if "point" in P else np.zeros(len(g))
     psi = np.radians(float(P["apex_angle_deg"])) / 2 if feature == "cone" else None
     if feature == "cone":
         # the direction points toward increasing radius: ρ grows with z, so d = ρ cos ψ − z sin ψ is the offset
@@ -266,3 +278,50 @@ def test_each_reference_scored_against_itself_has_every_measure_and_the_zone_dif
             assert abs(m.value) <= m.bound, (row["id"], name)
         assert abs(c.objective_excess) <= mp.mpf(10) ** -30, row["id"]
         assert c.deviation_kind == "numerical error", row["id"]
+
+
+# --- the stress suite: the same constructions, moved 10⁴–10⁶ from the origin ---------------------------------
+
+STRESS = [r for r in ROWS if r["suite"] == "stress"]
+
+
+def test_every_registered_construction_but_those_left_out_has_a_stress_dataset_at_each_distance():
+    from reference.datasets.contacts.suite import STRESS_LEFT_OUT
+    from reference.datasets.suites import STRESS_POSITIONS
+
+    count = defaultdict(list)
+    for r in STRESS:
+        doc = _doc(r)
+        far = float(np.min(np.linalg.norm(np.array([[float(v) for v in p] for p in doc["points"]]), axis=1)))
+        count[(r["feature"], r["criterion"])].append(far)
+    assert set(count) == set(CONSTRUCTIONS) - set(STRESS_LEFT_OUT)
+    for pair, dists in count.items():
+        # each within the construction's own extent (a few thousand mm at most) of its stated distance
+        assert len(dists) == len(STRESS_POSITIONS), pair
+        assert all(abs(d - p) < 0.5 * p for d, p in zip(sorted(dists), STRESS_POSITIONS)), (pair, dists)
+
+
+@pytest.mark.parametrize("row", [r for r in STRESS if r["id"].endswith("-003")], ids=lambda r: r["id"])
+def test_a_stress_dataset_is_its_construction_moved_exactly(row):
+    """The points less the design's offset are the construction's, digit for digit; the truth's positions moved by
+    the offset and nothing else; the certified contacts the constructed ones."""
+    from decimal import Decimal, localcontext
+
+    from reference.datasets.contacts.suite import ContactDesign
+
+    doc = _doc(row)
+    design = ContactDesign.from_dict(doc["design"])
+    assert len(design.offset) == len(doc["points"][0])
+    con = CONSTRUCTIONS[(design.feature, design.criterion)](np.random.default_rng(design.seed), design.level,
+                                                            design.n_points, design.decimals)
+    with localcontext() as ctx:
+        ctx.prec = 400                  # exact: no difference here has more than a hundred digits
+        back = [[Decimal(x) - Decimal(o) for x, o in zip(p, design.offset)] for p in doc["points"]]
+        assert back == [[Decimal(x) for x in p] for p in con.points]
+        for k, v in con.truth.items():
+            moved = doc["design"]["true_parameters"][k]
+            if k in ("center", "point"):
+                assert [Decimal(a) - Decimal(o) for a, o in zip(moved, design.offset)] == [Decimal(a) for a in v], k
+            else:
+                assert moved == v, k
+    assert sorted(doc["reference"]["contacts"]["points"]) == list(con.contacts)

@@ -28,7 +28,9 @@ Suites
     arcs and more points at ``average``; short arcs with small zones, or few
     points with one all but tied to a boundary, at ``higher``.
 ``stress``
-    Average designs placed 10⁴, 10⁵ and 10⁶ mm from the origin.
+    Average designs placed 10⁴, 10⁵ and 10⁶ mm from the origin; for the
+    contact-based criteria, average constructions moved there exactly
+    (:func:`reference.datasets.contacts.suite.stress_contact_design`).
 ``scale``
     10⁴ points for every (feature, criterion), and 10⁵ for the sphere.
 ``scanned``
@@ -55,7 +57,7 @@ import numpy as np
 
 from ..numerics.arith import exclusive_precision
 from .dataset_file import DATASETS_DIR, dump_document
-from ..errors import InputError
+from ..errors import FitrefError, InputError
 from .generate import (
     EXACT_PAIRS,
     GENERATED_PAIRS,
@@ -330,6 +332,16 @@ def suite_entries(name: str) -> list[Entry]:
                 d = _design(feature, criterion, "average", i, _rng(id_))
                 d = Design(**{**d.__dict__, "position": pos, "n_points": min(d.n_points, 200)})
                 out.append(Entry(id_, "stress", "higher", d))
+        from .contacts import CONSTRUCTIONS
+        from .contacts.suite import STRESS_LEFT_OUT, stress_contact_design
+
+        for feature, criterion in CONSTRUCTIONS:
+            if (feature, criterion) in STRESS_LEFT_OUT:
+                continue
+            for i, pos in enumerate(STRESS_POSITIONS, 1):
+                id_ = f"{_stem(feature, criterion)}-stress-{i:03d}".replace("_", "-")
+                design = stress_contact_design(feature, criterion, pos, _rng(id_))
+                out.append(Entry(id_, "stress", "higher", design))
     elif name == "scale":
         for feature, criterion in _pairs():
             sizes = [SCALE_POINTS] + ([SCALE_LARGE[(feature, criterion)]] if (feature, criterion) in SCALE_LARGE else [])
@@ -496,8 +508,12 @@ def write_suite(name: str, root=DATASETS_DIR, *, progress=None, jobs: int = 1, o
     ``progress(entry)`` is called after each dataset is written; ``jobs`` > 1
     generates in that many processes (the files are the same either way);
     ``only`` limits the work to the given ids.  The manifest keeps the rows of
-    other suites.  A dataset that cannot be certified is left out and named in
-    the GenerationError raised at the end, after everything else is written.
+    other suites.  A dataset whose construction or certification fails (any
+    :class:`~reference.errors.FitrefError`: a refused design, an uncertified
+    fit) is named in the GenerationError raised at the end, after everything
+    else is written and the manifest updated; its earlier file and manifest
+    row, if any, are kept as they were, so nothing is lost or half-written.
+    The error's ``written`` attribute counts the datasets that were written.
     """
     root = Path(root)
     entries = suite_entries(name)
@@ -521,8 +537,10 @@ def write_suite(name: str, root=DATASETS_DIR, *, progress=None, jobs: int = 1, o
     def attempt(e, get):
         try:
             text = get()
-        except GenerationError as exc:
-            failures.append(str(exc))
+        except FitrefError as exc:
+            # one sentence naming the dataset; the generation errors already begin with it
+            message = str(exc)
+            failures.append((e.id, message if message.startswith(f"dataset {e.id}") else f"dataset {e.id}: {message}"))
             if progress is not None:
                 progress(e)
             return
@@ -538,13 +556,18 @@ def write_suite(name: str, root=DATASETS_DIR, *, progress=None, jobs: int = 1, o
     else:
         for e in entries:
             attempt(e, lambda e=e: build_entry(e))
+    failed = {i for i, _ in failures}
     if only is None:
-        # a whole suite regenerated: files of datasets it no longer has go
+        # a whole suite regenerated: files of datasets it no longer has go (a failed one it still has stays)
         for stale in (root / name).glob("*.json"):
-            if stale.stem not in rows:
+            if stale.stem not in rows and stale.stem not in failed:
                 stale.unlink()
-    keep = [r for r in _existing_rows(root) if r["id"] not in rows and (r["suite"] != name or only is not None)]
+    keep = [r for r in _existing_rows(root)
+            if r["id"] not in rows and (r["suite"] != name or only is not None or r["id"] in failed)]
     write_manifest(root, keep + list(rows.values()))
     if failures:
-        raise GenerationError(f"{len(failures)} of {len(entries)} datasets were not generated: " + "; ".join(failures))
+        exc = GenerationError(f"{len(failures)} of {len(entries)} datasets were not generated: "
+                              + "; ".join(m for _, m in failures))
+        exc.written = len(rows)
+        raise exc
     return [rows[e.id] for e in entries]

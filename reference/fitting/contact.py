@@ -13,6 +13,7 @@ points only, and no propagation through the contacts' equations is offered.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from mpmath import mp
@@ -45,14 +46,26 @@ def _digits(feat, name, values, bounds, extent) -> int:
 
 
 def _rms(feat, params, X) -> str:
-    """The rms orthogonal distance of the points to the published feature, in float64 (an indication)."""
-    with np.errstate(all="ignore"):
-        p64 = {k: (np.array([float(x) for x in v]) if isinstance(v, list) else float(v))
-               for k, v in params.items() if k != "zone"}
-        chart = feat.chart_for(p64)
-        q = feat.from_canonical(p64, chart)
-        r = np.asarray(feat.residuals(q, chart, X, F64), dtype=float)
-    return f"{float(np.sqrt(np.mean(r ** 2))):.6e}" if np.all(np.isfinite(r)) else ""
+    """The rms orthogonal distance of the points to the published feature, in float64 (an indication).
+
+    Far from the origin a float64 distance can cancel to the square root of a
+    negative number (a line in space 10⁵ mm out); then the points and the
+    feature's position are taken about the points' mean first.  Where the
+    direct sum is finite it is kept as it is, so published values do not move.
+    """
+    def rms(X, shift):
+        with np.errstate(all="ignore"):
+            p64 = {k: (np.array([float(x) for x in v]) if isinstance(v, list) else float(v))
+                   for k, v in params.items() if k != "zone"}
+            for k in feat.position_entries:
+                if k in p64:
+                    p64[k] = p64[k] - shift
+            chart = feat.chart_for(p64)
+            q = feat.from_canonical(p64, chart)
+            r = np.asarray(feat.residuals(q, chart, X - shift, F64), dtype=float)
+        return f"{float(np.sqrt(np.mean(r ** 2))):.6e}" if np.all(np.isfinite(r)) else ""
+
+    return rms(X, 0.0) or rms(X, X.mean(axis=0))
 
 
 def contact_fit(feature, points, *, criterion, coordinates, radius, digits, sigma):
@@ -75,7 +88,10 @@ def contact_fit(feature, points, *, criterion, coordinates, radius, digits, sigm
     try:
         sol = solve(rows, digits=digits)
     except CertificationError as exc:
-        return _failure(feat, criterion, n, "uncertified", str(exc))
+        # the solver's sentence says which proof failed (a hull, a sign, the contacts' conditions): lead with
+        # it, not with the least-squares wording about an enclosure
+        return replace(_failure(feat, criterion, n, "uncertified", str(exc)),
+                       message=f"the {criterion} {feature} could not be certified: {exc}")
     # the solver has read every coordinate exactly; float64 copies suffice for the extent and the rms
     X = np.array([[float(v) for v in r] for r in rows], dtype=float)
     Xc = X - X.mean(axis=0)
@@ -83,7 +99,9 @@ def contact_fit(feature, points, *, criterion, coordinates, radius, digits, sigm
     certified = min(_digits(feat, k, v, sol.bounds[k], extent) for k, v in sol.parameters.items())
     certified = min(certified, digits + 6)
     status = "certified" if certified >= digits else "uncertified"
-    message = STATUS_MESSAGES[status] + ("" if status == "certified" else f" (certified {certified} of {digits} digits)")
+    message = STATUS_MESSAGES[status] if status == "certified" else (
+        f"the optimality of the contacts is proven, but the parameters are certified to {certified} of the "
+        f"{digits} requested digits")
     objective_name = "zone" if criterion == "minimum_zone" else "radius"
     return FitResult(
         feature=feature, criterion=criterion, n_points=n,

@@ -14,7 +14,8 @@ from reference.errors import DegenerateDataError, InputError
 from reference.fitting.minimax._flat import float_minimum_zone
 from reference.fitting.minimax.plane import SOLVERS
 
-from .test_minimax_line2d import assert_within_truth, certified_digits, construction
+from .contact_cases import assert_within_truth, certified_digits, construction
+from .contact_cases import rigid as _rigid
 
 solve = SOLVERS["minimum_zone"]
 CASES = [(level, seed) for level in ("lower", "average", "higher") for seed in range(5)]
@@ -93,26 +94,6 @@ def test_the_constructions_tetrahedron_check_sees_an_edge_edge_minimum():
     assert "edge–edge" in sol.certificate and "projections cross" in sol.certificate
 
 
-# an exact rotation (quaternion (2, 1, 0, 0) then (1, 0, 2, 0), each of norm² 5): decimals stay decimals
-def _quat(a, b, c, d):
-    n = Decimal(a * a + b * b + c * c + d * d)
-    R = [[a * a + b * b - c * c - d * d, 2 * (b * c - a * d), 2 * (b * d + a * c)],
-         [2 * (b * c + a * d), a * a - b * b + c * c - d * d, 2 * (c * d - a * b)],
-         [2 * (b * d - a * c), 2 * (c * d + a * b), a * a - b * b - c * c + d * d]]
-    return [[Decimal(x) / n for x in row] for row in R]
-
-
-def _rigid(pts, shift):
-    R1, R2 = _quat(2, 1, 0, 0), _quat(1, 0, 2, 0)
-    out = []
-    for p in pts:
-        x = [Decimal(v) for v in p]
-        y = [sum(R1[i][j] * x[j] for j in range(3)) for i in range(3)]
-        z = [sum(R2[i][j] * y[j] for j in range(3)) + Decimal(s) for i, s in zip(range(3), shift)]
-        out.append([str(v) for v in z])
-    return out
-
-
 @pytest.mark.parametrize("seed", range(3))
 def test_zone_is_invariant_under_rigid_motions(seed):
     con = construction(CONSTRUCTIONS, "average", seed, decimals=4)
@@ -181,3 +162,18 @@ def test_points_on_a_shallow_cap_all_hull_vertices_match_the_brute_force_width(s
         w2 = _brute_width2(pts)
         exact = mp.sqrt(mp.mpf(w2.numerator) / w2.denominator)
         assert abs(mp.mpf(sol.parameters["zone"]) - exact) <= mp.mpf(sol.bounds["zone"])
+
+
+def test_an_unverified_hull_is_named_in_the_uncertified_message(monkeypatch):
+    """When the hull proof fails, the fit's message says so, not that an enclosure could not be verified."""
+    from reference.fitting.fit import fit
+    from reference.fitting.minimax import plane
+
+    pts = [list(p) for p in construction(CONSTRUCTIONS, "lower", 0).points]
+    assert fit("plane", pts, criterion="minimum_zone").status == "certified"
+    monkeypatch.setattr(plane, "_verified_hull", lambda ip: None)
+    res = fit("plane", pts, criterion="minimum_zone")
+    assert res.status == "uncertified" and res.parameters == {}
+    assert res.message.startswith("the minimum_zone plane could not be certified: the convex hull of these points "
+                                  "could not be verified exactly")
+    assert "enclosure" not in res.message

@@ -42,6 +42,7 @@ from scipy.spatial import ConvexHull, Delaunay, QhullError
 from ...errors import CertificationError, DegenerateDataError
 from ...numerics.arith import arb_precision
 from .common import ContactSolution
+from ._annulus2d import global_certificate
 from ._delaunay2d import global_bound, verified_delaunay
 from .exact import Publisher, barycentric, circumcentre, circumscribed, lower_str, q_str, read_points, sq_dist
 from .radial import concentric_zone
@@ -281,8 +282,10 @@ def maximum_inscribed(points, *, digits: int = 30) -> ContactSolution:
 # --------------------------------------------------------------------------- minimum zone
 
 def minimum_zone(points, *, digits: int = 30, seed: int = 0) -> ContactSolution:
-    """The narrowest annulus (two concentric circles) containing every point; a certified strict local minimum."""
-    return concentric_zone(points, dim=2, feature="circle2d", digits=digits, seed=seed, degenerate=_COLLINEAR)
+    """The narrowest annulus (two concentric circles) containing every point: a certified strict local minimum,
+    global when :mod:`._annulus2d` proves that no centre in the plane does better."""
+    return concentric_zone(points, dim=2, feature="circle2d", digits=digits, seed=seed, degenerate=_COLLINEAR,
+                           global_proof=global_certificate)
 
 
 SOLVERS = {

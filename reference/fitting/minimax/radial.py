@@ -179,8 +179,14 @@ def _patterns(top, bot, dim):
 
 
 def concentric_zone(points, *, dim: int, feature: str, digits: int = 30, seed: int = 0,
-                    degenerate: str) -> ContactSolution:
-    """The narrowest zone between two concentric circles or spheres holding every point (strict local minimum)."""
+                    degenerate: str, global_proof=None) -> ContactSolution:
+    """The narrowest zone between two concentric circles or spheres holding every point (strict local minimum).
+
+    ``global_proof(Q, c, R2, r2, outer, inner)``, when given, is tried on the
+    proven local minimum and returns ``(failure, sentence, figures)``: with no
+    failure the result is ``global`` and the sentence says how; otherwise it
+    stays ``local`` and a warning carries the failure.
+    """
     what = "circle" if dim == 2 else "sphere"
     pts = read_points(points, dim, dim + 2, f"minimum-zone {what}")
     x0 = pts.x
@@ -225,10 +231,18 @@ def concentric_zone(points, *, dim: int, feature: str, digits: int = 30, seed: i
         got = _prove(pts, o, i, pub.bits)
         if got is not None:
             c, R2, r2, outer_on, inner_on, mult = got
-            return _publish(pts, feature, digits, c, R2, r2, outer_on, inner_on, (o, i, mult), "local",
+            optimality, proof, warnings = "local", None, []
+            if global_proof is not None:
+                failure, proof, _ = global_proof(Q, c, R2, r2, o, i)
+                if failure is None:
+                    optimality = "global"
+                else:
+                    warnings.append(f"the global certificate failed ({failure}); the result is certified local only")
+            return _publish(pts, feature, digits, c, R2, r2, outer_on, inner_on, (o, i, mult), optimality,
                             f"the search ran sequential linear programming from {len(results)} starts (the "
                             f"algebraic {what}, the centroid, the box centre and perturbations of the best) and "
-                            f"ranked the {splits} contact patterns of the {k} outermost and {k} innermost points")
+                            f"ranked the {splits} contact patterns of the {k} outermost and {k} innermost points",
+                            proof=proof, extra_warnings=warnings)
     raise CertificationError(f"no contact pattern near the best float64 minimum-zone {what} could be proven optimal")
 
 
@@ -251,7 +265,8 @@ def _prove(pts, outer, inner, bits):
     return c, R2, r2, outer_on, inner_on, mult
 
 
-def _publish(pts, feature, digits, c, R2, r2, outer_on, inner_on, basis, optimality, search):
+def _publish(pts, feature, digits, c, R2, r2, outer_on, inner_on, basis, optimality, search, proof=None,
+             extra_warnings=()):
     pub = Publisher(digits, pts.extent)
     centre = [pub.rational(v, position=True) for v in c]
     radius = pub.ball(lambda: (arb(R2).sqrt() + arb(r2).sqrt()) / 2)
@@ -275,7 +290,7 @@ def _publish(pts, feature, digits, c, R2, r2, outer_on, inner_on, basis, optimal
                             f"{len(o) + len(i)} contacts {o + i}, the others have multiplier 0")
         cert = (f"exact: every point lies within the zone, the outer contacts {o} and inner contacts {i} are "
                 f"interlaced with positive multipliers (Arb balls) and independent constraint gradients, so this "
-                f"is a strict local minimum; {search}")
+                f"is a strict local minimum; " + (f"{proof}; " if proof else "") + search)
     else:
         cert = search
     return ContactSolution(
@@ -283,5 +298,5 @@ def _publish(pts, feature, digits, c, R2, r2, outer_on, inner_on, basis, optimal
         parameters={"center": [s for s, _ in centre], "radius": radius[0], "zone": zone[0]},
         bounds={"center": [b for _, b in centre], "radius": radius[1], "zone": zone[1]},
         optimality=optimality, contacts=tuple(contacts),
-        multipliers=mults, margin=margin, certificate=cert, warnings=tuple(warnings),
+        multipliers=mults, margin=margin, certificate=cert, warnings=tuple(warnings) + tuple(extra_warnings),
     )

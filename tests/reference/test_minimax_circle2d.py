@@ -36,7 +36,9 @@ def test_the_solver_finds_the_constructed_optimum_to_28_digits_within_its_bounds
     res = fit("circle2d", [list(p) for p in con.points], criterion=criterion, digits=28)
     assert res.status == "certified" and res.certified_digits >= 28
     assert sorted(res.contact["points"]) == sorted(con.contacts)
-    assert res.optimality == ("local" if criterion == "minimum_zone" else "global")
+    # every constructed case is certified global (the minimum-zone circle by tests/reference/test_minimax_annulus2d.py's
+    # module, reference/fitting/minimax/_annulus2d.py)
+    assert res.optimality == "global"
     assert set(res.parameters) == set(con.truth)
     with mp.workdps(60):
         for name, truth in con.truth.items():
@@ -151,7 +153,7 @@ def test_the_criteria_are_listed_and_bad_requests_get_one_sentence():
 def test_the_json_document_says_optimality_and_contacts():
     con = _build("minimum_zone", "lower", 1)
     doc = fit("circle2d", [list(p) for p in con.points], criterion="minimum_zone").to_dict()
-    assert doc["optimality"] == "local"
+    assert doc["optimality"] == "global" and "boxes of centres" in doc["contacts"]["certificate"]
     assert sorted(doc["contacts"]["points"]) == sorted(con.contacts)
     assert len(doc["contacts"]["multipliers"]) == 4 and all(mp.mpf(m) > 0 for m in doc["contacts"]["multipliers"])
     assert mp.mpf(doc["contacts"]["margin"]) > 0

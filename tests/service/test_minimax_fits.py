@@ -25,7 +25,7 @@ def test_fitref_fit_takes_a_contact_based_criterion(tmp_path):
     r = CliRunner().invoke(app, ["fit", "circle2d", str(f), "--criterion", "minimum_zone"])
     assert r.exit_code == 0, r.output
     doc = json.loads(r.stdout)
-    assert doc["status"] == "certified" and doc["optimality"] == "local"
+    assert doc["status"] == "certified" and doc["optimality"] == "global"
     with mp.workdps(50):
         assert abs(mp.mpf(doc["parameters"]["zone"]) - mp.mpf(con.truth["zone"])) <= \
             mp.mpf(doc["bounds"]["zone"]) + mp.mpf(con.truth["zone"]) * mp.mpf(10) ** -39
@@ -47,7 +47,7 @@ def test_post_fits_answers_the_certified_contact_based_fit(fit_client):
         got = r.json()
         assert got == fit("circle2d", pts, criterion=criterion).to_dict()
         assert got["status"] == "certified" and sorted(got["contacts"]["points"]) == sorted(con.contacts)
-        assert got["optimality"] == ("local" if criterion == "minimum_zone" else "global")
+        assert got["optimality"] == "global"
 
 
 # the features whose only contact-based criterion is minimum_zone (line2d, plane: global; the others: local)

@@ -27,9 +27,11 @@ Coordinates are taken about c*: y_i = x_i − c*, h = c − c*, so |y_i| ≤ R.
    Its gradient at c* is G_ab = y_b/r − y_a/R.  The multipliers (α_a, β_b > 0,
    Σα = Σβ = 1, Σ α_a y_a/R = Σ β_b y_b/r) give Σ α_a β_b G_ab = 0 with
    positive weights, so the G_ab positively span the plane and
-   κ = min_{|u|=1} max_ab G_ab·u > 0.  κ is bounded below in Arb-derived
-   float64 bounds on a grid of N directions: every unit u is within angle
-   π/N of a grid direction, and u ↦ max G·u is max|G|-Lipschitz.  The Hessian
+   κ = min_{|u|=1} max_ab G_ab·u > 0 (spanning is checked: a cross product
+   of two G's proven nonzero).  κ is computed in Arb: on each arc of
+   directions where one G_k·u = |G_k| cos(θ − φ_k) is the largest it is
+   positive, hence strictly concave in θ, so the least value of the maximum
+   is where two are equal, at a unit normal of some G_k − G_l.  The Hessian
    of |x − c| is (I − vvᵀ)/|x − c| (positive semidefinite, norm 1/|x − c|),
    so for |h| ≤ ρ₀ < r the Hessian of g_ab has norm at most
    max(1/(R − ρ₀), 1/(r − ρ₀)) = 1/(r − ρ₀) (the difference of two positive
@@ -89,7 +91,6 @@ from ._delaunay2d import _scaled_integers
 __all__ = ["global_certificate", "minimum_width_lower", "BOX_BUDGET"]
 
 BOX_BUDGET = 400_000        # boxes the branch and bound may evaluate
-DIRECTIONS = 4096           # grid of directions bounding κ
 _U = 2.0 ** -53
 _SHRINK = 1e-9              # the smallest box, relative to the region, before the proof gives up
 
@@ -140,19 +141,38 @@ def minimum_width_lower(Q) -> float | None:
 
 
 def _kappa(Yq, R, r, outer, inner):
-    """A float64 lower bound of κ = min_u max_ab G_ab·u (part 2 of the module text), G in Arb."""
-    G, rad = [], 0.0
-    for a in outer:
-        for b in inner:
-            g = [arb(Yq[b][k]) / r - arb(Yq[a][k]) / R for k in range(2)]
-            G.append([float(v.mid()) for v in g])
-            rad = max(rad, *(float(v.rad()) for v in g))
-    G = np.array(G)
-    t = np.arange(DIRECTIONS) * (2 * math.pi / DIRECTIONS)
-    V = np.column_stack([np.cos(t), np.sin(t)])
-    h = (V @ G.T).max(axis=1)
-    gmax = float(np.sqrt((G ** 2).sum(axis=1)).max()) + 2 * rad
-    return float(h.min()) - gmax * (math.pi / DIRECTIONS) * (1 + 1e-9) - 4 * rad - 1e-13
+    """A float64 lower bound of κ = min_u max_ab G_ab·u (part 2 of the module text), all in Arb; 0 if unproven.
+
+    h(u) = max_k G_k·u is positive everywhere when the G_k span the plane and
+    a positive combination of them vanishes (the multipliers' identity; the
+    caller has proven the multipliers positive).  Then on each arc of
+    directions where one G_k is the maximum, G_k·u = |G_k| cos(θ − φ_k) is
+    positive and so strictly concave in θ: its least value is at an end of
+    the arc, a direction where two of them are equal, u ⟂ G_k − G_l.  So κ is
+    the least h over the two unit normals of every difference G_k − G_l.
+    """
+    G = [[arb(Yq[b][k]) / r - arb(Yq[a][k]) / R for k in range(2)] for a in outer for b in inner]
+    if not any(abs(g[0] * h[1] - g[1] * h[0]) > 0 for g in G for h in G):
+        return 0.0                     # not proven to span the plane
+    best = None
+    for k in range(len(G)):
+        for j in range(k + 1, len(G)):
+            e = [G[k][0] - G[j][0], G[k][1] - G[j][1]]
+            n2 = e[0] * e[0] + e[1] * e[1]
+            if not n2 > 0:
+                if e[0] == 0 and e[1] == 0:
+                    continue               # the same function: no break between them
+                return 0.0
+            nrm = n2.sqrt()
+            for sgn in (1, -1):
+                u = [-sgn * e[1] / nrm, sgn * e[0] / nrm]
+                h = None
+                for g in G:
+                    v = g[0] * u[0] + g[1] * u[1]
+                    h = v if h is None or float(v.lower()) > float(h.lower()) else h
+                low = _lo(h)
+                best = low if best is None else min(best, low)
+    return best if best is not None else 0.0
 
 
 def _branch_and_bound(y, hull_idx, rho_far, rho0, w_lo, w_up, R_up, budget):

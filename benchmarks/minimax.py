@@ -18,6 +18,11 @@ uniform noise) of 50 mm radius, 10 000 points written with 6 decimals.
 It prints the median wall time of each, their ratio (fitref / linprog), the
 zones and their difference: the float64 answer's error, which the certified
 bound settles.
+
+Then, at 10³ and 10⁴ points of the same profile (``--global-sizes``), the
+global certificate of the minimum-zone circle (``_annulus2d``) on its own
+beside the local certificate (search, exchange and exact proof, the same
+call without the global proof): its time, boxes, far radius and ball radius.
 """
 from __future__ import annotations
 
@@ -79,6 +84,7 @@ def main(argv=None):
     ap.add_argument("--points", type=int, default=10_000)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seed", type=int, default=3)
+    ap.add_argument("--global-sizes", default="1000,10000")
     args = ap.parse_args(argv)
     pts = _points(args.points, args.seed)
     X = np.array(pts, dtype=float)
@@ -100,6 +106,33 @@ def main(argv=None):
         print(f"float64 zone − certified zone     {mp.nstr(mp.mpf(repr(float(z_lp))) - mp.mpf(res.parameters['zone']), 3)}")
         cx, cy = (mp.mpf(v) for v in res.parameters["center"])
         print(f"float64 centre error              {mp.nstr(mp.sqrt((mp.mpf(repr(float(c_lp[0]))) - cx) ** 2 + (mp.mpf(repr(float(c_lp[1]))) - cy) ** 2), 3)}")
+
+    _global_vs_local([int(v) for v in args.global_sizes.split(",") if v], args.repeats, args.seed)
+
+
+def _global_vs_local(sizes, repeats, seed):
+    from reference.fitting.minimax._annulus2d import global_certificate
+    from reference.fitting.minimax.radial import concentric_zone
+
+    for n in sizes:
+        pts = _points(n, seed)
+        t_loc, t_glob, fig = [], [], {}
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            concentric_zone(pts, dim=2, feature="circle2d", degenerate="collinear")
+            t_loc.append(time.perf_counter() - t0)
+
+            def timed(*a):
+                t1 = time.perf_counter()
+                out = global_certificate(*a)
+                t_glob.append(time.perf_counter() - t1)
+                fig.update(out[2], failure=out[0])
+                return out
+            sol = concentric_zone(pts, dim=2, feature="circle2d", degenerate="collinear", global_proof=timed)
+        print(f"{n} points: local certificate {statistics.median(t_loc):7.3f} s, global certificate alone "
+              f"{statistics.median(t_glob):7.3f} s ({sol.optimality}; {fig.get('boxes')} boxes, far radius "
+              f"{fig.get('rho_far', float('nan')):.4g}, ball radius {fig.get('rho0', float('nan')):.4g}"
+              f"{'' if fig.get('failure') is None else '; ' + fig['failure']})")
 
 
 if __name__ == "__main__":

@@ -21,10 +21,11 @@ conditions are exact rationals (inscribed, circumscribed) or Arb balls
   starts, an exchange over the near-active points' 2+2, 3+1 and 1+3 contact
   patterns, and the winner's conditions proven (interlaced contacts appear
   as positive multipliers; four independent active constraints with positive
-  multipliers make it a strict local minimum).
-
-``minimum_zone`` is stated ``local``: the search covers the candidates named,
-but no exhaustive argument is checked in exact arithmetic.
+  multipliers make it a strict local minimum), and then global:
+  :mod:`._annulus2d` shows that no centre in the plane gives a narrower zone
+  (the far region by the points' minimum width, a ball about the centre by
+  the contacts' slopes, branch and bound between; ``local`` with a warning
+  when it cannot).
 
 References
 ----------

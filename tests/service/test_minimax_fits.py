@@ -155,7 +155,8 @@ def test_the_catalogue_lists_and_filters_the_contact_based_datasets(client, docs
             r = client.get(f"/datasets/{d['id']}{page}")
             assert r.status_code == 200, (d["id"], page, r.text[:300])
     html = client.get(f"/datasets/{docs[0]['id']}").text
-    assert "certified local optimum" in html and "zone (objective)" in html
+    # the minimum-zone circle's reference is certified global (reference/fitting/minimax/_annulus2d.py)
+    assert "certified global optimum" in html and "zone (objective)" in html
     page = client.get("/datasets", params={"criterion": "minimum_zone"})
     assert page.status_code == 200 and docs[0]["id"] in page.text
 

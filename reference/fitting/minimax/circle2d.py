@@ -34,8 +34,6 @@ to a sphere, here its 2D section).
 """
 from __future__ import annotations
 
-from itertools import combinations
-
 import numpy as np
 from flint import arb, fmpq, fmpq_mat
 from scipy.spatial import ConvexHull, Delaunay, QhullError
@@ -45,7 +43,7 @@ from ...numerics.arith import arb_precision
 from .common import ContactSolution
 from ._annulus2d import global_certificate
 from ._delaunay2d import global_bound, verified_delaunay
-from .exact import Publisher, barycentric, circumcentre, circumscribed, lower_str, q_str, read_points, sq_dist
+from .exact import Publisher, circumcentre, circumscribed, inscribed_support, lower_str, q_str, read_points, sq_dist
 from .radial import concentric_zone
 
 __all__ = ["SOLVERS", "minimum_circumscribed", "maximum_inscribed", "minimum_zone"]
@@ -142,32 +140,8 @@ def _cross(o, a, b):
 
 def _prove_vertex(pts, tri_idx):
     """Exact certificate of an inscribed circle through three points: None if it fails."""
-    Q = pts.q
-    c = circumcentre([Q[i] for i in tri_idx])
-    if c is None:
-        return None
-    r2 = sq_dist(Q[tri_idx[0]], c)
-    d2 = [sq_dist(p, c) for p in Q]
-    if any(v < r2 for v in d2):
-        return None
-    on = [i for i in range(pts.n) if d2[i] == r2]
-    if len(on) > 12:
-        return None
-    # λ > 0 on at least three contacts: the sum of every nonnegative barycentric triple
-    total = {i: fmpq(0) for i in on}
-    count = 0
-    for sub in combinations(on, 3):
-        lam = barycentric(c, [Q[i] for i in sub])
-        if lam is not None and all(v >= 0 for v in lam):
-            count += 1
-            for i, v in zip(sub, lam):
-                total[i] += v
-    if not count:
-        return None
-    lam = {i: v / count for i, v in total.items()}
-    if sum(1 for v in lam.values() if v > 0) < 3:
-        return None
-    return {"c": c, "r2": r2, "d2": d2, "on": on, "lam": lam, "face": None}
+    got = inscribed_support(pts.q, tri_idx, 12)
+    return None if got is None else {**got, "face": None}
 
 
 def _prove_edge(pts, hull, p, q, face):

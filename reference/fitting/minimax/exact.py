@@ -176,6 +176,44 @@ def carath_support(c, contacts, pts):
     return None, None
 
 
+def inscribed_support(Q, simplex, max_on: int):
+    """The exact certificate shared by the inscribed circle and sphere through ``dim + 1`` points, or None.
+
+    The centre is the simplex's circumcentre; no point may lie strictly inside
+    the circle or sphere; the points on it (at most ``max_on``) get
+    multipliers λ ≥ 0, the average of every nonnegative barycentric
+    representation of the centre by ``dim + 1`` of them, and at least
+    ``dim + 1`` must be positive (the centre strictly inside their simplex:
+    no small move of it gives a larger empty ball).  Returns
+    ``{"c", "r2", "d2", "on", "lam"}``.
+    """
+    dim = len(Q[0])
+    c = circumcentre([Q[i] for i in simplex])
+    if c is None or len(c) != dim:
+        return None
+    r2 = sq_dist(Q[simplex[0]], c)
+    d2 = [sq_dist(p, c) for p in Q]
+    if any(v < r2 for v in d2):
+        return None
+    on = [i for i in range(len(Q)) if d2[i] == r2]
+    if len(on) > max_on:
+        return None
+    total = {i: fmpq(0) for i in on}
+    count = 0
+    for sub in combinations(on, dim + 1):
+        lam = barycentric(c, [Q[i] for i in sub])
+        if lam is not None and all(v >= 0 for v in lam):
+            count += 1
+            for i, v in zip(sub, lam):
+                total[i] += v
+    if not count:
+        return None
+    lam = {i: v / count for i, v in total.items()}
+    if sum(1 for v in lam.values() if v > 0) < dim + 1:
+        return None
+    return {"c": c, "r2": r2, "d2": d2, "on": on, "lam": lam}
+
+
 def q_str(v: fmpq) -> str:
     """A certified lower bound of a rational ≥ 0 (3 significant digits), as :func:`lower_str` gives."""
     if v <= 0:
@@ -258,7 +296,7 @@ def lower_str(x) -> str:
     return format(Decimal(m).scaleb(e), "g") if m > 0 else "0"
 
 
-__all__ += ["carath_support", "q_str", "lower_str", "circumscribed"]
+__all__ += ["carath_support", "q_str", "lower_str", "circumscribed", "inscribed_support"]
 
 
 def circumscribed(points, *, dim: int, feature: str, digits: int):

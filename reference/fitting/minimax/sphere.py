@@ -27,16 +27,14 @@ seed 000_* §1 (the sphere and the orthogonal distance to it); seed 002_* §5.3
 """
 from __future__ import annotations
 
-from itertools import combinations
-
 import numpy as np
-from flint import arb, fmpq
+from flint import arb
 from scipy.spatial import ConvexHull, Delaunay, QhullError
 
 from ...errors import CertificationError, DegenerateDataError
 from ...numerics.arith import arb_precision
 from .common import ContactSolution
-from .exact import Publisher, barycentric, circumcentre, circumscribed, lower_str, q_str, read_points, sq_dist
+from .exact import Publisher, circumcentre, circumscribed, inscribed_support, lower_str, q_str, read_points
 from .radial import concentric_zone
 
 __all__ = ["SOLVERS", "minimum_circumscribed", "maximum_inscribed", "minimum_zone"]
@@ -128,31 +126,7 @@ def _search(x):
 
 def _prove(pts, tet):
     """Exact certificate of an inscribed sphere through four points: None if it fails."""
-    Q = pts.q
-    c = circumcentre([Q[i] for i in tet])
-    if c is None or len(c) != 3:
-        return None
-    r2 = sq_dist(Q[tet[0]], c)
-    d2 = [sq_dist(p, c) for p in Q]
-    if any(v < r2 for v in d2):
-        return None
-    on = [i for i in range(pts.n) if d2[i] == r2]
-    if len(on) > 10:
-        return None
-    total = {i: fmpq(0) for i in on}
-    count = 0
-    for sub in combinations(on, 4):
-        lam = barycentric(c, [Q[i] for i in sub])
-        if lam is not None and all(v >= 0 for v in lam):
-            count += 1
-            for i, v in zip(sub, lam):
-                total[i] += v
-    if not count:
-        return None
-    lam = {i: v / count for i, v in total.items()}
-    if sum(1 for v in lam.values() if v > 0) < 4:
-        return None
-    return {"c": c, "r2": r2, "d2": d2, "on": on, "lam": lam}
+    return inscribed_support(pts.q, tet, 10)
 
 
 def maximum_inscribed(points, *, digits: int = 30) -> ContactSolution:

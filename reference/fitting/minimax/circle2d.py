@@ -21,10 +21,11 @@ conditions are exact rationals (inscribed, circumscribed) or Arb balls
   starts, an exchange over the near-active points' 2+2, 3+1 and 1+3 contact
   patterns, and the winner's conditions proven (interlaced contacts appear
   as positive multipliers; four independent active constraints with positive
-  multipliers make it a strict local minimum).
-
-``minimum_zone`` is stated ``local``: the search covers the candidates named,
-but no exhaustive argument is checked in exact arithmetic.
+  multipliers make it a strict local minimum), and then global:
+  :mod:`._annulus2d` shows that no centre in the plane gives a narrower zone
+  (the far region by the points' minimum width, a ball about the centre by
+  the contacts' slopes, branch and bound between; ``local`` with a warning
+  when it cannot).
 
 References
 ----------
@@ -33,8 +34,6 @@ to a sphere, here its 2D section).
 """
 from __future__ import annotations
 
-from itertools import combinations
-
 import numpy as np
 from flint import arb, fmpq, fmpq_mat
 from scipy.spatial import ConvexHull, Delaunay, QhullError
@@ -42,8 +41,9 @@ from scipy.spatial import ConvexHull, Delaunay, QhullError
 from ...errors import CertificationError, DegenerateDataError
 from ...numerics.arith import arb_precision
 from .common import ContactSolution
+from ._annulus2d import global_certificate
 from ._delaunay2d import global_bound, verified_delaunay
-from .exact import Publisher, barycentric, circumcentre, circumscribed, lower_str, q_str, read_points, sq_dist
+from .exact import Publisher, circumcentre, circumscribed, inscribed_support, lower_str, q_str, read_points, sq_dist
 from .radial import concentric_zone
 
 __all__ = ["SOLVERS", "minimum_circumscribed", "maximum_inscribed", "minimum_zone"]
@@ -140,32 +140,8 @@ def _cross(o, a, b):
 
 def _prove_vertex(pts, tri_idx):
     """Exact certificate of an inscribed circle through three points: None if it fails."""
-    Q = pts.q
-    c = circumcentre([Q[i] for i in tri_idx])
-    if c is None:
-        return None
-    r2 = sq_dist(Q[tri_idx[0]], c)
-    d2 = [sq_dist(p, c) for p in Q]
-    if any(v < r2 for v in d2):
-        return None
-    on = [i for i in range(pts.n) if d2[i] == r2]
-    if len(on) > 12:
-        return None
-    # λ > 0 on at least three contacts: the sum of every nonnegative barycentric triple
-    total = {i: fmpq(0) for i in on}
-    count = 0
-    for sub in combinations(on, 3):
-        lam = barycentric(c, [Q[i] for i in sub])
-        if lam is not None and all(v >= 0 for v in lam):
-            count += 1
-            for i, v in zip(sub, lam):
-                total[i] += v
-    if not count:
-        return None
-    lam = {i: v / count for i, v in total.items()}
-    if sum(1 for v in lam.values() if v > 0) < 3:
-        return None
-    return {"c": c, "r2": r2, "d2": d2, "on": on, "lam": lam, "face": None}
+    got = inscribed_support(pts.q, tri_idx, 12)
+    return None if got is None else {**got, "face": None}
 
 
 def _prove_edge(pts, hull, p, q, face):
@@ -281,8 +257,10 @@ def maximum_inscribed(points, *, digits: int = 30) -> ContactSolution:
 # --------------------------------------------------------------------------- minimum zone
 
 def minimum_zone(points, *, digits: int = 30, seed: int = 0) -> ContactSolution:
-    """The narrowest annulus (two concentric circles) containing every point; a certified strict local minimum."""
-    return concentric_zone(points, dim=2, feature="circle2d", digits=digits, seed=seed, degenerate=_COLLINEAR)
+    """The narrowest annulus (two concentric circles) containing every point: a certified strict local minimum,
+    global when :mod:`._annulus2d` proves that no centre in the plane does better."""
+    return concentric_zone(points, dim=2, feature="circle2d", digits=digits, seed=seed, degenerate=_COLLINEAR,
+                           global_proof=global_certificate)
 
 
 SOLVERS = {

@@ -358,6 +358,8 @@ def fit(
                         f"{feature})")
         return _failure(feat, criterion, n, status, why, trace, coordinates)
     result = outcome[1]
+    if result["bounds"]:
+        warnings.extend(feat.result_warnings(result["parameters"], result["bounds"]))
     status = result.pop("status")
     message = result.pop("message")
     q_final = result.pop("q")

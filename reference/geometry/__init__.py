@@ -8,6 +8,8 @@ from .circle3d import FEATURE as _circle3d
 from .circle3d import PROJECTED as _circle3d_projected
 from .cone import FEATURE as _cone
 from .cylinder import FEATURE as _cylinder
+from .ellipse import FEATURE_QUADRATIC_FORM as _ellipse_qf
+from .ellipsoid import FEATURE_QUADRATIC_FORM as _ellipsoid_qf
 from .line2d import FEATURE as _line2d
 from .line3d import FEATURE as _line3d
 from .plane import FEATURE as _plane
@@ -32,6 +34,9 @@ _REGISTRY = {
     ("cylinder", "orthogonal"): _cylinder,
     ("cone", "orthogonal"): _cone,
     ("torus", "orthogonal"): _torus,
+    # seed 002 §6.1 (issue 15): the quadratic-form ellipse and ellipsoid
+    ("ellipse", "quadratic_form"): _ellipse_qf,
+    ("ellipsoid", "quadratic_form"): _ellipsoid_qf,
 }
 
 # range data given as polar triples (d, φ, θ) from a scanner at the origin

@@ -147,6 +147,10 @@ class Feature:
         """A sentence on why a fit near float64 ``q`` could not be certified, if the feature knows one."""
         return None
 
+    def result_warnings(self, parameters: dict, bounds: dict) -> list[str]:
+        """Sentences on what a published result certifies beyond its digits (none by default; the ellipse's near-circular case)."""
+        return []
+
     def known_parameters(self) -> dict:
         """Canonical entries held at known values, as decimal strings (none by default)."""
         return {}

@@ -105,7 +105,11 @@ ORIENTATIONS_2D = ("x", "y", "xy45", "random")
 # circle, and directional range data (errors along the scan rays from the origin)
 # the least-squares pairs the null-space method generates; the contact-based ones are built in datasets/contacts,
 # the exact criteria of seed 002 in reference.datasets.exact
-GENERATED_PAIRS = tuple((f, c) for f in FEATURES for c in CRITERIA[f] if (f, c) not in CONTACT_PAIRS and (f, c) not in EXACT)
+#: seed 002 §6.1's quadratic-form ellipse and ellipsoid (reference.datasets.quadric): the open suite and test runs
+QUADRIC_PAIRS = tuple((f, c) for f in FEATURES for c in CRITERIA[f] if f in ("ellipse", "ellipsoid")
+                      and c == "quadratic_form")
+GENERATED_PAIRS = tuple((f, c) for f in FEATURES for c in CRITERIA[f] if (f, c) not in CONTACT_PAIRS and (f, c) not in EXACT
+                        and (f, c) not in QUADRIC_PAIRS)
 #: the exact criteria of seed 002 (reference.datasets.exact): in the open suite and in test runs
 EXACT_PAIRS = tuple((f, c) for f in FEATURES for c in CRITERIA[f] if (f, c) in EXACT)
 
@@ -235,6 +239,14 @@ class Design:
                 raise InputError(
                     f"height data must be a graph: the orientation of a {self.feature} must be one of "
                     f"{', '.join(HEIGHT_ORIENTATIONS[self.feature])}, got {self.orientation!r}")
+        if self.feature in ("ellipse", "ellipsoid"):
+            if self.aspect is None or not 0 < self.aspect <= 1:
+                raise InputError(f"an {self.feature}'s aspect (smallest / largest semi-axis) must be in (0, 1], "
+                                 f"got {self.aspect!r}")
+            if self.feature == "ellipsoid" and (self.minor_ratio is None
+                                                or not self.aspect <= self.minor_ratio <= 1):
+                raise InputError(f"an ellipsoid's minor_ratio (middle / largest semi-axis) must be from its aspect "
+                                 f"to 1, got {self.minor_ratio!r}")
         if self.feature == "torus":
             m = self.minor_ratio
             if m is None or not 0 < m < 0.9:
@@ -849,11 +861,11 @@ def describe(design: Design) -> str:
     size_name = {
         "sphere": "radius", "circle2d": "radius", "circle3d": "radius", "cylinder": "radius",
         "cone": "radius", "torus": "major radius", "line2d": "length", "line3d": "length", "plane": "side",
-        "paraboloid": "side",
+        "paraboloid": "side", "ellipse": "major semi-axis", "ellipsoid": "major semi-axis",
     }[f]
     parts.append(f"{size_name} {_num(design.size)} mm")
     if design.extent_deg is not None and design.extent_deg < 360:
-        what = "cap of opening" if f == "sphere" else "arc of" if f in ("circle2d", "circle3d") else "sector of"
+        what = "cap of opening" if f in ("sphere", "ellipsoid") else "arc of" if f == "ellipse" else "arc of" if f in ("circle2d", "circle3d") else "sector of"
         parts.append(f"{what} {_num(design.extent_deg)} deg")
     if f == "cone":
         parts.append(f"apex angle {_num(design.apex_angle_deg)} deg")
@@ -861,9 +873,12 @@ def describe(design: Design) -> str:
         parts.append(f"minor radius {_num(design.minor_ratio)} of the major")
         if design.tube_extent_deg is not None and design.tube_extent_deg < 360:
             parts.append(f"{_num(design.tube_extent_deg)} deg around the tube")
+    if f in ("ellipse", "ellipsoid"):
+        ratios = ([design.minor_ratio] if f == "ellipsoid" else []) + [design.aspect]
+        parts.append(f"semi-axis ratios {', '.join(_num(r) for r in ratios)}")
     if design.curvature is not None:
         parts.append(f"curvature {_num(design.curvature)}")
-    if design.aspect is not None and design.aspect < 1:
+    if design.aspect is not None and design.aspect < 1 and f not in ("ellipse", "ellipsoid"):
         parts.append(f"a strip of aspect {_num(design.aspect)}")
     parts.append(f"{_num(design.position)} mm from the origin")
     parts.append(f"orientation {design.orientation}")
@@ -882,6 +897,10 @@ def generate_document(design: Design, *, id: str, suite: str, difficulty: str, d
     """
     from .dataset_file import points_sha256
 
+    if (design.feature, design.criterion) in QUADRIC_PAIRS:
+        from .quadric import quadric_document
+
+        return quadric_document(design, id=id, suite=suite, difficulty=difficulty, digits=digits)
     if (design.feature, design.criterion) in EXACT:
         from .exact import exact_document
 

@@ -59,6 +59,7 @@ from ..errors import InputError
 from .generate import (
     EXACT_PAIRS,
     GENERATED_PAIRS,
+    QUADRIC_PAIRS,
     GENERATOR_VERSION,
     ORIENTATIONS_2D,
     ORIENTATIONS_3D,
@@ -76,6 +77,8 @@ LEVELS = ("lower", "average", "higher")
 PER_LEVEL = 12
 #: datasets per level of each exact criterion of seed 002 (reference.datasets.exact)
 EXACT_PER_LEVEL = 4
+#: datasets per level of the quadratic-form ellipse and ellipsoid (reference.datasets.quadric)
+QUADRIC_PER_LEVEL = 4
 SUITES = ("open", "stress", "scale", "scanned", "nist")
 #: NIST's public reference pairs, shipped with the datasets (``datasets/nist-pairs``), read by the ``nist`` suite
 NIST_DIR = DATASETS_DIR / "nist-pairs"
@@ -277,6 +280,43 @@ def _design(feature, criterion, level, index, rng) -> Design:
     return Design(**kw)
 
 
+def quadric_design(feature, criterion, level, index, rng) -> Design:
+    """An ellipse or ellipsoid design: ``index`` 1–4 picks elongated, nearly round, a partial arc or cap, far away.
+
+    lower: full curves, moderate ratios, small noise; average: more noise, arcs from 120°; higher: few points,
+    short arcs (60–120°) and caps, ratios of 0.05–0.2 or within 1–2 per cent of round, large offsets.
+    """
+    d = 2 if feature == "ellipse" else 3
+    orients = ORIENTATIONS_2D if d == 2 else ORIENTATIONS_3D
+    kind = ("elongated", "round", "partial", "offset")[(index - 1) % 4]
+    kw = {"feature": feature, "criterion": criterion, "orientation": orients[index % len(orients)]}
+    kw["size"] = _sig(_loguniform(rng, 5, 200))
+    hard = level == "higher"
+    kw["position"] = round(rng.uniform(0, 100 if level == "lower" else 1000), 1)
+    if kind == "offset":
+        kw["position"] = round(rng.uniform(1e3, 1e4) if hard else rng.uniform(500, 2000), 1)
+    lo_n = 12 if d == 2 else 25
+    kw["n_points"] = int(rng.integers(lo_n, 40 if hard else 120))
+    kw["residual"] = _sig(_loguniform(rng, *{"lower": (1e-5, 1e-3), "average": (1e-4, 1e-2)}.get(level, (1e-3, 2e-2))), 2)
+    if kind == "elongated":
+        aspect = _sig(rng.uniform(0.05, 0.2) if hard else rng.uniform(0.2, 0.5), 2)
+    elif kind == "round":
+        aspect = _sig(1 - (rng.uniform(0.01, 0.02) if hard else rng.uniform(0.05, 0.1)), 3)
+    else:
+        aspect = _sig(rng.uniform(0.3, 0.8), 2)
+    kw["aspect"] = aspect
+    if d == 3:
+        kw["minor_ratio"] = _sig((1 + aspect) / 2 if kind != "round" else 1 - (1 - aspect) / 2, 3)
+    if kind == "partial":
+        # a short arc with large noise may have no bounded minimum: the hard arcs are short and precise
+        if hard:
+            kw["residual"] = _sig(_loguniform(rng, 1e-5, 1e-3), 2)
+        kw["extent_deg"] = _sig(rng.uniform(60, 120) if hard else rng.uniform(120, 240), 2)
+    kw["decimals"] = 5 if level != "higher" else 4
+    kw["seed"] = _seed(rng)
+    return Design(**kw)
+
+
 def scan_for(level, rng, *, max_points: int | None = None) -> ScanDesign:
     """A scan of the given level: the coarsest resolution setting that gives the wanted points.
 
@@ -314,6 +354,12 @@ def suite_entries(name: str) -> list[Entry]:
                 for i in range(1, per_level + 1):
                     id_ = f"{_stem(feature, criterion)}-{level}-{i:03d}"
                     out.append(Entry(id_, "open", level, _design(feature, criterion, level, i, _rng(id_))))
+        # seed 002 §6.1's ellipse and ellipsoid (issue 15): reference.datasets.quadric
+        for feature, criterion in QUADRIC_PAIRS:
+            for level in LEVELS:
+                for i in range(1, QUADRIC_PER_LEVEL + 1):
+                    id_ = f"{_stem(feature, criterion)}-{level}-{i:03d}".replace("_", "-")
+                    out.append(Entry(id_, "open", level, quadric_design(feature, criterion, level, i, _rng(id_))))
         # the contact-based criteria (issue 14): datasets by construction, reference.datasets.contacts
         from .contacts import CONSTRUCTIONS
         from .contacts.suite import contact_design

@@ -35,9 +35,14 @@ __all__ = ["EllipsoidQuadraticForm", "FEATURE_QUADRATIC_FORM", "RotationChart", 
 
 @dataclass(frozen=True)
 class RotationChart(Chart):
-    """The chart of a rotation: a float64 quaternion p₀ and the signs of the published axes rows."""
+    """The chart of a rotation: an integer quaternion p₀ and the signs of the published axes rows.
 
-    p0: tuple = (1.0, 0.0, 0.0, 0.0)
+    R(p) does not depend on the scale of p, so p₀ is a unit quaternion times 2⁴⁰ rounded to integers: every
+    backend converts an integer exactly, so the rotation the polish, Arb, the float64 intervals and the published
+    enclosure use is one and the same.
+    """
+
+    p0: tuple = (1 << 40, 0, 0, 0)
     signs: tuple = (1.0, 1.0, 1.0)
 
 
@@ -57,7 +62,7 @@ def _qmul(p, r):
 
 def quaternion_rotation(p0, omega, B, order):
     """R, [R_s], [[R_st]] for p = p₀ ⊗ (1, ω) as nested lists of backend numbers."""
-    P0 = [B.number(float(x)) for x in p0]
+    P0 = [B.number(int(x)) for x in p0]
     one, zero = B.number(1), B.number(0)
     p = _qmul(P0, [one] + list(omega))
     L = [_qmul(P0, [zero] + [one if i == s else zero for i in range(3)]) for s in range(3)]   # ∂p/∂ω_s
@@ -158,7 +163,7 @@ class EllipsoidQuadraticForm(QuadraticFormFeature):
         # the nearest rotation to R (its rows may be rounded): the polar factor
         U, _, Vt = np.linalg.svd(R)
         Rr = U @ Vt
-        return RotationChart(None, tuple(float(x) for x in quaternion_of(Rr)), tuple(signs))
+        return RotationChart(None, _integer_quaternion(quaternion_of(Rr)), tuple(signs))
 
     def from_canonical(self, params, chart):
         rows = np.array(params["axes"], float).reshape(3, 3)
@@ -177,8 +182,7 @@ class EllipsoidQuadraticForm(QuadraticFormFeature):
         q = np.asarray(q, dtype=float)
         if np.max(np.abs(q[3:6])) > 0.3:
             p = np.array(_qmul(list(chart.p0), [1.0] + list(q[3:6])), float)
-            p = p / np.linalg.norm(p)
-            new = RotationChart(None, tuple(float(x) for x in p), chart.signs)
+            new = RotationChart(None, _integer_quaternion(p / np.linalg.norm(p)), chart.signs)
             return np.concatenate([q[:3], [0.0, 0.0, 0.0], q[6:9]]), new
         return q, chart
 
@@ -188,6 +192,11 @@ class EllipsoidQuadraticForm(QuadraticFormFeature):
 
     def result_warnings(self, parameters, bounds):
         return self.near_round_warning(parameters, bounds, "axes")
+
+
+def _integer_quaternion(p) -> tuple:
+    """A float64 unit quaternion scaled by 2⁴⁰ and rounded to integers (see :class:`RotationChart`)."""
+    return tuple(int(round(float(x) * (1 << 40))) for x in p)
 
 
 def _F64():

@@ -37,7 +37,8 @@ DIFFERENT_ANSWER = "different answer"
 CHI2_DIFFERENT = 25
 #: free parameters of each feature's fit (its minimal parameterisation)
 FREE_PARAMETERS = {"sphere": 4, "circle2d": 3, "circle3d": 6, "line2d": 2, "line3d": 4, "plane": 3,
-                   "cylinder": 5, "cone": 6, "torus": 7, "paraboloid": 6}
+                   "cylinder": 5, "cone": 6, "torus": 7, "paraboloid": 6,
+                   "ellipse": 5, "ellipsoid": 9}
 
 
 def deviation_kind(feature: str, excess, reference_objective, n_points: int, known: int = 0):

@@ -262,6 +262,13 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
     docs/conventions.md, "Digits of agreement" and "Objective excess"; NIST StRD, "Certification Method & Definitions"
     (LRE); ISO 14253-1:2017.
     """
+    # --- hook: the quadratic-form ellipse and ellipsoid (issue 15) are scored by .quadric ---
+    from . import quadric as QF
+    if QF.handles(feature):
+        return QF.compare_quadric(feature, reference, submission, points, criterion=criterion, units=units,
+                                  coordinates=coordinates, mpe_length=mpe_length, mpe_angle=mpe_angle,
+                                  coverage_factor=coverage_factor)
+    # --- end of hook ---
     # the exact criteria (height, squared_lengths, quadratic_coefficients) and the paraboloid: .algebraic
     if A.handles(feature, criterion):
         return A.compare(feature, reference, submission, points, criterion=criterion, units=units,

@@ -89,6 +89,9 @@ FEATURE_SPECS = {
     "torus": (3, [("center", "normal", "major_radius", "minor_radius")]),
     # z = p1 x² + p2 xy + p3 y² + p4 x + p5 y + p6 (read by reference/compare/algebraic.py)
     "paraboloid": (3, [("coefficients",)]),
+    # seed 002 §6.1 (read by reference/compare/quadric.py): axes = the three principal directions' rows, 9 numbers
+    "ellipse": (2, [("center", "semi_axes", "axis")]),
+    "ellipsoid": (3, [("center", "semi_axes", "axes")]),
 }
 
 # The canonical names (docs/conventions.md) are each feature's first alternative.

@@ -1,0 +1,165 @@
+"""The quadratic-form ellipse and ellipsoid (seed 002 §6.1; docs/conventions.md, "Ellipses and ellipsoids")."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from mpmath import mp
+
+from reference.compare.core import compare_dataset
+from reference.datasets.dataset_file import DATASETS_DIR
+from reference.datasets.generate import Design
+from reference.datasets.quadric import construct_quadric, solve_quadratic_form
+from reference.errors import DegenerateDataError, InputError
+from reference.fitting.fit import fit
+from reference.geometry import get_feature
+from reference.geometry.base import Chart
+from reference.geometry.ellipsoid import RotationChart, _integer_quaternion, quaternion_of
+from reference.numerics.arith import MP
+from reference.numerics.numbers import fixed
+
+
+def _points(design):
+    with mp.workdps(60):
+        return [[fixed(x, design.decimals) for x in p] for p in construct_quadric(design, 60)]
+
+
+def _design(feature, **kw):
+    base = dict(feature=feature, criterion="quadratic_form", size=20.0, position=300.0, n_points=40,
+                aspect=0.5, residual=1e-3, orientation="random", decimals=5, seed=7)
+    if feature == "ellipsoid":
+        base.update(minor_ratio=0.75, n_points=60)
+    base.update(kw)
+    return Design(**base)
+
+
+def _start(r):
+    return {k: (np.array([float(x) for x in v])) for k, v in r.parameters.items()}
+
+
+CASES = [("ellipse", {}), ("ellipse", {"extent_deg": 100.0, "residual": 1e-4}), ("ellipse", {"aspect": 0.1}),
+         ("ellipsoid", {}), ("ellipsoid", {"extent_deg": 150.0, "residual": 1e-4}),
+         ("ellipsoid", {"aspect": 0.2, "minor_ratio": 0.5, "position": 5000.0})]
+
+
+@pytest.mark.parametrize("feature,kw", CASES)
+def test_certified_and_within_bounds_of_an_independent_100_digit_solve(feature, kw):
+    design = _design(feature, **kw)
+    pts = _points(design)
+    r = fit(feature, pts, criterion="quadratic_form")
+    assert r.status == "certified" and r.certified_digits >= 28
+    with mp.workdps(100):
+        ind = solve_quadratic_form(pts, 2 if feature == "ellipse" else 3, _start(r))
+        for key, vals in r.parameters.items():
+            for s, b, x in zip(vals, r.bounds[key], ind[key]):
+                assert abs(mp.mpf(s) - x) <= mp.mpf(b), (key, s, x, b)
+    assert list(r.parameters) == (["center", "semi_axes", "axis"] if feature == "ellipse"
+                                  else ["center", "semi_axes", "axes"])
+    semi = [float(x) for x in r.parameters["semi_axes"]]
+    assert semi == sorted(semi, reverse=True)
+
+
+def test_the_certificate_recovers_the_constructed_ellipse_without_noise():
+    design = _design("ellipse", residual=0.0, decimals=None, aspect=0.4, seed=3)
+    with mp.workdps(60):
+        pts = [[mp.nstr(x, 45) for x in p] for p in construct_quadric(design, 60)]
+    r = fit("ellipse", pts, criterion="quadratic_form")
+    assert r.status == "certified"
+    assert abs(float(r.parameters["semi_axes"][0]) - 20.0) < 1e-12
+    assert abs(float(r.parameters["semi_axes"][1]) - 8.0) < 1e-12
+
+
+def test_rigid_motion_moves_the_ellipse_with_its_points():
+    pts = _points(_design("ellipse", seed=11))
+    r1 = fit("ellipse", pts, criterion="quadratic_form")
+    # a quarter turn and a decimal shift are exact on decimal coordinates
+    moved = [[str(-mp.mpf(y) + 17), str(mp.mpf(x) - 250)] for x, y in pts]
+    moved = [[fixed(mp.mpf(a), 5) for a in p] for p in moved]
+    r2 = fit("ellipse", moved, criterion="quadratic_form")
+    with mp.workdps(50):
+        c1, c2 = [mp.mpf(x) for x in r1.parameters["center"]], [mp.mpf(x) for x in r2.parameters["center"]]
+        assert abs(c2[0] - (-c1[1] + 17)) < 1e-28 and abs(c2[1] - (c1[0] - 250)) < 1e-28
+        for a, b in zip(r1.parameters["semi_axes"], r2.parameters["semi_axes"]):
+            assert abs(mp.mpf(a) - mp.mpf(b)) < 1e-28
+        u1, u2 = [mp.mpf(x) for x in r1.parameters["axis"]], [mp.mpf(x) for x in r2.parameters["axis"]]
+        turned = [-u1[1], u1[0]]
+        assert min(abs(u2[0] - turned[0]) + abs(u2[1] - turned[1]), abs(u2[0] + turned[0]) + abs(u2[1] + turned[1])) < 1e-28
+
+
+def _q_and_chart(feature):
+    if feature == "ellipse":
+        return [mp.mpf("0.3"), mp.mpf("-0.2"), mp.mpf("0.7"), mp.mpf("5.1"), mp.mpf("2.3")], Chart(None)
+    p0 = _integer_quaternion(quaternion_of(np.array([[0.36, 0.48, -0.8], [-0.8, 0.6, 0], [0.48, 0.64, 0.6]])))
+    return ([mp.mpf("0.1"), mp.mpf("0.2"), mp.mpf("-0.3"), mp.mpf("0.05"), mp.mpf("-0.07"), mp.mpf("0.02"),
+             mp.mpf("6.1"), mp.mpf("3.2"), mp.mpf("1.7")], RotationChart(None, p0, (1.0, 1.0, -1.0)))
+
+
+@pytest.mark.parametrize("feature", ["ellipse", "ellipsoid"])
+def test_analytic_derivatives_match_numerical_ones_at_50_digits(feature):
+    feat = get_feature(feature, "quadratic_form")
+    rng = np.random.default_rng(5)
+    with mp.workdps(50):
+        q, chart = _q_and_chart(feature)
+        X = MP.array([[str(round(x, 6)) for x in row] for row in rng.normal(0, 3, (12, feat.dim))])
+        E, g, H = feat.system(q, chart, X, MP, 2)
+        p = len(q)
+
+        def E_at(*qq):
+            return feat.system(list(qq), chart, X, MP, 0)[0]
+
+        for i in range(p):
+            gi = mp.diff(E_at, q, tuple(1 if j == i else 0 for j in range(p)))
+            assert abs(gi - g[i]) <= mp.mpf(10) ** -35 * (1 + abs(gi))
+            for j in range(p):
+                hij = mp.diff(lambda *qq: feat.system(list(qq), chart, X, MP, 1)[1][i], q,
+                              tuple(1 if k == j else 0 for k in range(p)))
+                assert abs(hij - H[i, j]) <= mp.mpf(10) ** -35 * (1 + abs(hij))
+        # ∂F/∂x_i (the sensitivities' right-hand side) against differences in one point's coordinates
+        B = feat.mixed(q, chart, X, MP)
+        for d in range(feat.dim):
+            def F_at(t, d=d):
+                Y = X.copy()
+                Y[3, d] = Y[3, d] + t
+                return feat.system(q, chart, Y, MP, 1)[1]
+            num = [mp.diff(lambda t: F_at(t)[k], 0) for k in range(p)]
+            for k in range(p):
+                assert abs(num[k] - B[3, k, d]) <= mp.mpf(10) ** -35 * (1 + abs(num[k]))
+
+
+def test_degenerate_data_get_one_sentence():
+    with pytest.raises(InputError, match="at least 5 points"):
+        fit("ellipse", [["0", "0"], ["1", "0"], ["0", "1"], ["2", "3"]], criterion="quadratic_form")
+    with pytest.raises(DegenerateDataError, match="collinear"):
+        fit("ellipse", [[str(i), str(2 * i)] for i in range(8)], criterion="quadratic_form")
+    hyperbola = [[str(t), str(round(1 / t, 6))] for t in (0.5, 0.8, 1, 1.5, 2, 3, -0.5, -1, -2, -3)]
+    with pytest.raises(DegenerateDataError, match="not an ellipse"):
+        fit("ellipse", hyperbola, criterion="quadratic_form")
+    with pytest.raises(DegenerateDataError, match="coplanar"):
+        fit("ellipsoid", [[str(math.cos(t)), str(math.sin(t)), "1"] for t in np.linspace(0, 6, 12)],
+            criterion="quadratic_form")
+
+
+def test_a_nearly_circular_ellipse_says_what_is_certified():
+    design = _design("ellipse", aspect=0.99999, residual=1e-6, decimals=8, seed=2, n_points=30)
+    r = fit("ellipse", _points(design), criterion="quadratic_form")
+    assert r.status in ("certified", "uncertified")
+    assert any("the centre and semi-axes are certified" in w for w in r.warnings), r.warnings
+
+
+@pytest.mark.parametrize("name", ["ellipse-quadratic-form-higher-003", "ellipsoid-quadratic-form-average-002"])
+def test_scoring_the_reference_against_itself_and_a_perturbed_result(name):
+    ds = json.loads((DATASETS_DIR / "open" / f"{name}.json").read_text())
+    same = compare_dataset(ds, {"feature": ds["feature"], "parameters": ds["reference"]["parameters"]})
+    assert all(m.value == 0 for m in same.measures.values()) and same.objective_excess == 0
+    params = {k: list(v) for k, v in ds["reference"]["parameters"].items()}
+    params["center"][0] = str(mp.mpf(params["center"][0]) + mp.mpf("1e-6"))
+    c = compare_dataset(ds, {"feature": ds["feature"], "parameters": params})
+    sep = c.measures["separation"]
+    assert abs(sep.value - mp.mpf("1e-6")) <= sep.bound
+    assert c.objective_excess > 0
+    names = {"separation", "tilt", "semi_axis_1", "semi_axis_2"} if ds["feature"] == "ellipse" else \
+        {"separation", "tilt_1", "tilt_2", "tilt_3", "semi_axis_1", "semi_axis_2", "semi_axis_3"}
+    assert set(c.measures) == names
+    assert c.measures["semi_axis_1"].value == 0

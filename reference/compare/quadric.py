@@ -31,9 +31,12 @@ from .points import PreparedPoints, prepare
 from .submission import read_value
 from .uncertainty import UNDECIDED, decide, overall, standard_uncertainty
 
-__all__ = ["handles", "compare_quadric", "parse_quadric", "NAMES"]
+__all__ = ["handles", "compare_quadric", "parse_quadric", "NAMES", "MEASURE_NAMES"]
 
 NAMES = {"ellipse": ("center", "semi_axes", "axis"), "ellipsoid": ("center", "semi_axes", "axes")}
+#: the measures reported, in order (the catalogue lists them)
+MEASURE_NAMES = {"ellipse": ("separation", "tilt", "semi_axis_1", "semi_axis_2"),
+                 "ellipsoid": ("separation", "tilt_1", "tilt_2", "tilt_3", "semi_axis_1", "semi_axis_2", "semi_axis_3")}
 _DIM = {"ellipse": 2, "ellipsoid": 3}
 
 

@@ -22,6 +22,10 @@ PARAMETER_TEXT = {
     "major_radius": ("length", "Distance from the torus centre to the centre of its tube."),
     "minor_radius": ("length", "Radius of the torus tube."),
     "apex_angle_deg": ("angle", "Full apex angle of the cone, in degrees."),
+    "semi_axes": ("length", "The ellipse's or ellipsoid's semi-axes, largest first."),
+    "axis": ("direction", "The ellipse's major axis (the direction of its largest semi-axis); its sign is free."),
+    "axes": ("direction", "The ellipsoid's three unit principal directions as rows, one after another (9 numbers), "
+                          "in the order of the semi-axes; each sign is free."),
     "coefficients": ("coefficients", "The paraboloid's [p1, p2, p3, p4, p5, p6] of z = p1 x² + p2 xy + p3 y² + p4 x "
                                      "+ p5 y + p6, in the data's own coordinates."),
 }

@@ -59,7 +59,9 @@ PREPARED = PreparedCache()
 
 def measures_for(feature: str) -> list[str]:
     """The comparison measures reported for a feature."""
-    return list(C.MEASURES.get(feature, ()))
+    from reference.compare.quadric import MEASURE_NAMES   # the quadratic-form ellipse and ellipsoid (issue 15)
+
+    return list(C.MEASURES.get(feature) or MEASURE_NAMES.get(feature, ()))
 
 
 def plain(x):

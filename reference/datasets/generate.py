@@ -411,13 +411,15 @@ def _feet(design, draws, origin):
     name = design.feature
     n = design.n_points
     size = _mpf(design.size)
-    dim = 2 if name in ("circle2d", "line2d") else 3
+    dim = 2 if name in ("circle2d", "line2d", "ellipse") else 3
     d = _direction(design, draws["direction"], dim)
     j1, j2, perm = draws["j1"], draws["j2"], draws["perm"]
     lhs2 = [(perm[i] + mp.mpf(float(j2[i]))) / n for i in range(n)]   # Latin-hypercube second coordinate
     start = mp.mpf(draws["start"])
     zero = [mp.mpf(0)] * dim
     feet, normals = [], []
+    if name in ("ellipse", "ellipsoid"):
+        return _ellipse_feet(design, draws, d, n, size, j1, lhs2, start)
     if name == "circle2d":
         for b in _arc_angles(n, j1, start, design.extent_deg or 360):
             u = [mp.cos(b), mp.sin(b)]
@@ -516,6 +518,43 @@ def _feet(design, draws, origin):
             truth = {"center": zero, "normal": _orient(d), "major_radius": size, "minor_radius": rho}
         else:  # pragma: no cover - every registered feature is handled above
             raise GenerationError(f"the generator has no construction for a {name}")
+    return feet, normals, truth, size
+
+
+def _ellipse_feet(design, draws, d, n, size, j1, lhs2, start):
+    """Feet, unit normals and truth of an ellipse (major axis d) or ellipsoid (major axis d, the others rolled).
+
+    The ellipse's points are at parameter angles over the arc (x = a cos β, b sin β in its frame); the
+    ellipsoid's over a cap of opening ``extent_deg`` about its major axis (or the whole surface), stratified in
+    the cosine and the azimuth.  The normal at x is ∝ (x_j / e_j²).
+    """
+    zero = [mp.mpf(0)] * len(d)
+    if design.feature == "ellipse":
+        frame = [d, [-d[1], d[0]]]
+        semi = [size, size * _mpf(design.aspect)]
+        params = [[mp.cos(b), mp.sin(b)] for b in _arc_angles(n, j1, start, design.extent_deg or 360)]
+    else:
+        e1, e2 = _basis(d, mp.mpf(draws["roll"]))
+        frame = [d, e1, e2]
+        semi = [size, size * _mpf(design.minor_ratio), size * _mpf(design.aspect)]
+        cmin = mp.cos(mp.radians(_mpf(design.extent_deg or 360) / 2)) if (design.extent_deg or 360) < 360 else -1
+        params = []
+        for i in range(n):
+            ct = 1 - (1 - cmin) * (i + mp.mpf(float(j1[i]))) / n
+            st = mp.sqrt(max(mp.mpf(0), 1 - ct**2))
+            az = 2 * mp.pi * lhs2[i]
+            params.append([ct, st * mp.cos(az), st * mp.sin(az)])
+    feet, normals = [], []
+    for u in params:
+        loc = [semi[j] * u[j] for j in range(len(semi))]
+        nl = _unit([loc[j] / semi[j] ** 2 for j in range(len(semi))])
+        feet.append([mp.fsum(frame[j][r] * loc[j] for j in range(len(semi))) for r in range(len(d))])
+        normals.append([[mp.fsum(frame[j][r] * nl[j] for j in range(len(semi))) for r in range(len(d))]])
+    truth = {"center": zero, "semi_axes": semi}
+    if design.feature == "ellipse":
+        truth["axis"] = _orient(d)
+    else:
+        truth["axes"] = [x for f in frame for x in _orient(f)]
     return feet, normals, truth, size
 
 
@@ -937,6 +976,8 @@ def generate_document(design: Design, *, id: str, suite: str, difficulty: str, d
                 scale = max(max(abs(x) for x in v), extent)
             elif k == feat.direction_entry:
                 scale = mp.mpf(1)
+            elif isinstance(v, list):         # an ellipse's semi-axes: scaled as the fit scales them
+                scale = max(abs(x) for x in v) or extent
             else:
                 scale = abs(v) or extent
             true_params[k] = _entry_strings(v, scale)

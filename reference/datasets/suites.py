@@ -77,8 +77,8 @@ LEVELS = ("lower", "average", "higher")
 PER_LEVEL = 12
 #: datasets per level of each exact criterion of seed 002 (reference.datasets.exact)
 EXACT_PER_LEVEL = 4
-#: datasets per level of the quadratic-form ellipse and ellipsoid (reference.datasets.quadric)
-QUADRIC_PER_LEVEL = 4
+#: datasets per level of the quadratic-form ellipse and ellipsoid (reference.datasets.quadric): 3 of each kind
+QUADRIC_PER_LEVEL = 12
 SUITES = ("open", "stress", "scale", "scanned", "nist")
 #: NIST's public reference pairs, shipped with the datasets (``datasets/nist-pairs``), read by the ``nist`` suite
 NIST_DIR = DATASETS_DIR / "nist-pairs"
@@ -172,8 +172,17 @@ def example_design(feature: str, criterion: str = "orthogonal", **overrides) -> 
     return Design(**kw)
 
 
+#: the ellipse and ellipsoid take their own designs (quadric_design), in the open suite only
+_QUADRIC_FEATURES = ("ellipse", "ellipsoid")
+
+
 def _pairs():
-    return list(GENERATED_PAIRS)
+    return [(f, c) for f, c in GENERATED_PAIRS if f not in _QUADRIC_FEATURES]
+
+
+def _quadric_pairs():
+    """The ellipse's and ellipsoid's (feature, criterion) pairs: orthogonal (null-space) and quadratic_form."""
+    return [(f, c) for f, c in GENERATED_PAIRS if f in _QUADRIC_FEATURES] + list(QUADRIC_PAIRS)
 
 
 def _stem(feature, criterion):
@@ -311,8 +320,8 @@ def quadric_design(feature, criterion, level, index, rng) -> Design:
         # a short arc with large noise may have no bounded minimum: the hard arcs are short and precise
         if hard:
             kw["residual"] = _sig(_loguniform(rng, 1e-5, 1e-3), 2)
-        kw["extent_deg"] = _sig(rng.uniform(60, 120) if hard else rng.uniform(120, 240), 2)
-    kw["decimals"] = 5 if level != "higher" else 4
+        kw["extent_deg"] = _sig(rng.uniform(80, 120) if hard else rng.uniform(120, 240), 2)
+    kw["decimals"] = 5 if level != "higher" or kind == "partial" else 4
     kw["seed"] = _seed(rng)
     return Design(**kw)
 
@@ -355,7 +364,7 @@ def suite_entries(name: str) -> list[Entry]:
                     id_ = f"{_stem(feature, criterion)}-{level}-{i:03d}"
                     out.append(Entry(id_, "open", level, _design(feature, criterion, level, i, _rng(id_))))
         # seed 002 §6.1's ellipse and ellipsoid (issue 15): reference.datasets.quadric
-        for feature, criterion in QUADRIC_PAIRS:
+        for feature, criterion in _quadric_pairs():
             for level in LEVELS:
                 for i in range(1, QUADRIC_PER_LEVEL + 1):
                     id_ = f"{_stem(feature, criterion)}-{level}-{i:03d}".replace("_", "-")

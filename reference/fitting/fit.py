@@ -358,8 +358,6 @@ def fit(
                         f"{feature})")
         return _failure(feat, criterion, n, status, why, trace, coordinates)
     result = outcome[1]
-    if result["bounds"]:
-        warnings.extend(feat.result_warnings(result["parameters"], result["bounds"]))
     status = result.pop("status")
     message = result.pop("message")
     q_final = result.pop("q")
@@ -372,6 +370,9 @@ def fit(
     resolution = max(bounds, default=0.0) * max(float(np.max(np.abs(X))), 1.0)
     cov, names, sig, src, cond = sensitivity.canonical_covariance(feat, q_final, chart, centred, sigma,
                                                                   mp.mpf(result["objective"]), resolution)
+    if result["bounds"]:
+        # what the digits alone do not say (the ellipse's and ellipsoid's nearly equal semi-axes)
+        warnings.extend(feat.result_warnings(result["parameters"], result["bounds"], cov, names))
     if src == "residuals" and sig == 0:
         warnings.append("the residuals vanish within the certified precision, so the noise estimated from them "
                         "and the covariance are 0; state a coordinate uncertainty (sigma) for a covariance")

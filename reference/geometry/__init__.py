@@ -8,7 +8,9 @@ from .circle3d import FEATURE as _circle3d
 from .circle3d import PROJECTED as _circle3d_projected
 from .cone import FEATURE as _cone
 from .cylinder import FEATURE as _cylinder
+from .ellipse import FEATURE as _ellipse
 from .ellipse import FEATURE_QUADRATIC_FORM as _ellipse_qf
+from .ellipsoid import FEATURE as _ellipsoid
 from .ellipsoid import FEATURE_QUADRATIC_FORM as _ellipsoid_qf
 from .line2d import FEATURE as _line2d
 from .line3d import FEATURE as _line3d
@@ -34,7 +36,9 @@ _REGISTRY = {
     ("cylinder", "orthogonal"): _cylinder,
     ("cone", "orthogonal"): _cone,
     ("torus", "orthogonal"): _torus,
-    # seed 002 §6.1 (issue 15): the quadratic-form ellipse and ellipsoid
+    # seed 002 §6 (issue 15): the ellipse and ellipsoid by geometric distances, and by §6.1's quadratic form
+    ("ellipse", "orthogonal"): _ellipse,
+    ("ellipsoid", "orthogonal"): _ellipsoid,
     ("ellipse", "quadratic_form"): _ellipse_qf,
     ("ellipsoid", "quadratic_form"): _ellipsoid_qf,
 }

@@ -147,8 +147,11 @@ class Feature:
         """A sentence on why a fit near float64 ``q`` could not be certified, if the feature knows one."""
         return None
 
-    def result_warnings(self, parameters: dict, bounds: dict) -> list[str]:
-        """Sentences on what a published result certifies beyond its digits (none by default; the ellipse's near-circular case)."""
+    def result_warnings(self, parameters: dict, bounds: dict, covariance, names) -> list[str]:
+        """Sentences on what a published result means beyond its digits (none by default; the ellipse's near-circular case).
+
+        ``covariance`` is the published canonical covariance (nested lists), ``names`` its rows' entries.
+        """
         return []
 
     def known_parameters(self) -> dict:

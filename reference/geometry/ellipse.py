@@ -19,8 +19,9 @@ import numpy as np
 
 from ..numerics.arith import F64
 from .quadric import QuadraticFormFeature, rotation_chart
+from .quadric_distance import OrthogonalQuadricMixin
 
-__all__ = ["EllipseQuadraticForm", "FEATURE_QUADRATIC_FORM", "rotation2"]
+__all__ = ["EllipseQuadraticForm", "EllipseOrthogonal", "FEATURE", "FEATURE_QUADRATIC_FORM", "rotation2"]
 
 
 def rotation2(theta, B, order):
@@ -49,6 +50,9 @@ class EllipseQuadraticForm(QuadraticFormFeature):
     not_ellipse_sentence = ("the points' algebraic conic is a hyperbola or parabola, not an ellipse, "
                             "so they do not determine an ellipse")
 
+    def rotation(self, q, chart, B, order):
+        return rotation2(q[2], B, order)
+
     def naive(self, q, chart, B, order):
         R, dR, d2R = rotation2(q[2], B, order)
         return rotation_chart(q, 2, 1, R, dR, d2R, B, order)
@@ -74,8 +78,20 @@ class EllipseQuadraticForm(QuadraticFormFeature):
         return {"center": np.asarray(center, float), "semi_axes": np.asarray(semi, float),
                 "axis": np.asarray(V[:, 0], float)}
 
-    def result_warnings(self, parameters, bounds):
-        return self.near_round_warning(parameters, bounds, "axis")
+    def result_warnings(self, parameters, bounds, covariance, names):
+        return self.near_round_warning(parameters, bounds, covariance, names, "axis")
 
 
 FEATURE_QUADRATIC_FORM = EllipseQuadraticForm()
+
+
+class EllipseOrthogonal(OrthogonalQuadricMixin, EllipseQuadraticForm):
+    """The 2D ellipse fitted by geometric (orthogonal) distances: :mod:`reference.geometry.quadric_distance`.
+
+    The same parameters, charts and conventions as the quadratic-form ellipse; its float64 solution is the start.
+    """
+
+    quadratic_form_feature = FEATURE_QUADRATIC_FORM
+
+
+FEATURE = EllipseOrthogonal()

@@ -29,8 +29,9 @@ import numpy as np
 
 from .base import Chart
 from .quadric import QuadraticFormFeature, rotation_chart
+from .quadric_distance import OrthogonalQuadricMixin
 
-__all__ = ["EllipsoidQuadraticForm", "FEATURE_QUADRATIC_FORM", "RotationChart", "quaternion_rotation"]
+__all__ = ["EllipsoidQuadraticForm", "EllipsoidOrthogonal", "FEATURE", "FEATURE_QUADRATIC_FORM", "RotationChart", "quaternion_rotation"]
 
 
 @dataclass(frozen=True)
@@ -126,6 +127,9 @@ class EllipsoidQuadraticForm(QuadraticFormFeature):
     not_ellipse_sentence = ("the points' algebraic quadric is not an ellipsoid (a hyperboloid, paraboloid or "
                             "cylinder), so they do not determine an ellipsoid")
 
+    def rotation(self, q, chart, B, order):
+        return quaternion_rotation(chart.p0, q[3:6], B, order)
+
     def naive(self, q, chart, B, order):
         R, dR, d2R = quaternion_rotation(chart.p0, q[3:6], B, order)
         return rotation_chart(q, 3, 3, R, dR, d2R, B, order)
@@ -190,8 +194,8 @@ class EllipsoidQuadraticForm(QuadraticFormFeature):
         return {"center": np.asarray(center, float), "semi_axes": np.asarray(semi, float),
                 "axes": np.asarray(V, float).T.ravel()}
 
-    def result_warnings(self, parameters, bounds):
-        return self.near_round_warning(parameters, bounds, "axes")
+    def result_warnings(self, parameters, bounds, covariance, names):
+        return self.near_round_warning(parameters, bounds, covariance, names, "axes")
 
 
 def _integer_quaternion(p) -> tuple:
@@ -205,3 +209,15 @@ def _F64():
 
 
 FEATURE_QUADRATIC_FORM = EllipsoidQuadraticForm()
+
+
+class EllipsoidOrthogonal(OrthogonalQuadricMixin, EllipsoidQuadraticForm):
+    """The ellipsoid fitted by geometric (orthogonal) distances: :mod:`reference.geometry.quadric_distance`.
+
+    The same parameters, charts and conventions as the quadratic-form ellipsoid; its float64 solution is the start.
+    """
+
+    quadratic_form_feature = FEATURE_QUADRATIC_FORM
+
+
+FEATURE = EllipsoidOrthogonal()

@@ -254,30 +254,60 @@ class QuadraticFormFeature(Feature):
         p = self.canonical_f64(q, chart)
         size = max(float(np.max(np.abs(X))), 1e-300)
         semi = np.atleast_1d(p["semi_axes"])
+        if np.min(semi) > 0 and np.max(semi) - np.min(semi) <= 1e-9 * np.max(semi):
+            return (f"the semi-axes are equal to {np.max(semi):.3g} within 1e-9 of their length: the points lie "
+                    f"on a {'circle' if self.dim == 2 else 'sphere'}, whose axes are undefined (fit a "
+                    f"{'circle2d' if self.dim == 2 else 'sphere'} instead)")
         if np.max(semi) > 1e6 * size:
             return (f"a semi-axis grew to {np.max(semi):.3g}, far beyond the data's extent {size:.3g}: "
                     f"the points may lie too close to a line or plane, or to a hyperbola, for a bounded {self.name}")
         return None
 
-    def near_round_warning(self, parameters: dict, bounds: dict, direction: str) -> list[str]:
-        """A sentence on what is certified when semi-axes nearly coincide (the rotation is then poorly determined)."""
+    #: a principal direction whose standard uncertainty exceeds this (rad) is called poorly determined by the data
+    AXIS_UNCERTAINTY = 0.01
+    #: semi-axes closer than this (relative) count as nearly equal
+    NEARLY_ROUND = 0.05
+
+    def near_round_warning(self, parameters: dict, bounds: dict, covariance, names, direction: str) -> list[str]:
+        """Sentences on what nearly equal semi-axes leave determined.
+
+        Two things can go wrong there.  The data may hardly determine the axes: the minimiser of the exact points
+        is still certified, but the covariance gives the direction a standard uncertainty above
+        :data:`AXIS_UNCERTAINTY` (the noise turns it freely), so a result's tilt says little.  Or the certificate
+        itself may be looser for the axes than for the rest (digits counted as the fit counts them: the centre
+        against the larger of its magnitude and the largest semi-axis, the extent's stand-in; the semi-axes
+        against their own size; directions against 1).
+        """
+        out = []
+        semi_ = [float(s) for s in parameters["semi_axes"]]
+        close_ = min(abs(semi_[i] - semi_[i + 1]) / semi_[i] for i in range(len(semi_) - 1))
+        what_ = "the major axis" if self.dim == 2 else "the principal axes"
+        if covariance:
+            idx = [i for i, n in enumerate(names) if n.startswith(direction + "[")]
+            rows = [idx] if self.dim == 2 else [idx[3 * m : 3 * m + 3] for m in range(3)]
+            sd = max(math.sqrt(max(sum(covariance[i][i] for i in r), 0.0)) for r in rows)
+            if math.isfinite(sd) and sd > self.AXIS_UNCERTAINTY and close_ < self.NEARLY_ROUND:
+                out.append(f"the semi-axes differ by only {close_:.2e} of their length, so the data hardly "
+                           f"determine {what_}: the covariance gives {'it' if self.dim == 2 else 'them'} a standard "
+                           f"uncertainty of {sd:.2g} rad, although the minimiser of these exact points is certified; "
+                           f"the centre and semi-axes are determined far better, and a result's tilt says little here")
         semi = [float(s) for s in parameters["semi_axes"]]
-        dirs = bounds[direction]
-        worst_dir = max(float(b) for b in dirs)
-        rel = [abs(semi[i] - semi[i + 1]) / semi[i] for i in range(len(semi) - 1)]
-        close = min(rel)
-        if close > 1e-3 and worst_dir < 1e-12:
-            return []
-        others = []
-        for key in ("center", "semi_axes"):
-            val, b = parameters[key], bounds[key]
-            scale = max(max(abs(float(x)) for x in val), 1e-300)
-            others.append((key, math.floor(math.log10(scale / max(float(x) for x in b))) if max(float(x) for x in b) > 0
-                           else 99))
-        digits = min(d for _, d in others)
-        what = "the major axis" if self.dim == 2 else "the principal axes"
-        return [f"the semi-axes differ by only {close:.2e} of their length, so {what} is poorly determined "
-                f"(bound {worst_dir:.1e}); the centre and semi-axes are certified to {digits} significant digits"]
+        worst_dir = max(float(b) for b in bounds[direction])
+        close = min(abs(semi[i] - semi[i + 1]) / semi[i] for i in range(len(semi) - 1))
+
+        def digits(key, scale):
+            b = max(float(x) for x in bounds[key])
+            return math.floor(math.log10(scale / b)) if b > 0 else 99
+
+        centre_scale = max(max(abs(float(x)) for x in parameters["center"]), semi[0])
+        rest = min(digits("center", centre_scale), digits("semi_axes", min(semi)))
+        axes_digits = math.floor(-math.log10(worst_dir)) if worst_dir > 0 else 99
+        if axes_digits >= rest - 3:
+            return out
+        what = "the major axis is" if self.dim == 2 else "the principal axes are"
+        return out + [f"the semi-axes differ by only {close:.2e} of their length, so {what} poorly determined "
+                f"(bound {worst_dir:.1e}, {axes_digits} digits); the centre and semi-axes are certified to "
+                f"{rest} significant digits"]
 
 
 def algebraic_quadric(X: np.ndarray):

@@ -64,11 +64,10 @@ def blind_dataset(*, feature: str, criterion: str, difficulty: str, seed: int, d
             except GenerationError as exc:
                 last = exc
         raise last
-    from reference.datasets.generate import QUADRIC_PAIRS
     from reference.datasets.suites import quadric_design
 
     for attempt in range(ATTEMPTS):
-        if (feature, criterion) in QUADRIC_PAIRS:   # the quadratic-form ellipse and ellipsoid (issue 15)
+        if feature in ("ellipse", "ellipsoid"):   # issue 15: their own designs (both criteria)
             design = quadric_design(feature, criterion, difficulty, int(rng.integers(1, 5)), rng)
         else:
             design = _design(feature, criterion, difficulty, int(rng.integers(0, 2**31 - 1)), rng)

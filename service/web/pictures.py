@@ -96,6 +96,19 @@ def _draw_feature(ax, feature, p, P):
         Y = a[1] + gu * u[1] + gv * v[1]
         Z = a[2] + gu * u[2] + gv * v[2]
         ax.plot_wireframe(X, Y, Z, color="C3", lw=0.5, alpha=0.7)
+    elif feature == "ellipse":
+        c, (a, b), u = _vec(p["center"]), [float(x) for x in p["semi_axes"]], _unit(_vec(p["axis"]))
+        w = np.array([-u[1], u[0]])
+        curve = c + a * np.outer(np.cos(s), u) + b * np.outer(np.sin(s), w)
+        ax.plot(curve[:, 0], curve[:, 1], color="C3", lw=1.2, label="reference")
+    elif feature == "ellipsoid":
+        c, semi = _vec(p["center"]), [float(x) for x in p["semi_axes"]]
+        rows = _vec(p["axes"]).reshape(3, 3)
+        rows = rows / np.linalg.norm(rows, axis=1)[:, None]
+        uu, vv = np.meshgrid(np.linspace(0, 2 * np.pi, 25), np.linspace(0, np.pi, 13))
+        loc = [semi[0] * np.cos(uu) * np.sin(vv), semi[1] * np.sin(uu) * np.sin(vv), semi[2] * np.cos(vv)]
+        X, Y, Z = (c[k] + sum(loc[m] * rows[m][k] for m in range(3)) for k in range(3))
+        ax.plot_wireframe(X, Y, Z, color="C3", lw=0.4, alpha=0.6)
     elif feature in ("cylinder", "cone"):
         a, n = _vec(p["point"]), _unit(_vec(p["direction"]))
         u, v = _frame(n)

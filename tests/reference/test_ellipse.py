@@ -141,11 +141,24 @@ def test_degenerate_data_get_one_sentence():
             criterion="quadratic_form")
 
 
-def test_a_nearly_circular_ellipse_says_what_is_certified():
+def test_a_nearly_circular_ellipse_says_what_is_determined():
+    """The exact points' minimiser is certified, but the noise turns the axis of a nearly round ellipse freely."""
     design = _design("ellipse", aspect=0.99999, residual=1e-6, decimals=8, seed=2, n_points=30)
     r = fit("ellipse", _points(design), criterion="quadratic_form")
-    assert r.status in ("certified", "uncertified")
-    assert any("the centre and semi-axes are certified" in w for w in r.warnings), r.warnings
+    assert r.status == "certified"
+    assert any("the data hardly determine the major axis" in w for w in r.warnings), r.warnings
+    elongated = fit("ellipse", _points(_design("ellipse", seed=2)), criterion="quadratic_form")
+    assert not any("hardly determine" in w for w in elongated.warnings)
+
+
+def test_points_on_a_circle_are_refused_with_the_reason():
+    # twelve points exactly on the circle of radius 5 about (3, 1): the minimiser is that circle, whose axis is free
+    on = [(5, 0), (0, 5), (-5, 0), (0, -5)] + [(sx * a, sy * b) for a, b in ((3, 4), (4, 3)) for sx in (1, -1)
+                                               for sy in (1, -1)]
+    pts = [[str(3 + x), str(1 + y)] for x, y in on]
+    r = fit("ellipse", pts, criterion="quadratic_form")
+    assert r.status != "certified"
+    assert "the points lie on a circle" in r.message
 
 
 @pytest.mark.parametrize("name", ["ellipse-quadratic-form-higher-003", "ellipsoid-quadratic-form-average-002"])

@@ -176,6 +176,7 @@ class FitCreate(BaseModel):
     criterion: str = Field(default="orthogonal", description="Fit criterion: 'orthogonal'; 'projected' (circle3d); "
                            "'directional' (sphere); 'height' (line2d, plane, paraboloid: vertical offsets); "
                            "'squared_lengths' or 'quadratic_coefficients' (circle2d, sphere: algebraic fits); "
+                           "'quadratic_form' (ellipse, ellipsoid: the algebraic residual of the ellipse's equation); "
                            "'minimum_zone', 'minimum_circumscribed', 'maximum_inscribed' where GET /v1/features lists them. "
                            "See /conventions, 'Fit criteria'.")
     points: list[list[Number]] = Field(description="The points; each a list of 2 or 3 coordinates (or, with coordinates 'polar', the range readings d, phi, theta), taken as exact decimals.")

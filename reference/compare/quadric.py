@@ -11,9 +11,11 @@ Measures, each with a guaranteed bound and a verdict as for the other features:
   inequality, so asin(ε) bounds each side's contribution;
 * ``semi_axis_1`` … : the semi-axis differences |a_T − a_R|, bounded by the entries' own bounds.
 
-The objective excess (E_T − E_R)/E_R of the criterion, E = Σ[(x − c)ᵀ A (x − c) − 1]² with
-A = Σ_m u_m u_mᵀ / (a_m² |u_m|²) (the minor axis of an ellipse is the major one turned by 90°), is evaluated in
-mpmath at 60 digits from the exact decimal points.
+The objective excess (E_T − E_R)/E_R of the criterion is evaluated in mpmath at 60 digits from the exact decimal
+points: for ``quadratic_form`` E = Σ[(x − c)ᵀ A (x − c) − 1]² with A = Σ_m u_m u_mᵀ / (a_m² |u_m|²) (the minor
+axis of an ellipse is the major one turned by 90°), for ``orthogonal`` E = Σ d_i² with each foot point's root
+found by Newton's method (:func:`reference.geometry.quadric_distance.foot_root`) in the frame of the normalised
+directions.
 
 References
 ----------
@@ -140,6 +142,23 @@ def objective(feature, P: PreparedPoints, values) -> "mp.mpf":
     return mp.fsum(total)
 
 
+def orthogonal_objective(feature, P: PreparedPoints, values) -> "mp.mpf":
+    """Σ d_i² of the orthogonal distances (the foot-point root of :mod:`reference.geometry.quadric_distance`, mpmath)."""
+    import numpy as np
+
+    from ..geometry.quadric_distance import distance_terms
+    from ..numerics.arith import MP
+
+    d = _DIM[feature]
+    c = [_m(x) - mp.mpf(str(P.c0[j])) for j, x in enumerate(values["center"])]
+    dirs = [[x / _norm(u) for x in u] for u in _dirs(feature, values)]
+    rows = P.mp_points()
+    Y = [np.array([mp.fsum(dirs[j][k] * (r[k] - c[k]) for k in range(d)) for r in rows], dtype=object)
+         for j in range(d)]
+    _, phi, _, _ = distance_terms(Y, [_m(x) for x in values["semi_axes"]], MP, 0)
+    return mp.fsum(phi)
+
+
 def compare_quadric(feature, reference, submission, points, *, criterion="quadratic_form", units="mm",
                     coordinates="cartesian", mpe_length=None, mpe_angle=None, coverage_factor=2):
     """Score a submitted ellipse or ellipsoid against the certified reference (see the module docstring)."""
@@ -148,9 +167,9 @@ def compare_quadric(feature, reference, submission, points, *, criterion="quadra
     from .assess import deviation_kind
     from .explain import dominant_source
 
-    if criterion != "quadratic_form":
+    if criterion not in ("orthogonal", "quadratic_form"):
         raise InputError(f"the criterion {criterion!r} is not available for comparing an {feature}; "
-                         f"available: quadratic_form")
+                         f"available: orthogonal, quadratic_form")
     if coordinates != "cartesian":
         raise InputError(f"the coordinates {coordinates!r} are not available for comparing an {feature}")
     if not isinstance(coverage_factor, int) or isinstance(coverage_factor, bool) or coverage_factor < 1:
@@ -192,7 +211,8 @@ def compare_quadric(feature, reference, submission, points, *, criterion="quadra
             source = dominant_source(b_ref, {entry: b_q} if b_q > 0 else {})
             measures[name] = Measure(name, kind, value, G, b_ref, b_q, u, U, mpe, verdict, by_bound, source, None)
             verdicts.append(verdict)
-        ER, ET = objective(feature, P, Rv), objective(feature, P, Tv)
+        fn = objective if criterion == "quadratic_form" else orthogonal_objective
+        ER, ET = fn(feature, P, Rv), fn(feature, P, Tv)
         excess = (ET - ER) / ER if ER != 0 else (mp.zero if ET == 0 else mp.inf)
         digits = {}
         for name in NAMES[feature]:
@@ -210,7 +230,7 @@ def compare_quadric(feature, reference, submission, points, *, criterion="quadra
                             f"comparison uses the bounds it carries")
         same = Rv == Tv
         kind, sentence = (None, None) if same else deviation_kind(feature, excess, ER, P.n)
-        if sentence is not None:
+        if sentence is not None and criterion == "quadratic_form":
             sentence = sentence.replace("its sum of squared distances", "its quadratic form objective")
     return Comparison(
         feature=feature, criterion=criterion, units=units, measures=measures, digits=digits,

@@ -828,8 +828,12 @@ def truth_errors(result, truth: dict, dps: int = 60) -> dict:
             if m:
                 pv = [mp.mpf(x) for x in pub]
                 if k != "direction" or result.feature != "cone":
-                    if k in ("direction", "normal") and _dot(pv, tv) < 0:
+                    if k in ("direction", "normal", "axis") and _dot(pv, tv) < 0:
                         tv = _scale(-1, tv)
+                    if k == "axes":         # an ellipsoid's three rows, each sign free
+                        tv = [x for r in range(3) for x in
+                              (_scale(-1, tv[3 * r : 3 * r + 3]) if _dot(pv[3 * r : 3 * r + 3], tv[3 * r : 3 * r + 3]) < 0
+                               else tv[3 * r : 3 * r + 3])]
                 out[k] = [abs(a - b) for a, b in zip(pv, tv)]
             else:
                 out[k] = abs(mp.mpf(pub) - tv)

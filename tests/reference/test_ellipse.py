@@ -176,3 +176,109 @@ def test_scoring_the_reference_against_itself_and_a_perturbed_result(name):
         {"separation", "tilt_1", "tilt_2", "tilt_3", "semi_axis_1", "semi_axis_2", "semi_axis_3"}
     assert set(c.measures) == names
     assert c.measures["semi_axis_1"].value == 0
+
+
+# --------------------------------------------------------------------------- the orthogonal criterion
+
+from reference.datasets.generate import construct, point_strings  # noqa: E402
+
+
+ORTHO = [("ellipse", {}), ("ellipse", {"extent_deg": 100.0}), ("ellipse", {"aspect": 0.1, "position": 5000.0}),
+         ("ellipsoid", {}), ("ellipsoid", {"extent_deg": 150.0})]
+
+
+@pytest.mark.parametrize("feature,kw", ORTHO)
+def test_orthogonal_fit_of_unrounded_null_space_data_finds_the_constructed_truth_within_its_bounds(feature, kw):
+    """Null-space data: the construction's truth is the exact minimiser of the unrounded points."""
+    design = _design(feature, criterion="orthogonal", decimals=None, **kw)
+    con = construct(design)
+    r = fit(feature, point_strings(con), criterion="orthogonal")
+    assert r.status == "certified" and r.certified_digits >= 28
+    with mp.workdps(60):
+        for key, vals in r.parameters.items():
+            truth = con.truth[key]          # the constructed truth is already in the published conventions
+            for s, b, x in zip(vals, r.bounds[key], truth):
+                assert abs(mp.mpf(s) - x) <= mp.mpf(b) + mp.mpf(10) ** -40, (key, s, x, b)
+
+
+def test_orthogonal_distances_match_an_independent_parametric_search():
+    """d² from the enclosed root t equals min over β of |y − (a cos β, b sin β)|², found by mpmath's findroot."""
+    feat = get_feature("ellipse", "orthogonal")
+    with mp.workdps(50):
+        q = [mp.mpf(0), mp.mpf(0), mp.mpf("0.3"), mp.mpf(7), mp.mpf(3)]
+        pts = [["7.5", "1"], ["1", "0.2"], ["-2", "-3.5"], ["0.1", "2.9"], ["-6.9", "0.4"]]
+        X = MP.array(pts)
+        res = feat.residuals(q, Chart(None), X, MP)
+        c, s = mp.cos(q[2]), mp.sin(q[2])
+        for (x, y), r in zip(pts, res):
+            u, v = c * mp.mpf(x) + s * mp.mpf(y), -s * mp.mpf(x) + c * mp.mpf(y)
+            best = None
+            for b0 in [k * mp.pi / 8 for k in range(16)]:
+                def dd(b):      # d/dβ of |(u, v) − (7 cos β, 3 sin β)|²
+                    return 2 * (u - 7 * mp.cos(b)) * 7 * mp.sin(b) - 2 * (v - 3 * mp.sin(b)) * 3 * mp.cos(b)
+                try:
+                    b = mp.findroot(dd, b0)
+                except (ValueError, ZeroDivisionError):
+                    continue
+                d2 = (u - 7 * mp.cos(b)) ** 2 + (v - 3 * mp.sin(b)) ** 2
+                best = d2 if best is None else min(best, d2)
+            assert abs(r**2 - best) < mp.mpf(10) ** -40
+            inside = (u / 7) ** 2 + (v / 3) ** 2 < 1
+            assert (r < 0) == inside
+
+
+@pytest.mark.parametrize("feature", ["ellipse", "ellipsoid"])
+def test_orthogonal_analytic_derivatives_match_numerical_ones_at_50_digits(feature):
+    feat = get_feature(feature, "orthogonal")
+    rng = np.random.default_rng(8)
+    with mp.workdps(50):
+        q, chart = _q_and_chart(feature)
+        X = MP.array([[str(round(x, 6)) for x in row] for row in rng.normal(0, 4, (10, feat.dim))])
+        _, g, H = feat.system(q, chart, X, MP, 2)
+        p = len(q)
+        for i in range(p):
+            gi = mp.diff(lambda *qq: feat.system(list(qq), chart, X, MP, 0)[0], q,
+                         tuple(1 if j == i else 0 for j in range(p)))
+            assert abs(gi - g[i]) <= mp.mpf(10) ** -35 * (1 + abs(gi))
+            for j in range(i, p):
+                hij = mp.diff(lambda *qq: feat.system(list(qq), chart, X, MP, 1)[1][i], q,
+                              tuple(1 if k == j else 0 for k in range(p)))
+                assert abs(hij - H[i, j]) <= mp.mpf(10) ** -35 * (1 + abs(hij))
+        B = feat.mixed(q, chart, X, MP)
+        for d in range(feat.dim):
+            def F_at(t, d=d):
+                Y = X.copy()
+                Y[4, d] = Y[4, d] + t
+                return feat.system(q, chart, Y, MP, 1)[1]
+            for k in range(p):
+                nk = mp.diff(lambda t: F_at(t)[k], 0)
+                assert abs(nk - B[4, k, d]) <= mp.mpf(10) ** -35 * (1 + abs(nk))
+
+
+def test_orthogonal_is_the_default_and_moves_with_the_points():
+    pts = _points(_design("ellipse", seed=13))
+    r1 = fit("ellipse", pts)
+    assert r1.criterion == "orthogonal" and r1.status == "certified"
+    moved = [[fixed(-mp.mpf(y) + 17, 5), fixed(mp.mpf(x) - 250, 5)] for x, y in pts]
+    r2 = fit("ellipse", moved)
+    with mp.workdps(50):
+        c1, c2 = [mp.mpf(x) for x in r1.parameters["center"]], [mp.mpf(x) for x in r2.parameters["center"]]
+        assert abs(c2[0] - (-c1[1] + 17)) < 1e-28 and abs(c2[1] - (c1[0] - 250)) < 1e-28
+        for a, b in zip(r1.parameters["semi_axes"], r2.parameters["semi_axes"]):
+            assert abs(mp.mpf(a) - mp.mpf(b)) < 1e-28
+    # the two criteria are different problems: their minimisers differ by far more than the bounds
+    q = fit("ellipse", pts, criterion="quadratic_form")
+    assert abs(mp.mpf(q.parameters["semi_axes"][1]) - mp.mpf(r1.parameters["semi_axes"][1])) > 1e-9
+
+
+def test_scoring_an_orthogonal_reference_uses_sum_of_squared_distances():
+    pts = _points(_design("ellipse", seed=21))
+    r = fit("ellipse", pts)
+    ds = {"feature": "ellipse", "criterion": "orthogonal", "points": pts, "reference": r.to_dict()}
+    same = compare_dataset(ds, {"feature": "ellipse", "parameters": r.parameters})
+    assert same.objective_excess == 0 and all(m.value == 0 for m in same.measures.values())
+    q = fit("ellipse", pts, criterion="quadratic_form")
+    other = compare_dataset(ds, {"feature": "ellipse", "parameters": q.parameters})
+    assert other.objective_excess > 0
+    with mp.workdps(50):
+        assert abs(other.objective_reference - mp.mpf(r.objective)) < mp.mpf(10) ** -20 * mp.mpf(r.objective)

@@ -28,8 +28,12 @@ def test_fitref_fit_ellipse_by_quadratic_form(tmp_path):
     doc = json.loads(r.stdout)
     assert doc["status"] == "certified" and doc["certified_digits"] >= 28
     assert list(doc["parameters"]) == ["center", "semi_axes", "axis"]
-    r = runner.invoke(app, ["fit", "ellipse", str(f), "--criterion", "orthogonal"])
-    assert r.exit_code == 2 and "available: quadratic_form" in r.stderr
+    r = runner.invoke(app, ["fit", "ellipse", str(f)])
+    assert r.exit_code == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["criterion"] == "orthogonal" and doc["status"] == "certified" and doc["certified_digits"] >= 28
+    r = runner.invoke(app, ["fit", "ellipse", str(f), "--criterion", "height"])
+    assert r.exit_code == 2 and "available: orthogonal, quadratic_form" in r.stderr
 
 
 def test_post_fits_ellipsoid_and_the_catalogue(fit_client):
@@ -38,19 +42,20 @@ def test_post_fits_ellipsoid_and_the_catalogue(fit_client):
     assert r.status_code == 200, r.text
     assert r.json() == fit("ellipsoid", rows, criterion="quadratic_form").to_dict()
     cat = {f["name"]: f for f in fit_client.get("/v1/features").json()["data"]}
-    assert cat["ellipse"]["criteria"] == ["quadratic_form"] and cat["ellipse"]["dim"] == 2
+    assert cat["ellipse"]["criteria"] == ["orthogonal", "quadratic_form"] and cat["ellipse"]["dim"] == 2
     assert [p["name"] for p in cat["ellipsoid"]["parameters"]] == ["center", "semi_axes", "axes"]
     assert cat["ellipsoid"]["measures"] == ["separation", "tilt_1", "tilt_2", "tilt_3", "semi_axis_1", "semi_axis_2",
                                             "semi_axis_3"]
 
 
-def test_a_test_run_of_ellipses_is_blind_and_scored_by_the_quadratic_form(client, make_participant):
+@pytest.mark.parametrize("criterion", ["quadratic_form", "orthogonal"])
+def test_a_test_run_of_ellipses_is_blind_and_scored_by_its_criterion(client, make_participant, criterion):
     _, key = make_participant("conic fitter")
     r = _order(client, key, features=["ellipse"], datasets_per_feature=2, difficulty="average",
-               criteria={"ellipse": "quadratic_form"}, mpe={"length": "0.000001", "angle": "0.000001"})
+               criteria={"ellipse": criterion}, mpe={"length": "0.000001", "angle": "0.000001"})
     assert r.status_code == 201, r.text
     view = r.json()
-    assert {d["criterion"] for d in view["datasets"]} == {"quadratic_form"}
+    assert {d["criterion"] for d in view["datasets"]} == {criterion}
     results = [{"dataset_id": d["id"],
                 "parameters": fit(d["feature"], d["points"], criterion=d["criterion"], digits=20).parameters}
                for d in view["datasets"]]

@@ -625,6 +625,16 @@ def canonical_at(feature: str, params: dict, origin) -> dict:
             p["direction"] = d
         else:
             p["direction"] = _orient(d)
+    if "axis" in p:                 # an ellipse's major axis
+        p["axis"] = _orient(_unit(p["axis"]))
+    if "axes" in p:                 # an ellipsoid's rows, made orthonormal in order (published to ~1e-36)
+        rows = []
+        for r in range(3):
+            v = p["axes"][3 * r : 3 * r + 3]
+            for w in rows:
+                v = _sub(v, _scale(_dot(v, w), w))
+            rows.append(_unit(v))
+        p["axes"] = [x for v in rows for x in _orient(v)]
     if "normal" in p:
         nrm = _unit(p["normal"])
         if feature == "plane":

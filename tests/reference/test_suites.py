@@ -244,8 +244,13 @@ def test_rounding_explains_how_far_each_reference_is_from_its_construction():
         i = 0
         for k, v in ref["parameters"].items():
             tk = [mp.mpf(x) for x in _flat(true[k])]
-            if k in ("direction", "normal") and mp.fsum(mp.mpf(a) * t for a, t in zip(v, tk)) < 0:
+            if k in ("direction", "normal", "axis") and mp.fsum(mp.mpf(a) * t for a, t in zip(v, tk)) < 0:
                 tk = [-t for t in tk]     # a free sign on a tie of the largest components
+            if k == "axes":               # an ellipsoid's rows, each sign free
+                tk = [x for r in range(3) for x in
+                      ([-t for t in tk[3 * r : 3 * r + 3]]
+                       if mp.fsum(mp.mpf(a) * t for a, t in zip(v[3 * r : 3 * r + 3], tk[3 * r : 3 * r + 3])) < 0
+                       else tk[3 * r : 3 * r + 3])]
             for a, t, b in zip(_flat(v), tk, _flat(ref["bounds"][k])):
                 err = abs(mp.mpf(a) - mp.mpf(t))
                 assert err <= 1.05 * worst[i] + 2 * mp.mpf(b) + mp.mpf("1e-35"), (row["id"], k, err, worst[i])

@@ -282,3 +282,31 @@ def test_scoring_an_orthogonal_reference_uses_sum_of_squared_distances():
     assert other.objective_excess > 0
     with mp.workdps(50):
         assert abs(other.objective_reference - mp.mpf(r.objective)) < mp.mpf(10) ** -20 * mp.mpf(r.objective)
+
+
+@pytest.mark.parametrize("feature", ["ellipse", "ellipsoid"])
+def test_every_interval_route_encloses_the_point_evaluation(feature):
+    """mpmath.iv over a small box and Arb at a point (the certificate's fallback and fast routes) hold MP's values."""
+    from mpmath import iv
+
+    from reference.numerics.arith import ARB, IV, arb_precision, arb_to_iv, iv_hi, iv_lo
+
+    feat = get_feature(feature, "orthogonal")
+    rng = np.random.default_rng(9)
+    with mp.workdps(40):
+        q, chart = _q_and_chart(feature)
+        rows = [[str(round(x, 6)) for x in row] for row in rng.normal(0, 4, (8, feat.dim))]
+        E, g, H = feat.system(q, chart, MP.array(rows), MP, 2)
+        saved = iv.prec
+        try:
+            iv.prec = mp.prec
+            box = [iv.mpf([x - mp.mpf(10) ** -30, x + mp.mpf(10) ** -30]) for x in q]
+            Ei, gi, Hi = feat.system(box, chart, IV.array(rows), IV, 2)
+            assert iv_lo(Ei) <= E <= iv_hi(Ei)
+            assert all(iv_lo(a) <= b <= iv_hi(a) for a, b in zip(gi, g))
+            assert all(iv_lo(Hi[r, c]) <= H[r, c] <= iv_hi(Hi[r, c]) for r in range(len(q)) for c in range(len(q)))
+            with arb_precision(mp.prec):
+                _, ga, _ = feat.system([ARB.number(x) for x in q], chart, ARB.array(rows), ARB, 1)
+                assert all(iv_lo(arb_to_iv(a)) <= b <= iv_hi(arb_to_iv(a)) for a, b in zip(ga, g))
+        finally:
+            iv.prec = saved

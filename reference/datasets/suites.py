@@ -144,6 +144,8 @@ _EXAMPLE_SHAPE = {
     "line2d": {},
     "line3d": {},
     "paraboloid": {"aspect": 1.0, "curvature": 1.0},
+    "ellipse": {"extent_deg": 360.0, "aspect": 0.5},
+    "ellipsoid": {"extent_deg": 360.0, "aspect": 0.4, "minor_ratio": 0.7},
 }
 
 

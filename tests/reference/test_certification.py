@@ -36,7 +36,7 @@ from reference.numerics.numbers import decimals_for, fixed
 from reference.datasets.suites import example_design
 
 # the directional criterion's certification is checked in test_sphere_directional.py
-PAIRS = list(GENERATED_PAIRS)
+PAIRS = [p for p in GENERATED_PAIRS if p[0] not in ("ellipse", "ellipsoid")]  # the ellipse and ellipsoid: tests/reference/test_ellipse.py (their own construction, certificate and interval checks)
 KINDS = ("near", "far", "partial", "noisy", "few", "farther")
 CURVED = {"sphere", "circle2d", "circle3d", "cylinder", "cone", "torus"}
 

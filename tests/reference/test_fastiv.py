@@ -269,6 +269,8 @@ def test_interval_cholesky_decides_positive_definiteness():
 def _registered():
     out = []
     for name in FEATURES:
+        if name in ("ellipse", "ellipsoid"):  # the ellipse and ellipsoid: tests/reference/test_ellipse.py (their own construction, certificate and interval checks)
+            continue
         for crit in CRITERIA[name]:
             if (name, crit) in CONTACT_PAIRS:
                 continue        # the contact-based criteria have no least-squares feature of their own
@@ -386,7 +388,8 @@ def _fit_pairs():
     """Every generated pair whose feature takes the fast route."""
     from reference.datasets.generate import GENERATED_PAIRS
 
-    return [(f, c) for f, c in GENERATED_PAIRS if get_feature(f, c).fast_intervals]
+    return [(f, c) for f, c in GENERATED_PAIRS if get_feature(f, c).fast_intervals
+            and f not in ("ellipse", "ellipsoid")]  # the ellipse and ellipsoid: tests/reference/test_ellipse.py (their own construction, certificate and interval checks)
 
 
 @pytest.mark.parametrize("feature,criterion", _fit_pairs())

@@ -20,7 +20,7 @@ from reference.datasets.generate import GENERATED_PAIRS
 from reference.geometry import FEATURES, get_feature
 from reference.datasets.suites import example_design
 
-PAIRS = list(GENERATED_PAIRS)
+PAIRS = [p for p in GENERATED_PAIRS if p[0] not in ("ellipse", "ellipsoid")]  # the ellipse and ellipsoid: tests/reference/test_ellipse.py (their own construction, certificate and interval checks)
 
 
 def _flat(x):

@@ -256,10 +256,26 @@ def signed_distances(feature: str, p: dict, points, origin=None) -> np.ndarray |
     their small residuals."""
     from decimal import Decimal
 
-    if feature not in ("sphere", "circle2d", "circle3d", "plane", "line2d", "line3d", "cylinder", "cone", "torus"):
+    if feature not in ("sphere", "circle2d", "circle3d", "plane", "line2d", "line3d", "cylinder", "cone", "torus",
+                       "ellipse", "ellipsoid"):
         return None
     o = [Decimal(x) for x in origin] if origin else [Decimal(0)] * len(points[0])
     P = np.array([[float(Decimal(x) - c) for x, c in zip(row, o)] for row in points], float)
+    if feature in ("ellipse", "ellipsoid"):
+        # in the principal frame, the foot point's root t (reference.geometry.quadric_distance); positive outside
+        from reference.geometry.quadric_distance import distance_terms
+        from reference.numerics.arith import F64
+
+        c = np.array([float(Decimal(x) - k) for x, k in zip(p["center"], o)])
+        if feature == "ellipse":
+            u = _unit(_vec(p["axis"]))
+            rows = np.array([u, [-u[1], u[0]]])
+        else:
+            rows = _vec(p["axes"]).reshape(3, 3)
+            rows = rows / np.linalg.norm(rows, axis=1)[:, None]
+        Y = [(P - c) @ r for r in rows]
+        t, phi, _, _ = distance_terms(Y, [float(x) for x in p["semi_axes"]], F64, 0)
+        return np.where(t >= 0, 1.0, -1.0) * np.sqrt(phi)
 
     def pos(name):
         return np.array([float(Decimal(x) - c) for x, c in zip(p[name], o)], float)

@@ -105,7 +105,11 @@ ORIENTATIONS_2D = ("x", "y", "xy45", "random")
 # circle, and directional range data (errors along the scan rays from the origin)
 # the least-squares pairs the null-space method generates; the contact-based ones are built in datasets/contacts,
 # the exact criteria of seed 002 in reference.datasets.exact
-GENERATED_PAIRS = tuple((f, c) for f in FEATURES for c in CRITERIA[f] if (f, c) not in CONTACT_PAIRS and (f, c) not in EXACT)
+#: seed 002 §6.1's quadratic-form ellipse and ellipsoid (reference.datasets.quadric): the open suite and test runs
+QUADRIC_PAIRS = tuple((f, c) for f in FEATURES for c in CRITERIA[f] if f in ("ellipse", "ellipsoid")
+                      and c == "quadratic_form")
+GENERATED_PAIRS = tuple((f, c) for f in FEATURES for c in CRITERIA[f] if (f, c) not in CONTACT_PAIRS and (f, c) not in EXACT
+                        and (f, c) not in QUADRIC_PAIRS)
 #: the exact criteria of seed 002 (reference.datasets.exact): in the open suite and in test runs
 EXACT_PAIRS = tuple((f, c) for f in FEATURES for c in CRITERIA[f] if (f, c) in EXACT)
 
@@ -235,6 +239,14 @@ class Design:
                 raise InputError(
                     f"height data must be a graph: the orientation of a {self.feature} must be one of "
                     f"{', '.join(HEIGHT_ORIENTATIONS[self.feature])}, got {self.orientation!r}")
+        if self.feature in ("ellipse", "ellipsoid"):
+            if self.aspect is None or not 0 < self.aspect <= 1:
+                raise InputError(f"an {self.feature}'s aspect (smallest / largest semi-axis) must be in (0, 1], "
+                                 f"got {self.aspect!r}")
+            if self.feature == "ellipsoid" and (self.minor_ratio is None
+                                                or not self.aspect <= self.minor_ratio <= 1):
+                raise InputError(f"an ellipsoid's minor_ratio (middle / largest semi-axis) must be from its aspect "
+                                 f"to 1, got {self.minor_ratio!r}")
         if self.feature == "torus":
             m = self.minor_ratio
             if m is None or not 0 < m < 0.9:
@@ -399,13 +411,15 @@ def _feet(design, draws, origin):
     name = design.feature
     n = design.n_points
     size = _mpf(design.size)
-    dim = 2 if name in ("circle2d", "line2d") else 3
+    dim = 2 if name in ("circle2d", "line2d", "ellipse") else 3
     d = _direction(design, draws["direction"], dim)
     j1, j2, perm = draws["j1"], draws["j2"], draws["perm"]
     lhs2 = [(perm[i] + mp.mpf(float(j2[i]))) / n for i in range(n)]   # Latin-hypercube second coordinate
     start = mp.mpf(draws["start"])
     zero = [mp.mpf(0)] * dim
     feet, normals = [], []
+    if name in ("ellipse", "ellipsoid"):
+        return _ellipse_feet(design, draws, d, n, size, j1, lhs2, start)
     if name == "circle2d":
         for b in _arc_angles(n, j1, start, design.extent_deg or 360):
             u = [mp.cos(b), mp.sin(b)]
@@ -507,6 +521,43 @@ def _feet(design, draws, origin):
     return feet, normals, truth, size
 
 
+def _ellipse_feet(design, draws, d, n, size, j1, lhs2, start):
+    """Feet, unit normals and truth of an ellipse (major axis d) or ellipsoid (major axis d, the others rolled).
+
+    The ellipse's points are at parameter angles over the arc (x = a cos β, b sin β in its frame); the
+    ellipsoid's over a cap of opening ``extent_deg`` about its major axis (or the whole surface), stratified in
+    the cosine and the azimuth.  The normal at x is ∝ (x_j / e_j²).
+    """
+    zero = [mp.mpf(0)] * len(d)
+    if design.feature == "ellipse":
+        frame = [d, [-d[1], d[0]]]
+        semi = [size, size * _mpf(design.aspect)]
+        params = [[mp.cos(b), mp.sin(b)] for b in _arc_angles(n, j1, start, design.extent_deg or 360)]
+    else:
+        e1, e2 = _basis(d, mp.mpf(draws["roll"]))
+        frame = [d, e1, e2]
+        semi = [size, size * _mpf(design.minor_ratio), size * _mpf(design.aspect)]
+        cmin = mp.cos(mp.radians(_mpf(design.extent_deg or 360) / 2)) if (design.extent_deg or 360) < 360 else -1
+        params = []
+        for i in range(n):
+            ct = 1 - (1 - cmin) * (i + mp.mpf(float(j1[i]))) / n
+            st = mp.sqrt(max(mp.mpf(0), 1 - ct**2))
+            az = 2 * mp.pi * lhs2[i]
+            params.append([ct, st * mp.cos(az), st * mp.sin(az)])
+    feet, normals = [], []
+    for u in params:
+        loc = [semi[j] * u[j] for j in range(len(semi))]
+        nl = _unit([loc[j] / semi[j] ** 2 for j in range(len(semi))])
+        feet.append([mp.fsum(frame[j][r] * loc[j] for j in range(len(semi))) for r in range(len(d))])
+        normals.append([[mp.fsum(frame[j][r] * nl[j] for j in range(len(semi))) for r in range(len(d))]])
+    truth = {"center": zero, "semi_axes": semi}
+    if design.feature == "ellipse":
+        truth["axis"] = _orient(d)
+    else:
+        truth["axes"] = [x for f in frame for x in _orient(f)]
+    return feet, normals, truth, size
+
+
 def _flat(feat, canon):
     out = []
     for k, m in feat.canonical_shape.items():
@@ -574,6 +625,16 @@ def canonical_at(feature: str, params: dict, origin) -> dict:
             p["direction"] = d
         else:
             p["direction"] = _orient(d)
+    if "axis" in p:                 # an ellipse's major axis
+        p["axis"] = _orient(_unit(p["axis"]))
+    if "axes" in p:                 # an ellipsoid's rows, made orthonormal in order (published to ~1e-36)
+        rows = []
+        for r in range(3):
+            v = p["axes"][3 * r : 3 * r + 3]
+            for w in rows:
+                v = _sub(v, _scale(_dot(v, w), w))
+            rows.append(_unit(v))
+        p["axes"] = [x for v in rows for x in _orient(v)]
     if "normal" in p:
         nrm = _unit(p["normal"])
         if feature == "plane":
@@ -777,8 +838,12 @@ def truth_errors(result, truth: dict, dps: int = 60) -> dict:
             if m:
                 pv = [mp.mpf(x) for x in pub]
                 if k != "direction" or result.feature != "cone":
-                    if k in ("direction", "normal") and _dot(pv, tv) < 0:
+                    if k in ("direction", "normal", "axis") and _dot(pv, tv) < 0:
                         tv = _scale(-1, tv)
+                    if k == "axes":         # an ellipsoid's three rows, each sign free
+                        tv = [x for r in range(3) for x in
+                              (_scale(-1, tv[3 * r : 3 * r + 3]) if _dot(pv[3 * r : 3 * r + 3], tv[3 * r : 3 * r + 3]) < 0
+                               else tv[3 * r : 3 * r + 3])]
                 out[k] = [abs(a - b) for a, b in zip(pv, tv)]
             else:
                 out[k] = abs(mp.mpf(pub) - tv)
@@ -849,11 +914,11 @@ def describe(design: Design) -> str:
     size_name = {
         "sphere": "radius", "circle2d": "radius", "circle3d": "radius", "cylinder": "radius",
         "cone": "radius", "torus": "major radius", "line2d": "length", "line3d": "length", "plane": "side",
-        "paraboloid": "side",
+        "paraboloid": "side", "ellipse": "major semi-axis", "ellipsoid": "major semi-axis",
     }[f]
     parts.append(f"{size_name} {_num(design.size)} mm")
     if design.extent_deg is not None and design.extent_deg < 360:
-        what = "cap of opening" if f == "sphere" else "arc of" if f in ("circle2d", "circle3d") else "sector of"
+        what = "cap of opening" if f in ("sphere", "ellipsoid") else "arc of" if f == "ellipse" else "arc of" if f in ("circle2d", "circle3d") else "sector of"
         parts.append(f"{what} {_num(design.extent_deg)} deg")
     if f == "cone":
         parts.append(f"apex angle {_num(design.apex_angle_deg)} deg")
@@ -861,9 +926,12 @@ def describe(design: Design) -> str:
         parts.append(f"minor radius {_num(design.minor_ratio)} of the major")
         if design.tube_extent_deg is not None and design.tube_extent_deg < 360:
             parts.append(f"{_num(design.tube_extent_deg)} deg around the tube")
+    if f in ("ellipse", "ellipsoid"):
+        ratios = ([design.minor_ratio] if f == "ellipsoid" else []) + [design.aspect]
+        parts.append(f"semi-axis ratios {', '.join(_num(r) for r in ratios)}")
     if design.curvature is not None:
         parts.append(f"curvature {_num(design.curvature)}")
-    if design.aspect is not None and design.aspect < 1:
+    if design.aspect is not None and design.aspect < 1 and f not in ("ellipse", "ellipsoid"):
         parts.append(f"a strip of aspect {_num(design.aspect)}")
     parts.append(f"{_num(design.position)} mm from the origin")
     parts.append(f"orientation {design.orientation}")
@@ -882,6 +950,10 @@ def generate_document(design: Design, *, id: str, suite: str, difficulty: str, d
     """
     from .dataset_file import points_sha256
 
+    if (design.feature, design.criterion) in QUADRIC_PAIRS:
+        from .quadric import quadric_document
+
+        return quadric_document(design, id=id, suite=suite, difficulty=difficulty, digits=digits)
     if (design.feature, design.criterion) in EXACT:
         from .exact import exact_document
 
@@ -918,6 +990,8 @@ def generate_document(design: Design, *, id: str, suite: str, difficulty: str, d
                 scale = max(max(abs(x) for x in v), extent)
             elif k == feat.direction_entry:
                 scale = mp.mpf(1)
+            elif isinstance(v, list):         # an ellipse's semi-axes: scaled as the fit scales them
+                scale = max(abs(x) for x in v) or extent
             else:
                 scale = abs(v) or extent
             true_params[k] = _entry_strings(v, scale)

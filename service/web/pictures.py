@@ -96,6 +96,19 @@ def _draw_feature(ax, feature, p, P):
         Y = a[1] + gu * u[1] + gv * v[1]
         Z = a[2] + gu * u[2] + gv * v[2]
         ax.plot_wireframe(X, Y, Z, color="C3", lw=0.5, alpha=0.7)
+    elif feature == "ellipse":
+        c, (a, b), u = _vec(p["center"]), [float(x) for x in p["semi_axes"]], _unit(_vec(p["axis"]))
+        w = np.array([-u[1], u[0]])
+        curve = c + a * np.outer(np.cos(s), u) + b * np.outer(np.sin(s), w)
+        ax.plot(curve[:, 0], curve[:, 1], color="C3", lw=1.2, label="reference")
+    elif feature == "ellipsoid":
+        c, semi = _vec(p["center"]), [float(x) for x in p["semi_axes"]]
+        rows = _vec(p["axes"]).reshape(3, 3)
+        rows = rows / np.linalg.norm(rows, axis=1)[:, None]
+        uu, vv = np.meshgrid(np.linspace(0, 2 * np.pi, 25), np.linspace(0, np.pi, 13))
+        loc = [semi[0] * np.cos(uu) * np.sin(vv), semi[1] * np.sin(uu) * np.sin(vv), semi[2] * np.cos(vv)]
+        X, Y, Z = (c[k] + sum(loc[m] * rows[m][k] for m in range(3)) for k in range(3))
+        ax.plot_wireframe(X, Y, Z, color="C3", lw=0.4, alpha=0.6)
     elif feature in ("cylinder", "cone"):
         a, n = _vec(p["point"]), _unit(_vec(p["direction"]))
         u, v = _frame(n)
@@ -243,10 +256,26 @@ def signed_distances(feature: str, p: dict, points, origin=None) -> np.ndarray |
     their small residuals."""
     from decimal import Decimal
 
-    if feature not in ("sphere", "circle2d", "circle3d", "plane", "line2d", "line3d", "cylinder", "cone", "torus"):
+    if feature not in ("sphere", "circle2d", "circle3d", "plane", "line2d", "line3d", "cylinder", "cone", "torus",
+                       "ellipse", "ellipsoid"):
         return None
     o = [Decimal(x) for x in origin] if origin else [Decimal(0)] * len(points[0])
     P = np.array([[float(Decimal(x) - c) for x, c in zip(row, o)] for row in points], float)
+    if feature in ("ellipse", "ellipsoid"):
+        # in the principal frame, the foot point's root t (reference.geometry.quadric_distance); positive outside
+        from reference.geometry.quadric_distance import distance_terms
+        from reference.numerics.arith import F64
+
+        c = np.array([float(Decimal(x) - k) for x, k in zip(p["center"], o)])
+        if feature == "ellipse":
+            u = _unit(_vec(p["axis"]))
+            rows = np.array([u, [-u[1], u[0]]])
+        else:
+            rows = _vec(p["axes"]).reshape(3, 3)
+            rows = rows / np.linalg.norm(rows, axis=1)[:, None]
+        Y = [(P - c) @ r for r in rows]
+        t, phi, _, _ = distance_terms(Y, [float(x) for x in p["semi_axes"]], F64, 0)
+        return np.where(t >= 0, 1.0, -1.0) * np.sqrt(phi)
 
     def pos(name):
         return np.array([float(Decimal(x) - c) for x, c in zip(p[name], o)], float)

@@ -14,8 +14,8 @@ import numpy as np
 import typer
 
 from reference.errors import FitrefError, InputError
-from reference.geometry import FIT_FEATURES, get_feature
-from reference.formats.io import AXIS_NAMES, POLAR_NAMES, read_points, select_columns
+from reference.geometry import FIT_FEATURES, NDIM_FEATURES, get_feature
+from reference.formats.io import AXIS_NAMES, POLAR_NAMES, axis_names, read_points, select_columns
 
 from .cli_client import register as _register_client
 from .cli_generate import generate_command
@@ -83,6 +83,9 @@ def fit_command(
         pts = read_points(points_file)
         if polar and pts.n_columns != 3:
             raise InputError(f"polar range data need 3 values per line (d φ θ), but {points_file} has {pts.n_columns}")
+        if feature in NDIM_FEATURES:            # issue 15: the points' width is the n-D feature's dimension
+            feat = get_feature(feature, criterion, coordinates, dim=pts.n_columns if columns is None
+                               else len(columns.split(",")))
         rows, used, dropped = select_columns(pts, feat.dim, columns)
         # the float64 starts may divide by zero or overflow on a degenerate start (a point on a cone's axis):
         # such a start gives a non-finite objective and is dropped, and the result is certified in intervals
@@ -105,7 +108,8 @@ def fit_command(
     doc["input"] = {
         "file": points_file,
         "format": "nist-ds" if pts.format == "ds" else "table",
-        "columns": list(POLAR_NAMES) if polar else [AXIS_NAMES[i] for i in used],
+        "columns": list(POLAR_NAMES) if polar else [axis_names(pts.n_columns)[i] for i in used],
+        "dimension": len(used),
         "fixed": {AXIS_NAMES[j]: v for j, v in dropped.items()},
     }
     typer.echo(json.dumps(doc, indent=2))

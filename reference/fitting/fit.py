@@ -233,6 +233,19 @@ def _scaled_condition(H) -> float:
     return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
 
 
+def _ndim_width(feature, points):
+    """(points, their number of coordinates) for an n-D feature (issue 15), else (points, None)."""
+    from ..geometry import NDIM_FEATURES
+
+    if feature not in NDIM_FEATURES:
+        return points, None
+    try:
+        points = list(points)
+        return points, len(list(points[0]))
+    except (TypeError, IndexError):
+        return points, None         # prepare_points says what is wrong with the points
+
+
 @exclusive_precision
 def fit(
     feature: str,
@@ -281,7 +294,8 @@ def fit(
     """
     if feature not in FIT_FEATURES:
         raise UnknownFeatureError(f"unknown feature {feature!r}; known features: {', '.join(sorted(FIT_FEATURES))}")
-    feat = get_feature(feature, criterion, coordinates)
+    points, width = _ndim_width(feature, points)
+    feat = get_feature(feature, criterion, coordinates, dim=width)
     if (feature, criterion) in CONTACT_PAIRS:       # minimum zone, circumscribed, inscribed (issue 14)
         from .contact import contact_fit
         return contact_fit(feature, points, criterion=criterion, coordinates=coordinates, radius=radius,

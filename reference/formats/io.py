@@ -8,8 +8,8 @@ names the line (and column) at fault.
 
 Two layouts are read:
 
-* **plain tables**: one point per line, two or three coordinates separated by
-  whitespace or by commas; blank lines and ``#`` comments (whole lines or the
+* **plain tables**: one point per line, two or more coordinates (x y [z], or
+  x1 … xn for the n-D features) separated by whitespace or by commas; blank lines and ``#`` comments (whole lines or the
   rest of a line) are ignored;
 * **NIST .ds files**: the first line holds the number of points N, then come N
   point lines (tab-separated in NIST's files; any of the separators above is
@@ -30,10 +30,13 @@ import re
 from dataclasses import dataclass
 
 from ..errors import InputError, NotFoundError
+from ..geometry.base import axis_names
 
-__all__ = ["PointSet", "read_points", "parse_points", "select_columns", "AXIS_NAMES", "POLAR_NAMES", "read_fit", "parse_fit", "format_fit", "write_fit"]
+__all__ = ["PointSet", "read_points", "parse_points", "select_columns", "AXIS_NAMES", "MAX_COLUMNS", "axis_names", "POLAR_NAMES", "read_fit", "parse_fit", "format_fit", "write_fit"]
 
 AXIS_NAMES = ("x", "y", "z")
+#: the most coordinates a point may have (the n-D features take 4 to 32: reference.geometry.ndim)
+MAX_COLUMNS = 64
 #: the columns of polar range data: range, azimuth, elevation from the x-y plane (mm, radians)
 POLAR_NAMES = ("d", "phi", "theta")
 
@@ -53,9 +56,9 @@ class PointSet:
     Attributes
     ----------
     rows : tuple of tuple of str
-        One tuple of 2 or 3 coordinate strings per point, in file order.
+        One tuple of coordinate strings per point, in file order.
     n_columns : int
-        Coordinates per point (2 or 3).
+        Coordinates per point (2 to ``MAX_COLUMNS``): the points' dimension.
     format : str
         ``"ds"`` (NIST data set with a count line) or ``"table"``.
     source : str
@@ -153,9 +156,9 @@ def parse_points(text: str, *, source: str = "<text>", nist: bool | None = None)
             raise InputError(f"{where}the file has a count line but no points")
 
     ncol = len(data[0][1])
-    if ncol not in (2, 3):
+    if not 2 <= ncol <= MAX_COLUMNS:
         raise InputError(
-            f"{where}line {data[0][0]} has {ncol} values; a point needs 2 or 3 coordinates"
+            f"{where}line {data[0][0]} has {ncol} values; a point needs 2 to {MAX_COLUMNS} coordinates"
         )
     rows = []
     for lineno, fields in data:
@@ -173,14 +176,13 @@ def parse_points(text: str, *, source: str = "<text>", nist: bool | None = None)
 
 def _axis_index(token: str, n_columns: int) -> int:
     t = token.strip().lower()
-    if t in AXIS_NAMES[:n_columns]:
-        return AXIS_NAMES.index(t)
+    names = axis_names(n_columns) if n_columns > 3 else AXIS_NAMES[:n_columns]
+    if t in names:
+        return names.index(t)
     if t.isdigit() and 1 <= int(t) <= n_columns:
         return int(t) - 1
-    raise InputError(
-        f"{token.strip()!r} is not a column of these points; use 1 to {n_columns} or "
-        f"{', '.join(AXIS_NAMES[:n_columns])}"
-    )
+    shown = ", ".join(names) if n_columns <= 3 else f"{names[0]} … {names[-1]}"
+    raise InputError(f"{token.strip()!r} is not a column of these points; use 1 to {n_columns} or {shown}")
 
 
 def select_columns(points: PointSet, dim: int, columns: str | None = None):
@@ -220,6 +222,10 @@ def select_columns(points: PointSet, dim: int, columns: str | None = None):
         return [tuple(r) for r in points.rows], tuple(range(nc)), {}
     if nc < dim:
         raise InputError(f"this feature needs {dim} coordinates per point, but the points have {nc}")
+    if nc > 3:
+        raise InputError(
+            f"this feature needs {dim} coordinates per point, but the points have {nc}; choose {dim} with "
+            f"--columns, or fit an n-D feature (hyperplane, hypersphere)")
     # nc == 3, dim == 2: drop a column only if it is constant (exact decimal equality)
     const = [
         j for j in range(nc) if all(Decimal(r[j]) == Decimal(points.rows[0][j]) for r in points.rows)

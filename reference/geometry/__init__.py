@@ -17,7 +17,7 @@ from .sphere_directional import FEATURE as _sphere_directional
 from .sphere_directional import FEATURE_POLAR as _sphere_directional_polar
 from .sphere_range import FEATURE_POLAR as _sphere_orthogonal_polar
 
-__all__ = ["Chart", "Feature", "FEATURES", "CRITERIA", "COORDINATES", "CONTACT_PAIRS", "FIT_FEATURES", "FIT_CRITERIA",
+__all__ = ["Chart", "Feature", "FEATURES", "NDIM_FEATURES", "CRITERIA", "COORDINATES", "CONTACT_PAIRS", "FIT_FEATURES", "FIT_CRITERIA",
            "get_feature"]
 
 _REGISTRY = {
@@ -44,16 +44,34 @@ _POLAR = {
 # .eigen), after each feature's own: fitted, scored (reference.compare.algebraic), in datasets and test runs
 from .linear_models import EXACT as _EXACT  # noqa: E402
 
-FEATURES = tuple(sorted({name for name, _ in _REGISTRY} | {name for name, _ in _EXACT}))
+# --- n-D features (issue 15: hyperplane, hypersphere; reference.geometry.ndim): one object per dimension
+from .ndim import MIN_DIM as NDIM_MIN, NDIM_CRITERIA, ndim_feature  # noqa: E402
+
+NDIM_FEATURES = tuple(NDIM_CRITERIA)
+# --- end n-D
+
+FEATURES = tuple(sorted({name for name, _ in _REGISTRY} | {name for name, _ in _EXACT} | set(NDIM_FEATURES)))
 CRITERIA = {name: tuple(c for f, c in _REGISTRY if f == name) + tuple(c for f, c in _EXACT if f == name)
-            for name in FEATURES}
+            + NDIM_CRITERIA.get(name, ()) for name in FEATURES}
 COORDINATES = ("cartesian", "polar")
 
 
-def get_feature(name: str, criterion: str = "orthogonal", coordinates: str = "cartesian") -> Feature:
-    """The feature object for a name, criterion and kind of data rows, or a clear error."""
+def get_feature(name: str, criterion: str = "orthogonal", coordinates: str = "cartesian", dim: int | None = None
+                ) -> Feature:
+    """The feature object for a name, criterion and kind of data rows, or a clear error.
+
+    ``dim``: the points' number of coordinates, for the n-D features (``NDIM_FEATURES``); without it their
+    object at the smallest dimension they take (4) is returned (for what does not depend on n).
+    """
     if name not in FIT_FEATURES:
         raise UnknownFeatureError(f"unknown feature {name!r}; known features: {', '.join(FIT_FEATURES)}")
+    if name in NDIM_FEATURES:                       # issue 15: n-D features
+        if criterion not in NDIM_CRITERIA[name]:
+            raise UnknownFeatureError(f"the criterion {criterion!r} is not available for a {name}; available: "
+                                      f"{', '.join(FIT_CRITERIA[name])}")
+        if coordinates != "cartesian":
+            raise InputError(f"a {name} is fitted to Cartesian points, not {coordinates!r} rows")
+        return ndim_feature(name, criterion, NDIM_MIN if dim is None else dim)
     try:
         # a contact-based criterion uses the feature's geometry (its parameters and distances) as it is
         key = (name, "orthogonal" if (name, criterion) in CONTACT_PAIRS else criterion)

@@ -68,6 +68,11 @@ class Chart:
     mode: str | None = None
 
 
+def axis_names(n: int) -> tuple:
+    """The names of n data coordinates: x, y, z up to 3, x1 … xn from 4 on (the n-D features, issue 15)."""
+    return ("x", "y", "z")[:n] if n <= 3 else tuple(f"x{i + 1}" for i in range(n))
+
+
 def _z(x):
     return x is not None
 

@@ -29,7 +29,7 @@ from flint import fmpq, fmpq_mat
 from mpmath import iv, mp
 
 from ..errors import DegenerateDataError
-from .base import Feature
+from .base import Feature, axis_names
 
 __all__ = ["LinearModel", "HeightHyperplane", "SquaredLengths", "interval", "EXACT"]
 
@@ -58,7 +58,7 @@ class LinearModel(Feature):
 
     @property
     def data_coordinates(self):
-        return AXES[: self.dim]
+        return axis_names(self.dim)
 
     def design(self, x):
         """The row a_i (list of fmpq) and target b_i (fmpq) of the centred rational point ``x``."""
@@ -128,7 +128,7 @@ class HeightHyperplane(LinearModel):
         self.direction_entry = direction_entry
         self.degenerate_sentence = degenerate_sentence
         self.noise_coordinates = (dim - 1,)
-        self.residual_text = f"vertical offset (along {AXES[dim - 1]})"
+        self.residual_text = f"vertical offset (along {axis_names(dim)[-1]})"
 
     def design(self, x):
         return list(x[:-1]) + [fmpq(1)], x[-1]

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from flint import fmpq
 
-from .base import Feature
+from .base import Feature, axis_names
 
 __all__ = ["QuadraticCoefficients", "CIRCLE2D", "SPHERE"]
 
@@ -42,7 +42,7 @@ class QuadraticCoefficients(Feature):
 
     @property
     def data_coordinates(self):
-        return ("x", "y", "z")[: self.dim]
+        return axis_names(self.dim)
 
     def row(self, y):
         """w = (1, y, |y|²) for a point y centred at the mean (fmpq)."""

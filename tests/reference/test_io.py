@@ -83,12 +83,28 @@ def test_wrong_column_count_names_the_line():
 
 
 def test_too_many_columns():
-    with pytest.raises(InputError, match="line 1 has 4 values; a point needs 2 or 3 coordinates"):
-        parse_points("1 2 3 4\n")
+    with pytest.raises(InputError, match="line 1 has 65 values; a point needs 2 to 64 coordinates"):
+        parse_points(" ".join(["1"] * 65) + "\n")
+
+
+def test_points_with_n_columns_report_their_dimension():
+    # n-D points (issue 15): read exactly, the dimension is the column count
+    ps = parse_points("1 2 3 4 5\n6 7 8 9 10.5\n")
+    assert ps.n_columns == 5
+    assert ps.rows[1] == ("6", "7", "8", "9", "10.5")
+
+
+def test_a_3d_feature_refuses_n_d_points_in_one_sentence():
+    ps = parse_points("1 2 3 4\n5 6 7 8\n")
+    with pytest.raises(InputError, match=r"needs 3 coordinates per point, but the points have 4; choose 3 with "
+                                         r"--columns, or fit an n-D feature \(hyperplane, hypersphere\)"):
+        select_columns(ps, 3)
+    rows, used, _ = select_columns(ps, 3, "x1,x2,4")
+    assert used == (0, 1, 3) and rows[1] == ("5", "6", "8")
 
 
 def test_one_column_without_count_is_rejected():
-    with pytest.raises(InputError, match="line 1 has 1 values; a point needs 2 or 3 coordinates"):
+    with pytest.raises(InputError, match="line 1 has 1 values; a point needs 2 to 64 coordinates"):
         parse_points("1.5\n2.5\n", nist=False)
 
 

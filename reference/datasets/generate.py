@@ -65,7 +65,7 @@ from mpmath import mp
 from ..fitting import sensitivity
 from ..numerics.arith import F64, MP, exclusive_precision
 from ..errors import GenerationError, InputError
-from ..geometry import CONTACT_PAIRS, CRITERIA, FEATURES, get_feature
+from ..geometry import CONTACT_PAIRS, CRITERIA, FEATURES, NDIM_FEATURES, get_feature
 from ..geometry.linear_models import EXACT
 from ..fitting.fit import fit, prepare_points
 from ..numerics.numbers import decimals_for, fixed
@@ -105,7 +105,8 @@ ORIENTATIONS_2D = ("x", "y", "xy45", "random")
 # circle, and directional range data (errors along the scan rays from the origin)
 # the least-squares pairs the null-space method generates; the contact-based ones are built in datasets/contacts,
 # the exact criteria of seed 002 in reference.datasets.exact
-GENERATED_PAIRS = tuple((f, c) for f in FEATURES for c in CRITERIA[f] if (f, c) not in CONTACT_PAIRS and (f, c) not in EXACT)
+GENERATED_PAIRS = tuple((f, c) for f in FEATURES for c in CRITERIA[f] if (f, c) not in CONTACT_PAIRS and (f, c) not in EXACT
+                        and f not in NDIM_FEATURES)   # the n-D features: reference.datasets.ndim (issue 15)
 #: the exact criteria of seed 002 (reference.datasets.exact): in the open suite and in test runs
 EXACT_PAIRS = tuple((f, c) for f in FEATURES for c in CRITERIA[f] if (f, c) in EXACT)
 

@@ -314,6 +314,14 @@ def suite_entries(name: str) -> list[Entry]:
                 for i in range(1, per_level + 1):
                     id_ = f"{_stem(feature, criterion)}-{level}-{i:03d}"
                     out.append(Entry(id_, "open", level, _design(feature, criterion, level, i, _rng(id_))))
+        # the n-D features (issue 15): reference.datasets.ndim
+        from .ndim import NDIM_PAIRS, NDIM_PER_LEVEL, nd_design
+
+        for feature, criterion in NDIM_PAIRS:
+            for level in LEVELS:
+                for i in range(1, NDIM_PER_LEVEL + 1):
+                    id_ = f"{_stem(feature, criterion)}-{level}-{i:03d}"
+                    out.append(Entry(id_, "open", level, nd_design(feature, criterion, level, i, _rng(id_))))
         # the contact-based criteria (issue 14): datasets by construction, reference.datasets.contacts
         from .contacts import CONSTRUCTIONS
         from .contacts.suite import contact_design
@@ -373,6 +381,10 @@ def build_entry(entry: Entry) -> str:
         return dump_document(scan_document(case.scan, id=entry.id, suite=entry.suite, difficulty=entry.difficulty,
                                            criterion=case.criterion, companion=case.companion))
     from .contacts.suite import ContactDesign, contact_document
+    from .ndim import NdDesign, nd_document
+
+    if isinstance(entry.design, NdDesign):          # issue 15: the n-D features
+        return dump_document(nd_document(entry.design, id=entry.id, suite=entry.suite, difficulty=entry.difficulty))
 
     if isinstance(entry.design, ContactDesign):
         return dump_document(contact_document(entry.design, id=entry.id, suite=entry.suite,

@@ -15,7 +15,8 @@ from reference.fitting import sensitivity
 from reference.datasets.dataset_file import DATASETS_DIR, points_sha256, read_manifest
 from reference.fitting.fit import fit, prepare_points
 from reference.datasets.generate import Design, canonical_at, cartesian_sensitivities, internal_from_canonical
-from reference.geometry import CRITERIA, FEATURES, get_feature
+from reference.geometry import CRITERIA, FEATURES, NDIM_FEATURES, get_feature
+from reference.datasets.ndim import NdDesign
 from reference.geometry.linear_models import EXACT
 from reference.datasets.scanned import ScanDesign
 from reference.datasets.contacts.suite import ContactDesign
@@ -99,7 +100,8 @@ def test_documents_and_manifest_follow_their_json_schemas():
 
 
 def test_every_registered_feature_and_criterion_has_thirty_open_datasets_over_three_levels():
-    """Thirty or more for each (feature, criterion); twelve or more for the exact criteria of seed 002."""
+    """Thirty or more for each (feature, criterion); twelve or more for the exact criteria of seed 002 and the n-D
+    features."""
     count = defaultdict(lambda: defaultdict(int))
     for r in ROWS:
         if r["suite"] == "open":
@@ -107,7 +109,7 @@ def test_every_registered_feature_and_criterion_has_thirty_open_datasets_over_th
     for f in FEATURES:
         for c in CRITERIA[f]:
             levels = count[(f, c)]
-            assert sum(levels.values()) >= (12 if (f, c) in EXACT else 30), (f, c)
+            assert sum(levels.values()) >= (12 if (f, c) in EXACT or f in NDIM_FEATURES else 30), (f, c)
             assert set(levels) == {"lower", "average", "higher"}, (f, c)
 
 
@@ -131,6 +133,8 @@ def test_the_manifest_holds_exactly_what_the_suite_definitions_say():
                 assert ScanDesign.from_dict(design) == entries[r["id"]].design.scan
             elif r["criterion"] in CONTACT_CRITERIA:
                 assert ContactDesign.from_dict(design) == entries[r["id"]].design
+            elif r["feature"] in NDIM_FEATURES:
+                assert NdDesign.from_dict(design) == entries[r["id"]].design
             elif r["suite"] != "nist":
                 assert Design.from_dict(design) == entries[r["id"]].design
 
@@ -237,6 +241,8 @@ def test_rounding_explains_how_far_each_reference_is_from_its_construction():
             continue    # built around the exact optimum of the rounded points (tests/reference/test_minimax_suite.py)
         if (row["feature"], row["criterion"]) in EXACT:
             continue        # no null-space construction: test_exact_datasets_are_the_exact_minimisers_of_their_points
+        if row["feature"] in NDIM_FEATURES:
+            continue        # n-D: tests/reference/test_ndim_datasets.py
         doc = _doc(row)
         worst, typical = _budget(doc)
         ref = doc["reference"]

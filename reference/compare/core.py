@@ -25,6 +25,7 @@ from . import quadratic as Q
 from . import taylor as TY
 from . import expansion as EX
 from . import algebraic as A
+from . import ndim as ND
 from .assess import deviation_kind
 from .explain import dominant_source, why_undecided
 from .noise import noise_comparison
@@ -262,6 +263,11 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
     docs/conventions.md, "Digits of agreement" and "Objective excess"; NIST StRD, "Certification Method & Definitions"
     (LRE); ISO 14253-1:2017.
     """
+    # the n-D features (issue 15: hyperplane, hypersphere): .ndim
+    if ND.handles(feature):
+        return ND.compare(feature, reference, submission, points, criterion=criterion, units=units,
+                          coordinates=coordinates, mpe_length=mpe_length, mpe_angle=mpe_angle,
+                          coverage_factor=coverage_factor)
     # the exact criteria (height, squared_lengths, quadratic_coefficients) and the paraboloid: .algebraic
     if A.handles(feature, criterion):
         return A.compare(feature, reference, submission, points, criterion=criterion, units=units,

@@ -126,6 +126,17 @@ def prepare(feature: str, points, *, coordinates: str = "cartesian") -> Prepared
     decimal, exactly (decimal arithmetic with a trap on inexact results); range
     rows (d, φ, θ) of a scanner keep the scanner's frame (c0 = 0).
     """
+    from ..geometry import NDIM_FEATURES
+
+    if feature in NDIM_FEATURES:                     # issue 15: the points' width is the dimension
+        if coordinates != "cartesian":
+            raise InputError(f"a {feature} compares Cartesian points, not {coordinates!r} rows")
+        try:
+            dim = len(list(points)[0])
+        except (TypeError, IndexError):
+            raise InputError("the points must be a non-empty list of coordinate rows") from None
+        dec, c0, centred, _ = prepare_points(points, dim, centre=True)
+        return PreparedPoints(dim, "cartesian", centred, c0)
     if feature not in FEATURE_SPECS:
         raise InputError(f"unknown feature {feature!r}; known features: {', '.join(sorted(FEATURE_SPECS))}")
     if coordinates not in ("cartesian", "polar") or (coordinates == "polar" and feature != "sphere"):

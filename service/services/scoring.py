@@ -59,7 +59,9 @@ PREPARED = PreparedCache()
 
 def measures_for(feature: str) -> list[str]:
     """The comparison measures reported for a feature."""
-    return list(C.MEASURES.get(feature, ()))
+    from reference.compare.ndim import MEASURES as NDIM_MEASURES    # issue 15: hyperplane, hypersphere
+
+    return list(C.MEASURES.get(feature, ()) or NDIM_MEASURES.get(feature, ()))
 
 
 def plain(x):

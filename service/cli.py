@@ -14,7 +14,7 @@ import numpy as np
 import typer
 
 from reference.errors import FitrefError, InputError
-from reference.geometry import FIT_FEATURES, NDIM_FEATURES, get_feature
+from reference.geometry import FIT_CRITERIA, FIT_FEATURES, NDIM_FEATURES, get_feature
 from reference.formats.io import AXIS_NAMES, POLAR_NAMES, axis_names, read_points, select_columns
 
 from .cli_client import register as _register_client
@@ -45,12 +45,12 @@ def fit_command(
     points_file: Annotated[
         str,
         typer.Argument(
-            help="Points: one 'x y' or 'x y z' per line (whitespace or commas; '#' comments), or a NIST .ds file.",
+            help="Points: one 'x y' or 'x y z' per line (or x1 … xn for hyperplane and hypersphere; whitespace or commas; '#' comments), or a NIST .ds file.",
             show_default=False,
         ),
     ],
     digits: Annotated[int, typer.Option(help="Significant digits to certify.")] = 30,
-    criterion: Annotated[str, typer.Option(help="Fit criterion: orthogonal (least squares), projected for circle3d, height, squared_lengths, quadratic_coefficients, or minimum_zone, minimum_circumscribed, maximum_inscribed where the feature has them.")] = "orthogonal",
+    criterion: Annotated[Optional[str], typer.Option(help="Fit criterion (default: the feature's first, orthogonal but for the paraboloid's height): orthogonal (least squares), projected for circle3d, height, squared_lengths, quadratic_coefficients, or minimum_zone, minimum_circumscribed, maximum_inscribed where the feature has them.", show_default=False)] = None,
     sigma: Annotated[
         Optional[float],
         typer.Option(help="Coordinate standard uncertainty for the covariance (default: from the residuals)."),
@@ -73,6 +73,8 @@ def fit_command(
     from reference.fitting.fit import fit
 
     coordinates = "polar" if polar else "cartesian"
+    if criterion is None:       # the feature's first criterion (a paraboloid has only height)
+        criterion = FIT_CRITERIA[feature][0] if feature in FIT_CRITERIA else "orthogonal"
     try:
         # check names before reading a possibly large file
         feat = get_feature(feature, criterion, coordinates)

@@ -69,7 +69,9 @@ class FeatureForm(BaseModel):
 
 class FeaturePublic(BaseModel):
     name: str = Field(description="Feature name, e.g. 'sphere'.")
-    dim: int = Field(description="Coordinates per point (2 or 3).")
+    dim: int = Field(description="Coordinates per point (2 or 3); for the n-D features (hyperplane, hypersphere) the fewest they take, 4.")
+    max_dim: int | None = Field(default=None, description="n-D features only: the most coordinates per point they take (32); "
+                                "a result's vectors have as many entries as the points have coordinates.")
     min_points: int = Field(description="Fewest points that determine the feature.")
     criteria: list[str] = Field(description="Fit criteria with a certified reference for this feature.")
     parameters: list[ParameterSpec] = Field(description="The canonical parameters (the form references are published in).")
@@ -79,7 +81,7 @@ class FeaturePublic(BaseModel):
                                                "and 'tracim' for a cone whose direction points toward the apex.")
     measures: list[str] = Field(description="The comparison measures reported for this feature.")
     criterion_parameters: dict[str, list[ParameterSpec]] = Field(
-        default_factory=dict, description="Parameters a criterion adds to the canonical ones, by criterion: "
+        default_factory=dict, description="Parameters a criterion adds to the canonical ones (for the hyperplane's height: puts in their place), by criterion: "
         "'zone' for minimum_zone (docs/conventions.md, 'Contact-based criteria').")
 
 
@@ -171,14 +173,17 @@ class ParticipantPublic(BaseModel):
 
 class FitCreate(BaseModel):
     feature: str = Field(description="Feature to fit, e.g. 'sphere' (see GET /v1/features; 'paraboloid' is "
-                                     "z = p1 x² + p2 xy + p3 y² + p4 x + p5 y + p6, criterion 'height' only).",
+                                     "z = p1 x² + p2 xy + p3 y² + p4 x + p5 y + p6, criterion 'height' only; "
+                                     "'hyperplane' and 'hypersphere' take points of 4 to 32 coordinates).",
                          examples=["sphere"])
-    criterion: str = Field(default="orthogonal", description="Fit criterion: 'orthogonal'; 'projected' (circle3d); "
-                           "'directional' (sphere); 'height' (line2d, plane, paraboloid: vertical offsets); "
-                           "'squared_lengths' or 'quadratic_coefficients' (circle2d, sphere: algebraic fits); "
+    criterion: str | None = Field(default=None, description="Fit criterion (default: the feature's first in GET "
+                           "/v1/features, 'orthogonal' but 'height' for the paraboloid): 'orthogonal'; 'projected' (circle3d); "
+                           "'directional' (sphere); 'height' (line2d, plane, hyperplane, paraboloid: offsets along the "
+                           "last coordinate); 'squared_lengths' or 'quadratic_coefficients' (circle2d, sphere, "
+                           "hypersphere: algebraic fits); "
                            "'minimum_zone', 'minimum_circumscribed', 'maximum_inscribed' where GET /v1/features lists them. "
                            "See /conventions, 'Fit criteria'.")
-    points: list[list[Number]] = Field(description="The points; each a list of 2 or 3 coordinates (or, with coordinates 'polar', the range readings d, phi, theta), taken as exact decimals.")
+    points: list[list[Number]] = Field(description="The points; each a list of 2 or 3 coordinates, 4 to 32 for 'hyperplane' and 'hypersphere' (the points' width is their dimension), or, with coordinates 'polar', the range readings d, phi, theta; taken as exact decimals.")
     coordinates: Literal["cartesian", "polar"] = Field(
         default="cartesian",
         description="'cartesian' rows, or 'polar' range readings d, phi, theta (mm, radians: range, azimuth, elevation "

@@ -64,6 +64,17 @@ def blind_dataset(*, feature: str, criterion: str, difficulty: str, seed: int, d
             except GenerationError as exc:
                 last = exc
         raise last
+    from reference.datasets.ndim import NDIM_PAIRS, nd_design, nd_document
+
+    if (feature, criterion) in NDIM_PAIRS:        # issue 15: the n-D features, in 4 to 8 coordinates
+        for attempt in range(ATTEMPTS):
+            design = nd_design(feature, criterion, difficulty, int(rng.integers(1, 5)), rng)
+            design = dataclasses.replace(design, n_points=max(design.dim + 2, min(design.n_points, max_points)))
+            try:
+                return nd_document(design, id=dataset_id, suite="blind", difficulty=difficulty)
+            except GenerationError as exc:
+                last = exc
+        raise last
     for attempt in range(ATTEMPTS):
         design = _design(feature, criterion, difficulty, int(rng.integers(0, 2**31 - 1)), rng)
         if design.n_points > max_points:

@@ -4,6 +4,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 from reference.compare.submission import CONVENTIONS, FEATURE_SPECS
+from reference.geometry import NDIM_FEATURES
 from reference.geometry import CRITERIA, FEATURES, get_feature
 
 from ..schemas import FeatureForm, FeaturePublic, ParameterSpec
@@ -47,6 +48,41 @@ def _form_text(feature: str, names: tuple) -> str:
     return "An alternative form of the same geometry."
 
 
+# issue 15: the n-D features; a vector has n entries, n the points' number of coordinates (4 to 32)
+NDIM_TEXT = {
+    ("hyperplane", "point"): ("position", "The exact mean of the points (on the fitted hyperplane); n entries."),
+    ("hyperplane", "normal"): ("direction", "Unit normal, largest component positive (its sign is free in a result); "
+                                            "n entries."),
+    ("hyperplane", "coefficients"): ("coefficients", "Criterion height only: [s1, …, s(n−1), t] of "
+                                                     "x_n = s1 x_1 + … + s(n−1) x_(n−1) + t, in the data's coordinates."),
+    ("hypersphere", "center"): ("position", "Centre; n entries."),
+    ("hypersphere", "radius"): ("length", "Radius."),
+}
+
+
+def _ndim_feature(name, crits) -> FeaturePublic:
+    from reference.geometry.ndim import MAX_DIM, MIN_DIM
+
+    forms = ([("point", "normal"), ("coefficients",)] if name == "hyperplane" else [("center", "radius")])
+    params = []
+    for pname in forms[0]:
+        kind, text = NDIM_TEXT[(name, pname)]
+        params.append(ParameterSpec(name=pname, length=0 if pname == "radius" else MIN_DIM, kind=kind,
+                                    description=text))
+    extra = {}
+    if name == "hyperplane":
+        kind, text = NDIM_TEXT[(name, "coefficients")]
+        extra = {"height": [ParameterSpec(name="coefficients", length=MIN_DIM, kind=kind, description=text)]}
+    texts = {("point", "normal"): "The canonical parameters.",
+             ("coefficients",): "The canonical parameters of the height criterion (its only form).",
+             ("center", "radius"): "The canonical parameters."}
+    return FeaturePublic(
+        name=name, dim=MIN_DIM, max_dim=MAX_DIM, min_points=MIN_DIM if name == "hyperplane" else MIN_DIM + 1,
+        criteria=list(crits), parameters=params,
+        forms=[FeatureForm(names=list(f), description=texts[f]) for f in forms],
+        conventions=["fitref"], measures=measures_for(name), criterion_parameters=extra)
+
+
 def measures_for(feature: str) -> list[str]:
     """The comparison measures of a feature, from the comparison module."""
     from .scoring import measures_for as _m
@@ -59,6 +95,9 @@ def _features() -> tuple[FeaturePublic, ...]:
     out = []
     for name in FEATURES:
         crits = CRITERIA[name]
+        if name in NDIM_FEATURES:
+            out.append(_ndim_feature(name, crits))
+            continue
         feat = get_feature(name, crits[0])
         params = []
         for pname, length in feat.canonical_shape.items():

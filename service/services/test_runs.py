@@ -21,6 +21,7 @@ from reference.compare.uncertainty import overall
 from reference.errors import FitrefError, UnknownFeatureError
 from reference.datasets.contacts import CONSTRUCTIONS
 from reference.datasets.generate import EXACT_PAIRS, GENERATED_PAIRS
+from reference.datasets.ndim import NDIM_PAIRS
 from reference.geometry import CRITERIA, FEATURES
 
 from .. import crud, ledger
@@ -190,7 +191,8 @@ def _criteria(features: list[str], asked: dict[str, str]) -> dict[str, str]:
             raise UnknownFeatureError(
                 f"the criterion {c!r} is not available for a {f}; available: {', '.join(CRITERIA[f])}"
             )
-        if (f, c) not in GENERATED_PAIRS and (f, c) not in EXACT_PAIRS and (f, c) not in CONSTRUCTIONS:
+        if (f, c) not in GENERATED_PAIRS and (f, c) not in EXACT_PAIRS and (f, c) not in CONSTRUCTIONS \
+                and (f, c) not in NDIM_PAIRS:
             raise UnknownFeatureError(f"blind {f} datasets for the {c} criterion cannot be generated yet")
         out[f] = c
     return out

@@ -96,6 +96,11 @@ def _draw_feature(ax, feature, p, P):
         Y = a[1] + gu * u[1] + gv * v[1]
         Z = a[2] + gu * u[2] + gv * v[2]
         ax.plot_wireframe(X, Y, Z, color="C3", lw=0.5, alpha=0.7)
+    elif feature == "paraboloid":
+        c = [float(x) for x in p["coefficients"]]
+        gx, gy = np.meshgrid(np.linspace(P[:, 0].min(), P[:, 0].max(), 10), np.linspace(P[:, 1].min(), P[:, 1].max(), 10))
+        Z = c[0] * gx**2 + c[1] * gx * gy + c[2] * gy**2 + c[3] * gx + c[4] * gy + c[5]
+        ax.plot_wireframe(gx, gy, Z, color="C3", lw=0.5, alpha=0.7)
     elif feature in ("cylinder", "cone"):
         a, n = _vec(p["point"]), _unit(_vec(p["direction"]))
         u, v = _frame(n)
@@ -139,9 +144,14 @@ def dataset_svg(*, points, feature: str, reference: dict | None, title: str, coo
         else:
             ax = fig.add_subplot(projection="3d")
             ax.scatter(P[:, 0], P[:, 1], P[:, 2], s=4, color="C0", depthshade=False)
-            ax.set_xlabel("x")
-            ax.set_ylabel("y")
-            ax.set_zlabel("z")
+            names = ("x", "y", "z") if P.shape[1] == 3 else ("x1", "x2", "x3")
+            ax.set_xlabel(names[0])
+            ax.set_ylabel(names[1])
+            ax.set_zlabel(names[2])
+            if P.shape[1] > 3:      # n-D points (issue 15): their first three coordinates, no feature drawn
+                ax.text2D(0.0, 1.0, f"the first 3 of the points' {P.shape[1]} coordinates", fontsize=8,
+                          transform=ax.transAxes, va="top")
+                reference = None
         if reference:
             try:
                 _draw_feature(ax, feature, reference, P)

@@ -67,7 +67,7 @@ def test_fit_prints_one_json_document(tmp_path):
         assert abs(mp.fsum(d)) < mp.mpf(10) ** -22
         for j in range(3):
             assert abs(mp.fsum(di * (p[j] - c[j]) / x for di, p, x in zip(d, P, dist))) < mp.mpf(10) ** -22
-    assert doc["input"] == {"file": f, "format": "table", "columns": ["x", "y", "z"], "fixed": {}}
+    assert doc["input"] == {"file": f, "format": "table", "columns": ["x", "y", "z"], "dimension": 3, "fixed": {}}
     assert r.stderr == ""
 
 

@@ -7,6 +7,8 @@ import anyio
 from fastapi import APIRouter, Body, Request
 from fastapi.responses import JSONResponse, Response
 
+from reference.geometry import FIT_CRITERIA
+
 from ...errors import LimitExceeded, error_responses
 from ...schemas import FitCreate, FitPublic
 from ...services.fitting import fit_answer, fit_request
@@ -42,7 +44,9 @@ async def create_fit(body: Annotated[FitCreate, Body(openapi_examples=FIT_EXAMPL
             refuse_open_blind_points(connection=conn, points=points, coordinates=body.coordinates)
 
     await anyio.to_thread.run_sync(check)
-    job = fit_request(feature=body.feature, points=points, criterion=body.criterion, coordinates=body.coordinates,
+    # no criterion: the feature's first (a paraboloid has only height); an unknown feature is the fit's to refuse
+    criterion = body.criterion if body.criterion is not None else FIT_CRITERIA.get(body.feature, ("orthogonal",))[0]
+    job = fit_request(feature=body.feature, points=points, criterion=criterion, coordinates=body.coordinates,
                       radius=None if body.radius is None else str(body.radius), digits=body.digits, sigma=body.sigma)
     answer = await request.app.state.jobs.run_async(job, settings.fit_timeout_s, request.is_disconnected)
     if answer is None:      # the client hung up: the job was revoked (stopped if it ran), nobody reads this

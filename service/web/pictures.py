@@ -253,7 +253,8 @@ def signed_distances(feature: str, p: dict, points, origin=None) -> np.ndarray |
     their small residuals."""
     from decimal import Decimal
 
-    if feature not in ("sphere", "circle2d", "circle3d", "plane", "line2d", "line3d", "cylinder", "cone", "torus"):
+    if feature not in ("sphere", "circle2d", "circle3d", "plane", "line2d", "line3d", "cylinder", "cone", "torus",
+                       "hyperplane", "hypersphere"):
         return None
     o = [Decimal(x) for x in origin] if origin else [Decimal(0)] * len(points[0])
     P = np.array([[float(Decimal(x) - c) for x, c in zip(row, o)] for row in points], float)
@@ -261,9 +262,9 @@ def signed_distances(feature: str, p: dict, points, origin=None) -> np.ndarray |
     def pos(name):
         return np.array([float(Decimal(x) - c) for x, c in zip(p[name], o)], float)
 
-    if feature in ("sphere", "circle2d"):
+    if feature in ("sphere", "circle2d", "hypersphere"):
         return np.linalg.norm(P - pos("center"), axis=1) - float(p["radius"])
-    if feature == "plane":
+    if feature in ("plane", "hyperplane"):
         return (P - pos("point")) @ _unit(_vec(p["normal"]))
     if feature in ("line2d", "line3d"):
         a, n = pos("point"), _unit(_vec(p["direction"]))

@@ -68,6 +68,11 @@ def fit_command(
         Optional[str],
         typer.Option(help="A known sphere radius, held fixed (range data: seed 000's case).", show_default=False),
     ] = None,
+    dimension: Annotated[
+        Optional[int],
+        typer.Option(help="A flat's dimension k (1 to n − 2 for points of n columns); required for 'flat'.",
+                     show_default=False),
+    ] = None,
 ) -> None:
     """Certified reference fit of FEATURE to the points in POINTS_FILE (least squares by default), printed as JSON."""
     from reference.fitting.fit import fit
@@ -87,14 +92,14 @@ def fit_command(
             raise InputError(f"polar range data need 3 values per line (d φ θ), but {points_file} has {pts.n_columns}")
         if feature in NDIM_FEATURES:            # issue 15: the points' width is the n-D feature's dimension
             feat = get_feature(feature, criterion, coordinates, dim=pts.n_columns if columns is None
-                               else len(columns.split(",")))
+                               else len(columns.split(",")), k=dimension)
         rows, used, dropped = select_columns(pts, feat.dim, columns)
         # the float64 starts may divide by zero or overflow on a degenerate start (a point on a cone's axis):
         # such a start gives a non-finite objective and is dropped, and the result is certified in intervals
         # whatever the starts, so numpy's RuntimeWarnings say nothing to the user
         with np.errstate(all="ignore"):
             result = fit(feature, rows, criterion=criterion, coordinates=coordinates, radius=radius, digits=digits,
-                         sigma=sigma)
+                         sigma=sigma, dimension=dimension)
     except FitrefError as exc:
         _fail(str(exc))
     notes = []

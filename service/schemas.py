@@ -46,7 +46,8 @@ _NUMBERS_DESCRIPTION = (
     "known to half an ulp of that double however few digits it is written with, and a decimal string counts at its "
     "written digits. 'binary64': strings too are read as the doubles they denote (for formats that force strings: "
     "NIST .fit files, TraCIM XML, CSV exports of doubles). 'decimal': every number counts at its written digits.")
-ParameterValue = Union[Number, list[Number]]
+# a flat's directions (issue 15) are rows of numbers
+ParameterValue = Union[Number, list[Number], list[list[Number]]]
 
 
 class HealthPublic(BaseModel):
@@ -133,7 +134,7 @@ class PointsPublic(BaseModel):
     dataset_id: str = Field(description="Dataset identifier.")
     dim: int = Field(description="Coordinates per point.")
     coordinates: str = Field(description="'cartesian', or 'polar' range readings of a scanner at the origin.")
-    columns: list[str] = Field(description="What each column is: x, y(, z), or d, phi, theta (mm, radians).")
+    columns: list[str] = Field(description="What each column is: x, y(, z), x1 … xn for n-D points, or d, phi, theta (mm, radians).")
     points_sha256: str = Field(description="SHA-256 of the points as text (equal to the SHA-256 of the CSV download).")
     points: list[list[str]] = Field(description="The points, coordinates as decimal strings.")
 
@@ -174,7 +175,7 @@ class ParticipantPublic(BaseModel):
 class FitCreate(BaseModel):
     feature: str = Field(description="Feature to fit, e.g. 'sphere' (see GET /v1/features; 'paraboloid' is "
                                      "z = p1 x² + p2 xy + p3 y² + p4 x + p5 y + p6, criterion 'height' only; "
-                                     "'hyperplane' and 'hypersphere' take points of 4 to 32 coordinates).",
+                                     "'hyperplane', 'hypersphere' and 'flat' take points of 4 to 32 coordinates).",
                          examples=["sphere"])
     criterion: str | None = Field(default=None, description="Fit criterion (default: the feature's first in GET "
                            "/v1/features, 'orthogonal' but 'height' for the paraboloid): 'orthogonal'; 'projected' (circle3d); "
@@ -191,6 +192,7 @@ class FitCreate(BaseModel):
     radius: Number | None = Field(default=None, description="A known sphere radius, held fixed (range-data spheres); fitted when omitted.")
     digits: int = Field(default=30, ge=1, le=200, description="Significant digits to certify.")
     sigma: FiniteFloat | None = Field(default=None, gt=0, description="Coordinate standard uncertainty for the covariance (the range's, for polar rows); estimated from the residuals when omitted.")
+    dimension: int | None = Field(default=None, description="A flat's dimension k (1 to n − 2 for points of n coordinates); required for a flat, refused for every other feature.")
 
 
 class FitPublic(BaseModel):
@@ -352,6 +354,7 @@ class TestRunDatasetPublic(BaseModel):
     n_points: int = Field(description="Number of points.")
     points_sha256: str = Field(description="SHA-256 of the points as text.")
     points: list[list[str]] = Field(description="The points, decimal strings.")
+    flat_dimension: int | None = Field(default=None, description="A flat's dimension k, to be fitted (flat datasets only).")
 
 
 class TestRunPublic(BaseModel):

@@ -51,7 +51,8 @@ from .uncertainty import UNDECIDED, decide, enclosure_bound, overall, standard_u
 
 __all__ = ["MEASURES", "compare", "handles", "OBJECTIVE_TEXT"]
 
-MEASURES = {"hyperplane": ("separation", "tilt"), "hypersphere": ("separation", "radius_difference")}
+MEASURES = {"hyperplane": ("separation", "tilt"), "hypersphere": ("separation", "radius_difference"),
+            "flat": ("separation", "tilt")}
 OBJECTIVE_TEXT = {
     "orthogonal": "Σ d², d the orthogonal distance",
     "height": "Σ h², h the offset along the last coordinate",
@@ -74,15 +75,33 @@ def _mp(q: fmpq):
     return mp.mpf(int(q.p)) / int(q.q)
 
 
-def _shape(feature, criterion, n):
+def _shape(feature, criterion, n, k=None):
+    if feature == "flat":
+        return {"point": n, "directions": n * k}
     if feature == "hypersphere":
         return {"center": n, "radius": 0}
     return {"coefficients": n} if criterion == "height" else {"point": n, "normal": n}
 
 
-def _parse(feature, criterion, n, params, who, bounds=None, numbers=None):
+def _rows_of(raw, n, k, what, who):
+    """A flat's ``directions`` (k rows of n numbers) flattened, or one sentence."""
+    if not isinstance(raw, (list, tuple)) or not raw or not all(isinstance(r, (list, tuple)) for r in raw):
+        raise InputError(f"{what} in {who} must be a list of rows of {n} numbers")
+    if k is not None and len(raw) != k:
+        raise InputError(f"{what} in {who} must have {k} rows (the flat's dimension), got {len(raw)}")
+    if any(len(r) != n for r in raw):
+        raise InputError(f"every row of {what} in {who} must have {n} numbers, one per coordinate of the points")
+    return [x for r in raw for x in r]
+
+
+def _parse(feature, criterion, n, params, who, bounds=None, numbers=None, k=None):
     """(values, half-widths, read_as) as Decimals, checked against the criterion's canonical shape."""
-    shape = _shape(feature, criterion, n)
+    if feature == "flat" and isinstance(params, dict) and set(params) == {"point", "directions"}:
+        k = len(params["directions"]) if k is None and isinstance(params["directions"], list) else k
+        params = {**params, "directions": _rows_of(params["directions"], n, k, "'directions'", who)}
+        if isinstance(bounds, dict) and "directions" in bounds:
+            bounds = {**bounds, "directions": _rows_of(bounds["directions"], n, k, "the bound of 'directions'", who)}
+    shape = _shape(feature, criterion, n, k or 1)
     names = " and ".join(f"'{k}'" + (f" ({m} numbers)" if m else "") for k, m in shape.items())
     if not isinstance(params, dict) or set(params) != set(shape):
         raise InputError(f"the parameters of a {feature} fitted by the {criterion} criterion in {n} dimensions in "
@@ -167,6 +186,89 @@ def _measures(feature, criterion, R, T, X):
     return {"separation": sep, "tilt": tilt}
 
 
+def _gs(rows, B):
+    """Gram–Schmidt of rows (lists of B-numbers) into an orthonormal list; B = iv or mp."""
+    out = []
+    for r in rows:
+        v = list(r)
+        for b in out:
+            c = sum((x * y for x, y in zip(b, r)), B.mpf(0))
+            v = [x - c * y for x, y in zip(v, b)]
+        nv = B.sqrt(sum((x**2 for x in v), B.mpf(0)))
+        out.append([x / nv for x in v])
+    return out
+
+
+def _flat_measures(R, T, X, n, k):
+    """A flat's separation (iv) and the matrix W = (I − P_T) B_Rᵀ (iv) whose largest singular value is sin(tilt)."""
+    BR = _gs([R["directions"][m * n:(m + 1) * n] for m in range(k)], iv)
+    BT = _gs([T["directions"][m * n:(m + 1) * n] for m in range(k)], iv)
+
+    def off_T(v):
+        for b in BT:
+            c = _dot(b, v)
+            v = [x - c * y for x, y in zip(v, b)]
+        return v
+
+    aR, aT = R["point"], T["point"]
+    sep = iv.mpf(0)
+    for x in X:
+        d = [a - b for a, b in zip(x, aR)]
+        f = list(aR)
+        for b in BR:
+            c = _dot(b, d)
+            f = [u + c * w for u, w in zip(f, b)]
+        v = iv.sqrt(_norm2(off_T([a - b for a, b in zip(f, aT)])))
+        sep = iv.mpf([max(sep.a, v.a), max(sep.b, v.b)])
+    W = [off_T(b) for b in BR]          # k rows: (I − P_T) b_m
+    return sep, W
+
+
+def _largest_singular(W):
+    """σ_max of the (k × n) mp matrix W, by the eigenvalues of W Wᵀ (k × k)."""
+    k = len(W)
+    G = mp.matrix([[mp.fsum(a * b for a, b in zip(W[i], W[j])) for j in range(k)] for i in range(k)])
+    E = mp.eigsy(G, eigvals_only=True)
+    return mp.sqrt(max(max(E[i] for i in range(k)), mp.zero))
+
+
+def _tilt(W_at, W_box):
+    """The tilt asin(σ_max) at the published numbers and its bound over the box (Weyl: σ moves by ≤ ‖ΔW‖_F)."""
+    sig = _largest_singular([[(mp.mpf(x.a) + mp.mpf(x.b)) / 2 for x in row] for row in W_at])
+    spread = mp.sqrt(mp.fsum((mp.mpf(x.b) - mp.mpf(x.a)) ** 2 for row in W_box for x in row))
+    spread += mp.mpf(10) ** -(_DPS - 10)        # the eigenvalue's own rounding at _DPS digits
+    value = mp.asin(min(sig, mp.one))
+    lo, hi = mp.asin(max(sig - spread, mp.zero)), mp.asin(min(sig + spread, mp.one))
+    return value, max(hi - value, value - lo)
+
+
+def _flat_objective(X, mean, S, values, n, k):
+    """Σ ‖(I − P)(x_i − a)‖² = tr((I − P)S) + N‖(I − P)(m − a)‖², P the projector onto the rows' span: exact."""
+    D = fmpq_mat(k, n, [_q(v) for v in values["directions"]])
+    G = D * D.transpose()
+    if G.det() == 0:
+        return None
+    P = D.transpose() * G.inv() * D
+    I_P = fmpq_mat(n, n, [(1 if i == j else 0) - P[i, j] for i in range(n) for j in range(n)])
+    tr = sum((M_ij for M_ij in ((I_P * S)[i, i] for i in range(n))), fmpq(0))
+    off = I_P * fmpq_mat(n, 1, [m - _q(a) for m, a in zip(mean, values["point"])])
+    return tr + len(X) * (off.transpose() * off)[0, 0]
+
+
+def _canonical_directions(values, n, k):
+    """The rows of a flat's ``directions`` (Decimals) put in the reference's canonical basis (mp, 60 digits)."""
+    from ..fitting.scatter import _canonical_basis
+
+    class _MP:
+        mpf = staticmethod(mp.mpf)
+        sqrt = staticmethod(mp.sqrt)
+
+    B = _gs([[mp.mpf(str(v)) for v in values["directions"][m * n:(m + 1) * n]] for m in range(k)], _MP)
+    P = [[mp.fsum(B[m][i] * B[m][j] for m in range(k)) for j in range(n)] for i in range(n)]
+    rows, _ = _canonical_basis(P, n, k, _MP)
+    return [x for r in rows for x in r]
+
+
 def _objective(feature, criterion, X, mean, S, values):
     """The criterion's objective at decimal parameters: an fmpq (exact) or an mp number (orthogonal hypersphere)."""
     N, n = len(X), len(X[0])
@@ -243,7 +345,10 @@ def compare(feature, reference, submission, points, *, criterion="orthogonal", u
         raise InputError("the result has no 'parameters' object")
     sub, numbers = submission["parameters"], submission.get("numbers")
     Rv, Rh, _ = _parse(feature, criterion, n, reference["parameters"], "the reference", bounds=reference.get("bounds"))
-    Tv, Th, read_as = _parse(feature, criterion, n, sub, "the result", numbers=numbers)
+    k = len(Rv["directions"]) // n if feature == "flat" else None
+    if k is not None and not 1 <= k <= n - 2:
+        raise InputError(f"the reference's flat has {k} directions in {n} coordinates; a flat has 1 to {n - 2}")
+    Tv, Th, read_as = _parse(feature, criterion, n, sub, "the result", numbers=numbers, k=k)
     mean, _, S = (points._memoised(("ndim-scatter",), lambda: scatter_matrix(X))
                   if isinstance(points, PreparedPoints) else scatter_matrix(X))
     measures, verdicts, warnings = {}, [], []
@@ -251,17 +356,27 @@ def compare(feature, reference, submission, points, *, criterion="orthogonal", u
     try:
         with mp.workdps(_DPS):
             iv.prec = mp.prec
-            Xi = [[iv.mpf([_mp(v), _mp(v)]) for v in x] for x in X] if feature == "hyperplane" else None
-            at = _measures(feature, criterion, _box(Rv, Rh, False), _box(Tv, Th, False), Xi)
-            ref_only = _measures(feature, criterion, _box(Rv, Rh, True), _box(Tv, Th, False), Xi)
-            sub_only = _measures(feature, criterion, _box(Rv, Rh, False), _box(Tv, Th, True), Xi)
-            both = _measures(feature, criterion, _box(Rv, Rh, True), _box(Tv, Th, True), Xi)
+            Xi = [[iv.mpf([_mp(v), _mp(v)]) for v in x] for x in X] if feature != "hypersphere" else None
+            boxes = [(_box(Rv, Rh, wr), _box(Tv, Th, wt)) for wr, wt in ((False, False), (True, False), (False, True),
+                                                                        (True, True))]
+            if feature == "flat":
+                flat = [_flat_measures(r, t, Xi, n, k) for r, t in boxes]
+                tilts = [_tilt(flat[0][1], f[1]) for f in flat]
+            else:
+                at, ref_only, sub_only, both = (_measures(feature, criterion, r, t, Xi) for r, t in boxes)
             for name in MEASURES[feature]:
                 kind = M.ANGLE if name == "tilt" else M.LENGTH
-                value = (mp.mpf(at[name].a) + mp.mpf(at[name].b)) / 2
-                b_ref = enclosure_bound(value, ref_only[name])
-                b_q = enclosure_bound(value, sub_only[name])
-                G = enclosure_bound(value, both[name])
+                if feature == "flat" and name == "tilt":
+                    value = tilts[0][0]
+                    b_ref, b_q, G = tilts[1][1], tilts[2][1], tilts[3][1]
+                elif feature == "flat":
+                    value = (mp.mpf(flat[0][0].a) + mp.mpf(flat[0][0].b)) / 2
+                    b_ref, b_q, G = (enclosure_bound(value, f[0]) for f in flat[1:])
+                else:
+                    value = (mp.mpf(at[name].a) + mp.mpf(at[name].b)) / 2
+                    b_ref = enclosure_bound(value, ref_only[name])
+                    b_q = enclosure_bound(value, sub_only[name])
+                    G = enclosure_bound(value, both[name])
                 u = standard_uncertainty(b_ref, b_q)
                 U = coverage_factor * u
                 mpe = mpes[kind]
@@ -275,19 +390,24 @@ def compare(feature, reference, submission, points, *, criterion="orthogonal", u
                     warnings.append(f"the {name} verdict {verdict!r} rests on the expanded uncertainty; with the "
                                     f"guaranteed bound it would be {by_bound!r}")
             digits = {}
-            for k, vs in Rv.items():
+            # a flat's result in the reference's canonical basis (any orthonormal basis of the same span is the
+            # same flat)
+            Tn = {**Tv, "directions": _canonical_directions(Tv, n, k)} if feature == "flat" else Tv
+            for name_, vs in Rv.items():
                 row = []
-                for t, r, h in zip(Tv[k], vs, Rh[k]):
+                for t, r, h in zip(Tn[name_], vs, Rh[name_]):
                     scale = abs(mp.mpf(str(r))) or mp.one
-                    if k in ("point", "center"):
+                    if name_ in ("point", "center"):
                         scale = max(scale, max(abs(mp.mpf(str(x))) for x in vs), mp.one)
-                    if k == "normal":
+                    if name_ in ("normal", "directions"):
                         scale = mp.one
                     cap = mp.log10(scale / mp.mpf(str(h))) if h > 0 else mp.mpf(45)
                     err = abs(mp.mpf(str(t)) - mp.mpf(str(r)))
                     lre = cap if err == 0 else min(cap, -mp.log10(err / scale))
                     row.append(f"{float(max(lre, 0)):.1f}")
-                digits[k] = row if _shape(feature, criterion, n)[k] else row[0]
+                digits[name_] = row if _shape(feature, criterion, n, k)[name_] else row[0]
+            if feature == "flat":
+                digits["directions"] = [digits["directions"][m * n:(m + 1) * n] for m in range(k)]
             if feature == "hyperplane" and criterion != "height":
                 # a free normal's sign: the submission's may be the opposite of the reference's
                 dotp = sum(mp.mpf(str(a)) * mp.mpf(str(b)) for a, b in zip(Tv["normal"], Rv["normal"]))
@@ -299,10 +419,14 @@ def compare(feature, reference, submission, points, *, criterion="orthogonal", u
                         err = abs(mp.mpf(str(t)) - mp.mpf(str(r)))
                         lre = cap if err == 0 else min(cap, -mp.log10(err))
                         digits["normal"].append(f"{float(max(lre, 0)):.1f}")
-            ER = _objective(feature, criterion, X, mean, S, Rv)
-            ET = _objective(feature, criterion, X, mean, S, Tv)
+            if feature == "flat":
+                ER, ET = (_flat_objective(X, mean, S, v, n, k) for v in (Rv, Tv))
+            else:
+                ER = _objective(feature, criterion, X, mean, S, Rv)
+                ET = _objective(feature, criterion, X, mean, S, Tv)
             if ET is None:
-                warnings.append("the result's normal is zero, so its objective is not defined")
+                warnings.append("the result's normal is zero (or its directions are dependent), so its objective is "
+                                "not defined")
                 excess, ETm = mp.inf, mp.inf
             else:
                 ETm = _as_mp(ET)
@@ -315,7 +439,7 @@ def compare(feature, reference, submission, points, *, criterion="orthogonal", u
                         warnings.append(f"the result's {criterion.replace('_', ' ')} objective is smaller than the "
                                         f"reference's: check that the result was fitted with the dataset's criterion")
             ERm = _as_mp(ER)
-            p = n + (1 if feature == "hypersphere" else 0)
+            p = (k + 1) * (n - k) if feature == "flat" else n + (1 if feature == "hypersphere" else 0)
             same = Rv == Tv
             kind, sentence = (None, None) if same else deviation_kind(feature, excess, ERm, len(X) - p)
             if sentence is not None and criterion != "orthogonal":
@@ -330,5 +454,5 @@ def compare(feature, reference, submission, points, *, criterion="orthogonal", u
         feature=feature, criterion=criterion, units=units, measures=measures, digits=digits,
         objective_submission=ETm, objective_reference=ERm, objective_excess=excess, objective_excess_plane=None,
         coverage_factor=coverage_factor, verdict=overall(verdicts), warnings=tuple(warnings),
-        normalised={k: [mp.mpf(str(v)) for v in vs] for k, vs in Tv.items()},
+        normalised={name: [mp.mpf(str(v)) for v in vs] for name, vs in Tn.items()},
         deviation_kind=kind, deviation_assessment=sentence)

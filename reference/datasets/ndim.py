@@ -1,4 +1,4 @@
-"""Datasets of the n-D features (issue 15): hyperplanes and hyperspheres in 4 to 8 coordinates.
+"""Datasets of the n-D features (issue 15): hyperplanes, hyperspheres and k-flats in 4 to 8 coordinates.
 
 1. Noisy points are constructed at :data:`.generate.CONSTRUCTION_DIGITS`
    digits from an :class:`NdDesign`:
@@ -9,6 +9,9 @@
      ``size`` whose last in-plane axis is ``thinness`` times as wide (a
      nearly degenerate, almost (n−2)-dimensional spread when it is small),
      and offsets e_i along N;
+   * a **flat** of dimension k: an orthonormal frame, in-flat coordinates over a box as for the
+     hyperplane (the last in-flat axis ``thinness`` times as wide), offsets in the n − k other
+     directions, isotropic;
    * a **hypersphere**: directions u_i in a cap of half-opening ``cap_deg``
      about a random axis (180: the whole hypersphere) and radii r + e_i;
 
@@ -44,6 +47,8 @@ NDIM_PAIRS = tuple((f, c) for f, cs in NDIM_CRITERIA.items() for c in cs)
 #: datasets per level of each n-D (feature, criterion) in the open suite, and the dimension of each
 NDIM_PER_LEVEL = 4
 DIMENSIONS = (4, 5, 6, 8)
+#: a flat's dimension k, by the same index: a line in 4-D, planes in 5-D and 8-D, a 3-flat in 6-D
+FLAT_DIMENSIONS = (1, 2, 3, 2)
 GENERATOR_NAME = "reference.datasets.ndim (exact minimiser of the unrounded points; null-space method for the orthogonal hypersphere)"
 TRUTH_DIGITS = 40
 
@@ -64,21 +69,24 @@ class NdDesign:
     n_points: int
     residual: float = 0.0       # rms offset, as a fraction of the size
     cap_deg: float = 180.0      # hypersphere: half-opening of the cap the directions are drawn in
-    thinness: float = 1.0       # hyperplane: width of the last in-plane axis relative to the size
+    thinness: float = 1.0       # hyperplane, flat: width of the last in-plane axis relative to the size
     decimals: int = 5
     seed: int = 0
+    k: int | None = None        # flat: its dimension
 
     def to_dict(self) -> dict:
         out = {}
         for k, v in asdict(self).items():
-            if self.feature == "hyperplane" and k == "cap_deg" or self.feature == "hypersphere" and k == "thinness":
+            if self.feature != "hypersphere" and k == "cap_deg" or self.feature == "hypersphere" and k == "thinness":
+                continue
+            if k == "k" and v is None:
                 continue
             out[k] = _num(v) if isinstance(v, float) else v
         return out
 
     @classmethod
     def from_dict(cls, d: dict) -> "NdDesign":
-        ints = ("dim", "n_points", "decimals", "seed")
+        ints = ("dim", "n_points", "decimals", "seed", "k")
         strs = ("feature", "criterion")
         kw = {k: (str(v) if k in strs else int(v) if k in ints else float(v))
               for k, v in d.items() if k in cls.__dataclass_fields__}
@@ -95,6 +103,8 @@ class NdDesign:
             raise InputError("the cap must be in (0, 180] degrees and the thinness in (0, 1]")
         if self.n_points < self.dim + 2:
             raise InputError(f"an n-D dataset needs at least {self.dim + 2} points, got {self.n_points}")
+        if (self.feature == "flat") != (self.k is not None) or self.k is not None and not 1 <= self.k <= self.dim - 2:
+            raise InputError("a flat's design needs its dimension k, 1 to dim − 2, and only a flat has one")
 
 
 def _sig(x: float, digits: int = 3) -> float:
@@ -110,6 +120,8 @@ def nd_design(feature: str, criterion: str, level: str, index: int, rng) -> NdDe
     dim = DIMENSIONS[(index - 1) % len(DIMENSIONS)]
     sphere = feature == "hypersphere"
     kw = {"feature": feature, "criterion": criterion, "dim": dim}
+    if feature == "flat":
+        kw["k"] = FLAT_DIMENSIONS[(index - 1) % len(FLAT_DIMENSIONS)]
     if level == "lower":
         kw.update(size=_sig(_loguniform(rng, 10, 100)), position=round(float(rng.uniform(0, 100)), 1),
                   n_points=int(rng.integers(40, 121)),
@@ -173,6 +185,27 @@ def construct(design: NdDesign, dps: int):
         origin = [mp.mpf(design.position) * x for x in where]
         size = mp.mpf(design.size)
         noise = [mp.mpf(float(x)) for x in rng.standard_normal(N)]
+        if design.feature == "flat":
+            k = design.k
+            first = _unit([mp.mpf(float(x)) for x in rng.standard_normal(n)])
+            frame = [first] + _orthonormal_complement(first, rng)
+            along, across = frame[:k], frame[k:]
+            widths = [size] * (k - 1) + [size * mp.mpf(design.thinness)]
+            t = rng.uniform(-0.5, 0.5, (N, k))
+            g = rng.standard_normal((N, n - k))
+            scale = mp.mpf(design.residual) * size
+            rms = mp.sqrt(sum(mp.mpf(float(x)) ** 2 for x in g.ravel()) / N) if design.residual else mp.one
+            pts = []
+            for i in range(N):
+                p = list(origin)
+                for j in range(k):
+                    c = mp.mpf(float(t[i, j])) * widths[j]
+                    p = [x + c * b for x, b in zip(p, along[j])]
+                for j in range(n - k):
+                    c = scale * mp.mpf(float(g[i, j])) / rms
+                    p = [x + c * b for x, b in zip(p, across[j])]
+                pts.append(p)
+            return pts, None
         if design.feature == "hyperplane":
             w = rng.standard_normal(n)
             if design.criterion == "height":
@@ -222,6 +255,8 @@ def construct(design: NdDesign, dps: int):
 def describe(design: NdDesign) -> str:
     f, n = design.feature, design.dim
     parts = [f"{design.n_points} points on a {f} in {n} dimensions"]
+    if f == "flat":
+        parts[0] = f"{design.n_points} points on a {design.k}-dimensional flat in {n} dimensions"
     if f == "hypersphere":
         parts.append(f"radius {_num(design.size)} mm")
         if design.cap_deg < 180:
@@ -252,17 +287,19 @@ def nd_document(design: NdDesign, *, id: str, suite: str, difficulty: str, digit
                                       for x in truth["center"]],
                            "radius": mp.nstr(truth["radius"], TRUTH_DIGITS, min_fixed=-mp.inf, max_fixed=mp.inf)}
     if truth is None:
-        t = fit(design.feature, unrounded, criterion=design.criterion, digits=TRUTH_DIGITS)
+        t = fit(design.feature, unrounded, criterion=design.criterion, digits=TRUTH_DIGITS, dimension=design.k)
         if t.status != "certified":
             raise GenerationError(f"dataset {id}: the truth fit is {t.status} ({t.message})")
         true_params = t.parameters
-    result = fit(design.feature, pts, criterion=design.criterion, digits=digits)
+    result = fit(design.feature, pts, criterion=design.criterion, digits=digits, dimension=design.k)
     if result.status != "certified":
         raise GenerationError(f"dataset {id}: the reference fit is {result.status} ({result.message})")
     ref = result.to_dict()
     for k in ("feature", "criterion", "n_points"):
         ref.pop(k, None)
     ref["frame_origin"] = [str(c) for c in result.internal["c0"]]
+    if design.k is not None:
+        ref["flat_dimension"] = design.k      # a flat's k: what a refit needs (the document's "dimension" is n)
     design_doc = design.to_dict()
     design_doc.update(generator=GENERATOR_NAME, generator_version=GENERATOR_VERSION,
                       construction_digits=CONSTRUCTION_DIGITS, true_parameters=true_params)

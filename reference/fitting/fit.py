@@ -257,6 +257,7 @@ def fit(
     digits: int = 30,
     sigma=None,
     seed: int = 0,
+    dimension: int | None = None,
 ) -> FitResult:
     """Certified least-squares fit of ``feature`` to ``points``.
 
@@ -291,11 +292,16 @@ def fit(
         range data); estimated from the residuals when omitted.
     seed : int
         Seed of the extra starts on ill-conditioned data (reproducibility).
+    dimension : int, optional
+        A ``flat``'s dimension k (1 to n − 2 for points of n coordinates); required for a flat, refused otherwise.
     """
     if feature not in FIT_FEATURES:
         raise UnknownFeatureError(f"unknown feature {feature!r}; known features: {', '.join(sorted(FIT_FEATURES))}")
     points, width = _ndim_width(feature, points)
-    feat = get_feature(feature, criterion, coordinates, dim=width)
+    if dimension is not None and feature != "flat":
+        raise InputError(f"a dimension is given for a {feature}, but only a flat takes one")
+    feat = get_feature(feature, criterion, coordinates, dim=width,
+                       k=dimension if width is not None or dimension is not None else None)
     if (feature, criterion) in CONTACT_PAIRS:       # minimum zone, circumscribed, inscribed (issue 14)
         from .contact import contact_fit
         return contact_fit(feature, points, criterion=criterion, coordinates=coordinates, radius=radius,

@@ -216,8 +216,8 @@ def fit_exact(feat, points, *, digits: int = 30, sigma=None):
         from .eigen import fit_eigen
 
         return fit_eigen(feat, points, digits=digits, sigma=sigma)
-    if feat.exact_route == "scatter":          # the orthogonal hyperplane in n-D (issue 15)
-        from .scatter import fit_scatter
+    if feat.exact_route in ("scatter", "flat"):     # the orthogonal hyperplane and flat in n-D (issue 15)
+        from .scatter import fit_flat, fit_scatter
 
-        return fit_scatter(feat, points, digits=digits, sigma=sigma)
+        return (fit_scatter if feat.exact_route == "scatter" else fit_flat)(feat, points, digits=digits, sigma=sigma)
     return fit_linear(feat, points, digits=digits, sigma=sigma)

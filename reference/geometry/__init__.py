@@ -56,12 +56,13 @@ CRITERIA = {name: tuple(c for f, c in _REGISTRY if f == name) + tuple(c for f, c
 COORDINATES = ("cartesian", "polar")
 
 
-def get_feature(name: str, criterion: str = "orthogonal", coordinates: str = "cartesian", dim: int | None = None
-                ) -> Feature:
+def get_feature(name: str, criterion: str = "orthogonal", coordinates: str = "cartesian", dim: int | None = None,
+                k: int | None = None) -> Feature:
     """The feature object for a name, criterion and kind of data rows, or a clear error.
 
     ``dim``: the points' number of coordinates, for the n-D features (``NDIM_FEATURES``); without it their
-    object at the smallest dimension they take (4) is returned (for what does not depend on n).
+    object at the smallest dimension they take (4) is returned (for what does not depend on n).  ``k``: a
+    flat's dimension (required with ``dim``; 1 for that template).
     """
     if name not in FIT_FEATURES:
         raise UnknownFeatureError(f"unknown feature {name!r}; known features: {', '.join(FIT_FEATURES)}")
@@ -71,6 +72,8 @@ def get_feature(name: str, criterion: str = "orthogonal", coordinates: str = "ca
                                       f"{', '.join(FIT_CRITERIA[name])}")
         if coordinates != "cartesian":
             raise InputError(f"a {name} is fitted to Cartesian points, not {coordinates!r} rows")
+        if name == "flat":
+            return ndim_feature(name, criterion, NDIM_MIN if dim is None else dim, 1 if dim is None and k is None else k)
         return ndim_feature(name, criterion, NDIM_MIN if dim is None else dim)
     try:
         # a contact-based criterion uses the feature's geometry (its parameters and distances) as it is

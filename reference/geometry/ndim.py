@@ -50,10 +50,12 @@ MAX_DIM = 32
 NDIM_CRITERIA = {
     "hyperplane": ("orthogonal", "height"),
     "hypersphere": ("orthogonal", "squared_lengths", "quadratic_coefficients"),
+    "flat": ("orthogonal",),
 }
 
 #: the 2D and 3D features that an n-D feature is in 2 and 3 coordinates
-LOW_DIM_NAMES = {"hyperplane": ("line2d", "plane"), "hypersphere": ("circle2d", "sphere")}
+LOW_DIM_NAMES = {"hyperplane": ("line2d", "plane"), "hypersphere": ("circle2d", "sphere"),
+                 "flat": ("line2d", "line3d or plane")}
 
 
 class ScatterHyperplane:
@@ -77,6 +79,28 @@ class ScatterHyperplane:
     @property
     def data_coordinates(self):
         return axis_names(self.dim)
+
+
+class ScatterFlat(ScatterHyperplane):
+    """``flat``, ``orthogonal``: a k-dimensional flat in n-D, the k largest eigenvectors of the exact scatter matrix.
+
+    Canonical ``point`` (the exact mean) and ``directions`` (k rows of n: the orthonormal basis made by
+    Gram–Schmidt of the projections of the coordinate axes onto the flat, each step taking the axis whose
+    remaining projection is longest, ties to the lower index; :mod:`reference.fitting.scatter`).
+    """
+
+    exact_route = "flat"
+    direction_entry = "directions"
+
+    def __init__(self, dim, k):
+        super().__init__(dim)
+        self.name = "flat"
+        self.k = k
+        self.n_params = (k + 1) * (dim - k)
+        self.min_points = k + 2
+        self.canonical_shape = {"point": dim, "directions": k * dim}
+        self.degenerate_sentence = (f"the points lie in a flat of dimension less than {k}, so the fitted {k}-flat is "
+                                    f"not determined")
 
 
 class HeightCoefficients(HeightHyperplane):
@@ -135,6 +159,7 @@ class HypersphereCoefficients(QuadraticCoefficients):
 _BUILD = {
     ("hyperplane", "orthogonal"): ScatterHyperplane,
     ("hyperplane", "height"): HeightCoefficients,
+    ("flat", "orthogonal"): ScatterFlat,
     ("hypersphere", "orthogonal"): Hypersphere,
     ("hypersphere", "squared_lengths"): lambda d: SquaredLengths(
         "hypersphere", d, "the points lie in a hyperplane, so no hypersphere is defined"),
@@ -142,10 +167,27 @@ _BUILD = {
 }
 
 
+def check_flat_dimension(dim: int, k) -> int:
+    """The flat's dimension k if a flat in ``dim`` coordinates takes it (1 to dim − 2), else one sentence."""
+    if k is None:
+        raise InputError(f"a flat needs its dimension k, 1 to {dim - 2} in {dim} coordinates (fitref fit --dimension, "
+                         f"'dimension' in POST /v1/fits)")
+    if not isinstance(k, int) or isinstance(k, bool):
+        raise InputError(f"the dimension of a flat must be a whole number, got {k!r}")
+    if k == dim - 1:
+        raise InputError(f"a flat of dimension {k} in {dim} coordinates is a hyperplane: fit it as a hyperplane")
+    if not 1 <= k <= dim - 2:
+        raise InputError(f"the dimension of a flat in {dim} coordinates must be from 1 to {dim - 2}, got {k}")
+    return k
+
+
 def check_dim(name: str, dim) -> int:
     """``dim`` if an n-D feature takes it, else one sentence (naming the 2D/3D feature for n = 2, 3)."""
     if not isinstance(dim, int) or isinstance(dim, bool):
         raise InputError(f"a {name} needs points with a whole number of coordinates, got {dim!r}")
+    if dim in (2, 3) and name == "flat":
+        raise InputError(f"a flat in {dim} coordinates is a line2d, line3d or plane: fit it as one; a flat takes "
+                         f"{MIN_DIM} to {MAX_DIM} coordinates per point")
     if dim in (2, 3):
         other = LOW_DIM_NAMES[name][dim - 2]
         raise InputError(f"a {name} in {dim} coordinates is a {other}: fit it as a {other}; a {name} takes "
@@ -156,7 +198,10 @@ def check_dim(name: str, dim) -> int:
 
 
 @lru_cache(maxsize=None)
-def ndim_feature(name: str, criterion: str, dim: int):
-    """The (cached) object of an n-D feature, criterion and dimension; KeyError for an unknown pair."""
+def ndim_feature(name: str, criterion: str, dim: int, k: int | None = None):
+    """The (cached) object of an n-D feature, criterion and dimension (and a flat's k); KeyError for an unknown pair."""
     build = _BUILD[(name, criterion)]
+    if name == "flat":
+        dim = check_dim(name, dim)
+        return build(dim, check_flat_dimension(dim, k))
     return build(check_dim(name, dim))

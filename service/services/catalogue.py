@@ -56,6 +56,11 @@ NDIM_TEXT = {
     ("hyperplane", "coefficients"): ("coefficients", "Criterion height only: [s1, …, s(n−1), t] of "
                                                      "x_n = s1 x_1 + … + s(n−1) x_(n−1) + t, in the data's coordinates."),
     ("hypersphere", "center"): ("position", "Centre; n entries."),
+    ("flat", "point"): ("position", "The exact mean of the points (on the fitted flat); n entries."),
+    ("flat", "directions"): ("direction", "k rows of n: an orthonormal basis of the flat, k its dimension (given to "
+                                           "the fit: fitref fit --dimension, 'dimension' in POST /v1/fits). The "
+                                           "reference's is Gram–Schmidt of the coordinate axes' projections onto "
+                                           "the flat, longest first; a result may give any basis of the same span."),
     ("hypersphere", "radius"): ("length", "Radius."),
 }
 
@@ -63,10 +68,12 @@ NDIM_TEXT = {
 def _ndim_feature(name, crits) -> FeaturePublic:
     from reference.geometry.ndim import MAX_DIM, MIN_DIM
 
-    forms = ([("point", "normal"), ("coefficients",)] if name == "hyperplane" else [("center", "radius")])
+    forms = ([("point", "normal"), ("coefficients",)] if name == "hyperplane" else
+             [("point", "directions")] if name == "flat" else [("center", "radius")])
     params = []
     for pname in forms[0]:
         kind, text = NDIM_TEXT[(name, pname)]
+        # a vector's length at the smallest dimension (n = 4; a flat's directions: k = 1 row there)
         params.append(ParameterSpec(name=pname, length=0 if pname == "radius" else MIN_DIM, kind=kind,
                                     description=text))
     extra = {}
@@ -75,9 +82,10 @@ def _ndim_feature(name, crits) -> FeaturePublic:
         extra = {"height": [ParameterSpec(name="coefficients", length=MIN_DIM, kind=kind, description=text)]}
     texts = {("point", "normal"): "The canonical parameters.",
              ("coefficients",): "The canonical parameters of the height criterion (its only form).",
-             ("center", "radius"): "The canonical parameters."}
+             ("center", "radius"): "The canonical parameters.", ("point", "directions"): "The canonical parameters."}
     return FeaturePublic(
-        name=name, dim=MIN_DIM, max_dim=MAX_DIM, min_points=MIN_DIM if name == "hyperplane" else MIN_DIM + 1,
+        name=name, dim=MIN_DIM, max_dim=MAX_DIM,
+        min_points={"hyperplane": MIN_DIM, "hypersphere": MIN_DIM + 1, "flat": 3}[name],
         criteria=list(crits), parameters=params,
         forms=[FeatureForm(names=list(f), description=texts[f]) for f in forms],
         conventions=["fitref"], measures=measures_for(name), criterion_parameters=extra)

@@ -15,7 +15,8 @@ def _fit(req: dict) -> dict:
     from reference.fitting.fit import fit
 
     return fit(req["feature"], req["points"], criterion=req["criterion"], digits=req["digits"], sigma=req["sigma"],
-               coordinates=req.get("coordinates", "cartesian"), radius=req.get("radius")).to_dict()
+               coordinates=req.get("coordinates", "cartesian"), radius=req.get("radius"),
+               dimension=req.get("dimension")).to_dict()
 
 
 def _blind(req: dict) -> dict:

@@ -125,10 +125,13 @@ class FitPool:
 
 
 def fit_request(*, feature: str, points: list, criterion: str, digits: int, sigma: float | None,
-                coordinates: str = "cartesian", radius: str | None = None) -> dict:
-    """The worker's request for ``reference.fitting.fit.fit(...)``."""
-    return {"task": "fit", "feature": feature, "points": points, "criterion": criterion, "digits": digits,
-            "sigma": sigma, "coordinates": coordinates, "radius": radius}
+                coordinates: str = "cartesian", radius: str | None = None, dimension: int | None = None) -> dict:
+    """The worker's request for ``reference.fitting.fit.fit(...)`` (``dimension``: a flat's k, issue 15)."""
+    out = {"task": "fit", "feature": feature, "points": points, "criterion": criterion, "digits": digits,
+           "sigma": sigma, "coordinates": coordinates, "radius": radius}
+    if dimension is not None:
+        out["dimension"] = dimension
+    return out
 
 
 def _too_slow(timeout_s: float) -> str:

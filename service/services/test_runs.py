@@ -217,9 +217,11 @@ def run_view(*, session: Session, run: TestRun) -> dict:
     datasets = []
     for r in rows:
         doc = json.loads(r.document)
-        datasets.append({"id": r.id, "feature": r.feature, "criterion": r.criterion, "coordinates": r.coordinates,
-                         "units": r.units,
-                         "n_points": r.n_points, "points_sha256": r.points_sha256, "points": doc["points"]})
+        view = {"id": r.id, "feature": r.feature, "criterion": r.criterion, "coordinates": r.coordinates,
+                "units": r.units, "n_points": r.n_points, "points_sha256": r.points_sha256, "points": doc["points"]}
+        if r.feature == "flat":         # issue 15: the flat's dimension k is part of the question
+            view["flat_dimension"] = doc["design"]["k"]
+        datasets.append(view)
     return {"id": run.id, "status": run.status, "created_at": run.created_at.isoformat(),
             "completed_at": run.completed_at.isoformat() if run.completed_at else None,
             "difficulty": order["difficulty"], "mpe": order.get("mpe"), "datasets": datasets}

@@ -123,3 +123,64 @@ def test_a_result_of_the_wrong_shape_gets_one_sentence():
         compare_dataset(ds, {"feature": "hypersphere", "parameters": {"point": [1] * 5, "radius": 4}})
     with pytest.raises(InputError, match="the result is for a sphere, but the dataset holds a hypersphere"):
         compare_dataset(ds, {"feature": "sphere", "parameters": {}})
+
+
+def _flat_float(ds):
+    p = ds["reference"]["parameters"]
+    return {"feature": "flat", "parameters": {"point": [float(x) for x in p["point"]],
+                                              "directions": [[float(x) for x in r] for r in p["directions"]]}}
+
+
+def test_a_flat_scored_against_itself_and_against_a_60_digit_refit():
+    ds = load_dataset("flat-average-002")
+    c = compare_dataset(ds, {"feature": "flat", "parameters": ds["reference"]["parameters"]},
+                        mpe_length=1e-20, mpe_angle=1e-20)
+    assert c.objective_excess == 0 and c.verdict == "conformance"
+    tight = fit("flat", ds["points"], digits=60, dimension=ds["reference"]["flat_dimension"]).to_dict()
+    sub = _flat_float(ds)
+    loose, exact = compare_dataset(ds, sub), compare_dataset({**ds, "reference": tight}, sub)
+    for name, m in loose.measures.items():
+        assert abs(m.value - exact.measures[name].value) <= m.bound_reference + exact.measures[name].bound_reference
+    assert loose.deviation_kind == "numerical error"
+    assert all(float(d) >= 13 for row in loose.digits["directions"] for d in row)
+
+
+def test_a_flat_in_another_basis_turned_and_moved_by_known_amounts():
+    ds = load_dataset("flat-average-002")
+    p = ds["reference"]["parameters"]
+    n = len(p["point"])
+    with mp.workdps(60):
+        D = [[mp.mpf(x) for x in r] for r in p["directions"]]
+        c_, s_ = mp.cos(mp.mpf("0.3")), mp.sin(mp.mpf("0.3"))
+        rot = [[c_ * a + s_ * b for a, b in zip(D[0], D[1])], [-s_ * a + c_ * b for a, b in zip(D[0], D[1])]]
+        same = compare_dataset(ds, {"feature": "flat", "parameters": {
+            "point": p["point"], "directions": [[mp.nstr(x, 50) for x in r] for r in rot]}})
+        assert same.objective_excess < mp.mpf(10) ** -25
+        for m in same.measures.values():
+            assert m.value <= m.bound + mp.mpf(10) ** -45
+        assert all(float(d) >= 30 for row in same.digits["directions"] for d in row)
+        # a unit normal of the flat: the reference's point set's 3rd principal direction is ⊥ both directions
+        w = [mp.mpf(1) if i == 0 else mp.zero for i in range(n)]
+        for b in D:
+            c = mp.fsum(x * y for x, y in zip(w, b))
+            w = [x - c * y for x, y in zip(w, b)]
+        nw = mp.sqrt(mp.fsum(x * x for x in w))
+        w = [x / nw for x in w]
+        phi = mp.mpf("0.002")
+        turned = [[mp.cos(phi) * a + mp.sin(phi) * b for a, b in zip(D[0], w)], D[1]]
+        c = compare_dataset(ds, {"feature": "flat", "parameters": {
+            "point": p["point"], "directions": [[mp.nstr(x, 50) for x in r] for r in turned]}})
+        assert abs(c.measures["tilt"].value - phi) <= c.measures["tilt"].bound + mp.mpf(10) ** -40
+        d = mp.mpf("0.05")
+        moved = compare_dataset(ds, {"feature": "flat", "parameters": {
+            "point": [mp.nstr(mp.mpf(a) + d * b, 50) for a, b in zip(p["point"], w)], "directions": p["directions"]}},
+            mpe_length=0.01)
+        assert abs(moved.measures["separation"].value - d) <= moved.measures["separation"].bound + mp.mpf(10) ** -40
+        assert moved.verdict == "non-conformance"
+
+
+def test_a_flat_result_with_the_wrong_number_of_directions_gets_one_sentence():
+    ds = load_dataset("flat-average-002")
+    p = ds["reference"]["parameters"]
+    with pytest.raises(InputError, match=r"'directions' in the result must have 2 rows \(the flat's dimension\), got 1"):
+        compare_dataset(ds, {"feature": "flat", "parameters": {"point": p["point"], "directions": p["directions"][:1]}})

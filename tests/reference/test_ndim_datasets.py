@@ -22,7 +22,10 @@ def _doc(row):
 
 
 def _flat(x):
-    return list(x) if isinstance(x, list) else [x]
+    """A value as a flat list (a flat's directions are rows)."""
+    if not isinstance(x, list):
+        return [x]
+    return [v for r in x for v in r] if x and isinstance(x[0], list) else list(x)
 
 
 def test_every_n_d_pair_has_twelve_open_datasets_over_levels_and_dimensions():
@@ -53,7 +56,8 @@ def test_the_hard_levels_hold_offsets_thin_slabs_and_partial_caps():
 def test_every_n_d_reference_is_the_certified_fit_of_its_points():
     for row in ROWS:
         doc = _doc(row)
-        again = fit(doc["feature"], doc["points"], criterion=doc["criterion"])
+        again = fit(doc["feature"], doc["points"], criterion=doc["criterion"],
+                    dimension=doc["reference"].get("flat_dimension"))
         ref = doc["reference"]
         assert ref["status"] == "certified" and ref["certified_digits"] >= 28, row["id"]
         assert again.parameters == ref["parameters"] and again.bounds == ref["bounds"], row["id"]

@@ -204,3 +204,94 @@ def test_degenerate_n_d_data_get_one_sentence():
 def test_mixed_widths_are_refused():
     with pytest.raises(InputError, match="point 2 has 5 coordinates, expected 4"):
         fit("hypersphere", [["1", "2", "3", "4"], ["1", "2", "3", "4", "5"]] * 4)
+
+
+# --- the k-flat in n-D ---------------------------------------------------------------------------------------------
+
+def flat_points(n, k, N=40, seed=7, offset=100.0, noise=0.01):
+    rng = np.random.default_rng(seed)
+    Q = np.linalg.qr(rng.normal(size=(n, n)))[0]
+    P = offset + rng.uniform(-10, 10, (N, k)) @ Q[:, :k].T + rng.normal(size=(N, n - k)) * noise @ Q[:, k:].T
+    return _fmt(P)
+
+
+def _pivoted_basis(P, n, k):
+    """Gram–Schmidt of the projector's columns, longest remaining first (docs/conventions.md), at mp precision."""
+    basis, axes = [], []
+    for _ in range(k):
+        best = None
+        for j in range(n):
+            if j in axes:
+                continue
+            r = [P[i, j] for i in range(n)]
+            for b in basis:
+                c = mp.fsum(x * P[i, j] for i, x in enumerate(b))
+                r = [x - c * y for x, y in zip(r, b)]
+            ln = mp.fsum(x * x for x in r)
+            if best is None or ln > best[0]:
+                best = (ln, r, j)
+        basis.append([x / mp.sqrt(best[0]) for x in best[1]])
+        axes.append(best[2])
+    return basis
+
+
+@pytest.mark.parametrize("n,k", [(4, 1), (5, 2), (7, 3)])
+def test_flat_is_the_100_digit_invariant_subspace_in_its_canonical_basis(n, k):
+    pts = flat_points(n, k, seed=n + k)
+    r = fit("flat", pts, dimension=k)
+    assert r.status == "certified" and r.certified_digits >= 28
+    assert len(r.parameters["directions"]) == k and all(len(row) == n for row in r.parameters["directions"])
+    with mp.workdps(100):
+        X = _mp_rows(pts)
+        N = len(X)
+        mean = [sum(x[j] for x in X) / N for j in range(n)]
+        S = mp.matrix(n, n)
+        for x in X:
+            y = [a - b for a, b in zip(x, mean)]
+            for i in range(n):
+                for j in range(n):
+                    S[i, j] += y[i] * y[j]
+        E, Q = mp.eigsy(S)
+        top = sorted(range(n), key=lambda i: -E[i])[:k]
+        P = mp.matrix(n, n)
+        for t in top:
+            for i in range(n):
+                for j in range(n):
+                    P[i, j] += Q[i, t] * Q[j, t]
+        basis = _pivoted_basis(P, n, k)
+        _within(r.parameters["point"], r.bounds["point"], mean)
+        for row, brow, want in zip(r.parameters["directions"], r.bounds["directions"], basis):
+            _within(row, brow, want)
+        rest = mp.fsum(E[i] for i in range(n) if i not in top)
+        assert abs(mp.mpf(r.objective) - rest) <= mp.mpf(10) ** -20 * rest
+
+
+def test_rigid_motion_moves_the_flat_with_the_points():
+    n, k = 5, 2
+    pts = flat_points(n, k, seed=11)
+    perm, signs, shift = [2, 4, 0, 1, 3], [-1, 1, 1, -1, 1], ["3.5", "-12.25", "100", "0.5", "-7"]
+    a, b = fit("flat", pts, dimension=k), fit("flat", _move(pts, perm, signs, shift), dimension=k)
+    with mp.workdps(60):
+        def projector(rows, moved):
+            B = [[mp.mpf(v) for v in row] for row in rows]
+            if moved:
+                B = [[s * row[j] for j, s in zip(perm, signs)] for row in B]
+            return mp.matrix([[mp.fsum(r[i] * r[j] for r in B) for j in range(n)] for i in range(n)])
+        D = projector(a.parameters["directions"], True) - projector(b.parameters["directions"], False)
+        assert max(abs(D[i, j]) for i in range(n) for j in range(n)) < mp.mpf(10) ** -30
+        pa = [mp.mpf(v) for v in a.parameters["point"]]
+        moved = [s * pa[j] + mp.mpf(t) for j, s, t in zip(perm, signs, shift)]
+        assert max(abs(x - mp.mpf(y)) for x, y in zip(moved, b.parameters["point"])) < mp.mpf(10) ** -30
+
+
+def test_a_flat_needs_its_dimension_and_refuses_a_hyperplane_s():
+    pts = flat_points(5, 2)
+    with pytest.raises(InputError, match=r"a flat needs its dimension k, 1 to 3 in 5 coordinates"):
+        fit("flat", pts)
+    with pytest.raises(InputError, match="a flat of dimension 4 in 5 coordinates is a hyperplane"):
+        fit("flat", pts, dimension=4)
+    with pytest.raises(InputError, match="a dimension is given for a hypersphere, but only a flat takes one"):
+        fit("hypersphere", pts, dimension=2)
+    line = [[str(i), str(2 * i), "0", "0", "1"] for i in range(8)]
+    with pytest.raises(DegenerateDataError, match="lie in a flat of dimension less than 2"):
+        fit("flat", line, dimension=2)

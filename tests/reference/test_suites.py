@@ -206,6 +206,7 @@ def test_a_sample_of_references_refits_to_its_published_digits(row):
     doc = _doc(row)
     ref = doc["reference"]
     again = fit(doc["feature"], doc["points"], criterion=doc["criterion"], digits=40,
+                dimension=ref.get("flat_dimension"),
                 coordinates=doc.get("coordinates", "cartesian"))
     assert again.status == "certified"
     assert again.certified_digits >= ref["certified_digits"]

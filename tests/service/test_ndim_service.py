@@ -132,3 +132,51 @@ def test_the_web_picture_draws_a_paraboloid_and_shows_n_d_points():
     nd = json.loads((DATASETS_DIR / "open" / "hypersphere-lower-002.json").read_text())
     svg = dataset_svg(points=nd["points"], feature="hypersphere", reference=nd["reference"]["parameters"], title="t")
     assert b"the first 3 of the points" in svg and b"5 coordinates" in svg
+
+
+def _flat_rows(n=6, k=2, N=30, seed=5):
+    rng = np.random.default_rng(seed)
+    Q = np.linalg.qr(rng.normal(size=(n, n)))[0]
+    P = 100 + rng.uniform(-10, 10, (N, k)) @ Q[:, :k].T + rng.normal(size=(N, n - k)) * 0.01 @ Q[:, k:].T
+    return [[f"{v:.5f}" for v in p] for p in P]
+
+
+def test_a_flat_through_the_cli_post_fits_and_the_catalogue(tmp_path, fit_client):
+    rows = _flat_rows()
+    f = _write(tmp_path, rows)
+    r = runner.invoke(app, ["fit", "flat", f, "--dimension", "2"])
+    assert r.exit_code == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["input"]["dimension"] == 6 and len(doc["parameters"]["directions"]) == 2
+    assert {k: doc[k] for k in ("parameters", "bounds")} == {
+        k: v for k, v in fit("flat", rows, dimension=2).to_dict().items() if k in ("parameters", "bounds")}
+    r = runner.invoke(app, ["fit", "flat", f])
+    assert r.exit_code == 2 and r.stderr.startswith("fitref: a flat needs its dimension k, 1 to 4 in 6 coordinates")
+    r = fit_client.post("/v1/fits", json={"feature": "flat", "points": rows, "dimension": 2})
+    assert r.status_code == 200, r.text
+    assert r.json()["parameters"] == doc["parameters"]
+    assert error_of(fit_client.post("/v1/fits", json={"feature": "sphere", "points": [r[:3] for r in rows],
+                                                       "dimension": 2}), 422)["detail"] == (
+        "a dimension is given for a sphere, but only a flat takes one")
+    flat = {f["name"]: f for f in fit_client.get("/v1/features").json()["data"]}["flat"]
+    assert flat["criteria"] == ["orthogonal"] and flat["measures"] == ["separation", "tilt"]
+    assert [p["name"] for p in flat["parameters"]] == ["point", "directions"]
+
+
+def test_a_run_of_flats_tells_their_dimension_and_scores_them(client, make_participant):
+    _, key = make_participant("flat fitter")
+    body = {"features": ["flat"], "datasets_per_feature": 2, "difficulty": "average",
+            "mpe": {"length": "0.000001", "angle": "0.000001"}}
+    r = client.post("/v1/test-runs", json=body, headers={"X-API-Key": key})
+    assert r.status_code == 201, r.text
+    view = r.json()
+    results = []
+    for d in view["datasets"]:
+        assert 1 <= d["flat_dimension"] <= len(d["points"][0]) - 2
+        results.append({"dataset_id": d["id"], "parameters": fit("flat", d["points"], digits=20,
+                                                                 dimension=d["flat_dimension"]).parameters})
+    rep = client.post(f"/v1/test-runs/{view['id']}/results", headers={"X-API-Key": key},
+                      json={"software": {"name": "FlatFit", "version": "1"}, "results": results})
+    assert rep.status_code in (200, 201), rep.text
+    rep = rep.json()
+    assert rep["verdict"] == "conformance", rep

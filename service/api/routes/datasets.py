@@ -6,7 +6,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Query
 from fastapi.responses import JSONResponse, Response
 
-from reference.formats.io import AXIS_NAMES, POLAR_NAMES
+from reference.formats.io import POLAR_NAMES, axis_names
 
 from ... import crud
 from ...errors import FormatUnavailable, error_responses
@@ -75,7 +75,7 @@ def get_dataset_points(
             )
         return Response(points_ds(pts), media_type="text/plain",
                         headers={"Content-Disposition": f'attachment; filename="{info.id}.ds"'})
-    columns = list(POLAR_NAMES) if info.coordinates == "polar" else list(AXIS_NAMES[: len(pts[0])])
+    columns = list(POLAR_NAMES) if info.coordinates == "polar" else list(axis_names(len(pts[0])))
     return JSONResponse({"dataset_id": info.id, "dim": len(pts[0]), "coordinates": info.coordinates, "columns": columns,
                          "points_sha256": info.points_sha256, "points": pts})
 

@@ -47,7 +47,8 @@ async def create_fit(body: Annotated[FitCreate, Body(openapi_examples=FIT_EXAMPL
     # no criterion: the feature's first (a paraboloid has only height); an unknown feature is the fit's to refuse
     criterion = body.criterion if body.criterion is not None else FIT_CRITERIA.get(body.feature, ("orthogonal",))[0]
     job = fit_request(feature=body.feature, points=points, criterion=criterion, coordinates=body.coordinates,
-                      radius=None if body.radius is None else str(body.radius), digits=body.digits, sigma=body.sigma)
+                      radius=None if body.radius is None else str(body.radius), digits=body.digits, sigma=body.sigma,
+                      dimension=body.dimension)
     answer = await request.app.state.jobs.run_async(job, settings.fit_timeout_s, request.is_disconnected)
     if answer is None:      # the client hung up: the job was revoked (stopped if it ran), nobody reads this
         return Response(status_code=499)

@@ -1,5 +1,5 @@
-"""Scoring the n-D features (issue 15): ``hyperplane`` (orthogonal, height) and ``hypersphere`` (orthogonal,
-squared_lengths, quadratic_coefficients).
+"""Scoring the n-D features (issue 15): ``hyperplane`` (orthogonal, height), ``hypersphere`` (orthogonal,
+squared_lengths, quadratic_coefficients) and ``flat`` (orthogonal).
 
 Measures (docs/conventions.md, "Comparison measures"), in n dimensions:
 
@@ -10,7 +10,11 @@ Measures (docs/conventions.md, "Comparison measures"), in n dimensions:
   max_i |(f_i − a_T)·n_T| / |n̂_R·n_T|; and ``tilt``, the angle between the
   normals atan2(√(|n_R|²|n_T|² − (n_R·n_T)²), |n_R·n_T|) in [0, π/2];
   a ``height`` result's coefficients (s, t) of x_n = s·x' + t give the
-  normal (−s, 1) and the point (0, …, 0, t).
+  normal (−s, 1) and the point (0, …, 0, t);
+* flat (basis-free): ``separation``, the largest distance from flat T of the
+  feet of the data points on R, and ``tilt``, the largest principal angle
+  asin σ_max((I − P_T) B_R); the tilt's bound by Weyl's inequality
+  (σ_max moves by at most the Frobenius norm of the interval widths).
 
 Every measure is evaluated in ``mpmath.iv`` interval arithmetic three times:
 with the submission's values as points and the reference's as intervals of
@@ -25,6 +29,8 @@ The criterion's **objective excess** (E_T − E_R)/E_R:
 * ``height``: Σ (s·x_i' + t − x_{i,n})², from the exact moments of the design;
 * ``squared_lengths`` and ``quadratic_coefficients``: the 2D/3D formulas of
   :func:`reference.compare.algebraic.objective` in n dimensions, exact;
+* ``orthogonal`` flat: Σ ‖(I − P)(x_i − a)‖², P = D(DᵀD)⁻¹Dᵀ from the result's
+  directions D: exact;
 * ``orthogonal`` hypersphere: Σ (‖x_i − C‖ − r)², at 60 significant digits
   (square roots are not rational; the excess is good to about 10⁻⁴⁰ of E).
 

@@ -254,7 +254,7 @@ def signed_distances(feature: str, p: dict, points, origin=None) -> np.ndarray |
     from decimal import Decimal
 
     if feature not in ("sphere", "circle2d", "circle3d", "plane", "line2d", "line3d", "cylinder", "cone", "torus",
-                       "hyperplane", "hypersphere"):
+                       "hyperplane", "hypersphere", "flat"):
         return None
     o = [Decimal(x) for x in origin] if origin else [Decimal(0)] * len(points[0])
     P = np.array([[float(Decimal(x) - c) for x, c in zip(row, o)] for row in points], float)
@@ -266,6 +266,10 @@ def signed_distances(feature: str, p: dict, points, origin=None) -> np.ndarray |
         return np.linalg.norm(P - pos("center"), axis=1) - float(p["radius"])
     if feature in ("plane", "hyperplane"):
         return (P - pos("point")) @ _unit(_vec(p["normal"]))
+    if feature == "flat":            # the distance to the flat, across its directions (orthonormal rows)
+        d = P - pos("point")
+        B = np.array([[float(x) for x in row] for row in p["directions"]], float)
+        return np.linalg.norm(d - (d @ B.T) @ B, axis=1)
     if feature in ("line2d", "line3d"):
         a, n = pos("point"), _unit(_vec(p["direction"]))
         d = P - a

@@ -125,7 +125,7 @@ def test_residual_plot_distances_reproduce_the_references_rms():
         res = signed_distances(d["feature"], ref["parameters"], d["points"], ref.get("frame_origin"))
         rms = math.sqrt(sum(x * x for x in res) / len(res))
         assert math.isclose(rms, float(ref["rms_residual"]), rel_tol=1e-6), e["id"]
-    assert len({f for f, _ in seen}) == 11      # the 9 features of 2D and 3D, hyperplane and hypersphere
+    assert len({f for f, _ in seen}) == 12      # the 9 features of 2D and 3D, hyperplane, hypersphere, flat
 
 
 def test_residual_plot_is_an_svg_on_the_dataset_page(client, suite_docs):

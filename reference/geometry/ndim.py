@@ -1,4 +1,4 @@
-"""The n-dimensional features (issue 15): ``hyperplane`` and ``hypersphere`` in n ≥ 4 coordinates.
+"""The n-dimensional features (issue 15): ``hyperplane``, ``hypersphere`` and ``flat`` in n ≥ 4 coordinates.
 
 The 2D and 3D features keep their own names: a hyperplane in 2 or 3
 coordinates is a ``line2d`` or a ``plane``, a hypersphere a ``circle2d`` or a
@@ -25,7 +25,11 @@ The criteria generalise the 2D/3D ones without copying them:
   at dimension n, certified by the same Krawczyk machinery as the sphere;
 * ``hypersphere``, ``squared_lengths`` and ``quadratic_coefficients``
   (seed 002 §5.2, §5.3): the exact models of the circle and sphere at
-  dimension n.
+  dimension n;
+* ``flat``, ``orthogonal`` (seed 002 §4.3, "Fitting by a Flat"): a
+  k-dimensional flat, 1 ≤ k ≤ n − 2 (k = n − 1 is the hyperplane), the
+  invariant subspace of the k largest eigenvalues of the exact scatter
+  matrix (:func:`reference.fitting.scatter.fit_flat`).
 """
 from __future__ import annotations
 

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import pytest
 
+from reference.geometry import NDIM_FEATURES
+
 from reference.compare import compare_dataset
 from reference.compare.submission import parse_submission
 from reference.fitting.minimax import CONTACT_CRITERIA
@@ -89,6 +91,8 @@ def _cases():
             continue   # the same centre separation and radius as the orthogonal sphere, over polar rows
         if ds.get("criterion") in CONTACT_CRITERIA:
             continue   # scored by reference.compare.zone, with `zone`: tests/reference/test_compare_zone_features.py
+        if ds.get("feature") in NDIM_FEATURES:
+            continue   # n-D: reference.compare.ndim, its quantization bounds in tests/reference/test_compare_ndim.py
         for kind in _boxes(ds):
             out.append((f, kind))
     # and every axis-aligned plane and cone of the suite, as repr strings (a plane's separation was inflated 1.8e6

@@ -184,3 +184,41 @@ def test_a_flat_result_with_the_wrong_number_of_directions_gets_one_sentence():
     p = ds["reference"]["parameters"]
     with pytest.raises(InputError, match=r"'directions' in the result must have 2 rows \(the flat's dimension\), got 1"):
         compare_dataset(ds, {"feature": "flat", "parameters": {"point": p["point"], "directions": p["directions"][:1]}})
+
+
+@pytest.mark.parametrize("id_", IDS + ["flat-average-002"])
+def test_the_quantization_bound_holds_every_corner_and_is_not_loose(id_):
+    """Decimal results at 6 places (each number ±5e-7): the measures at random corners of that box stay within the
+    quantization bound of the comparison at its centre, and the bound is within 30 times the spread seen."""
+    import random
+
+    ds = load_dataset(id_)
+    p = ds["reference"]["parameters"]
+
+    def fmt(v, shift=0):
+        return f"{float(v) + shift:.6f}"
+
+    def mapped(f):
+        return {k: ([[f(x) for x in r] for r in v] if v and isinstance(v[0], list) else [f(x) for x in v])
+                if isinstance(v, list) else f(v) for k, v in p.items()}
+
+    sub = {"feature": ds["feature"], "parameters": mapped(fmt)}
+    base = compare_dataset(ds, sub)
+    rnd = random.Random(3)
+    spread = {k: mp.zero for k in base.measures}
+    for _ in range(12):
+        corner = {"feature": ds["feature"], "parameters": {
+            k: ([[str(mp.mpf(x) + rnd.choice((-1, 1)) * mp.mpf("5e-7")) for x in r] for r in v]
+                if isinstance(v, list) and isinstance(v[0], list) else
+                [str(mp.mpf(x) + rnd.choice((-1, 1)) * mp.mpf("5e-7")) for x in v] if isinstance(v, list)
+                else str(mp.mpf(v) + rnd.choice((-1, 1)) * mp.mpf("5e-7")))
+            for k, v in sub["parameters"].items()}}
+        c = compare_dataset(ds, corner)
+        with mp.workdps(60):
+            for k, m in c.measures.items():
+                spread[k] = max(spread[k], abs(m.value - base.measures[k].value))
+    with mp.workdps(60):
+        for k, m in base.measures.items():
+            # a hypersphere's separation bound is attained at a corner: equal to 60 digits
+            assert spread[k] <= m.bound_quantization * (1 + mp.mpf(10) ** -40), k
+            assert m.bound_quantization <= 30 * spread[k], (k, float(m.bound_quantization), float(spread[k]))

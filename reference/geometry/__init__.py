@@ -70,8 +70,11 @@ def get_feature(name: str, criterion: str = "orthogonal", coordinates: str = "ca
         if criterion not in NDIM_CRITERIA[name]:
             raise UnknownFeatureError(f"the criterion {criterion!r} is not available for a {name}; available: "
                                       f"{', '.join(FIT_CRITERIA[name])}")
+        if coordinates == "polar":
+            raise UnknownFeatureError(f"polar range data are not available for a {name} fitted by the {criterion} "
+                                      f"criterion")
         if coordinates != "cartesian":
-            raise InputError(f"a {name} is fitted to Cartesian points, not {coordinates!r} rows")
+            raise InputError(f"coordinates must be 'cartesian' or 'polar', got {coordinates!r}")
         if name == "flat":
             return ndim_feature(name, criterion, NDIM_MIN if dim is None else dim, 1 if dim is None and k is None else k)
         return ndim_feature(name, criterion, NDIM_MIN if dim is None else dim)

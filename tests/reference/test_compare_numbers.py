@@ -107,11 +107,12 @@ def test_a_json_dumped_float64_reference_scores_conformance_at_1e_9_of_the_scale
     ds = json.loads(Path(path).read_text())
     s = _scale(ds)
     P = ds["reference"]["parameters"]
-    floats = {k: [float(x) for x in v] if isinstance(v, list) else float(v) for k, v in P.items()}
+    floats = {k: ([[float(x) for x in r] for r in v] if v and isinstance(v[0], list) else [float(x) for x in v])
+              if isinstance(v, list) else float(v) for k, v in P.items()}      # a flat's directions are rows
     doc = json.loads(json.dumps({"feature": ds["feature"], "parameters": floats}), parse_float=JSONNumber)
     res = compare_dataset(ds, doc, mpe_length=repr(1e-9 * s), mpe_angle="1e-9")
     assert res.verdict == "conformance", {k: (m.verdict, m.bound) for k, m in res.measures.items()}
-    lengths = [abs(x) for k, v in floats.items() if k not in ("direction", "normal", "apex_angle_deg")
+    lengths = [abs(x) for k, v in floats.items() if k not in ("direction", "normal", "apex_angle_deg", "directions")
                for x in (v if isinstance(v, list) else [v])]
     rounding = {"length": 2.0 ** -53 * max(lengths + [s]), "angle": 2.0 ** -53}
     for name, m in res.measures.items():

@@ -34,7 +34,10 @@ def _doc(row):
 
 
 def _flat(x):
-    return list(x) if isinstance(x, list) else [x]
+    """A value as a flat list (a flat's directions are rows)."""
+    if not isinstance(x, list):
+        return [x]
+    return [v for r in x for v in r] if x and isinstance(x[0], list) else list(x)
 
 
 def _sample():

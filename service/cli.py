@@ -14,8 +14,8 @@ import numpy as np
 import typer
 
 from reference.errors import FitrefError, InputError
-from reference.geometry import FIT_FEATURES, get_feature
-from reference.formats.io import AXIS_NAMES, POLAR_NAMES, read_points, select_columns
+from reference.geometry import FIT_CRITERIA, FIT_FEATURES, NDIM_FEATURES, get_feature
+from reference.formats.io import AXIS_NAMES, POLAR_NAMES, axis_names, read_points, select_columns
 
 from .cli_client import register as _register_client
 from .cli_generate import generate_command
@@ -45,12 +45,12 @@ def fit_command(
     points_file: Annotated[
         str,
         typer.Argument(
-            help="Points: one 'x y' or 'x y z' per line (whitespace or commas; '#' comments), or a NIST .ds file.",
+            help="Points: one 'x y' or 'x y z' per line (or x1 … xn for hyperplane and hypersphere; whitespace or commas; '#' comments), or a NIST .ds file.",
             show_default=False,
         ),
     ],
     digits: Annotated[int, typer.Option(help="Significant digits to certify.")] = 30,
-    criterion: Annotated[str, typer.Option(help="Fit criterion: orthogonal (least squares), projected for circle3d, height, squared_lengths, quadratic_coefficients, or minimum_zone, minimum_circumscribed, maximum_inscribed where the feature has them.")] = "orthogonal",
+    criterion: Annotated[Optional[str], typer.Option(help="Fit criterion (default: the feature's first, orthogonal but for the paraboloid's height): orthogonal (least squares), projected for circle3d, height, squared_lengths, quadratic_coefficients, or minimum_zone, minimum_circumscribed, maximum_inscribed where the feature has them.", show_default=False)] = None,
     sigma: Annotated[
         Optional[float],
         typer.Option(help="Coordinate standard uncertainty for the covariance (default: from the residuals)."),
@@ -68,11 +68,18 @@ def fit_command(
         Optional[str],
         typer.Option(help="A known sphere radius, held fixed (range data: seed 000's case).", show_default=False),
     ] = None,
+    dimension: Annotated[
+        Optional[int],
+        typer.Option(help="A flat's dimension k (1 to n − 2 for points of n columns); required for 'flat'.",
+                     show_default=False),
+    ] = None,
 ) -> None:
     """Certified reference fit of FEATURE to the points in POINTS_FILE (least squares by default), printed as JSON."""
     from reference.fitting.fit import fit
 
     coordinates = "polar" if polar else "cartesian"
+    if criterion is None:       # the feature's first criterion (a paraboloid has only height)
+        criterion = FIT_CRITERIA[feature][0] if feature in FIT_CRITERIA else "orthogonal"
     try:
         # check names before reading a possibly large file
         feat = get_feature(feature, criterion, coordinates)
@@ -83,13 +90,16 @@ def fit_command(
         pts = read_points(points_file)
         if polar and pts.n_columns != 3:
             raise InputError(f"polar range data need 3 values per line (d φ θ), but {points_file} has {pts.n_columns}")
+        if feature in NDIM_FEATURES:            # issue 15: the points' width is the n-D feature's dimension
+            feat = get_feature(feature, criterion, coordinates, dim=pts.n_columns if columns is None
+                               else len(columns.split(",")), k=dimension)
         rows, used, dropped = select_columns(pts, feat.dim, columns)
         # the float64 starts may divide by zero or overflow on a degenerate start (a point on a cone's axis):
         # such a start gives a non-finite objective and is dropped, and the result is certified in intervals
         # whatever the starts, so numpy's RuntimeWarnings say nothing to the user
         with np.errstate(all="ignore"):
             result = fit(feature, rows, criterion=criterion, coordinates=coordinates, radius=radius, digits=digits,
-                         sigma=sigma)
+                         sigma=sigma, dimension=dimension)
     except FitrefError as exc:
         _fail(str(exc))
     notes = []
@@ -105,7 +115,8 @@ def fit_command(
     doc["input"] = {
         "file": points_file,
         "format": "nist-ds" if pts.format == "ds" else "table",
-        "columns": list(POLAR_NAMES) if polar else [AXIS_NAMES[i] for i in used],
+        "columns": list(POLAR_NAMES) if polar else [axis_names(pts.n_columns)[i] for i in used],
+        "dimension": len(used),
         "fixed": {AXIS_NAMES[j]: v for j, v in dropped.items()},
     }
     typer.echo(json.dumps(doc, indent=2))

@@ -46,7 +46,8 @@ _NUMBERS_DESCRIPTION = (
     "known to half an ulp of that double however few digits it is written with, and a decimal string counts at its "
     "written digits. 'binary64': strings too are read as the doubles they denote (for formats that force strings: "
     "NIST .fit files, TraCIM XML, CSV exports of doubles). 'decimal': every number counts at its written digits.")
-ParameterValue = Union[Number, list[Number]]
+# a flat's directions (issue 15) are rows of numbers
+ParameterValue = Union[Number, list[Number], list[list[Number]]]
 
 
 class HealthPublic(BaseModel):
@@ -69,7 +70,9 @@ class FeatureForm(BaseModel):
 
 class FeaturePublic(BaseModel):
     name: str = Field(description="Feature name, e.g. 'sphere'.")
-    dim: int = Field(description="Coordinates per point (2 or 3).")
+    dim: int = Field(description="Coordinates per point (2 or 3); for the n-D features (hyperplane, hypersphere) the fewest they take, 4.")
+    max_dim: int | None = Field(default=None, description="n-D features only: the most coordinates per point they take (32); "
+                                "a result's vectors have as many entries as the points have coordinates.")
     min_points: int = Field(description="Fewest points that determine the feature.")
     criteria: list[str] = Field(description="Fit criteria with a certified reference for this feature.")
     parameters: list[ParameterSpec] = Field(description="The canonical parameters (the form references are published in).")
@@ -79,7 +82,7 @@ class FeaturePublic(BaseModel):
                                                "and 'tracim' for a cone whose direction points toward the apex.")
     measures: list[str] = Field(description="The comparison measures reported for this feature.")
     criterion_parameters: dict[str, list[ParameterSpec]] = Field(
-        default_factory=dict, description="Parameters a criterion adds to the canonical ones, by criterion: "
+        default_factory=dict, description="Parameters a criterion adds to the canonical ones (for the hyperplane's height: puts in their place), by criterion: "
         "'zone' for minimum_zone (docs/conventions.md, 'Contact-based criteria').")
 
 
@@ -131,7 +134,7 @@ class PointsPublic(BaseModel):
     dataset_id: str = Field(description="Dataset identifier.")
     dim: int = Field(description="Coordinates per point.")
     coordinates: str = Field(description="'cartesian', or 'polar' range readings of a scanner at the origin.")
-    columns: list[str] = Field(description="What each column is: x, y(, z), or d, phi, theta (mm, radians).")
+    columns: list[str] = Field(description="What each column is: x, y(, z), x1 … xn for n-D points, or d, phi, theta (mm, radians).")
     points_sha256: str = Field(description="SHA-256 of the points as text (equal to the SHA-256 of the CSV download).")
     points: list[list[str]] = Field(description="The points, coordinates as decimal strings.")
 
@@ -171,15 +174,18 @@ class ParticipantPublic(BaseModel):
 
 class FitCreate(BaseModel):
     feature: str = Field(description="Feature to fit, e.g. 'sphere' (see GET /v1/features; 'paraboloid' is "
-                                     "z = p1 x² + p2 xy + p3 y² + p4 x + p5 y + p6, criterion 'height' only).",
+                                     "z = p1 x² + p2 xy + p3 y² + p4 x + p5 y + p6, criterion 'height' only; "
+                                     "'hyperplane', 'hypersphere' and 'flat' take points of 4 to 32 coordinates).",
                          examples=["sphere"])
-    criterion: str = Field(default="orthogonal", description="Fit criterion: 'orthogonal'; 'projected' (circle3d); "
-                           "'directional' (sphere); 'height' (line2d, plane, paraboloid: vertical offsets); "
-                           "'squared_lengths' or 'quadratic_coefficients' (circle2d, sphere: algebraic fits); "
+    criterion: str | None = Field(default=None, description="Fit criterion (default: the feature's first in GET "
+                           "/v1/features, 'orthogonal' but 'height' for the paraboloid): 'orthogonal'; 'projected' (circle3d); "
+                           "'directional' (sphere); 'height' (line2d, plane, hyperplane, paraboloid: offsets along the "
+                           "last coordinate); 'squared_lengths' or 'quadratic_coefficients' (circle2d, sphere, "
+                           "hypersphere: algebraic fits); "
                            "'quadratic_form' (ellipse, ellipsoid: the algebraic residual of the ellipse's equation); "
                            "'minimum_zone', 'minimum_circumscribed', 'maximum_inscribed' where GET /v1/features lists them. "
                            "See /conventions, 'Fit criteria'.")
-    points: list[list[Number]] = Field(description="The points; each a list of 2 or 3 coordinates (or, with coordinates 'polar', the range readings d, phi, theta), taken as exact decimals.")
+    points: list[list[Number]] = Field(description="The points; each a list of 2 or 3 coordinates, 4 to 32 for 'hyperplane' and 'hypersphere' (the points' width is their dimension), or, with coordinates 'polar', the range readings d, phi, theta; taken as exact decimals.")
     coordinates: Literal["cartesian", "polar"] = Field(
         default="cartesian",
         description="'cartesian' rows, or 'polar' range readings d, phi, theta (mm, radians: range, azimuth, elevation "
@@ -187,6 +193,7 @@ class FitCreate(BaseModel):
     radius: Number | None = Field(default=None, description="A known sphere radius, held fixed (range-data spheres); fitted when omitted.")
     digits: int = Field(default=30, ge=1, le=200, description="Significant digits to certify.")
     sigma: FiniteFloat | None = Field(default=None, gt=0, description="Coordinate standard uncertainty for the covariance (the range's, for polar rows); estimated from the residuals when omitted.")
+    dimension: int | None = Field(default=None, description="A flat's dimension k (1 to n − 2 for points of n coordinates); required for a flat, refused for every other feature.")
 
 
 class FitPublic(BaseModel):
@@ -348,6 +355,7 @@ class TestRunDatasetPublic(BaseModel):
     n_points: int = Field(description="Number of points.")
     points_sha256: str = Field(description="SHA-256 of the points as text.")
     points: list[list[str]] = Field(description="The points, decimal strings.")
+    flat_dimension: int | None = Field(default=None, description="A flat's dimension k, to be fitted (flat datasets only).")
 
 
 class TestRunPublic(BaseModel):

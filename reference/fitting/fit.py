@@ -233,6 +233,19 @@ def _scaled_condition(H) -> float:
     return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
 
 
+def _ndim_width(feature, points):
+    """(points, their number of coordinates) for an n-D feature (issue 15), else (points, None)."""
+    from ..geometry import NDIM_FEATURES
+
+    if feature not in NDIM_FEATURES:
+        return points, None
+    try:
+        points = list(points)
+        return points, len(list(points[0]))
+    except (TypeError, IndexError):
+        return points, None         # prepare_points says what is wrong with the points
+
+
 @exclusive_precision
 def fit(
     feature: str,
@@ -244,6 +257,7 @@ def fit(
     digits: int = 30,
     sigma=None,
     seed: int = 0,
+    dimension: int | None = None,
 ) -> FitResult:
     """Certified least-squares fit of ``feature`` to ``points``.
 
@@ -278,10 +292,16 @@ def fit(
         range data); estimated from the residuals when omitted.
     seed : int
         Seed of the extra starts on ill-conditioned data (reproducibility).
+    dimension : int, optional
+        A ``flat``'s dimension k (1 to n − 2 for points of n coordinates); required for a flat, refused otherwise.
     """
     if feature not in FIT_FEATURES:
         raise UnknownFeatureError(f"unknown feature {feature!r}; known features: {', '.join(sorted(FIT_FEATURES))}")
-    feat = get_feature(feature, criterion, coordinates)
+    points, width = _ndim_width(feature, points)
+    if dimension is not None and feature != "flat":
+        raise InputError(f"a dimension is given for a {feature}, but only a flat takes one")
+    feat = get_feature(feature, criterion, coordinates, dim=width,
+                       k=dimension if width is not None or dimension is not None else None)
     if (feature, criterion) in CONTACT_PAIRS:       # minimum zone, circumscribed, inscribed (issue 14)
         from .contact import contact_fit
         return contact_fit(feature, points, criterion=criterion, coordinates=coordinates, radius=radius,

@@ -59,9 +59,10 @@ PREPARED = PreparedCache()
 
 def measures_for(feature: str) -> list[str]:
     """The comparison measures reported for a feature."""
-    from reference.compare.quadric import MEASURE_NAMES   # the quadratic-form ellipse and ellipsoid (issue 15)
+    from reference.compare.ndim import MEASURES as NDIM_MEASURES    # issue 15: hyperplane, hypersphere, flat
+    from reference.compare.quadric import MEASURE_NAMES   # the ellipse and the ellipsoid (issue 15)
 
-    return list(C.MEASURES.get(feature) or MEASURE_NAMES.get(feature, ()))
+    return list(C.MEASURES.get(feature) or MEASURE_NAMES.get(feature, ()) or NDIM_MEASURES.get(feature, ()))
 
 
 def plain(x):

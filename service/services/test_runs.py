@@ -21,6 +21,7 @@ from reference.compare.uncertainty import overall
 from reference.errors import FitrefError, UnknownFeatureError
 from reference.datasets.contacts import CONSTRUCTIONS
 from reference.datasets.generate import EXACT_PAIRS, GENERATED_PAIRS, QUADRIC_PAIRS
+from reference.datasets.ndim import NDIM_PAIRS
 from reference.geometry import CRITERIA, FEATURES
 
 from .. import crud, ledger
@@ -194,7 +195,7 @@ def _criteria(features: list[str], asked: dict[str, str]) -> dict[str, str]:
             raise UnknownFeatureError(
                 f"the criterion {c!r} is not available for a {f}; available: {', '.join(CRITERIA[f])}"
             )
-        if (f, c) not in GENERATED_PAIRS + EXACT_PAIRS + QUADRIC_PAIRS and (f, c) not in CONSTRUCTIONS:
+        if (f, c) not in GENERATED_PAIRS + EXACT_PAIRS + QUADRIC_PAIRS + NDIM_PAIRS and (f, c) not in CONSTRUCTIONS:
             raise UnknownFeatureError(f"blind {f} datasets for the {c} criterion cannot be generated yet")
         out[f] = c
     return out
@@ -219,9 +220,11 @@ def run_view(*, session: Session, run: TestRun) -> dict:
     datasets = []
     for r in rows:
         doc = json.loads(r.document)
-        datasets.append({"id": r.id, "feature": r.feature, "criterion": r.criterion, "coordinates": r.coordinates,
-                         "units": r.units,
-                         "n_points": r.n_points, "points_sha256": r.points_sha256, "points": doc["points"]})
+        view = {"id": r.id, "feature": r.feature, "criterion": r.criterion, "coordinates": r.coordinates,
+                "units": r.units, "n_points": r.n_points, "points_sha256": r.points_sha256, "points": doc["points"]}
+        if r.feature == "flat":         # issue 15: the flat's dimension k is part of the question
+            view["flat_dimension"] = doc["design"]["k"]
+        datasets.append(view)
     return {"id": run.id, "status": run.status, "created_at": run.created_at.isoformat(),
             "completed_at": run.completed_at.isoformat() if run.completed_at else None,
             "difficulty": order["difficulty"], "mpe": order.get("mpe"), "datasets": datasets}

@@ -109,6 +109,11 @@ def _draw_feature(ax, feature, p, P):
         loc = [semi[0] * np.cos(uu) * np.sin(vv), semi[1] * np.sin(uu) * np.sin(vv), semi[2] * np.cos(vv)]
         X, Y, Z = (c[k] + sum(loc[m] * rows[m][k] for m in range(3)) for k in range(3))
         ax.plot_wireframe(X, Y, Z, color="C3", lw=0.4, alpha=0.6)
+    elif feature == "paraboloid":
+        c = [float(x) for x in p["coefficients"]]
+        gx, gy = np.meshgrid(np.linspace(P[:, 0].min(), P[:, 0].max(), 10), np.linspace(P[:, 1].min(), P[:, 1].max(), 10))
+        Z = c[0] * gx**2 + c[1] * gx * gy + c[2] * gy**2 + c[3] * gx + c[4] * gy + c[5]
+        ax.plot_wireframe(gx, gy, Z, color="C3", lw=0.5, alpha=0.7)
     elif feature in ("cylinder", "cone"):
         a, n = _vec(p["point"]), _unit(_vec(p["direction"]))
         u, v = _frame(n)
@@ -152,9 +157,14 @@ def dataset_svg(*, points, feature: str, reference: dict | None, title: str, coo
         else:
             ax = fig.add_subplot(projection="3d")
             ax.scatter(P[:, 0], P[:, 1], P[:, 2], s=4, color="C0", depthshade=False)
-            ax.set_xlabel("x")
-            ax.set_ylabel("y")
-            ax.set_zlabel("z")
+            names = ("x", "y", "z") if P.shape[1] == 3 else ("x1", "x2", "x3")
+            ax.set_xlabel(names[0])
+            ax.set_ylabel(names[1])
+            ax.set_zlabel(names[2])
+            if P.shape[1] > 3:      # n-D points (issue 15): their first three coordinates, no feature drawn
+                ax.text2D(0.0, 1.0, f"the first 3 of the points' {P.shape[1]} coordinates", fontsize=8,
+                          transform=ax.transAxes, va="top")
+                reference = None
         if reference:
             try:
                 _draw_feature(ax, feature, reference, P)
@@ -257,7 +267,7 @@ def signed_distances(feature: str, p: dict, points, origin=None) -> np.ndarray |
     from decimal import Decimal
 
     if feature not in ("sphere", "circle2d", "circle3d", "plane", "line2d", "line3d", "cylinder", "cone", "torus",
-                       "ellipse", "ellipsoid"):
+                       "ellipse", "ellipsoid", "hyperplane", "hypersphere", "flat"):
         return None
     o = [Decimal(x) for x in origin] if origin else [Decimal(0)] * len(points[0])
     P = np.array([[float(Decimal(x) - c) for x, c in zip(row, o)] for row in points], float)
@@ -280,10 +290,14 @@ def signed_distances(feature: str, p: dict, points, origin=None) -> np.ndarray |
     def pos(name):
         return np.array([float(Decimal(x) - c) for x, c in zip(p[name], o)], float)
 
-    if feature in ("sphere", "circle2d"):
+    if feature in ("sphere", "circle2d", "hypersphere"):
         return np.linalg.norm(P - pos("center"), axis=1) - float(p["radius"])
-    if feature == "plane":
+    if feature in ("plane", "hyperplane"):
         return (P - pos("point")) @ _unit(_vec(p["normal"]))
+    if feature == "flat":            # the distance to the flat, across its directions (orthonormal rows)
+        d = P - pos("point")
+        B = np.array([[float(x) for x in row] for row in p["directions"]], float)
+        return np.linalg.norm(d - (d @ B.T) @ B, axis=1)
     if feature in ("line2d", "line3d"):
         a, n = pos("point"), _unit(_vec(p["direction"]))
         d = P - a

@@ -63,8 +63,12 @@ def parse_quadric(feature, params, who, numbers=None, halfwidths=None):
             raise InputError(f"{who} is missing the parameter {name!r} of an {feature}")
         raw = params[name]
         n = lengths[name]
+        if name == "axes" and isinstance(raw, (list, tuple)) and len(raw) == 3 \
+                and all(isinstance(r, (list, tuple)) and len(r) == 3 for r in raw):
+            raw = [x for r in raw for x in r]      # three rows of three: the same axes, row after row
         if not isinstance(raw, (list, tuple)) or len(raw) != n:
-            raise InputError(f"{name!r} of an {feature} in {who} must be a list of {n} numbers")
+            raise InputError(f"{name!r} of an {feature} in {who} must be a list of {n} numbers"
+                             + (" (or three rows of three)" if name == "axes" else ""))
         vals = [to_decimal(x, f"entry {i + 1} of {name!r} in {who}") for i, x in enumerate(raw)]
         if name == "semi_axes" and any(v <= 0 for v in vals):
             raise InputError(f"the semi-axes of an {feature} in {who} must be positive")

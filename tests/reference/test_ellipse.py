@@ -12,6 +12,7 @@ from reference.compare.core import compare_dataset
 from reference.datasets.dataset_file import DATASETS_DIR
 from reference.datasets.generate import Design
 from reference.datasets.quadric import construct_quadric, solve_quadratic_form
+from reference.errors import InputError
 from reference.errors import DegenerateDataError, InputError
 from reference.fitting.fit import fit
 from reference.geometry import get_feature
@@ -310,3 +311,16 @@ def test_every_interval_route_encloses_the_point_evaluation(feature):
                 assert all(iv_lo(arb_to_iv(a)) <= b <= iv_hi(arb_to_iv(a)) for a, b in zip(ga, g))
         finally:
             iv.prec = saved
+
+
+def test_an_ellipsoid_result_may_give_its_axes_as_three_rows():
+    ds = json.loads((DATASETS_DIR / "open" / "ellipsoid-quadratic-form-average-002.json").read_text())
+    params = {k: list(v) for k, v in ds["reference"]["parameters"].items()}
+    flat = params["axes"]
+    params["axes"] = [flat[0:3], flat[3:6], flat[6:9]]
+    rows = compare_dataset(ds, {"feature": "ellipsoid", "parameters": params})
+    same = compare_dataset(ds, {"feature": "ellipsoid", "parameters": ds["reference"]["parameters"]})
+    assert {k: m.value for k, m in rows.measures.items()} == {k: m.value for k, m in same.measures.items()}
+    params["axes"] = [flat[0:3], flat[3:6]]
+    with pytest.raises(InputError, match="three rows of three"):
+        compare_dataset(ds, {"feature": "ellipsoid", "parameters": params})

@@ -111,6 +111,16 @@ def _dir_bounds(feature, hw):
     return [_norm(hw["axes"][3 * m : 3 * m + 3]) for m in range(3)]
 
 
+def _dir_halfwidths(feature, hw):
+    """The quantization half-widths of each principal direction's components (the ellipse's minor axis: the major's,
+    swapped)."""
+    if feature == "ellipse":
+        h = [_m(x) for x in hw["axis"]]
+        return [h, [h[1], h[0]]]
+    a = [_m(x) for x in hw["axes"]]
+    return [a[3 * m : 3 * m + 3] for m in range(3)]
+
+
 def _angle(u, v):
     nu, nv = mp.sqrt(mp.fsum(x * x for x in u)), mp.sqrt(mp.fsum(x * x for x in v))
     u = [x / nu for x in u]
@@ -126,6 +136,21 @@ def _angle(u, v):
 
 def _asin_bound(eps, length=mp.one):
     r = eps / (length - eps) if eps < length else mp.inf
+    return mp.asin(r) if r < 1 else mp.pi / 2
+
+
+def _tilt_quantization(u, h):
+    """A bound on the angle between u and any u + e with |e_i| ≤ h_i: only e's part across u turns it.
+
+    |e⊥| ≤ Σ h_i |ê_i⊥| = Σ h_i √(1 − û_i²) (the triangle inequality over the components) and |u + e| ≥ |u| − |h|,
+    so sin θ ≤ Σ h_i √(1 − û_i²) / (|u| − |h|): a box long along u itself hardly tilts it.
+    """
+    length = mp.sqrt(mp.fsum(x * x for x in u))
+    spread = mp.fsum(hi * mp.sqrt(max(mp.zero, 1 - (x / length) ** 2)) for x, hi in zip(u, h))
+    room = length - _norm(h)
+    if room <= 0:
+        return mp.pi / 2
+    r = spread / room * (1 + mp.mpf(2) ** -150)
     return mp.asin(r) if r < 1 else mp.pi / 2
 
 
@@ -200,7 +225,7 @@ def compare_quadric(feature, reference, submission, points, *, criterion="quadra
         for m in range(count):
             name = "tilt" if feature == "ellipse" else f"tilt_{m + 1}"
             raw.append((name, M.ANGLE, _angle(dT[m], dR[m]), _asin_bound(bR[m]),
-                        _asin_bound(bT[m], mp.sqrt(mp.fsum(x * x for x in dT[m])))))
+                        _tilt_quantization(dT[m], _dir_halfwidths(feature, Th)[m])))
         for m in range(d):
             raw.append((f"semi_axis_{m + 1}", M.LENGTH, abs(_m(Tv["semi_axes"][m]) - _m(Rv["semi_axes"][m])),
                         _m(Rh["semi_axes"][m]), _m(Th["semi_axes"][m])))

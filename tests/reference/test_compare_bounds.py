@@ -21,7 +21,10 @@ import pytest
 
 from reference.geometry import NDIM_FEATURES
 
+from types import SimpleNamespace
+
 from reference.compare import compare_dataset
+from reference.compare import quadric as QF
 from reference.compare.submission import parse_submission
 from reference.fitting.minimax import CONTACT_CRITERIA
 
@@ -103,12 +106,20 @@ def _cases():
     return out
 
 
+def _parsed(feature, sub):
+    """The submission's values and half-widths per canonical name (the ellipse's and ellipsoid's: reference.compare.quadric)."""
+    if QF.handles(feature):
+        values, hw = QF.parse_quadric(feature, sub["parameters"], "the result")
+        return SimpleNamespace(names=QF.NAMES[feature], values=values, halfwidths=hw)
+    return parse_submission(feature, sub)
+
+
 @pytest.mark.parametrize("path, kind", _cases(), ids=lambda x: Path(x).stem if "/" in str(x) else x)
 def test_the_quantization_bound_is_1_to_10_times_the_true_spread(path, kind):
     ds = json.loads(Path(path).read_text())
     params = _boxes(ds)[kind]
     sub = {"feature": ds["feature"], "parameters": params}
-    T = parse_submission(ds["feature"], sub)
+    T = _parsed(ds["feature"], sub)
     base = compare_dataset(ds, sub)
     spread = {k: 0 for k in base.measures}
     for corner in _corners(T, random.Random(7)):

@@ -100,8 +100,8 @@ def test_bad_options_are_rejected_with_one_sentence(kwargs, message):
 
 
 def test_unknown_feature_and_too_few_points():
-    with pytest.raises(InputError, match=r"^unknown feature 'ellipse'; known features: circle2d, circle3d, cone, "):
-        compare("ellipse", REF, _sub(), PTS)
+    with pytest.raises(InputError, match=r"^unknown feature 'hyperboloid'; known features: circle2d, circle3d, cone, "):
+        compare("hyperboloid", REF, _sub(), PTS)
     with pytest.raises(InputError, match=r"^comparing a cone needs at least 2 data points, got 1$"):
         compare("cone", REF, _sub(), PTS[:1])
 

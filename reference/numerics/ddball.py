@@ -69,6 +69,8 @@ import mpmath
 import numpy as np
 from mpmath import libmp
 
+from .fastiv import tensordot_by_matmul
+
 __all__ = ["DDB", "DDBall", "ddb", "from_decimals", "to_mpf", "mid_rad_mpf", "outer_sum", "pair_sums"]
 
 _U = 2.0**-53
@@ -562,24 +564,7 @@ def _outer(a, b, out=None):
 
 
 def _tensordot(a, b, axes=2):
-    a, b = ddb(a), ddb(b)
-    if isinstance(axes, (int, np.integer)):
-        ax_a = list(range(a.ndim - axes, a.ndim))
-        ax_b = list(range(axes))
-    else:
-        ax_a, ax_b = axes
-        ax_a = [ax_a] if isinstance(ax_a, (int, np.integer)) else list(ax_a)
-        ax_b = [ax_b] if isinstance(ax_b, (int, np.integer)) else list(ax_b)
-    ax_a = [x % a.ndim for x in ax_a]
-    ax_b = [x % b.ndim for x in ax_b]
-    free_a = [i for i in range(a.ndim) if i not in ax_a]
-    free_b = [i for i in range(b.ndim) if i not in ax_b]
-    sa = [a.shape[i] for i in free_a]
-    sb = [b.shape[i] for i in free_b]
-    k = int(np.prod([a.shape[i] for i in ax_a])) if ax_a else 1
-    A = a.transpose(*(free_a + ax_a)).reshape(int(np.prod(sa)) if sa else 1, k)
-    B = b.transpose(*(ax_b + free_b)).reshape(k, int(np.prod(sb)) if sb else 1)
-    return _matmul(A, B).reshape(*(sa + sb)) if (sa or sb) else _matmul(A, B).reshape(())
+    return tensordot_by_matmul(ddb(a), ddb(b), axes, _matmul)
 
 
 def _stack(arrays, axis=0, out=None, **kw):

@@ -486,8 +486,10 @@ def _outer(a, b, out=None):
     return _mul(a[:, None], b[None, :])
 
 
-def _tensordot(a, b, axes=2):
-    a, b = fiv(a), fiv(b)
+def tensordot_by_matmul(a, b, axes, matmul):
+    """``np.tensordot(a, b, axes)`` for array-likes with ``ndim``/``shape``/``transpose``/``reshape`` through a
+    2-D ``matmul``: the free axes of ``a``, then of ``b``, with the contracted ones brought together (the float64
+    intervals here and the double-double balls of :mod:`reference.numerics.ddball`)."""
     if isinstance(axes, (int, np.integer)):
         ax_a = list(range(a.ndim - axes, a.ndim))
         ax_b = list(range(axes))
@@ -504,7 +506,11 @@ def _tensordot(a, b, axes=2):
     k = int(np.prod([a.shape[i] for i in ax_a])) if ax_a else 1
     A = a.transpose(*(free_a + ax_a)).reshape(int(np.prod(sa)) if sa else 1, k)
     B = b.transpose(*(ax_b + free_b)).reshape(k, int(np.prod(sb)) if sb else 1)
-    return _matmul(A, B).reshape(*(sa + sb)) if (sa or sb) else _matmul(A, B).reshape(())
+    return matmul(A, B).reshape(*(sa + sb)) if (sa or sb) else matmul(A, B).reshape(())
+
+
+def _tensordot(a, b, axes=2):
+    return tensordot_by_matmul(fiv(a), fiv(b), axes, _matmul)
 
 
 def _stack(arrays, axis=0, out=None, **kw):

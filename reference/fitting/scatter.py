@@ -46,7 +46,7 @@ def scatter_matrix(rows):
 def fit_scatter(feat, points, *, digits: int = 30, sigma=None):
     """The certified orthogonal hyperplane (see the module docstring) as a FitResult."""
     from .eigen import RELATIVE_GAP_WARNING, _enclose
-    from .fit import STATUS_MESSAGES, FitResult, _failure, prepare_points
+    from .fit import _failure, prepare_points
     from .linear import _publish, _rational
 
     dec, c0, centred, _ = prepare_points(points, feat.dim, centre=True)
@@ -95,6 +95,15 @@ def fit_scatter(feat, points, *, digits: int = 30, sigma=None):
     finally:
         iv.prec = saved
     cov, sig, src = _covariance(feat, S, d, n, sigma, warnings)
+    return _result(feat, n, digits, bits, values, bounds, certified, rms, objective, cond, (cov, sig, src), warnings,
+                   {"c0": tuple(c0), "mean": tuple(mean), "feature": feat, "certificate": METHOD})
+
+
+def _result(feat, n, digits, bits, values, bounds, certified, rms, objective, cond, noise, warnings, internal):
+    """The published FitResult of an exact scatter-matrix fit (the hyperplane's and the flat's)."""
+    from .fit import STATUS_MESSAGES, FitResult
+
+    cov, sig, src = noise
     ill = not (cond < 1e8)
     if ill:
         warnings.append(f"the problem is ill-conditioned (scaled condition number {cond:.1e})")
@@ -106,8 +115,7 @@ def fit_scatter(feat, points, *, digits: int = 30, sigma=None):
         message=STATUS_MESSAGES[status] + short, covariance=cov,
         covariance_parameters=sensitivity.canonical_names(feat), sigma=sig, sigma_source=src,
         working_digits=int(bits / 3.33), starts=1, distinct_minima=1, mode=None, ill_conditioned=ill,
-        warnings=tuple(warnings), coordinates="cartesian", known={}, noise_in=(),
-        internal={"c0": tuple(c0), "mean": tuple(mean), "feature": feat, "certificate": METHOD},
+        warnings=tuple(warnings), coordinates="cartesian", known={}, noise_in=(), internal=internal,
     )
 
 
@@ -244,7 +252,7 @@ def _canonical_basis(P, n, k, B):
 def fit_flat(feat, points, *, digits: int = 30, sigma=None):
     """The certified orthogonal k-flat in n-D (seed 002 §4.3, "Fitting by a Flat") as a FitResult."""
     from .eigen import RELATIVE_GAP_WARNING
-    from .fit import STATUS_MESSAGES, FitResult, _failure, prepare_points
+    from .fit import _failure, prepare_points
     from .linear import _publish, _rational
 
     dec, c0, centred, _ = prepare_points(points, feat.dim, centre=True)
@@ -291,22 +299,10 @@ def fit_flat(feat, points, *, digits: int = 30, sigma=None):
             cond = float((lam[0] - lam[-1]) / (lam[k - 1] - lam[k]))
     finally:
         iv.prec = saved
-    cov, sig, src = _flat_covariance(feat, S, n, k, N, axes, rest, sigma, warnings)
-    ill = not (cond < 1e8)
-    if ill:
-        warnings.append(f"the problem is ill-conditioned (scaled condition number {cond:.1e})")
-    status = "certified" if certified >= digits else "uncertified"
-    short = "" if status == "certified" else f" (certified {certified} of {digits} digits)"
-    return FitResult(
-        feature=feat.name, criterion=feat.criterion, n_points=N, parameters=values, bounds=bounds,
-        certified_digits=certified, rms_residual=rms, objective=objective, condition=cond, status=status,
-        message=STATUS_MESSAGES[status] + short, covariance=cov,
-        covariance_parameters=sensitivity.canonical_names(feat), sigma=sig, sigma_source=src,
-        working_digits=int(bits / 3.33), starts=1, distinct_minima=1, mode=None, ill_conditioned=ill,
-        warnings=tuple(warnings), coordinates="cartesian", known={}, noise_in=(),
-        internal={"c0": tuple(c0), "mean": tuple(mean), "feature": feat, "certificate": FLAT_METHOD,
-                  "axes": tuple(axes), "dimension": k},
-    )
+    noise = _flat_covariance(feat, S, n, k, N, axes, rest, sigma, warnings)
+    return _result(feat, N, digits, bits, values, bounds, certified, rms, objective, cond, noise, warnings,
+                   {"c0": tuple(c0), "mean": tuple(mean), "feature": feat, "certificate": FLAT_METHOD,
+                    "axes": tuple(axes), "dimension": k})
 
 
 def _flat_covariance(feat, S, n, k, N, axes, rest, sigma, warnings):

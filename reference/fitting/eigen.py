@@ -41,11 +41,28 @@ from ..errors import DegenerateDataError, InputError
 from ..geometry.linear_models import interval, mp_of
 from ..numerics.arith import GM, gm_precision, iv_hi, iv_lo, to_mp
 
-__all__ = ["fit_eigen", "RELATIVE_GAP_WARNING"]
+__all__ = ["fit_eigen", "enclose_narrowly", "RELATIVE_GAP_WARNING"]
 
 #: below this relative separation (λ₂ − λ₁)/λ₂ of the two smallest eigenvalues a warning says the fit is fragile
 RELATIVE_GAP_WARNING = 1e-6
 METHOD = "exact moment matrix; eigenpair by residual bound, Sylvester inertia and Davis-Kahan"
+# the extra working digits tried, in turn, by enclose_narrowly
+NARROWING_EXTRA_DIGITS = (40, 80, 160)
+
+
+def enclose_narrowly(enclose, digits: int, small, width=lambda got: got[-1]):
+    """``enclose(digits + extra)`` for each extra of NARROWING_EXTRA_DIGITS until it fails or ``width(got) < small``.
+
+    ``enclose(dps)`` returns (enclosure or None, why).  A small gap between the
+    eigenvalues that an enclosure separates widens it; more working digits
+    narrow it again.  The last attempt is returned whatever its width (the
+    caller's publication then certifies fewer digits and says so).
+    """
+    for extra in NARROWING_EXTRA_DIGITS:
+        got, why = enclose(digits + extra)
+        if got is None or width(got) < small:
+            break
+    return got, why
 
 
 def _to_fmpq(x) -> fmpq:
@@ -134,10 +151,7 @@ def fit_eigen(feat, points, *, digits: int = 30, sigma=None):
         with mp.workprec(bits):
             iv.prec = bits
             # a small gap between the two smallest eigenvalues widens the enclosure: more digits then
-            for extra in (40, 80, 160):
-                got, why = _enclose(W, k, digits + extra)
-                if got is None or got[-1] < mp.mpf(10) ** -(sig_digits + 6):
-                    break
+            got, why = enclose_narrowly(lambda dps: _enclose(W, k, dps), digits, mp.mpf(10) ** -(sig_digits + 6))
             if got is None:
                 from .fit import _failure
 

@@ -45,7 +45,7 @@ def scatter_matrix(rows):
 
 def fit_scatter(feat, points, *, digits: int = 30, sigma=None):
     """The certified orthogonal hyperplane (see the module docstring) as a FitResult."""
-    from .eigen import RELATIVE_GAP_WARNING, _enclose
+    from .eigen import RELATIVE_GAP_WARNING, _enclose, enclose_narrowly
     from .fit import _failure, prepare_points
     from .linear import _publish, _rational
 
@@ -63,10 +63,7 @@ def fit_scatter(feat, points, *, digits: int = 30, sigma=None):
     try:
         with mp.workprec(bits):
             iv.prec = bits
-            for extra in (40, 80, 160):
-                got, why = _enclose(S, d, digits + extra)
-                if got is None or got[-1] < mp.mpf(10) ** -(sig_digits + 6):
-                    break
+            got, why = enclose_narrowly(lambda dps: _enclose(S, d, dps), digits, mp.mpf(10) ** -(sig_digits + 6))
             if got is None:
                 if "not separated" in why and _rank_deficient(S, d):
                     raise DegenerateDataError(feat.degenerate_sentence)
@@ -251,7 +248,7 @@ def _canonical_basis(P, n, k, B):
 
 def fit_flat(feat, points, *, digits: int = 30, sigma=None):
     """The certified orthogonal k-flat in n-D (seed 002 §4.3, "Fitting by a Flat") as a FitResult."""
-    from .eigen import RELATIVE_GAP_WARNING
+    from .eigen import RELATIVE_GAP_WARNING, enclose_narrowly
     from .fit import _failure, prepare_points
     from .linear import _publish, _rational
 
@@ -271,10 +268,8 @@ def fit_flat(feat, points, *, digits: int = 30, sigma=None):
     try:
         with mp.workprec(bits):
             iv.prec = bits
-            for extra in (40, 80, 160):
-                got, why = _enclose_flat(S, n, k, digits + extra)
-                if got is None or got[2] < mp.mpf(10) ** -(sig_digits + 8):
-                    break
+            got, why = enclose_narrowly(lambda dps: _enclose_flat(S, n, k, dps), digits,
+                                        mp.mpf(10) ** -(sig_digits + 8), width=lambda got: got[2])
             if got is None:
                 return _failure(feat, feat.criterion, N, "uncertified", why)
             U, D, s, lam = got

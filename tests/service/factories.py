@@ -1,6 +1,7 @@
 """Factories for the service tests: certified datasets built by the reference fitter from constructed points."""
 from __future__ import annotations
 
+import asyncio
 import json
 import math
 from functools import lru_cache
@@ -138,3 +139,27 @@ def scipy_range_sphere_fit(points, criterion, start="algebraic"):
     sol = least_squares(residuals, v0, jac=lambda v: residuals(v, jac=True), xtol=1e-15, ftol=1e-15, gtol=1e-15,
                         method="lm")
     return {"center": [float(x) for x in sol.x[:3]], "radius": float(sol.x[3])}
+
+
+def post_then_hang_up(app, path: str, body: bytes, hang_up: asyncio.Event):
+    """POST through the app's ASGI interface; the client disconnects once ``hang_up`` is set."""
+    sent = []
+    delivered = False
+
+    async def receive():
+        nonlocal delivered
+        if not delivered:
+            delivered = True
+            return {"type": "http.request", "body": body, "more_body": False}
+        await hang_up.wait()
+        return {"type": "http.disconnect"}
+
+    async def send(message):
+        sent.append(message)
+
+    scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1", "method": "POST", "scheme": "http",
+             "path": path, "raw_path": path.encode(), "query_string": b"", "root_path": "",
+             "headers": [(b"host", b"testserver"), (b"content-type", b"application/json"),
+                         (b"content-length", str(len(body)).encode())],
+             "client": ("127.0.0.1", 1), "server": ("testserver", 80)}
+    return app(scope, receive, send), sent

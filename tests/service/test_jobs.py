@@ -15,7 +15,7 @@ from service.main import create_app
 from service.services.fitting import fit_request
 
 from .conftest import error_of
-from .factories import sphere_points
+from .factories import post_then_hang_up, sphere_points
 
 
 def _settings(tmp_path, suite_dir, **kw):
@@ -53,30 +53,6 @@ def test_a_full_queue_is_answered_503_with_retry_after(settings):
         assert r.status_code == 200, r.text
 
 
-def _post_then_hang_up(app, body: bytes, hang_up: asyncio.Event):
-    """POST /v1/fits through the app's ASGI interface; the client disconnects once ``hang_up`` is set."""
-    sent = []
-    delivered = False
-
-    async def receive():
-        nonlocal delivered
-        if not delivered:
-            delivered = True
-            return {"type": "http.request", "body": body, "more_body": False}
-        await hang_up.wait()
-        return {"type": "http.disconnect"}
-
-    async def send(message):
-        sent.append(message)
-
-    scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1", "method": "POST", "scheme": "http",
-             "path": "/v1/fits", "raw_path": b"/v1/fits", "query_string": b"", "root_path": "",
-             "headers": [(b"host", b"testserver"), (b"content-type", b"application/json"),
-                         (b"content-length", str(len(body)).encode())],
-             "client": ("127.0.0.1", 1), "server": ("testserver", 80)}
-    return app(scope, receive, send), sent
-
-
 def _fit_body(n=40):
     return json.dumps({"feature": "sphere", "points": sphere_points(n)}).encode()
 
@@ -90,12 +66,12 @@ def test_an_abandoned_running_fit_is_stopped_and_its_result_never_stored(tmp_pat
             jobs = app.state.jobs
             # one fit first, so that the pool has an idle worker; freeze it, so that the next fit, given to it,
             # is still computing when its client hangs up however fast the machine is
-            first, _ = _post_then_hang_up(app, _fit_body(), asyncio.Event())
+            first, _ = post_then_hang_up(app, "/v1/fits", _fit_body(), asyncio.Event())
             await first
             (worker,) = list(jobs.pool._all)
             os.kill(worker.proc.pid, signal.SIGSTOP)
             hang_up = asyncio.Event()
-            call, sent = _post_then_hang_up(app, _fit_body(41), hang_up)
+            call, sent = post_then_hang_up(app, "/v1/fits", _fit_body(41), hang_up)
             task = asyncio.ensure_future(call)
             await asyncio.to_thread(_wait_for, lambda: jobs.huey.pending_count() == 0 and not jobs.pool._idle.qsize(),
                                     "the job's start")
@@ -106,7 +82,7 @@ def test_an_abandoned_running_fit_is_stopped_and_its_result_never_stored(tmp_pat
             assert worker.proc.returncode == -signal.SIGKILL
             assert jobs.huey.result_count() == 0 and jobs.huey.pending_count() == 0
             # the fit pool is free again: the next fit is computed (by a new worker) and answered
-            again, sent2 = _post_then_hang_up(app, _fit_body(42), asyncio.Event())
+            again, sent2 = post_then_hang_up(app, "/v1/fits", _fit_body(42), asyncio.Event())
             await again
             start = next(m for m in sent2 if m["type"] == "http.response.start")
             assert start["status"] == 200
@@ -124,7 +100,7 @@ def test_an_abandoned_waiting_fit_is_never_run(tmp_path, suite_dir):
         async with app.router.lifespan_context(app):
             jobs = app.state.jobs
             hang_up = asyncio.Event()
-            call, _ = _post_then_hang_up(app, _fit_body(), hang_up)
+            call, _ = post_then_hang_up(app, "/v1/fits", _fit_body(), hang_up)
             task = asyncio.ensure_future(call)
             await asyncio.to_thread(_wait_for, lambda: jobs.huey.pending_count() == 1, "the job's queueing")
             hang_up.set()

@@ -16,7 +16,7 @@ from service.main import create_app
 from service.services.fitting import fit_request
 
 from .conftest import error_of
-from .factories import exact_parameters, sphere_points
+from .factories import exact_parameters, post_then_hang_up, sphere_points
 from .test_jobs import _wait_for
 
 
@@ -101,30 +101,6 @@ def test_a_full_queue_refuses_a_large_scoring_with_503(settings, suite_docs):
         assert r.status_code == 201, r.text
 
 
-def _post(app, path: str, body: bytes, hang_up: asyncio.Event):
-    """POST through the app's ASGI interface; the client disconnects once ``hang_up`` is set."""
-    sent = []
-    delivered = False
-
-    async def receive():
-        nonlocal delivered
-        if not delivered:
-            delivered = True
-            return {"type": "http.request", "body": body, "more_body": False}
-        await hang_up.wait()
-        return {"type": "http.disconnect"}
-
-    async def send(message):
-        sent.append(message)
-
-    scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1", "method": "POST", "scheme": "http",
-             "path": path, "raw_path": path.encode(), "query_string": b"", "root_path": "",
-             "headers": [(b"host", b"testserver"), (b"content-type", b"application/json"),
-                         (b"content-length", str(len(body)).encode())],
-             "client": ("127.0.0.1", 1), "server": ("testserver", 80)}
-    return app(scope, receive, send), sent
-
-
 def test_an_abandoned_running_scoring_is_stopped_and_nothing_is_stored(tmp_path, suite_dir, suite_docs):
     s = Settings(data_dir=tmp_path, datasets_dir=suite_dir, load_open_suite=True, fit_timeout_s=60,
                  scoring_queue_size=1, scoring_timeout_s=3600)
@@ -141,13 +117,13 @@ def test_an_abandoned_running_scoring_is_stopped_and_nothing_is_stored(tmp_path,
             jobs = app.state.jobs
             # one scoring first, so that the pool has an idle worker; freeze it, so that the next job, given to it,
             # is still computing when its client hangs up however fast the machine is
-            first, sent0 = _post(app, "/v1/evaluations", body(0), asyncio.Event())
+            first, sent0 = post_then_hang_up(app, "/v1/evaluations", body(0), asyncio.Event())
             await first
             assert next(m for m in sent0 if m["type"] == "http.response.start")["status"] == 201
             (worker,) = list(jobs.pool._all)
             os.kill(worker.proc.pid, signal.SIGSTOP)
             hang_up = asyncio.Event()
-            call, sent = _post(app, "/v1/evaluations", body(1), hang_up)
+            call, sent = post_then_hang_up(app, "/v1/evaluations", body(1), hang_up)
             task = asyncio.ensure_future(call)
             await asyncio.to_thread(_wait_for, lambda: jobs.huey.pending_count() == 0 and not jobs.pool._idle.qsize(),
                                     "the job's start")
@@ -158,7 +134,7 @@ def test_an_abandoned_running_scoring_is_stopped_and_nothing_is_stored(tmp_path,
             assert worker.proc.returncode == -signal.SIGKILL
             assert jobs.huey.result_count() == 0 and jobs.huey.pending_count() == 0
             assert _count(app) == 1                 # only the first evaluation
-            again, sent2 = _post(app, "/v1/evaluations", body(2), asyncio.Event())
+            again, sent2 = post_then_hang_up(app, "/v1/evaluations", body(2), asyncio.Event())
             await again
             assert next(m for m in sent2 if m["type"] == "http.response.start")["status"] == 201
             return sent

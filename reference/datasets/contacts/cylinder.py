@@ -229,29 +229,39 @@ def _draw_one_sided(rng, st, level: str, n_points: int, decimals: int, outside: 
     return strings, contact_idx, truth, (R, L, f, m), (point, dh, s2)
 
 
+def _construct_one_sided(rng, level, n_points, decimals, *, what, outside, accept, failure, describe) -> Construction:
+    """Draw a one-sided cylinder (:func:`_draw_one_sided`) until ``accept(strings, contacts, axis)``, at most 40 times.
+
+    ``axis`` is (point, direction, radius²) of the drawn contact cylinder;
+    ``describe(R, L, f, m, n_points)`` writes the dataset's description.
+    """
+    st = settings(level)
+    if n_points < 5:
+        raise InputError(f"a {what} cylinder construction needs at least 5 points, got {n_points}")
+    for _ in range(40):
+        strings, contact_idx, truth, (R, L, f, m), axis = _draw_one_sided(rng, st, level, n_points, decimals,
+                                                                          outside=outside)
+        if accept(strings, contact_idx, axis):
+            break
+    else:
+        raise GenerationError(failure)
+    return Construction(points=tuple(tuple(p) for p in strings), truth=truth, contacts=contact_idx,
+                        description=describe(R, L, f, m, n_points))
+
+
 def construct_minimum_circumscribed(rng: np.random.Generator, level: str, n_points: int,
                                     decimals: int) -> Construction:
     """A point set with a known locally optimal minimum circumscribed cylinder (see the module text)."""
-    st = settings(level)
-    if n_points < 5:
-        raise InputError(f"a minimum-circumscribed cylinder construction needs at least 5 points, got {n_points}")
-    for _ in range(40):
-        strings, contact_idx, truth, (R, L, f, m), (_, _, s2) = _draw_one_sided(rng, st, level, n_points, decimals,
-                                                                               outside=False)
+    return _construct_one_sided(
+        rng, level, n_points, decimals, what="minimum-circumscribed", outside=False,
         # few points on a short shaft can fit a smaller cylinder about another axis: draw again
-        if not _better_axis_found(strings, float(s2)):
-            break
-    else:
-        raise GenerationError("every drawn shaft had a smaller enclosing cylinder about another axis")
-    return Construction(
-        points=tuple(tuple(p) for p in strings),
-        truth=truth,
-        contacts=contact_idx,
-        description=(f"A minimum-circumscribed cylinder (a shaft) of radius {R:.3g} and length {L:.3g}: five "
-                     f"contacts on it, two at its ends, with positive multipliers, {n_points - 5} points within "
-                     f"{f:.2g} of the surface and inside by at least {m:.2g}; no smaller cylinder about another "
-                     f"axis was found by a float64 search from 27 directions."),
-    )
+        accept=lambda strings, contact_idx, axis: not _better_axis_found(strings, float(axis[2])),
+        failure="every drawn shaft had a smaller enclosing cylinder about another axis",
+        describe=lambda R, L, f, m, n: (
+            f"A minimum-circumscribed cylinder (a shaft) of radius {R:.3g} and length {L:.3g}: five "
+            f"contacts on it, two at its ends, with positive multipliers, {n - 5} points within "
+            f"{f:.2g} of the surface and inside by at least {m:.2g}; no smaller cylinder about another "
+            f"axis was found by a float64 search from 27 directions."))
 
 
 def _axis_ends_in_hull(strings, point, dh, contact_idx) -> bool:
@@ -269,25 +279,15 @@ def _axis_ends_in_hull(strings, point, dh, contact_idx) -> bool:
 def construct_maximum_inscribed(rng: np.random.Generator, level: str, n_points: int,
                                 decimals: int) -> Construction:
     """A bore with a known locally optimal maximum inscribed cylinder (see the module text)."""
-    st = settings(level)
-    if n_points < 5:
-        raise InputError(f"a maximum-inscribed cylinder construction needs at least 5 points, got {n_points}")
-    for _ in range(40):
-        strings, contact_idx, truth, (R, L, f, m), (point, dh, _) = _draw_one_sided(rng, st, level, n_points,
-                                                                                   decimals, outside=True)
-        if _axis_ends_in_hull(strings, point, dh, contact_idx):
-            break
-    else:
-        raise GenerationError("no drawn bore had its axis inside the points' hull between its outermost contacts")
-    return Construction(
-        points=tuple(tuple(p) for p in strings),
-        truth=truth,
-        contacts=contact_idx,
-        description=(f"A maximum-inscribed cylinder (a bore) of radius {R:.3g}, its contacts over a length of "
-                     f"{L:.3g}: five contacts on it, two at the ends of that length, with positive multipliers, "
-                     f"{n_points - 5} points within {f:.2g} of the surface and outside by at least {m:.2g}, the "
-                     f"bore going on past the outermost contacts."),
-    )
+    return _construct_one_sided(
+        rng, level, n_points, decimals, what="maximum-inscribed", outside=True,
+        accept=lambda strings, contact_idx, axis: _axis_ends_in_hull(strings, axis[0], axis[1], contact_idx),
+        failure="no drawn bore had its axis inside the points' hull between its outermost contacts",
+        describe=lambda R, L, f, m, n: (
+            f"A maximum-inscribed cylinder (a bore) of radius {R:.3g}, its contacts over a length of "
+            f"{L:.3g}: five contacts on it, two at the ends of that length, with positive multipliers, "
+            f"{n - 5} points within {f:.2g} of the surface and outside by at least {m:.2g}, the "
+            f"bore going on past the outermost contacts."))
 
 
 CONSTRUCTIONS = {"minimum_zone": construct_minimum_zone, "minimum_circumscribed": construct_minimum_circumscribed,

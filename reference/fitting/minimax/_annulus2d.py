@@ -86,7 +86,7 @@ from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from ...numerics.arith import arb_precision
 from . import line2d
-from ._delaunay2d import _scaled_integers
+from ._delaunay2d import scaled_integers
 
 __all__ = ["global_certificate", "minimum_width_lower", "BOX_BUDGET"]
 
@@ -120,7 +120,7 @@ def minimum_width_lower(Q) -> float | None:
     width by rotating calipers in integers; a subset's width never exceeds the
     set's, so the value bounds the data's from below.
     """
-    Z, L = _scaled_integers(Q)
+    Z, L = scaled_integers(Q)
     N = [tuple(int(v) for v in row) for row in Z.tolist()]
     cycle = None
     try:
@@ -134,7 +134,7 @@ def minimum_width_lower(Q) -> float | None:
         cycle = line2d.exact_hull(N)
         if len(cycle) < 3 or not line2d.strictly_convex(N, cycle):
             return None
-    cand = line2d._calipers(N, cycle)
+    cand = line2d.calipers(N, cycle)
     with arb_precision(128):
         low = min(float((arb(int(f)) / arb(int(e)).sqrt()).lower()) for f, e, _, _ in cand)
     return _down(low / L) if low > 0 else 0.0

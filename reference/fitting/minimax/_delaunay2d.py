@@ -41,13 +41,13 @@ from flint import fmpq
 
 from .exact import circumcentre, sq_dist
 
-__all__ = ["verified_delaunay", "global_bound"]
+__all__ = ["verified_delaunay", "global_bound", "scaled_integers"]
 
 # the exact clipping work (Voronoi edges × hull edges) the global bound may spend
 CLIP_BUDGET = 400_000
 
 
-def _scaled_integers(Q):
+def scaled_integers(Q):
     """The points as Python integers after scaling by the common denominator L (a similarity)."""
     L = 1
     for row in Q:
@@ -69,7 +69,7 @@ def verified_delaunay(Q, tri):
     a string saying which check failed.
     """
     n = len(Q)
-    Z, L = _scaled_integers(Q)
+    Z, L = scaled_integers(Q)
     S = np.array(tri.simplices, dtype=np.int64)
     if len(S) == 0:
         return "the triangulation is empty"

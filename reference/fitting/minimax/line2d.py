@@ -39,7 +39,7 @@ from reference.errors import DegenerateDataError
 from reference.fitting.minimax import _flat
 from reference.fitting.minimax.common import ContactSolution
 
-__all__ = ["SOLVERS", "solve_minimum_zone"]
+__all__ = ["SOLVERS", "calipers", "solve_minimum_zone"]
 
 
 def _cross(o, a, b) -> int:
@@ -105,7 +105,7 @@ def _proposed_hull(ip) -> list | None:
     return cycle if strictly_convex(ip.N, cycle) else None
 
 
-def _calipers(N, cycle):
+def calipers(N, cycle):
     """For each edge i of the strictly convex polygon: (f_i, |e_i|², j) with f_i = max cross."""
     m = len(cycle)
     P = [N[i] for i in cycle]
@@ -201,7 +201,7 @@ def solve_minimum_zone(points, *, digits: int = 30) -> ContactSolution:
     for attempt in range(2):
         if cycle is None:
             cycle = exact_hull(ip.N)
-        cand = _calipers(ip.N, cycle)
+        cand = calipers(ip.N, cycle)
         best = 0
         for i in range(1, len(cand)):
             fi, ei = cand[i][0], cand[i][1]

@@ -24,8 +24,10 @@ from ..formats.io import read_json
 
 __all__ = [
     "DATASETS_DIR",
+    "document",
     "points_sha256",
     "points_text",
+    "reference_record",
     "dump_document",
     "write_document",
     "read_document",
@@ -74,6 +76,47 @@ def points_text(points) -> str:
 
 def points_sha256(points) -> str:
     return hashlib.sha256(points_text(points).encode("ascii")).hexdigest()
+
+
+def reference_record(result, frame_origin="fit") -> dict:
+    """A FitResult as a dataset's ``reference``: its record without what the document says itself.
+
+    ``frame_origin`` is written as the fit's exact origin (``"fit"``), as given
+    (a list of decimal strings), or not at all (None: the contact-based fits).
+    """
+    ref = result.to_dict()
+    for k in ("feature", "criterion", "n_points"):
+        ref.pop(k, None)
+    if frame_origin == "fit":
+        ref["frame_origin"] = [str(c) for c in result.internal["c0"]]
+    elif frame_origin is not None:
+        ref["frame_origin"] = list(frame_origin)
+    return ref
+
+
+def document(id: str, suite: str, result, points, *, difficulty: str, description: str, design: dict,
+             reference: dict | None = None, **extra) -> dict:
+    """The dataset document of every generator: its identity, the points, the reference and the design.
+
+    ``reference`` defaults to :func:`reference_record` of ``result``;
+    ``extra`` adds top-level entries (``coordinates``, ``dimension``, ``nist``).
+    The order keys are written in is :func:`dump_document`'s, not this dict's.
+    """
+    return {
+        "id": id,
+        "suite": suite,
+        "feature": result.feature,
+        "criterion": result.criterion,
+        "units": "mm",
+        "difficulty": difficulty,
+        "n_points": len(points),
+        "description": description,
+        "points_sha256": points_sha256(points),
+        "reference": reference_record(result) if reference is None else reference,
+        "design": design,
+        **extra,
+        "points": points,
+    }
 
 
 def dump_document(doc: dict) -> str:

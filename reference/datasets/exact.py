@@ -100,7 +100,7 @@ def _strings(points, places):
 
 def exact_document(design, *, id: str, suite: str, difficulty: str, digits: int = 30) -> dict:
     """The dataset document of a design of an exact criterion (see the module docstring)."""
-    from .dataset_file import points_sha256
+    from .dataset_file import document
     from .generate import CONSTRUCTION_DIGITS, GENERATOR_VERSION, UNROUNDED_DIGITS, describe
 
     design.validate()
@@ -115,27 +115,10 @@ def exact_document(design, *, id: str, suite: str, difficulty: str, digits: int 
     for what, r in (("truth", truth), ("reference", result)):
         if r.status != "certified":
             raise GenerationError(f"dataset {id}: the {what} fit is {r.status} ({r.message})")
-    ref = result.to_dict()
-    for k in ("feature", "criterion", "n_points"):
-        ref.pop(k, None)
-    ref["frame_origin"] = [str(c) for c in result.internal["c0"]]
     design_doc = design.to_dict()
     design_doc["generator"] = GENERATOR_NAME
     design_doc["generator_version"] = GENERATOR_VERSION
     design_doc["construction_digits"] = CONSTRUCTION_DIGITS
     design_doc["true_parameters"] = truth.parameters
     design_doc["true_rms_residual"] = truth.rms_residual
-    return {
-        "id": id,
-        "suite": suite,
-        "feature": design.feature,
-        "criterion": design.criterion,
-        "units": "mm",
-        "difficulty": difficulty,
-        "n_points": len(pts),
-        "description": describe(design),
-        "points_sha256": points_sha256(pts),
-        "reference": ref,
-        "design": design_doc,
-        "points": pts,
-    }
+    return document(id, suite, result, pts, difficulty=difficulty, description=describe(design), design=design_doc)

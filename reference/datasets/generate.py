@@ -949,7 +949,7 @@ def generate_document(design: Design, *, id: str, suite: str, difficulty: str, d
     certified, or when it is not the construction's minimum (its distance to
     the truth exceeds what rounding the coordinates explains).
     """
-    from .dataset_file import points_sha256
+    from .dataset_file import document
 
     if (design.feature, design.criterion) in QUADRIC_PAIRS:
         from .quadric import quadric_document
@@ -998,28 +998,10 @@ def generate_document(design: Design, *, id: str, suite: str, difficulty: str, d
             true_params[k] = _entry_strings(v, scale)
         rms = mp.sqrt(mp.fsum(r**2 for r in con.residuals) / len(con.residuals))
         rms_s = mp.nstr(rms, 20, min_fixed=-30, max_fixed=30) if rms else "0"
-    ref = result.to_dict()
-    for k in ("feature", "criterion", "n_points"):
-        ref.pop(k, None)
-    ref["frame_origin"] = [str(c) for c in result.internal["c0"]]
     design_doc = design.to_dict()
     design_doc["generator"] = "reference.datasets.generate (null-space method)"
     design_doc["generator_version"] = GENERATOR_VERSION
     design_doc["construction_digits"] = con.dps
     design_doc["true_parameters"] = true_params
     design_doc["true_rms_residual"] = rms_s
-    doc = {
-        "id": id,
-        "suite": suite,
-        "feature": design.feature,
-        "criterion": design.criterion,
-        "units": "mm",
-        "difficulty": difficulty,
-        "n_points": len(pts),
-        "description": describe(design),
-        "points_sha256": points_sha256(pts),
-        "reference": ref,
-        "design": design_doc,
-        "points": pts,
-    }
-    return doc
+    return document(id, suite, result, pts, difficulty=difficulty, description=describe(design), design=design_doc)

@@ -272,7 +272,7 @@ def describe(design: NdDesign) -> str:
 
 def nd_document(design: NdDesign, *, id: str, suite: str, difficulty: str, digits: int = 30) -> dict:
     """The dataset document of an n-D design (see the module docstring)."""
-    from .dataset_file import points_sha256
+    from .dataset_file import document, reference_record
     from .generate import CONSTRUCTION_DIGITS, GENERATOR_VERSION, UNROUNDED_DIGITS
 
     design.validate()
@@ -294,17 +294,11 @@ def nd_document(design: NdDesign, *, id: str, suite: str, difficulty: str, digit
     result = fit(design.feature, pts, criterion=design.criterion, digits=digits, dimension=design.k)
     if result.status != "certified":
         raise GenerationError(f"dataset {id}: the reference fit is {result.status} ({result.message})")
-    ref = result.to_dict()
-    for k in ("feature", "criterion", "n_points"):
-        ref.pop(k, None)
-    ref["frame_origin"] = [str(c) for c in result.internal["c0"]]
+    ref = reference_record(result)
     if design.k is not None:
         ref["flat_dimension"] = design.k      # a flat's k: what a refit needs (the document's "dimension" is n)
     design_doc = design.to_dict()
     design_doc.update(generator=GENERATOR_NAME, generator_version=GENERATOR_VERSION,
                       construction_digits=CONSTRUCTION_DIGITS, true_parameters=true_params)
-    return {
-        "id": id, "suite": suite, "feature": design.feature, "criterion": design.criterion, "units": "mm",
-        "difficulty": difficulty, "n_points": len(pts), "dimension": design.dim, "description": describe(design),
-        "points_sha256": points_sha256(pts), "reference": ref, "design": design_doc, "points": pts,
-    }
+    return document(id, suite, result, pts, difficulty=difficulty, description=describe(design), design=design_doc,
+                    reference=ref, dimension=design.dim)

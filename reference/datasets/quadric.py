@@ -195,7 +195,7 @@ def check_within_bounds(result, independent: dict, what: str) -> None:
 def quadric_document(design, *, id: str, suite: str, difficulty: str, digits: int = 30) -> dict:
     """The dataset document of a quadratic-form ellipse or ellipsoid design (see the module docstring)."""
     from ..fitting.fit import fit
-    from .dataset_file import points_sha256
+    from .dataset_file import document
     from .generate import CONSTRUCTION_DIGITS, GENERATOR_VERSION, UNROUNDED_DIGITS, describe
 
     design.validate()
@@ -215,26 +215,9 @@ def quadric_document(design, *, id: str, suite: str, difficulty: str, digits: in
         check_within_bounds(result, solve_quadratic_form(pts, d, start), f"dataset {id}")
         truth = solve_quadratic_form(unrounded, d, start)
         true_params = {k: [mp.nstr(x, TRUTH_DIGITS, strip_zeros=False) for x in v] for k, v in truth.items()}
-    ref = result.to_dict()
-    for k in ("feature", "criterion", "n_points"):
-        ref.pop(k, None)
-    ref["frame_origin"] = [str(c) for c in result.internal["c0"]]
     design_doc = design.to_dict()
     design_doc["generator"] = GENERATOR_NAME
     design_doc["generator_version"] = GENERATOR_VERSION
     design_doc["construction_digits"] = CONSTRUCTION_DIGITS
     design_doc["true_parameters"] = true_params
-    return {
-        "id": id,
-        "suite": suite,
-        "feature": design.feature,
-        "criterion": design.criterion,
-        "units": "mm",
-        "difficulty": difficulty,
-        "n_points": len(pts),
-        "description": describe(design),
-        "points_sha256": points_sha256(pts),
-        "reference": ref,
-        "design": design_doc,
-        "points": pts,
-    }
+    return document(id, suite, result, pts, difficulty=difficulty, description=describe(design), design=design_doc)

@@ -234,17 +234,14 @@ def _truth_check(result, truth, id_):
 def scan_document(design: ScanDesign, *, id: str, suite: str, difficulty: str, criterion: str,
                   companion: str | None = None, digits: int = 30) -> dict:
     """Simulate, fit by ``criterion`` (directional or orthogonal) on the polar rows, check, and document."""
-    from .dataset_file import points_sha256
+    from .dataset_file import document, reference_record
 
     rows, truth = simulate(design)
     result = fit("sphere", rows, criterion=criterion, coordinates="polar", digits=digits, sigma=design.noise_mm)
     if result.status != "certified":
         raise GenerationError(f"dataset {id}: the reference fit is {result.status} ({result.message})")
     devs, worst = _truth_check(result, truth, id)
-    ref = result.to_dict()
-    for k in ("feature", "criterion", "n_points"):
-        ref.pop(k, None)
-    ref["frame_origin"] = ["0", "0", "0"]
+    ref = reference_record(result, frame_origin=["0", "0", "0"])
     ref["sensitivities"] = _sensitivity_rows(result, rows)
     with mp.workdps(SCAN_DIGITS):
         true_params = {"center": [fixed(c, 30) for c in truth["center"]], "radius": fixed(truth["radius"], 30)}
@@ -267,18 +264,5 @@ def scan_document(design: ScanDesign, *, id: str, suite: str, difficulty: str, c
         f"(the target subtends {cap:.3g} degrees); reference by the {criterion} criterion"
         + (f", the {other} one in {companion}" if companion else "") + "."
     )
-    return {
-        "id": id,
-        "suite": suite,
-        "feature": "sphere",
-        "criterion": criterion,
-        "coordinates": "polar",
-        "units": "mm",
-        "difficulty": difficulty,
-        "n_points": len(rows),
-        "description": description,
-        "points_sha256": points_sha256(rows),
-        "reference": ref,
-        "design": design_doc,
-        "points": rows,
-    }
+    return document(id, suite, result, rows, difficulty=difficulty, description=description, design=design_doc,
+                    reference=ref, coordinates="polar")

@@ -471,7 +471,7 @@ def nist_document(entry: Entry, *, digits: int = 30) -> dict:
     with the digits of agreement line by line (:func:`reference.formats.nist.check_pair`).
     A Line2d file's constant coordinate is dropped and recorded.
     """
-    from .dataset_file import points_sha256 as _psha
+    from .dataset_file import document
     from ..formats.io import AXIS_NAMES, read_fit, read_points
     from ..formats.nist import FOLDERS, NIST_CRITERION, check_pair, fit_to_canonical
 
@@ -499,10 +499,6 @@ def nist_document(entry: Entry, *, digits: int = 30) -> dict:
                 else mp.nstr(v, 25, min_fixed=-mp.inf, max_fixed=mp.inf))
             for k, v in nist_params.items()
         }
-    ref = result.to_dict()
-    for k in ("feature", "criterion", "n_points"):
-        ref.pop(k, None)
-    ref["frame_origin"] = [str(c) for c in result.internal["c0"]]
     decimals = max(len(x.split(".")[1]) if "." in x else 0 for r in rows for x in r)
     design = {
         "source": "NIST algorithm-testing least-squares reference pairs (datasets/nist-pairs/README.md)",
@@ -523,22 +519,9 @@ def nist_document(entry: Entry, *, digits: int = 30) -> dict:
             for a in agreement
         ],
     }
-    return {
-        "id": entry.id,
-        "suite": "nist",
-        "feature": feature,
-        "criterion": criterion,
-        "units": "mm",
-        "difficulty": entry.difficulty,
-        "n_points": len(rows),
-        "description": f"NIST reference pair {pair.folder}/{pair.stem}: {len(rows)} points, "
-                       f"the reference re-certified by fitref ({criterion} criterion), NIST's values kept beside it.",
-        "points_sha256": _psha(rows),
-        "reference": ref,
-        "design": design,
-        "nist": nist,
-        "points": rows,
-    }
+    return document(entry.id, "nist", result, rows, difficulty=entry.difficulty, design=design, nist=nist,
+                    description=f"NIST reference pair {pair.folder}/{pair.stem}: {len(rows)} points, the reference "
+                                f"re-certified by fitref ({criterion} criterion), NIST's values kept beside it.")
 
 
 def _manifest_row(entry_doc: dict, file: str, text: str) -> dict:

@@ -14,7 +14,7 @@ from decimal import Decimal, localcontext
 import numpy as np
 
 from ...errors import GenerationError
-from ..dataset_file import points_sha256
+from ..dataset_file import document, reference_record
 from . import CONSTRUCTIONS
 
 __all__ = ["ContactDesign", "CONTACT_GENERATOR_VERSION", "contact_design", "stress_contact_design", "contact_document",
@@ -130,25 +130,10 @@ def contact_document(design: ContactDesign, *, id: str, suite: str, difficulty: 
         raise GenerationError(f"dataset {id}: the reference fit is {result.status} ({result.message})")
     if sorted(result.contact["points"]) != sorted(con.contacts):
         raise GenerationError(f"dataset {id}: the certified contacts are not the constructed ones")
-    ref = result.to_dict()
-    for k in ("feature", "criterion", "n_points"):
-        ref.pop(k, None)
     design_doc = design.to_dict()
     design_doc["generator"] = f"reference.datasets.contacts.{design.feature} (construction)"
     design_doc["generator_version"] = CONTACT_GENERATOR_VERSION
     design_doc["true_parameters"] = truth
     design_doc["contacts"] = list(con.contacts)
-    return {
-        "id": id,
-        "suite": suite,
-        "feature": design.feature,
-        "criterion": design.criterion,
-        "units": "mm",
-        "difficulty": difficulty,
-        "n_points": len(pts),
-        "description": description,
-        "points_sha256": points_sha256(pts),
-        "reference": ref,
-        "design": design_doc,
-        "points": pts,
-    }
+    return document(id, suite, result, pts, difficulty=difficulty, description=description, design=design_doc,
+                    reference=reference_record(result, frame_origin=None))

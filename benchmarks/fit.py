@@ -473,6 +473,8 @@ class _StageTimer:
         self.times = dict.fromkeys(STAGES, 0.0)
         self.patches = [(rf, "solve_from", "start"), (rf, "polish", "polish"), (rf, "krawczyk", "certificate"),
                         (rf.sensitivity, "canonical_covariance", "covariance")]
+        if hasattr(rf, "solve_starts"):         # the starts solved together (a checkout from before has none)
+            self.patches.append((rf, "solve_starts", "start"))
 
     def _wrap(self, fn, stage):
         def timed(*a, **k):

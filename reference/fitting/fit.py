@@ -32,7 +32,7 @@ from .certify import FastEvaluators, krawczyk
 from ..errors import InputError, UnknownFeatureError
 from ..geometry import CONTACT_PAIRS, FIT_FEATURES, get_feature
 from ..numerics.numbers import bound_string, centroid, decimal_or_none, decimals_for, fixed, to_decimal
-from .solver import _evaluate, polish, solve_from, subsample
+from .solver import _evaluate, polish, solve_from, solve_starts, subsample
 
 __all__ = ["FitResult", "fit", "prepare_points", "STATUS_MESSAGES"]
 
@@ -325,7 +325,7 @@ def fit(
 
     # --- float64: several starts, keep the lowest minimum -----------------
     Xs = subsample(X)
-    sols = [solve_from(feat, X, params, size, Xs) for params in feat.initial_estimates(X)]
+    sols = solve_starts(feat, X, feat.initial_estimates(X), size, Xs)
     good = [s for s in sols if np.isfinite(s.objective)]
     if not good:
         return _failure(feat, criterion, n, "not-converged", "no starting value led to a finite objective", (), coordinates)

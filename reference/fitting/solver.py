@@ -21,7 +21,7 @@ from mpmath import mp
 from ..numerics.arith import F64, GM, MP, gm_precision, to_mp
 from ..geometry.base import Chart, Feature
 
-__all__ = ["Step", "FloatSolution", "solve_float", "solve_from", "polish"]
+__all__ = ["Step", "FloatSolution", "solve_float", "solve_from", "solve_starts", "polish"]
 
 
 @dataclass(frozen=True)
@@ -132,12 +132,12 @@ def _evaluate(feature: Feature, q, chart: Chart, X, B, order: int):
 SUBSAMPLE = 2000
 
 
-def subsample(X: np.ndarray) -> np.ndarray:
-    """Every k-th row of X, k = ⌈n / SUBSAMPLE⌉, when n > 2·SUBSAMPLE; else X itself (deterministic)."""
+def subsample(X: np.ndarray, m: int = SUBSAMPLE) -> np.ndarray:
+    """Every k-th row of X, k = ⌈n / m⌉, when n > 2·m; else X itself (deterministic)."""
     n = X.shape[0]
-    if n <= 2 * SUBSAMPLE:
+    if n <= 2 * m:
         return X
-    return X[:: -(-n // SUBSAMPLE)]
+    return X[:: -(-n // m)]
 
 
 def solve_from(feature: Feature, X: np.ndarray, params: dict, size: float, rough: np.ndarray | None = None
@@ -159,6 +159,84 @@ def solve_from(feature: Feature, X: np.ndarray, params: dict, size: float, rough
         if first.converged and math.isfinite(first.objective) and np.all(np.isfinite(first.q)):
             return feature.solve_float(X, first.q, first.chart, scales)
     return feature.solve_float(X, q0, chart, scales)
+
+
+#: a start whose subsample minimum has more than this many times the lowest subsample minimum's objective is
+#: not solved on all points (:func:`solve_starts`)
+HOPELESS = 4.0
+
+
+def solve_starts(feature: Feature, X: np.ndarray, starts: list[dict], size: float, rough: np.ndarray | None = None
+                 ) -> list[FloatSolution]:
+    """One float64 solution per start, as ``[solve_from(feature, X, p, size, rough) for p in starts]`` would give.
+
+    Without ``rough`` (or when it is all of X) that is what it does.  With it,
+    every start is first solved on ``rough``, and only then on X, with two
+    savings that leave the starts tried and the minima told apart by
+    ``fit._distinct`` (1e-6 in the geometry, 1e-6 in the objective) as they
+    were:
+
+    * starts whose subsample minima agree to 1e-8 of their size (as
+      ``feature.comparable`` gives them) share one solve on X, from the first
+      of them: solving from two points that close reaches X's same minimum.
+      On well-behaved data every start reaches one minimum, and X is solved
+      once instead of once per start (9 for a cylinder, 11 for a cone).
+    * a subsample minimum whose objective is more than ``HOPELESS`` (4) times
+      the lowest one's (twice its rms residual) is not solved on X: it is
+      returned as a solution that has not converged, at its subsample
+      minimiser, with X's objective, gradient and Hessian there.  Such a
+      minimum of the subsample cannot be the lowest of X, nor one with nearly
+      its objective, which are all that a fit keeps of its starts; solving it
+      on X is the search's most expensive part (a bad minimum of the
+      subsample can be 20 Newton steps on X from any minimum of X).  It is
+      solved on X after all when its objective there is not above twice the
+      lowest solved one's, so that it is never what the fit takes for its
+      lowest minimum.
+
+    A start that fails on the subsample is solved on X directly, as in
+    :func:`solve_from`.
+    """
+    if rough is None or rough.shape[0] >= X.shape[0]:
+        return [solve_from(feature, X, params, size) for params in starts]
+    firsts = []
+    for params in starts:
+        params = feature.orient(params)
+        chart = feature.chart_for(params)
+        q0 = feature.from_canonical(params, chart)
+        scales = feature.scales(q0, size)
+        first = feature.solve_float(rough, q0, chart, scales)
+        ok = first.converged and math.isfinite(first.objective) and bool(np.all(np.isfinite(first.q)))
+        firsts.append((q0, chart, scales, first, ok))
+    # above rounding level: on exact data every minimum's objective is rounding noise, and 4 times noise is noise
+    floor = 1e-20 * size * size * rough.shape[0]
+    lowest = min((f.objective for _, _, _, f, ok in firsts if ok), default=math.inf)
+    shared = []
+    out = []
+    left = []
+    for q0, chart, scales, first, ok in firsts:
+        if not ok:
+            out.append(feature.solve_float(X, q0, chart, scales))
+            continue
+        if first.objective > HOPELESS * lowest + floor:
+            E, g, H = feature.system(first.q, first.chart, X, F64, 2)
+            left.append(len(out))
+            out.append(FloatSolution(first.q, first.chart, float(E), False, first.trace, H, g))
+            continue
+        v = feature.comparable(first.q, first.chart)
+        for w, sol in shared:
+            if v.shape == w.shape and np.max(np.abs(v - w)) <= 1e-8 * max(1.0, float(np.max(np.abs(w)))):
+                break
+        else:
+            sol = feature.solve_float(X, first.q, first.chart, scales)
+            shared.append((v, sol))
+        out.append(sol)
+    # a start left out must not be what the fit takes for its lowest minimum: solve it after all if it could be
+    solved = min((s.objective for i, s in enumerate(out) if i not in left and math.isfinite(s.objective)),
+                 default=math.inf)
+    for i in left:
+        if not out[i].objective > 2 * solved:
+            out[i] = feature.solve_float(X, out[i].q, out[i].chart, firsts[i][2])
+    return out
 
 
 def polish(feature: Feature, X_mp, q0, chart: Chart, scales, tol_digits: int, max_iter: int = 30,

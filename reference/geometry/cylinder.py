@@ -113,22 +113,27 @@ def profile_circles(W, beta, r2, Y, iterations: int = 8):
     m = W.shape[0]
     U, V = _perpendicular_frames(W)
     mu, nu = U @ Y.T, V @ Y.T                                    # m×n
+    n = mu.shape[1]
+    smu, snu = mu.sum(axis=1), nu.sum(axis=1)
     cx, cy = (beta * U).sum(axis=1), (beta * V).sum(axis=1)
     r = np.sqrt(np.maximum(r2, 0.0))
+    eye = 1e-12 * np.eye(3)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for _ in range(iterations):
             dx, dy = mu - cx[:, None], nu - cy[:, None]
-            rho = np.sqrt(dx**2 + dy**2)
-            res = rho - r[:, None]
-            # J = −(dx/ρ, dy/ρ, 1) per point; the normal equations summed by hand
-            ca, cb = dx / rho, dy / rho
+            rho = np.sqrt(dx * dx + dy * dy)
+            # J = −(dx/ρ, dy/ρ, 1) per point; the normal equations summed by hand, with
+            # Σ c_b² = n − Σ c_a², Σ c_a (ρ − r) = Σ dx − r Σ c_a and Σ c_b (ρ − r) = Σ dy − r Σ c_b
+            ca = dx / rho
+            cb = dy / rho
+            sa, sb, saa, sab = ca.sum(1), cb.sum(1), np.einsum("ij,ij->i", ca, ca), np.einsum("ij,ij->i", ca, cb)
             JtJ = np.empty((m, 3, 3))
-            JtJ[:, 0, 0], JtJ[:, 1, 1], JtJ[:, 2, 2] = (ca * ca).sum(1), (cb * cb).sum(1), mu.shape[1]
-            JtJ[:, 0, 1] = JtJ[:, 1, 0] = (ca * cb).sum(1)
-            JtJ[:, 0, 2] = JtJ[:, 2, 0] = ca.sum(1)
-            JtJ[:, 1, 2] = JtJ[:, 2, 1] = cb.sum(1)
-            JtJ += 1e-12 * np.eye(3)
-            Jtr = -np.stack([(ca * res).sum(1), (cb * res).sum(1), res.sum(1)], axis=1)
+            JtJ[:, 0, 0], JtJ[:, 1, 1], JtJ[:, 2, 2] = saa, n - saa, n
+            JtJ[:, 0, 1] = JtJ[:, 1, 0] = sab
+            JtJ[:, 0, 2] = JtJ[:, 2, 0] = sa
+            JtJ[:, 1, 2] = JtJ[:, 2, 1] = sb
+            JtJ += eye
+            Jtr = -np.stack([smu - n * cx - r * sa, snu - n * cy - r * sb, rho.sum(1) - n * r], axis=1)
             ok = np.all(np.isfinite(JtJ), axis=(1, 2)) & np.all(np.isfinite(Jtr), axis=1)
             step = np.zeros((m, 3))
             if np.any(ok):
@@ -160,35 +165,61 @@ def _local_grid(w, spacing, k=5):
     return D / np.linalg.norm(D, axis=1)[:, None]
 
 
+def _near(W, centres, radius_deg):
+    """Indices of the rows of W within ``radius_deg`` of any of ``centres`` (as undirected axes)."""
+    c = np.cos(np.radians(radius_deg))
+    return np.flatnonzero(np.max(np.abs(W @ W[centres].T), axis=1) >= c)
+
+
 def direction_search(X: np.ndarray, n_best: int = 3, n_polar: int = 18, n_azimuth: int = 72,
-                     max_points: int = 500) -> list[dict]:
+                     max_points: int = 500, coarse_points: int = 125) -> list[dict]:
     """Cylinder starts from a hemisphere grid of directions (seed 002 §7.5, §7.7).
 
     Every grid direction W gets the closed-form centre and radius of
     eq. (130), (117) and two scores: Eberly's G(W) (eq. (137)) and the
     orthogonal criterion minimised over centre and radius
     (:func:`profile_circles`).  The lowest separate basins of each score are
-    refined by two rounds of finer local grids, and each gives a start with its
+    refined by rounds of finer local grids, and each gives a start with its
     own centre and radius.  The profile uses at most ``max_points`` evenly
     spaced points, so the search costs O(n) for the moments plus a constant.
+
+    Above ``max_points`` points the profile, which is most of the search's
+    cost (directions × points × Gauss-Newton steps), is first taken on the
+    whole grid with ``coarse_points`` of them only, and on ``max_points`` only
+    for the grid directions within 12° of the 8 lowest separate basins of
+    that coarse profile (each of the 3 basins kept is one of those
+    neighbourhoods, and they are more than 15° apart, so the search still
+    returns as many starts); the basins are refined in three rounds of 7 × 7
+    directions (spacing ÷ 3.5 each round) instead of two of 11 × 11.  At or
+    below ``max_points`` points the search is the single-stage one.
     """
     mom = eberly_moments(X)
     Y = X - mom[0]
-    if Y.shape[0] > max_points:
+    staged = Y.shape[0] > max_points
+    if staged:
         Y = Y[np.linspace(0, Y.shape[0] - 1, max_points).astype(int)]
     s1 = (np.arange(n_polar) + 0.5) * (math.pi / 2) / n_polar
     s0 = np.arange(n_azimuth) * (2 * math.pi) / n_azimuth
     S0, S1 = np.meshgrid(s0, s1)
     W = np.vstack([_unit(S0.ravel(), S1.ravel()), [0.0, 0.0, 1.0]])
     G, beta, r2 = eberly_G(W, mom)
-    E, centres, radii = profile_circles(W, beta, r2, Y)
+    if staged:
+        Yc = Y[np.linspace(0, Y.shape[0] - 1, coarse_points).astype(int)]
+        coarse, _, _ = profile_circles(W, beta, r2, Yc)
+        near = _near(W, _basins(W, coarse, 8), 12.0)
+        E = np.full(W.shape[0], np.inf)
+        E[near], _, _ = profile_circles(W[near], beta[near], r2[near], Y)
+        k, rounds, shrink = 3, 3, 3.5
+    else:
+        E, _, _ = profile_circles(W, beta, r2, Y)
+        k, rounds, shrink = 5, 2, 5.0
     spacing = (math.pi / 2) / n_polar
     out = []
     for score_name, score in (("G", G), ("profile", E)):
         for idx in _basins(W, score, n_best):
             w, h = W[idx], spacing
-            for _ in range(2):
-                D = _local_grid(w, h)
+            for _ in range(rounds):
+                D = _local_grid(w, h, k)
                 g, b, rr = eberly_G(D, mom)
                 if score_name == "G":
                     j = int(np.argmin(g))
@@ -197,7 +228,7 @@ def direction_search(X: np.ndarray, n_best: int = 3, n_polar: int = 18, n_azimut
                     e, c, r = profile_circles(D, b, rr, Y)
                     j = int(np.argmin(e))
                     cand = (c[j], r[j])
-                w, h = D[j], h / 5
+                w, h = D[j], h / shrink
             if math.isfinite(cand[1]) and cand[1] > 0:
                 out.append({"point": mom[0] + cand[0], "direction": w, "radius": float(cand[1])})
     return out

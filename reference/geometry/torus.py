@@ -149,13 +149,14 @@ def _tube_start(X):
     from .circle3d import FEATURE as circle
     from .cylinder import FEATURE as cylinder
 
-    from ..fitting.solver import solve_from, subsample
+    from ..fitting.solver import solve_starts, subsample
 
     def best_fit(feat, Y):
-        # a start only: the cylinder and the core circle are fitted to a subsample
+        # a start only: the cylinder and the core circle are fitted to a subsample (about 2000 points), their
+        # starts first to a smaller one (about 500, when there are more than 1000 points)
         Y = subsample(Y)
         size = max(float(np.max(np.abs(Y))), 1e-300)
-        sols = [solve_from(feat, Y, params, size) for params in feat.initial_estimates(Y)]
+        sols = solve_starts(feat, Y, feat.initial_estimates(Y), size, subsample(Y, 500))
         sols = [s for s in sols if np.isfinite(s.objective)]
         if not sols:
             return None

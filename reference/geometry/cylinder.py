@@ -185,12 +185,16 @@ def direction_search(X: np.ndarray, n_best: int = 3, n_polar: int = 18, n_azimut
 
     Above ``max_points`` points the profile, which is most of the search's
     cost (directions × points × Gauss-Newton steps), is first taken on the
-    whole grid with ``coarse_points`` of them only, and on ``max_points`` only
+    whole grid (with as many azimuths per ring as keep the equator's spacing,
+    835 directions instead of 1297) with ``coarse_points`` of them only, and on ``max_points`` only
     for the grid directions within 12° of the 8 lowest separate basins of
     that coarse profile (each of the 3 basins kept is one of those
     neighbourhoods, and they are more than 15° apart, so the search still
     returns as many starts); the basins are refined in three rounds of 7 × 7
-    directions (spacing ÷ 3.5 each round) instead of two of 11 × 11.  At or
+    directions (spacing ÷ 3.5 each round) instead of two of 11 × 11.  The
+    circles on ``max_points`` start from the coarse ones, and each round's
+    from the last round's best, so 4 Gauss-Newton steps replace 8 from
+    eq. (130), (117) (which remain the start where a warm one fails).  At or
     below ``max_points`` points the search is the single-stage one.
     """
     mom = eberly_moments(X)
@@ -199,16 +203,29 @@ def direction_search(X: np.ndarray, n_best: int = 3, n_polar: int = 18, n_azimut
     if staged:
         Y = Y[np.linspace(0, Y.shape[0] - 1, max_points).astype(int)]
     s1 = (np.arange(n_polar) + 0.5) * (math.pi / 2) / n_polar
-    s0 = np.arange(n_azimuth) * (2 * math.pi) / n_azimuth
-    S0, S1 = np.meshgrid(s0, s1)
+    if staged:
+        # as many azimuths per ring as keep them n_azimuth-per-turn apart on the equator: the same largest
+        # spacing as the full grid, whose rings near the pole are 18 times denser than they need be
+        rings = [(t, np.arange(k) * (2 * math.pi) / k)
+                 for t in s1 for k in [max(3, int(math.ceil(n_azimuth * math.sin(t))))]]
+        S0 = np.concatenate([a for _, a in rings])
+        S1 = np.concatenate([np.full(a.shape, t) for t, a in rings])
+    else:
+        s0 = np.arange(n_azimuth) * (2 * math.pi) / n_azimuth
+        S0, S1 = np.meshgrid(s0, s1)
     W = np.vstack([_unit(S0.ravel(), S1.ravel()), [0.0, 0.0, 1.0]])
     G, beta, r2 = eberly_G(W, mom)
     if staged:
         Yc = Y[np.linspace(0, Y.shape[0] - 1, coarse_points).astype(int)]
-        coarse, _, _ = profile_circles(W, beta, r2, Yc)
+        coarse, cc, rc = profile_circles(W, beta, r2, Yc)
         near = _near(W, _basins(W, coarse, 8), 12.0)
+        # on all max_points from the coarse circles (a few steps), or from eq. (130), (117) where that failed
+        warm = np.isfinite(coarse[near])
+        b0 = np.where(warm[:, None], cc[near], beta[near])
+        rr0 = np.where(warm, rc[near] ** 2, r2[near])
         E = np.full(W.shape[0], np.inf)
-        E[near], _, _ = profile_circles(W[near], beta[near], r2[near], Y)
+        E[near], circles, radii = profile_circles(W[near], b0, rr0, Y, iterations=4)
+        best_circle = {int(i): (circles[j], radii[j]) for j, i in enumerate(near)}
         k, rounds, shrink = 3, 3, 3.5
     else:
         E, _, _ = profile_circles(W, beta, r2, Y)
@@ -225,7 +242,16 @@ def direction_search(X: np.ndarray, n_best: int = 3, n_polar: int = 18, n_azimut
                     j = int(np.argmin(g))
                     cand = (b[j], math.sqrt(rr[j]) if rr[j] > 0 else math.nan)
                 else:
-                    e, c, r = profile_circles(D, b, rr, Y)
+                    if staged:
+                        # each round from the last round's circle: its directions are within a grid step of it
+                        c0, r0 = best_circle[int(idx)] if _ == 0 else cand
+                        e, c, r = profile_circles(D, np.tile(c0, (D.shape[0], 1)), np.full(D.shape[0], r0 * r0),
+                                                  Y, iterations=4)
+                        bad = ~np.isfinite(e)
+                        if np.any(bad):
+                            e[bad], c[bad], r[bad] = profile_circles(D[bad], b[bad], rr[bad], Y)
+                    else:
+                        e, c, r = profile_circles(D, b, rr, Y)
                     j = int(np.argmin(e))
                     cand = (c[j], r[j])
                 w, h = D[j], h / shrink

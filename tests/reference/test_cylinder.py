@@ -138,3 +138,56 @@ def test_noisy_short_partial_arc_reaches_the_lowest_minimum():
     r = fit("cylinder", pts.tolist())
     assert r.status == "certified"
     assert float(r.objective) <= from_truth.objective * (1 + 1e-9)
+
+
+def _trap_arc():
+    """The noisy short partial arc above (30° of arc, height 0.3 r, 3 % noise, 40 points; seed 37)."""
+    rng = np.random.default_rng(37)
+    d = np.array([0.3, -0.4, 0.5]) / np.linalg.norm([0.3, -0.4, 0.5])
+    u = np.cross(d, [1.0, 0, 0])
+    u /= np.linalg.norm(u)
+    v = np.cross(d, u)
+    th = rng.uniform(0, math.radians(30), 40)
+    z = rng.uniform(-1.5, 1.5, 40)
+    radial = np.cos(th)[:, None] * u + np.sin(th)[:, None] * v
+    pts = np.round(np.array([150.0, -20.0, 5.0]) + z[:, None] * d + (10 + 0.3 * rng.standard_normal(40))[:, None] * radial, 4)
+    return pts, d
+
+
+def test_subsampled_search_reaches_the_lowest_minimum_of_the_noisy_short_arc():
+    # the trap above, every point taken 110 times (4400 points): the same minima, but past 4000 points the
+    # starts are solved on a subsample first, the direction grid's profile is staged (125, then 500 points)
+    # and starts that reach one minimum of the subsample share its solve on all points
+    pts, d = _trap_arc()
+    many = np.tile(pts, (110, 1))
+    assert many.shape[0] > 2 * 2000
+    from_truth, _, _, _ = solve_from("cylinder", many.tolist(), {"point": [150.0, -20.0, 5.0], "direction": d, "radius": 10.0})
+    r = fit("cylinder", many.tolist())
+    assert r.status == "certified"
+    assert float(r.objective) <= from_truth.objective * (1 + 1e-9)
+    assert r.starts == 9
+
+
+def test_starts_solved_together_are_the_starts_solved_one_by_one():
+    # solve_starts keeps one solution per start, and the lowest minimum and the minima told apart are those
+    # of solving every start on the subsample and then on all points
+    from reference.fitting.fit import _distinct
+    from reference.fitting.solver import solve_from as solve_one, solve_starts, subsample
+    from reference.geometry import get_feature
+
+    pts, _ = _trap_arc()
+    X = np.tile(pts - pts.mean(axis=0), (110, 1))
+    feat = get_feature("cylinder", "orthogonal", "cartesian")
+    size = float(np.max(np.abs(X)))
+    starts = feat.initial_estimates(X)
+    Xs = subsample(X)
+    together = solve_starts(feat, X, starts, size, Xs)
+    alone = [solve_one(feat, X, p, size, Xs) for p in starts]
+    assert len(together) == len(alone) == len(starts)
+    best_t = min(together, key=lambda s: s.objective)
+    best_a = min(alone, key=lambda s: s.objective)
+    assert best_t.converged
+    assert best_t.objective == pytest.approx(best_a.objective, rel=1e-12)
+    np.testing.assert_allclose(feat.comparable(best_t.q, best_t.chart), feat.comparable(best_a.q, best_a.chart),
+                               rtol=0, atol=1e-9 * size)
+    assert _distinct(feat, together, best_t, X) == _distinct(feat, alone, best_a, X)

@@ -172,7 +172,7 @@ def _near(W, centres, radius_deg):
 
 
 def direction_search(X: np.ndarray, n_best: int = 3, n_polar: int = 18, n_azimuth: int = 72,
-                     max_points: int = 500, coarse_points: int = 125) -> list[dict]:
+                     max_points: int = 500, coarse_points: int = 125, moments=None) -> list[dict]:
     """Cylinder starts from a hemisphere grid of directions (seed 002 §7.5, §7.7).
 
     Every grid direction W gets the closed-form centre and radius of
@@ -184,20 +184,25 @@ def direction_search(X: np.ndarray, n_best: int = 3, n_polar: int = 18, n_azimut
     spaced points, so the search costs O(n) for the moments plus a constant.
 
     Above ``max_points`` points the profile, which is most of the search's
-    cost (directions × points × Gauss-Newton steps), is first taken on the
-    whole grid (with as many azimuths per ring as keep the equator's spacing,
-    835 directions instead of 1297) with ``coarse_points`` of them only, and on ``max_points`` only
-    for the grid directions within 12° of the 8 lowest separate basins of
-    that coarse profile (each of the 3 basins kept is one of those
-    neighbourhoods, and they are more than 15° apart, so the search still
-    returns as many starts); the basins are refined in three rounds of 7 × 7
-    directions (spacing ÷ 3.5 each round) instead of two of 11 × 11.  The
-    circles on ``max_points`` start from the coarse ones, and each round's
-    from the last round's best, so 4 Gauss-Newton steps replace 8 from
-    eq. (130), (117) (which remain the start where a warm one fails).  At or
-    below ``max_points`` points the search is the single-stage one.
+    cost (directions × points × Gauss-Newton steps), is staged:
+
+    * the grid has as many azimuths per ring as keep the equator's 5°
+      spacing (835 directions instead of 1297, whose rings near the pole are
+      up to 18 times denser than they need be);
+    * the profile is first taken on ``coarse_points`` of the points (5 steps
+      from eq. (130), (117)), then on all ``max_points`` only for the grid
+      directions within 12° of that coarse profile's 8 lowest separate
+      basins, from the coarse circles (4 steps): the 3 basins kept lie among
+      those 8 neighbourhoods, whose centres are more than 15° apart, so the
+      search returns as many starts;
+    * the basins are refined in three rounds of 7 × 7 directions (spacing ÷
+      3.5 each round) instead of two of 11 × 11, each round's circles from
+      the last round's best (4 steps; eq. (130), (117) where that fails).
+
+    At or below ``max_points`` points the search is the single-stage one.
+    ``moments`` are X's :func:`eberly_moments`, when the caller has them.
     """
-    mom = eberly_moments(X)
+    mom = eberly_moments(X) if moments is None else moments
     Y = X - mom[0]
     staged = Y.shape[0] > max_points
     if staged:
@@ -217,7 +222,7 @@ def direction_search(X: np.ndarray, n_best: int = 3, n_polar: int = 18, n_azimut
     G, beta, r2 = eberly_G(W, mom)
     if staged:
         Yc = Y[np.linspace(0, Y.shape[0] - 1, coarse_points).astype(int)]
-        coarse, cc, rc = profile_circles(W, beta, r2, Yc)
+        coarse, cc, rc = profile_circles(W, beta, r2, Yc, iterations=5)
         near = _near(W, _basins(W, coarse, 8), 12.0)
         # on all max_points from the coarse circles (a few steps), or from eq. (130), (117) where that failed
         warm = np.isfinite(coarse[near])
@@ -233,36 +238,63 @@ def direction_search(X: np.ndarray, n_best: int = 3, n_polar: int = 18, n_azimut
     spacing = (math.pi / 2) / n_polar
     out = []
     for score_name, score in (("G", G), ("profile", E)):
-        for idx in _basins(W, score, n_best):
-            w, h = W[idx], spacing
-            for _ in range(rounds):
-                D = _local_grid(w, h, k)
-                g, b, rr = eberly_G(D, mom)
-                if score_name == "G":
-                    j = int(np.argmin(g))
-                    cand = (b[j], math.sqrt(rr[j]) if rr[j] > 0 else math.nan)
-                else:
-                    if staged:
-                        # each round from the last round's circle: its directions are within a grid step of it
-                        c0, r0 = best_circle[int(idx)] if _ == 0 else cand
-                        e, c, r = profile_circles(D, np.tile(c0, (D.shape[0], 1)), np.full(D.shape[0], r0 * r0),
-                                                  Y, iterations=4)
-                        bad = ~np.isfinite(e)
-                        if np.any(bad):
-                            e[bad], c[bad], r[bad] = profile_circles(D[bad], b[bad], rr[bad], Y)
+        basins = _basins(W, score, n_best)
+        if score_name == "profile" and staged:
+            found = _refine_staged(W, basins, best_circle, Y, mom, spacing, k, rounds, shrink)
+        else:
+            found = []
+            for idx in basins:
+                w, h = W[idx], spacing
+                for _ in range(rounds):
+                    D = _local_grid(w, h, k)
+                    g, b, rr = eberly_G(D, mom)
+                    if score_name == "G":
+                        j = int(np.argmin(g))
+                        cand = (b[j], math.sqrt(rr[j]) if rr[j] > 0 else math.nan)
                     else:
                         e, c, r = profile_circles(D, b, rr, Y)
-                    j = int(np.argmin(e))
-                    cand = (c[j], r[j])
-                w, h = D[j], h / shrink
+                        j = int(np.argmin(e))
+                        cand = (c[j], r[j])
+                    w, h = D[j], h / shrink
+                found.append((w, cand))
+        for w, cand in found:
             if math.isfinite(cand[1]) and cand[1] > 0:
                 out.append({"point": mom[0] + cand[0], "direction": w, "radius": float(cand[1])})
     return out
 
 
-def cylinder_for_direction(X: np.ndarray, W: np.ndarray):
-    """Centre (eq. 130) and radius (eq. 117) for a given direction, or None."""
-    mom = eberly_moments(X)
+def _refine_staged(W, basins, best_circle, Y, mom, spacing, k, rounds, shrink):
+    """The profile basins refined together, one :func:`profile_circles` per round over all their local grids.
+
+    Each basin's circles start from its last round's best circle (its grid
+    point's circle in the first round): 4 Gauss-Newton steps, and eq. (130),
+    (117) with 8 steps where that fails.  Returns (direction, (centre, radius)) per basin.
+    """
+    ws = [W[i] for i in basins]
+    cands = [best_circle[int(i)] for i in basins]
+    h = spacing
+    for _ in range(rounds):
+        grids = [_local_grid(w, h, k) for w in ws]
+        D = np.vstack(grids)
+        c0 = np.vstack([np.tile(c, (g.shape[0], 1)) for g, (c, _r) in zip(grids, cands)])
+        r0 = np.concatenate([np.full(g.shape[0], r * r) for g, (_c, r) in zip(grids, cands)])
+        e, c, r = profile_circles(D, c0, r0, Y, iterations=4)
+        bad = ~np.isfinite(e)
+        if np.any(bad):
+            _, b, rr = eberly_G(D[bad], mom)
+            e[bad], c[bad], r[bad] = profile_circles(D[bad], b, rr, Y)
+        start = 0
+        for i, g in enumerate(grids):
+            j = start + int(np.argmin(e[start:start + g.shape[0]]))
+            ws[i], cands[i] = D[j], (c[j], r[j])
+            start += g.shape[0]
+        h /= shrink
+    return list(zip(ws, cands))
+
+
+def cylinder_for_direction(X: np.ndarray, W: np.ndarray, moments=None):
+    """Centre (eq. 130) and radius (eq. 117) for a given direction, or None (``moments``: X's, if known)."""
+    mom = eberly_moments(X) if moments is None else moments
     W = np.asarray(W, float) / np.linalg.norm(W)
     G, beta, r2 = eberly_G(W[None, :], mom)
     if not (np.isfinite(G[0]) and r2[0] > 0):
@@ -311,12 +343,13 @@ class Cylinder(AxisFeature):
 def cylinder_starts(X: np.ndarray, n_search: int = 3) -> list[dict]:
     """Cylinder starting values: scatter eigenvectors and Eberly's direction search."""
     _, V = principal_axes(X)
+    mom = eberly_moments(X)          # once for all four
     out = []
     for k in (2, 0, 1):
-        c = cylinder_for_direction(X, V[:, k])
+        c = cylinder_for_direction(X, V[:, k], mom)
         if c is not None:
             out.append(c)
-    return out + direction_search(X, n_best=n_search)
+    return out + direction_search(X, n_best=n_search, moments=mom)
 
 
 FEATURE = Cylinder()

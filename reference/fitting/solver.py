@@ -166,21 +166,51 @@ def solve_from(feature: Feature, X: np.ndarray, params: dict, size: float, rough
 HOPELESS = 4.0
 
 
+#: with at least this many starts, :func:`solve_starts` solves each on a screen of about SCREEN points first
+SCREEN_STARTS = 5
+SCREEN = 500
+
+
+def _ok(sol: FloatSolution) -> bool:
+    return sol.converged and math.isfinite(sol.objective) and bool(np.all(np.isfinite(sol.q)))
+
+
+def _solve_shared(feature: Feature, X: np.ndarray, prev: FloatSolution, scales, shared: list) -> FloatSolution:
+    """X's solution from ``prev``'s minimiser, or the one already found from a minimiser within 1e-8 of it."""
+    v = feature.comparable(prev.q, prev.chart)
+    for w, sol in shared:
+        if v.shape == w.shape and np.max(np.abs(v - w)) <= 1e-8 * max(1.0, float(np.max(np.abs(w)))):
+            return sol
+    sol = feature.solve_float(X, prev.q, prev.chart, scales)
+    shared.append((v, sol))
+    return sol
+
+
 def solve_starts(feature: Feature, X: np.ndarray, starts: list[dict], size: float, rough: np.ndarray | None = None
                  ) -> list[FloatSolution]:
     """One float64 solution per start, as ``[solve_from(feature, X, p, size, rough) for p in starts]`` would give.
 
     Without ``rough`` (or when it is all of X) that is what it does.  With it,
-    every start is first solved on ``rough``, and only then on X, with two
+    every start is first solved on ``rough``, and only then on X, with three
     savings that leave the starts tried and the minima told apart by
     ``fit._distinct`` (1e-6 in the geometry, 1e-6 in the objective) as they
     were:
 
-    * starts whose subsample minima agree to 1e-8 of their size (as
-      ``feature.comparable`` gives them) share one solve on X, from the first
-      of them: solving from two points that close reaches X's same minimum.
-      On well-behaved data every start reaches one minimum, and X is solved
-      once instead of once per start (9 for a cylinder, 11 for a cone).
+    * with ``SCREEN_STARTS`` (5) starts or more, each is solved first on a
+      screen of about ``SCREEN`` (500) evenly strided points of ``rough``, a
+      Newton step there costing half of one on 2000 points for a torus or a
+      cone (measured: the starts of the benchmark's tori, 10⁴ points, in
+      0.07 s instead of 0.16 s), and then on ``rough`` from the screen's
+      minimum; a start that fails on the screen is solved on ``rough`` from
+      the start.  (With fewer starts little is shared, and a circle's start
+      from its middle principal axis, which walks 90 steps on 2000 points,
+      can walk 270 on 500.)
+    * starts whose minima on the screen, or on ``rough``, agree to 1e-8 of
+      their size (as ``feature.comparable`` gives them) share one solve on
+      the next points, from the first of them: solving from two points that
+      close reaches the same minimum.  On well-behaved data every start
+      reaches one minimum, and X is solved once instead of once per start (9
+      for a cylinder, 11 for a cone).
     * a subsample minimum whose objective is more than ``HOPELESS`` (4) times
       the lowest one's (twice its rms residual) is not solved on X: it is
       returned as a solution that has not converged, at its subsample
@@ -198,15 +228,20 @@ def solve_starts(feature: Feature, X: np.ndarray, starts: list[dict], size: floa
     """
     if rough is None or rough.shape[0] >= X.shape[0]:
         return [solve_from(feature, X, params, size) for params in starts]
+    screen = subsample(rough, SCREEN) if len(starts) >= SCREEN_STARTS else rough
+    on_rough = []
     firsts = []
     for params in starts:
         params = feature.orient(params)
         chart = feature.chart_for(params)
         q0 = feature.from_canonical(params, chart)
         scales = feature.scales(q0, size)
-        first = feature.solve_float(rough, q0, chart, scales)
-        ok = first.converged and math.isfinite(first.objective) and bool(np.all(np.isfinite(first.q)))
-        firsts.append((q0, chart, scales, first, ok))
+        first = feature.solve_float(screen, q0, chart, scales) if screen.shape[0] < rough.shape[0] else None
+        if first is not None and _ok(first):
+            first = _solve_shared(feature, rough, first, scales, on_rough)
+        else:
+            first = feature.solve_float(rough, q0, chart, scales)
+        firsts.append((q0, chart, scales, first, _ok(first)))
     # above rounding level: on exact data every minimum's objective is rounding noise, and 4 times noise is noise
     floor = 1e-20 * size * size * rough.shape[0]
     lowest = min((f.objective for _, _, _, f, ok in firsts if ok), default=math.inf)
@@ -216,20 +251,12 @@ def solve_starts(feature: Feature, X: np.ndarray, starts: list[dict], size: floa
     for q0, chart, scales, first, ok in firsts:
         if not ok:
             out.append(feature.solve_float(X, q0, chart, scales))
-            continue
-        if first.objective > HOPELESS * lowest + floor:
+        elif first.objective > HOPELESS * lowest + floor:
             E, g, H = feature.system(first.q, first.chart, X, F64, 2)
             left.append(len(out))
             out.append(FloatSolution(first.q, first.chart, float(E), False, first.trace, H, g))
-            continue
-        v = feature.comparable(first.q, first.chart)
-        for w, sol in shared:
-            if v.shape == w.shape and np.max(np.abs(v - w)) <= 1e-8 * max(1.0, float(np.max(np.abs(w)))):
-                break
         else:
-            sol = feature.solve_float(X, first.q, first.chart, scales)
-            shared.append((v, sol))
-        out.append(sol)
+            out.append(_solve_shared(feature, X, first, scales, shared))
     # a start left out must not be what the fit takes for its lowest minimum: solve it after all if it could be
     solved = min((s.objective for i, s in enumerate(out) if i not in left and math.isfinite(s.objective)),
                  default=math.inf)

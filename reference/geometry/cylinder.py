@@ -113,22 +113,27 @@ def profile_circles(W, beta, r2, Y, iterations: int = 8):
     m = W.shape[0]
     U, V = _perpendicular_frames(W)
     mu, nu = U @ Y.T, V @ Y.T                                    # m×n
+    n = mu.shape[1]
+    smu, snu = mu.sum(axis=1), nu.sum(axis=1)
     cx, cy = (beta * U).sum(axis=1), (beta * V).sum(axis=1)
     r = np.sqrt(np.maximum(r2, 0.0))
+    eye = 1e-12 * np.eye(3)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for _ in range(iterations):
             dx, dy = mu - cx[:, None], nu - cy[:, None]
-            rho = np.sqrt(dx**2 + dy**2)
-            res = rho - r[:, None]
-            # J = −(dx/ρ, dy/ρ, 1) per point; the normal equations summed by hand
-            ca, cb = dx / rho, dy / rho
+            rho = np.sqrt(dx * dx + dy * dy)
+            # J = −(dx/ρ, dy/ρ, 1) per point; the normal equations summed by hand, with
+            # Σ c_b² = n − Σ c_a², Σ c_a (ρ − r) = Σ dx − r Σ c_a and Σ c_b (ρ − r) = Σ dy − r Σ c_b
+            ca = dx / rho
+            cb = dy / rho
+            sa, sb, saa, sab = ca.sum(1), cb.sum(1), np.einsum("ij,ij->i", ca, ca), np.einsum("ij,ij->i", ca, cb)
             JtJ = np.empty((m, 3, 3))
-            JtJ[:, 0, 0], JtJ[:, 1, 1], JtJ[:, 2, 2] = (ca * ca).sum(1), (cb * cb).sum(1), mu.shape[1]
-            JtJ[:, 0, 1] = JtJ[:, 1, 0] = (ca * cb).sum(1)
-            JtJ[:, 0, 2] = JtJ[:, 2, 0] = ca.sum(1)
-            JtJ[:, 1, 2] = JtJ[:, 2, 1] = cb.sum(1)
-            JtJ += 1e-12 * np.eye(3)
-            Jtr = -np.stack([(ca * res).sum(1), (cb * res).sum(1), res.sum(1)], axis=1)
+            JtJ[:, 0, 0], JtJ[:, 1, 1], JtJ[:, 2, 2] = saa, n - saa, n
+            JtJ[:, 0, 1] = JtJ[:, 1, 0] = sab
+            JtJ[:, 0, 2] = JtJ[:, 2, 0] = sa
+            JtJ[:, 1, 2] = JtJ[:, 2, 1] = sb
+            JtJ += eye
+            Jtr = -np.stack([smu - n * cx - r * sa, snu - n * cy - r * sb, rho.sum(1) - n * r], axis=1)
             ok = np.all(np.isfinite(JtJ), axis=(1, 2)) & np.all(np.isfinite(Jtr), axis=1)
             step = np.zeros((m, 3))
             if np.any(ok):
@@ -160,52 +165,136 @@ def _local_grid(w, spacing, k=5):
     return D / np.linalg.norm(D, axis=1)[:, None]
 
 
+def _near(W, centres, radius_deg):
+    """Indices of the rows of W within ``radius_deg`` of any of ``centres`` (as undirected axes)."""
+    c = np.cos(np.radians(radius_deg))
+    return np.flatnonzero(np.max(np.abs(W @ W[centres].T), axis=1) >= c)
+
+
 def direction_search(X: np.ndarray, n_best: int = 3, n_polar: int = 18, n_azimuth: int = 72,
-                     max_points: int = 500) -> list[dict]:
+                     max_points: int = 500, coarse_points: int = 125, moments=None) -> list[dict]:
     """Cylinder starts from a hemisphere grid of directions (seed 002 §7.5, §7.7).
 
     Every grid direction W gets the closed-form centre and radius of
     eq. (130), (117) and two scores: Eberly's G(W) (eq. (137)) and the
     orthogonal criterion minimised over centre and radius
     (:func:`profile_circles`).  The lowest separate basins of each score are
-    refined by two rounds of finer local grids, and each gives a start with its
+    refined by rounds of finer local grids, and each gives a start with its
     own centre and radius.  The profile uses at most ``max_points`` evenly
     spaced points, so the search costs O(n) for the moments plus a constant.
+
+    Above ``max_points`` points the profile, which is most of the search's
+    cost (directions × points × Gauss-Newton steps), is staged:
+
+    * the grid has as many azimuths per ring as keep the equator's 5°
+      spacing (835 directions instead of 1297, whose rings near the pole are
+      up to 18 times denser than they need be);
+    * the profile is first taken on ``coarse_points`` of the points (5 steps
+      from eq. (130), (117)), then on all ``max_points`` only for the grid
+      directions within 12° of that coarse profile's 8 lowest separate
+      basins, from the coarse circles (4 steps): the 3 basins kept lie among
+      those 8 neighbourhoods, whose centres are more than 15° apart, so the
+      search returns as many starts;
+    * the basins are refined in three rounds of 7 × 7 directions (spacing ÷
+      3.5 each round) instead of two of 11 × 11, each round's circles from
+      the last round's best (4 steps; eq. (130), (117) where that fails).
+
+    At or below ``max_points`` points the search is the single-stage one.
+    ``moments`` are X's :func:`eberly_moments`, when the caller has them.
     """
-    mom = eberly_moments(X)
+    mom = eberly_moments(X) if moments is None else moments
     Y = X - mom[0]
-    if Y.shape[0] > max_points:
+    staged = Y.shape[0] > max_points
+    if staged:
         Y = Y[np.linspace(0, Y.shape[0] - 1, max_points).astype(int)]
     s1 = (np.arange(n_polar) + 0.5) * (math.pi / 2) / n_polar
-    s0 = np.arange(n_azimuth) * (2 * math.pi) / n_azimuth
-    S0, S1 = np.meshgrid(s0, s1)
+    if staged:
+        # as many azimuths per ring as keep them n_azimuth-per-turn apart on the equator: the same largest
+        # spacing as the full grid, whose rings near the pole are 18 times denser than they need be
+        rings = [(t, np.arange(k) * (2 * math.pi) / k)
+                 for t in s1 for k in [max(3, int(math.ceil(n_azimuth * math.sin(t))))]]
+        S0 = np.concatenate([a for _, a in rings])
+        S1 = np.concatenate([np.full(a.shape, t) for t, a in rings])
+    else:
+        s0 = np.arange(n_azimuth) * (2 * math.pi) / n_azimuth
+        S0, S1 = np.meshgrid(s0, s1)
     W = np.vstack([_unit(S0.ravel(), S1.ravel()), [0.0, 0.0, 1.0]])
     G, beta, r2 = eberly_G(W, mom)
-    E, centres, radii = profile_circles(W, beta, r2, Y)
+    if staged:
+        Yc = Y[np.linspace(0, Y.shape[0] - 1, coarse_points).astype(int)]
+        coarse, cc, rc = profile_circles(W, beta, r2, Yc, iterations=5)
+        near = _near(W, _basins(W, coarse, 8), 12.0)
+        # on all max_points from the coarse circles (a few steps), or from eq. (130), (117) where that failed
+        warm = np.isfinite(coarse[near])
+        b0 = np.where(warm[:, None], cc[near], beta[near])
+        rr0 = np.where(warm, rc[near] ** 2, r2[near])
+        E = np.full(W.shape[0], np.inf)
+        E[near], circles, radii = profile_circles(W[near], b0, rr0, Y, iterations=4)
+        best_circle = {int(i): (circles[j], radii[j]) for j, i in enumerate(near)}
+        k, rounds, shrink = 3, 3, 3.5
+    else:
+        E, _, _ = profile_circles(W, beta, r2, Y)
+        k, rounds, shrink = 5, 2, 5.0
     spacing = (math.pi / 2) / n_polar
     out = []
     for score_name, score in (("G", G), ("profile", E)):
-        for idx in _basins(W, score, n_best):
-            w, h = W[idx], spacing
-            for _ in range(2):
-                D = _local_grid(w, h)
-                g, b, rr = eberly_G(D, mom)
-                if score_name == "G":
-                    j = int(np.argmin(g))
-                    cand = (b[j], math.sqrt(rr[j]) if rr[j] > 0 else math.nan)
-                else:
-                    e, c, r = profile_circles(D, b, rr, Y)
-                    j = int(np.argmin(e))
-                    cand = (c[j], r[j])
-                w, h = D[j], h / 5
+        basins = _basins(W, score, n_best)
+        if score_name == "profile" and staged:
+            found = _refine_staged(W, basins, best_circle, Y, mom, spacing, k, rounds, shrink)
+        else:
+            found = []
+            for idx in basins:
+                w, h = W[idx], spacing
+                for _ in range(rounds):
+                    D = _local_grid(w, h, k)
+                    g, b, rr = eberly_G(D, mom)
+                    if score_name == "G":
+                        j = int(np.argmin(g))
+                        cand = (b[j], math.sqrt(rr[j]) if rr[j] > 0 else math.nan)
+                    else:
+                        e, c, r = profile_circles(D, b, rr, Y)
+                        j = int(np.argmin(e))
+                        cand = (c[j], r[j])
+                    w, h = D[j], h / shrink
+                found.append((w, cand))
+        for w, cand in found:
             if math.isfinite(cand[1]) and cand[1] > 0:
                 out.append({"point": mom[0] + cand[0], "direction": w, "radius": float(cand[1])})
     return out
 
 
-def cylinder_for_direction(X: np.ndarray, W: np.ndarray):
-    """Centre (eq. 130) and radius (eq. 117) for a given direction, or None."""
-    mom = eberly_moments(X)
+def _refine_staged(W, basins, best_circle, Y, mom, spacing, k, rounds, shrink):
+    """The profile basins refined together, one :func:`profile_circles` per round over all their local grids.
+
+    Each basin's circles start from its last round's best circle (its grid
+    point's circle in the first round): 4 Gauss-Newton steps, and eq. (130),
+    (117) with 8 steps where that fails.  Returns (direction, (centre, radius)) per basin.
+    """
+    ws = [W[i] for i in basins]
+    cands = [best_circle[int(i)] for i in basins]
+    h = spacing
+    for _ in range(rounds):
+        grids = [_local_grid(w, h, k) for w in ws]
+        D = np.vstack(grids)
+        c0 = np.vstack([np.tile(c, (g.shape[0], 1)) for g, (c, _r) in zip(grids, cands)])
+        r0 = np.concatenate([np.full(g.shape[0], r * r) for g, (_c, r) in zip(grids, cands)])
+        e, c, r = profile_circles(D, c0, r0, Y, iterations=4)
+        bad = ~np.isfinite(e)
+        if np.any(bad):
+            _, b, rr = eberly_G(D[bad], mom)
+            e[bad], c[bad], r[bad] = profile_circles(D[bad], b, rr, Y)
+        start = 0
+        for i, g in enumerate(grids):
+            j = start + int(np.argmin(e[start:start + g.shape[0]]))
+            ws[i], cands[i] = D[j], (c[j], r[j])
+            start += g.shape[0]
+        h /= shrink
+    return list(zip(ws, cands))
+
+
+def cylinder_for_direction(X: np.ndarray, W: np.ndarray, moments=None):
+    """Centre (eq. 130) and radius (eq. 117) for a given direction, or None (``moments``: X's, if known)."""
+    mom = eberly_moments(X) if moments is None else moments
     W = np.asarray(W, float) / np.linalg.norm(W)
     G, beta, r2 = eberly_G(W[None, :], mom)
     if not (np.isfinite(G[0]) and r2[0] > 0):
@@ -254,12 +343,13 @@ class Cylinder(AxisFeature):
 def cylinder_starts(X: np.ndarray, n_search: int = 3) -> list[dict]:
     """Cylinder starting values: scatter eigenvectors and Eberly's direction search."""
     _, V = principal_axes(X)
+    mom = eberly_moments(X)          # once for all four
     out = []
     for k in (2, 0, 1):
-        c = cylinder_for_direction(X, V[:, k])
+        c = cylinder_for_direction(X, V[:, k], mom)
         if c is not None:
             out.append(c)
-    return out + direction_search(X, n_best=n_search)
+    return out + direction_search(X, n_best=n_search, moments=mom)
 
 
 FEATURE = Cylinder()

@@ -21,6 +21,8 @@ import math
 from dataclasses import dataclass, field
 from decimal import Decimal, Inexact, localcontext
 
+import flint
+import gmpy2
 import numpy as np
 from mpmath import iv, mp
 
@@ -31,7 +33,8 @@ from ..numerics.arith import (ARB, F64, GM, IV, MP, arb_precision, arb_to_iv, ex
 from .certify import FastEvaluators, krawczyk
 from ..errors import InputError, UnknownFeatureError
 from ..geometry import CONTACT_PAIRS, FIT_FEATURES, get_feature
-from ..numerics.numbers import bound_string, centroid, decimal_or_none, decimals_for, fixed, to_decimal
+from ..numerics.numbers import (ScaledRows, bound_string, centre_scaled, centroid, decimal_or_none, decimals_for, fixed,
+                                scaled_decimals, to_decimal)
 from .solver import _evaluate, polish, solve_from, subsample
 
 __all__ = ["FitResult", "fit", "prepare_points", "STATUS_MESSAGES"]
@@ -128,12 +131,59 @@ def prepare_points(points, dim: int, centre: bool = True):
 
     With ``centre=False`` the origin is 0: the data's own frame is kept.
     """
+    dec, c0, centred, X64 = _prepare(points, dim, centre)
+    return dec(), c0, centred.decimals() if isinstance(centred, ScaledRows) else centred, X64
+
+
+def _prepare(points, dim: int, centre: bool):
+    """(the Decimal rows as a call, c0, the centred rows, float64 copies): :func:`prepare_points` for ``fit``.
+
+    Plain decimal strings with one number of places (:func:`~reference.numerics.numbers.scaled_decimals`)
+    are read as integers over a power of ten: c0 from their exact integer column
+    sums (:func:`~reference.numerics.numbers.centroid_of_sums`, the same decimals
+    as :func:`~reference.numerics.numbers.centroid`), the centred rows as
+    :class:`~reference.numerics.numbers.ScaledRows` (the same exact values as
+    the Decimal subtraction, which builds its Decimals only when asked) and the
+    floats by one correctly rounded division each (``float`` of the Decimal).
+    Any other input is read value by value, with its sentence for bad input.
+    """
     try:
         rows = list(points)
     except TypeError:
         raise InputError("the points must be a list of coordinate rows") from None
     if not rows:
         raise InputError("there are no points")
+    listed, regular = [], True
+    for row in rows:
+        try:
+            vals = list(row)
+        except TypeError:
+            listed.append(row)      # _read_decimals says which point and why
+            regular = False
+            continue
+        regular = regular and len(vals) == dim
+        listed.append(vals)
+    scaled = scaled_decimals(listed) if regular else None
+    if scaled is None:
+        dec = _read_decimals(listed, dim)
+        c0 = centroid(dec) if centre else [Decimal(0)] * dim
+        with localcontext() as ctx:
+            # the shift must be exact: enough digits, and a trap if it ever is not
+            ctx.prec = 10000
+            ctx.traps[Inexact] = True
+            centred = [[x - c for x, c in zip(p, c0)] for p in dec]
+        X64 = np.array([[float(x) for x in p] for p in centred])
+        return (lambda: dec), c0, centred, X64
+    N, k = scaled
+    if centre:
+        c0, centred = centre_scaled(N, k)
+    else:
+        c0, centred = [Decimal(0)] * dim, ScaledRows(N, k)
+    return (lambda: [[Decimal(v) for v in row] for row in listed]), c0, centred, centred.floats()
+
+
+def _read_decimals(rows, dim):
+    """The rows as exact Decimals, value by value (the first bad point or coordinate raises its sentence)."""
     dec = []
     for i, row in enumerate(rows, 1):
         try:
@@ -146,21 +196,24 @@ def prepare_points(points, dim: int, centre: bool = True):
         if None in row_dec:
             row_dec = [to_decimal(v, f"coordinate {j + 1} of point {i}") for j, v in enumerate(vals)]
         dec.append(row_dec)
-    c0 = centroid(dec) if centre else [Decimal(0)] * dim
-    with localcontext() as ctx:
-        # the shift must be exact: enough digits, and a trap if it ever is not
-        ctx.prec = 10000
-        ctx.traps[Inexact] = True
-        centred = [[x - c for x, c in zip(p, c0)] for p in dec]
-    X64 = np.array([[float(x) for x in p] for p in centred])
-    return dec, c0, centred, X64
+    return dec
 
 
 class _Data:
-    """The centred decimal points in each arithmetic, converted once per precision."""
+    """The centred decimal points in each arithmetic, converted once per precision.
+
+    ``centred`` is a list of Decimal rows or :class:`~reference.numerics.numbers.ScaledRows`;
+    from the latter MPFR, Arb, float64 intervals (and the double-double balls of
+    :mod:`reference.fitting.sensitivity`) convert the exact integers instead of
+    the Decimals, to the same numbers: N/10^k in MPFR is one correctly rounded
+    division of exact operands (what ``mpfr(str)`` rounds to), in Arb the ball of
+    the same rational (``fmpq`` reduces it), and the float64 intervals enclose
+    the same correctly rounded floats.
+    """
 
     def __init__(self, centred):
         self.centred = centred
+        self.scaled = centred if isinstance(centred, ScaledRows) else None
         self._cache = {}
 
     def _get(self, key, make):
@@ -168,26 +221,41 @@ class _Data:
             self._cache[key] = make()
         return self._cache[key]
 
+    def _rows(self):
+        return self.scaled.decimals() if self.scaled is not None else self.centred
+
     def mp(self):
-        return self._get(("mp", mp.prec), lambda: MP.array(self.centred))
+        return self._get(("mp", mp.prec), lambda: MP.array(self._rows()))
 
     def gm(self):
         def make():
             with gm_precision(mp.prec):
+                if self.scaled is not None:
+                    ints = self.scaled.numerators.astype(object)
+                    return np.frompyfunc(gmpy2.mpfr, 1, 1)(ints) / gmpy2.mpfr(self.scaled.denominator)
                 return GM.array(self.centred)
         return self._get(("gm", mp.prec), make)
 
     def iv(self):
-        return self._get(("iv", iv.prec), lambda: IV.array(self.centred))
+        return self._get(("iv", iv.prec), lambda: IV.array(self._rows()))
 
     def arb(self):
         def make():
             with arb_precision(iv.prec):
+                if self.scaled is not None:
+                    D = self.scaled.denominator
+                    ints = self.scaled.numerators.astype(object)
+                    return np.frompyfunc(lambda v: flint.arb(flint.fmpq(v, D)), 1, 1)(ints)
                 return ARB.array(self.centred)
         return self._get(("arb", iv.prec), make)
 
     def fiv(self):
-        return self._get(("fiv",), lambda: fastiv.from_decimals(self.centred))
+        def make():
+            if self.scaled is not None:
+                x = self.scaled.floats()
+                return fastiv.FIV(fastiv._dn(x), fastiv._up(x))     # what fastiv.from_decimals makes of them
+            return fastiv.from_decimals(self.centred)
+        return self._get(("fiv",), make)
 
     def fiv_backend(self):
         """The float64-interval backend for these points: sines and cosines of their bearings enclosed once."""
@@ -318,7 +386,7 @@ def fit(
         from .linear import fit_exact
 
         return fit_exact(feat, points, digits=digits, sigma=sigma)
-    dec, c0, centred, X = prepare_points(points, feat.dim, centre=feat.centred)
+    _, c0, centred, X = _prepare(points, feat.dim, feat.centred)
     feat.check_points(X)
     n = X.shape[0]
     size = max(float(np.max(np.abs(X))), 1e-300)

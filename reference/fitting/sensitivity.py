@@ -39,10 +39,12 @@ from __future__ import annotations
 import math
 from contextlib import contextmanager
 
+import gmpy2
 import numpy as np
 from mpmath import mp
 
 from ..numerics.arith import F64, GM, MP, gm_precision, to_mp
+from ..numerics.numbers import ScaledRows
 
 __all__ = ["WORK_BITS", "CORRELATION_FLOOR", "sensitivities", "canonical_sensitivities", "canonical_jacobian", "canonical_covariance",
            "canonical_names", "scaled_condition"]
@@ -65,9 +67,20 @@ def _working_precision():
 
 
 def _extended_inputs(feat, q_mp, rows):
-    """(backend, minimiser, points) in the feature's extended backend at the current precision."""
+    """(backend, minimiser, points) in the feature's extended backend at the current precision.
+
+    ``rows`` are Decimal rows or :class:`~reference.numerics.numbers.ScaledRows`, whose
+    integers N/10^k MPFR converts by one correctly rounded division (the value ``mpfr(str)`` gives).
+    """
     B = _extended(feat)
-    return B, [B.number(x) for x in q_mp], B.array(rows)
+    if isinstance(rows, ScaledRows):
+        if B is GM:
+            X = np.frompyfunc(gmpy2.mpfr, 1, 1)(rows.numerators.astype(object)) / gmpy2.mpfr(rows.denominator)
+        else:
+            X = B.array(rows.decimals())
+    else:
+        X = B.array(rows)
+    return B, [B.number(x) for x in q_mp], X
 
 
 def _extended_jacobian(feat, q_mp, chart, B) -> np.ndarray:

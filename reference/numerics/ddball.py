@@ -339,7 +339,7 @@ def _from_objects(arr: np.ndarray) -> DDBall:
 
 
 def from_decimals(rows) -> DDBall:
-    """Balls of exact decimal values (nested rows of Decimal or str), split exactly.
+    """Balls of exact decimal values (nested rows of Decimal or str, or :class:`~reference.numerics.numbers.ScaledRows`), split exactly.
 
     A value N/D in lowest terms with |N|, D ≤ 2⁵³ (every coordinate of a few
     decimals) is split on arrays: hi = fl(N/D) is the correctly rounded value
@@ -347,8 +347,19 @@ def from_decimals(rows) -> DDBall:
     p + e = hi·D by TwoProduct and N − p exact (Sterbenz: p is within a factor
     2 of N), renormalised by TwoSum into r + r'; lo = fl(r/D), and
     |x − hi − lo| ≤ u|lo| + |r'|/D, which the radius covers twice over.  Other
-    values are split one by one in Decimal.
+    values are split one by one in Decimal.  ScaledRows are already such N over
+    D = 10^places, not necessarily in lowest terms, which changes nothing:
+    N − hi·D is then a multiple of ulp(hi) below D·ulp(hi) in magnitude, exact in
+    float64, so r' = 0 and lo = fl((N − hi·D)/D) = fl(x − hi) either way.
     """
+    from .numbers import ScaledRows
+
+    if isinstance(rows, ScaledRows):
+        if rows.denominator > 2**53:
+            rows = rows.decimals()
+        else:
+            num = rows.numerators
+            return _from_ratios(num.reshape(-1), np.full(num.size, rows.denominator, dtype=np.int64), num.shape, [])
     arr = np.asarray(rows, dtype=object)
     flat = arr.ravel()
     num = np.empty(flat.size, dtype=np.int64)
@@ -364,6 +375,11 @@ def from_decimals(rows) -> DDBall:
         else:
             num[i], den[i] = 0, 1
             big.append((i, d))
+    return _from_ratios(num, den, arr.shape, big)
+
+
+def _from_ratios(num, den, shape, big) -> DDBall:
+    """The balls of num/den (int64 arrays, every |N|, D ≤ 2⁵³; see :func:`from_decimals`), then ``big`` split in Decimal."""
     N = num.astype(float)
     D = den.astype(float)
     with _quiet():
@@ -375,7 +391,7 @@ def from_decimals(rows) -> DDBall:
         rad = np.where((lo == 0) & (r != 0), rad + _ETA, rad)
     for i, d in big:
         hi[i], lo[i], rad[i] = _split_decimal(d)
-    return DDBall(hi.reshape(arr.shape), lo.reshape(arr.shape), rad.reshape(arr.shape))
+    return DDBall(hi.reshape(shape), lo.reshape(shape), rad.reshape(shape))
 
 
 def pair_sums(sym, cross, k):

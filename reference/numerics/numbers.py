@@ -2,15 +2,18 @@
 from __future__ import annotations
 
 import math
-from decimal import Decimal, InvalidOperation, localcontext
+import re
+from decimal import Context, Decimal, Inexact, InvalidOperation, localcontext
 
+import numpy as np
 from mpmath import libmp, mp
 from mpmath.libmp import libmpf
 
 from ..errors import InputError
 
 __all__ = ["JSONNumber", "MAX_DIGITS", "shown", "check_range", "to_decimal", "decimal_or_none", "fixed", "bound_string",
-           "decimals_for", "centroid"]
+           "decimals_for", "centroid", "centroid_of_sums", "ScaledRows", "scaled_decimals",
+           "centre_scaled"]
 
 
 #: Numbers are read with at most this many significant digits (a longer one is refused, not truncated).
@@ -117,13 +120,141 @@ def centroid(points: list[list[Decimal]]) -> list[Decimal]:
     n = len(points)
     cols = list(zip(*points))
     exp = min(min(x.as_tuple().exponent for x in col) for col in cols)
-    quantum = Decimal(1).scaleb(int(exp) - 2)
     top = max((x.adjusted() for col in cols for x in col if not x.is_zero()), default=0)
     with localcontext() as ctx:
-        # every digit from the sum's leading one down to the quantum (to_decimal bounds both ends)
-        ctx.prec = max(200, top + len(str(n)) - int(exp) + 10)
+        ctx.prec = _centroid_precision(n, exp, top)
         # the sums in the points' order, as a sum over each row's i-th entry would take them
-        return [(sum(col) / n).quantize(quantum) for col in cols]
+        sums = [sum(col) for col in cols]
+    return centroid_of_sums(sums, n, exp, top)
+
+
+def _centroid_precision(n: int, exp: int, top: int) -> int:
+    # every digit from the sum's leading one down to the quantum (to_decimal bounds both ends)
+    return max(200, top + len(str(n)) - int(exp) + 10)
+
+
+def centroid_of_sums(sums: list[Decimal], n: int, exp: int, top: int) -> list[Decimal]:
+    """:func:`centroid` from the exact column sums of ``n`` points, their smallest exponent and largest adjusted one."""
+    quantum = Decimal(1).scaleb(int(exp) - 2)
+    with localcontext() as ctx:
+        ctx.prec = _centroid_precision(n, exp, top)
+        return [(s / n).quantize(quantum) for s in sums]
+
+
+#: exact decimal arithmetic for values of a few dozen digits (a rounding would raise)
+_EXACT = Context(prec=1000, traps=[Inexact, InvalidOperation])
+#: digits of a coordinate that :func:`scaled_decimals` takes as an integer: centred at two more places
+#: (:func:`centroid`), the numerators stay below 2·10¹⁵ < 2⁵³, exact in float64
+SCALED_DIGITS = 13
+
+
+class ScaledRows:
+    """Exact decimal rows held as integers over one power of ten: row i, column j is ``numerators[i, j] / 10**places``.
+
+    ``numerators`` is an int64 array with every |N| ≤ 2⁵³ and ``places`` ≤ 22, so
+    that N and 10^places are exact float64 numbers (5²² < 2⁵³) and one IEEE
+    division gives the correctly rounded value (:meth:`floats`, the same as
+    ``float`` of the Decimal); the other arithmetics convert from the integers
+    too, which costs a fraction of reading a Decimal.  Iterating, ``len`` and
+    indexing give the Decimal rows, built on first use (:meth:`decimals`).
+    """
+
+    __slots__ = ("numerators", "places", "_decimals")
+
+    def __init__(self, numerators: np.ndarray, places: int):
+        self.numerators = numerators
+        self.places = int(places)
+        self._decimals = None
+
+    @property
+    def denominator(self) -> int:
+        return 10**self.places
+
+    @property
+    def shape(self):
+        return self.numerators.shape
+
+    def floats(self) -> np.ndarray:
+        """The correctly rounded float64 values (exact operands, one correctly rounded division each)."""
+        return self.numerators.astype(float) / float(self.denominator)
+
+    def decimals(self) -> list[list[Decimal]]:
+        """The rows as Decimals with exponent −places (the representation a Decimal subtraction gives)."""
+        if self._decimals is None:
+            e = -self.places
+            self._decimals = [[Decimal(v).scaleb(e, _EXACT) for v in row] for row in self.numerators.tolist()]
+        return self._decimals
+
+    def __len__(self):
+        return self.numerators.shape[0]
+
+    def __iter__(self):
+        return iter(self.decimals())
+
+    def __getitem__(self, key):
+        return self.decimals()[key]
+
+
+def scaled_decimals(rows: list[list]) -> tuple[np.ndarray, int] | None:
+    """(N, k) with ``rows[i][j] == N[i, j] / 10**k`` exactly, for plain decimal strings, else None.
+
+    Taken when every coordinate is a ``str`` of the form ``[+-]digits.digits``
+    with the same number k of places (or ``[+-]digits`` for every one, k = 0),
+    at most :data:`SCALED_DIGITS` digits in all, and none is a negative zero:
+    exactly the strings whose Decimal is the integer of their digits over 10^k
+    (what :func:`decimal_or_none` returns for them).  Anything else gives None
+    and the caller reads the rows one value at a time, with its sentences for
+    bad input.
+    """
+    flat = [v for row in rows for v in row]
+    if not flat or not all(type(v) is str for v in flat):
+        return None
+    first = flat[0]
+    point = first.find(".")
+    k = len(first) - point - 1 if point >= 0 else 0
+    if k > SCALED_DIGITS - 1:
+        return None
+    text = "\n".join(flat)
+    if text.count("\n") != len(flat) - 1:     # a value holding a line break
+        return None
+    if not _plain_pattern(k).fullmatch(text):
+        return None
+    try:
+        N = np.array(text.replace(".", "").split("\n"), dtype=np.int64)
+    except (ValueError, OverflowError):
+        return None
+    zeros = np.flatnonzero(N == 0)
+    if any(flat[i].startswith("-") for i in zeros.tolist()):
+        return None                             # −0 keeps its sign as a Decimal
+    return N.reshape(len(rows), -1), k
+
+
+def centre_scaled(N: np.ndarray, k: int) -> tuple[list[Decimal], ScaledRows]:
+    """(c0, the centred rows) of the points N/10^k (:func:`scaled_decimals`): :func:`centroid` and the exact shift.
+
+    c0 is :func:`centroid_of_sums` of the exact integer column sums, so the same
+    Decimals as :func:`centroid` of the points; it has k + 2 places, and the
+    centred numerators N·100 − c0·10^(k+2) are the Decimal differences exactly
+    (below 2·10¹⁵ in magnitude for :data:`SCALED_DIGITS` digits).
+    """
+    n = N.shape[0]
+    biggest = int(np.abs(N).max())
+    top = len(str(biggest)) - 1 - k if biggest else 0          # the largest adjusted exponent
+    sums = [Decimal(sum(col)).scaleb(-k, _EXACT) for col in N.T.tolist()]
+    c0 = centroid_of_sums(sums, n, -k, top)
+    C = np.array([int(c.scaleb(k + 2, _EXACT)) for c in c0], dtype=np.int64)   # c0's exponent is −(k + 2)
+    return c0, ScaledRows(N * 100 - C, k + 2)
+
+
+_PATTERNS = {}
+
+
+def _plain_pattern(k: int):
+    if k not in _PATTERNS:
+        head = SCALED_DIGITS - k
+        one = rf"[+-]?[0-9]{{1,{head}}}" + (rf"\.[0-9]{{{k}}}" if k else "")
+        _PATTERNS[k] = re.compile(rf"(?:{one}\n)*{one}")
+    return _PATTERNS[k]
 
 
 def decimals_for(scale, sig: int) -> int:

@@ -394,19 +394,180 @@ def _from_ratios(num, den, shape, big) -> DDBall:
     return DDBall(hi.reshape(shape), lo.reshape(shape), rad.reshape(shape))
 
 
+#: elements per operand in one block of a sum of products over the points: numpy's temporaries of that
+#: size stay in the cache (the whole (n, k(k+1)/2) products of 10⁴ points took twice as long)
+_BLOCK = 1 << 15
+
+
+def _row_blocks(m: int, width: int):
+    """Slices of ``m`` rows, each holding about :data:`_BLOCK` elements of ``width`` per row."""
+    step = max(16, _BLOCK // max(width, 1))
+    return [slice(s, min(s + step, m)) for s in range(0, m, step)]
+
+
+def _sum_blocks(parts):
+    """The ball sum of partial sums (a pairwise tree over the blocks)."""
+    return parts[0] if len(parts) == 1 else _sum(_stack(parts), 0)
+
+
+def _sum_products(A: DDBall, C: DDBall, fa=None, fc=None) -> DDBall:
+    """Σ_i fa(A[i]) · fc(C[i]) over the first axis, in row blocks of about :data:`_BLOCK` elements.
+
+    ``fa``/``fc`` (default: none) pick the columns of each block (a fancy index
+    taken per block, not on the whole array).  Each block is a ball product and
+    a pairwise tree (the same operations as ``_sum(_mul(A, C), 0)``, in another
+    order, which changes only the radius, never whether the exact value is
+    enclosed); the blocks' sums are added in a tree too.
+    """
+    m = max(A.shape[0], C.shape[0])
+    a_one, c_one = A.shape[0] == 1, C.shape[0] == 1     # a row broadcast over the points
+    tail_a = A.shape[1:] if fa is None else (len(fa),)
+    tail_c = C.shape[1:] if fc is None else (len(fc),)
+    width = int(np.prod(np.broadcast_shapes(tail_a, tail_c)))
+    if m == 0:
+        return _sum(_mul(A, C), 0)
+    parts = []
+    for b in _row_blocks(m, width):
+        a = A if a_one else A[b]
+        c = C if c_one else C[b]
+        if fa is not None:
+            a = a[:, fa]
+        if fc is not None:
+            c = c[:, fc]
+        prod = _mul(a, c)
+        if prod.shape[0] != b.stop - b.start:           # both operands broadcast rows: one row stands for all
+            prod = DDBall(*(np.broadcast_to(x, (b.stop - b.start,) + prod.shape[1:]) for x in (prod.hi, prod.lo, prod.rad)))
+        parts.append(_sum(prod, 0))
+    return _sum_blocks(parts)
+
+
+# --- sums of products over the points by error-free slices and BLAS ------------------------------
+#: bits per slice; a block of at most _GRAM_ROWS rows keeps every partial sum of the products of up to
+#: _SLICES pairs of slices below 2⁵³: 6 · 4096 · (2¹⁹ + 2)² < 2⁵³
+_SLICE_BITS = 18
+_SLICES = 6
+_GRAM_ROWS = 1 << 12
+#: below this many rows the products and trees of balls cost less than the slices
+_GRAM_MIN_ROWS = 64
+
+
+def _slices(x: DDBall):
+    """(Q, ρ): x = Σ_s Q[s] + r exactly, with |r| ≤ ρ elementwise, Q[s] on a grid g_s per column.
+
+    For a column of x (m × k) whose midpoints' high parts are below 2^E in
+    magnitude, slice s (1 … :data:`_SLICES`) lies on the grid g_s = 2^(E − sβ)
+    (β = :data:`_SLICE_BITS`).  Each of the two float64 parts is sliced by
+    Rump's ExtractScalar (Rump, Ogita, Oishi, SIAM J. Sci. Comput. 31 (2008),
+    Lemma 3.3: for σ = 2^k and |p| ≤ σ, q = fl(fl(σ + p) − σ) is a multiple of
+    2⁻⁵³σ, and p − q is exact and at most 2⁻⁵³σ in magnitude) with
+    σ_s = 2⁵³ g_s: before slice s the part's remainder is at most g_{s−1} (2^E
+    for s = 1; the low part starts below 2^(E−53)), within σ_s.  The two
+    parts' slices are multiples of g_s of at most 2^β + 1 units each, so their
+    sum Q[s] is exact and at most 2^(β+1) + 2 units of g_s; the two remainders
+    left after the last slice are exact floats, and ρ is the sum of their
+    magnitudes, rounded up.  Raises ArithmeticError for values out of the
+    range where the grids stay normal numbers.
+    """
+    if x.hi.size and not np.all(np.isfinite(x.hi)):
+        raise ArithmeticError("a double-double operand is not finite")
+    top = np.max(np.abs(x.hi), axis=0) if x.hi.shape[0] else np.zeros(x.hi.shape[1:])
+    _, E = np.frexp(top)                         # top < 2^E (E = 0 for a zero column, which slices to 0)
+    if np.any((top > 0) & ((E > 900) | (E < -800))):
+        raise ArithmeticError("a double-double operand is out of the range of the sliced products")
+    Q = np.empty((_SLICES,) + x.hi.shape)
+    ph, pl = x.hi, x.lo
+    with _quiet():
+        for s in range(_SLICES):
+            sigma = np.ldexp(1.0, E - _SLICE_BITS * (s + 1) + 53)
+            qh = (sigma + ph) - sigma
+            ql = (sigma + pl) - sigma
+            ph = ph - qh
+            pl = pl - ql
+            Q[s] = qh + ql
+        rho = (np.abs(ph) + np.abs(pl)) * (1 + 2.0**-52)
+    return Q, rho
+
+
+def _gram_block(A: DDBall, C: DDBall) -> DDBall:
+    """AᵀC (ka × kc) for (m × ka) and (m × kc) balls, m ≤ :data:`_GRAM_ROWS`: slices' products by BLAS, exactly.
+
+    With A = Σ_s Q_s + r_A and C = Σ_t R_t + r_C (:func:`_slices`), every entry
+    of Q_sᵀ R_t is a sum of m products of integers of at most 2^(β+1) + 2 units
+    of g_s g_t, and the pairs with one s + t share that grid; with
+    S m (2^(β+1) + 2)² < 2⁵³ every partial sum of the S or fewer products of one
+    s + t, taken as one product over the stacked rows, is an exactly
+    representable multiple of it, so any BLAS order, blocking or FMA returns it
+    exactly.  These 2S − 1 sums are added as balls (:func:`_add`, rigorous),
+    smallest first.  The radius adds, per entry, the remainders'
+    part |Ã|ᵀρ_C + ρ_Aᵀ|C̃| + ρ_Aᵀρ_C (Ã = A − r_A, |Ã| ≤ |hi|(1 + 2⁻⁵²) + ρ_A)
+    and the balls' own radii Σ_i (|a_i| r_c + r_a |c_i| + r_a r_c) with
+    |a_i| ≤ |hi|(1 + 2⁻⁵²): sums of nonnegative terms by BLAS, within γ_m of
+    their value, so inflated by (1 + 2γ_m)(1 + 2⁻⁵⁰).
+    """
+    m = A.shape[0]
+    QA, rhoA = _slices(A)
+    QC, rhoC = (QA, rhoA) if C is A else _slices(C)
+    S = _SLICES
+    acc = None
+    for total in range(2 * S - 2, -1, -1):          # the smallest terms first
+        # Σ_s Q_sᵀ R_{total−s}: every term and partial sum an exact multiple of one grid, so float64 adds them exactly
+        P = None
+        for s in range(max(0, total - S + 1), min(S, total + 1)):
+            t = QA[s].T @ QC[total - s]
+            P = t if P is None else P + t
+        P = DDBall(P)
+        acc = P if acc is None else _add(acc, P)
+    with _quiet():
+        absA = np.abs(A.hi) * (1 + 2.0**-52)
+        absC = np.abs(C.hi) * (1 + 2.0**-52)
+        own = (absA.T @ (C.rad + rhoC) + (A.rad + rhoA).T @ absC + (A.rad + rhoA).T @ (C.rad + rhoC)
+               + rhoA.T @ (C.rad + rhoC) + (A.rad + rhoA).T @ rhoC)
+        gamma = m * _U / (1 - m * _U)
+        extra = own * ((1 + 2 * gamma) * (1 + 2.0**-50)) * _K_MUL + _ETA * (m + 1)
+    if not np.all(np.isfinite(extra)):
+        raise ArithmeticError("a sliced product's bound overflowed")
+    return _add(acc, DDBall(np.zeros_like(extra), None, extra))
+
+
+def _slices_cost_more(A: DDBall, C: DDBall, products: int) -> bool:
+    """Whether ``products`` ball products per row cost less than slicing A and C (about 40 array operations a column
+    each against about 60 a product: measured, the slices pay from k(k+1)/2 products of k columns up)."""
+    columns = A.shape[1] + (0 if C is A else C.shape[1])
+    return products < 2 * columns
+
+
+def _gram(A: DDBall, C: DDBall) -> DDBall:
+    """AᵀC for (m × ka) and (m × kc) ball arrays: blocks of :func:`_gram_block`, their sums added as balls."""
+    m = A.shape[0]
+    if m < _GRAM_MIN_ROWS:
+        return _sum(_mul(A[:, :, None], C[:, None, :]), 0)
+    if _slices_cost_more(A, C, A.shape[1] * C.shape[1]):
+        return _sum_products(A[:, :, None], C[:, None, :])
+    blocks = [slice(s, min(s + _GRAM_ROWS, m)) for s in range(0, m, _GRAM_ROWS)]
+    parts = []
+    for b in blocks:
+        Ab = A[b]
+        parts.append(_gram_block(Ab, Ab if C is A else C[b]))
+    return _sum_blocks(parts)
+
+
 def pair_sums(sym, cross, k):
     """Upper triangle (np.triu_indices(k) order) of Σ_{(A, C) in sym} AᵀC + Σ_{(A, C) in cross} (AᵀC + CᵀA).
 
     Each A, C is an (n, k) ball array; a symmetric pair's product is taken for
-    the upper triangle only and a cross pair's once for both of its terms.
+    the upper triangle only and a cross pair's once for both of its terms
+    (the products over the points in blocks, :func:`_sum_products`).
     """
     rows, cols = np.triu_indices(k)
     acc = None
     for A, C in sym:
-        t = _sum(_mul(A[:, rows], C[:, cols]), 0)
+        if _slices_cost_more(A, C, len(rows)):
+            t = _sum_products(A, C, rows, cols)
+        else:
+            t = _gram(A, C)[rows, cols]
         acc = t if acc is None else _add(acc, t)
     for A, C in cross:
-        T = _sum(_mul(A[:, :, None], C[:, None, :]), 0)
+        T = _gram(A, C)
         t = _add(T[rows, cols], T[cols, rows])
         acc = t if acc is None else _add(acc, t)
     return acc
@@ -417,7 +578,7 @@ def outer_sum(A: DDBall) -> np.ndarray:
     k = A.shape[0]
     rows, cols = np.triu_indices(k)
     At = A.T                                      # points first: the tree sums contiguous halves
-    S = _sum(_mul(At[:, rows], At[:, cols]), 0)   # the upper triangle only: k(k+1)/2 products
+    S = _gram(At, At)[rows, cols]                 # the upper triangle of the sliced products
     out = np.empty((k, k), dtype=object)
     for i, (r, c) in enumerate(zip(rows, cols)):
         out[r, c] = out[c, r] = S[i]
@@ -554,13 +715,13 @@ def _matmul(a: DDBall, b: DDBall) -> DDBall:
     if a.ndim > 2 or b.ndim > 2:
         raise ValueError("DDBall matmul supports 1-D and 2-D operands")
     if a.ndim == 1 and b.ndim == 1:
-        return _sum(_mul(a, b), 0)
+        return _sum_products(a, b)
     if b.ndim == 1:                      # (n, k) @ (k,)
         return _sum(_mul(a, b[None, :]), 1)
     if a.ndim == 1:                      # (k,) @ (k, m)
-        return _sum(_mul(a[:, None], b), 0)
-    # the contracted axis first, so that the tree sums contiguous halves
-    return _sum(_mul(a.T[:, :, None], b[:, None, :]), 0)
+        return _sum_products(a[:, None], b)
+    # the contracted axis first
+    return _gram(a.T, b)
 
 
 def _dot(a, b, out=None):

@@ -194,3 +194,28 @@ def test_fused_sums_over_points_enclose_the_exact_sums():
     es = np.einsum("nk,nj->kj", A, C)
     assert _encloses(es, np.array([[sum(fa[i, r] * fc[i, c_] for i in range(n)) for c_ in range(k)]
                                    for r in range(k)], dtype=object))
+
+
+def test_sliced_products_enclose_the_exact_sum_of_products():
+    """ddball._gram by error-free slices and BLAS (the covariance's Gram sums): the ball holds Σ_i a_i c_i exactly."""
+    from fractions import Fraction
+
+    from reference.numerics import ddball
+
+    rng = np.random.default_rng(11)
+    for m, k, spread in [(300, 5, 0), (5000, 4, 6), (9000, 6, 3)]:
+        hi = rng.normal(size=(m, k)) * 10.0 ** rng.integers(-20, 20, size=k) * 10.0 ** rng.integers(-spread, 1, size=(m, k))
+        hi[:, 0] *= 0 if m == 300 else 1             # a zero column slices to zero
+        hi, lo = ddball._two_sum(hi, hi * rng.uniform(-1, 1, size=hi.shape) * 2.0**-53)
+        A = DDBall(hi, lo)
+        G = ddball._gram(A, A)
+        assert not ddball._slices_cost_more(A, A, k * (k + 1) // 2)      # this size takes the sliced route
+        for r in range(k):
+            for c in range(r, k):
+                exact = sum((Fraction(float(hi[i, r])) + Fraction(float(lo[i, r])))
+                            * (Fraction(float(hi[i, c])) + Fraction(float(lo[i, c]))) for i in range(m))
+                mid = Fraction(float(G.hi[r, c])) + Fraction(float(G.lo[r, c]))
+                assert abs(mid - exact) <= Fraction(float(G.rad[r, c]))
+                # and as tight as the ball products' trees: 1e-29 of the sum of magnitudes
+                scale = sum(abs(Fraction(float(hi[i, r])) * Fraction(float(hi[i, c]))) for i in range(m))
+                assert G.rad[r, c] <= 1e-29 * float(scale) + 1e-290     # (2⁻¹⁰⁰⁰ per point for underflow)

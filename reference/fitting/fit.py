@@ -232,7 +232,7 @@ class _Data:
             with gm_precision(mp.prec):
                 if self.scaled is not None:
                     ints = self.scaled.numerators.astype(object)
-                    return np.frompyfunc(gmpy2.mpfr, 1, 1)(ints) / gmpy2.mpfr(self.scaled.denominator)
+                    return np.frompyfunc(gmpy2.div, 2, 1)(ints, gmpy2.mpfr(self.scaled.denominator))
                 return GM.array(self.centred)
         return self._get(("gm", mp.prec), make)
 

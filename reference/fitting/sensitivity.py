@@ -75,7 +75,7 @@ def _extended_inputs(feat, q_mp, rows):
     B = _extended(feat)
     if isinstance(rows, ScaledRows):
         if B is GM:
-            X = np.frompyfunc(gmpy2.mpfr, 1, 1)(rows.numerators.astype(object)) / gmpy2.mpfr(rows.denominator)
+            X = np.frompyfunc(gmpy2.div, 2, 1)(rows.numerators.astype(object), gmpy2.mpfr(rows.denominator))
         else:
             X = B.array(rows.decimals())
     else:

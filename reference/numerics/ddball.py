@@ -115,6 +115,13 @@ def _check_range(*xs):
             raise ArithmeticError("a double-double operand is not finite or too large to split exactly")
 
 
+def _check_abs_range(*xs):
+    """:func:`_check_range` of arrays already taken in absolute value."""
+    for x in xs:
+        if x.size and not x.max() < _BIG:
+            raise ArithmeticError("a double-double operand is not finite or too large to split exactly")
+
+
 class DDBall:
     """An array of balls (hi + lo) ± rad, float64 components of one shape.
 
@@ -610,7 +617,8 @@ def _add(a: DDBall, b: DDBall) -> DDBall:
 
 
 def _mul(a: DDBall, b: DDBall) -> DDBall:
-    _check_range(a.hi, b.hi)
+    abs_a, abs_b = np.abs(a.hi), np.abs(b.hi)       # for the range check and the radius
+    _check_abs_range(abs_a, abs_b)
     with _quiet():
         p, e = _two_prod(a.hi, b.hi)
         c = a.hi * b.lo + a.lo * b.hi
@@ -618,7 +626,7 @@ def _mul(a: DDBall, b: DDBall) -> DDBall:
         hi, lo = _two_sum(p, w)
         # with |lo| ≤ u|hi| for both operands the midpoint's error (a_l b_l dropped, four roundings) is at
         # most 8u²|a_h b_h|(1 + O(u)) ≤ 10u²|p|
-        rad = ((_U * _U * 10) * np.abs(p) + np.abs(a.hi) * b.rad + np.abs(b.hi) * a.rad + a.rad * b.rad) * _K_MUL + _ETA
+        rad = ((_U * _U * 10) * np.abs(p) + abs_a * b.rad + abs_b * a.rad + a.rad * b.rad) * _K_MUL + _ETA
     if not np.all(np.isfinite(rad)):
         raise ArithmeticError("a double-double product overflowed")
     return DDBall(hi, lo, rad)

@@ -606,14 +606,19 @@ def mid_rad_mpf(x):
 # --- the operations ------------------------------------------------------------------------
 def _add(a: DDBall, b: DDBall) -> DDBall:
     with _quiet():
-        s, e = _two_sum(a.hi, b.hi)
-        t = a.lo + b.lo
-        w = e + t
-        hi, lo = _two_sum(s, w)
-        rad = (a.rad + b.rad + _U * (np.abs(t) + np.abs(w))) * _K_ADD
+        return DDBall(*_add_arrays(a.hi, a.lo, a.rad, b.hi, b.lo, b.rad))
+
+
+def _add_arrays(ah, al, ar, bh, bl, br):
+    """The ball sum on the components (within :func:`_quiet`): (hi, lo, rad)."""
+    s, e = _two_sum(ah, bh)
+    t = al + bl
+    w = e + t
+    hi, lo = _two_sum(s, w)
+    rad = (ar + br + _U * (np.abs(t) + np.abs(w))) * _K_ADD
     if not np.all(np.isfinite(rad)):            # an overflow of s makes w, and so rad, NaN
         raise ArithmeticError("a double-double sum overflowed")
-    return DDBall(hi, lo, rad)
+    return hi, lo, rad
 
 
 def _mul(a: DDBall, b: DDBall) -> DDBall:
@@ -703,18 +708,19 @@ def _sum(x: DDBall, axis=None) -> DDBall:
         x, axis = x.reshape(-1), 0
     if axis < 0:
         axis += x.ndim
-    hi, lo, rad = (np.moveaxis(c, axis, 0) for c in (x.hi, x.lo, x.rad))
-    cur = DDBall(hi, lo, rad)
-    if cur.shape[0] == 0:
-        return DDBall(np.zeros(cur.shape[1:]))
-    while cur.shape[0] > 1:
-        m = cur.shape[0]
-        half = m // 2
-        paired = _add(cur[0:half], cur[half:2 * half])
-        if m % 2:
-            paired = _concatenate([paired, cur[2 * half:]], axis=0)
-        cur = paired
-    return cur[0]
+    h, l, r = (np.moveaxis(c, axis, 0) for c in (x.hi, x.lo, x.rad))
+    if h.shape[0] == 0:
+        return DDBall(np.zeros(h.shape[1:]))
+    # the pairwise tree of ball additions, on the components
+    with _quiet():
+        while h.shape[0] > 1:
+            m = h.shape[0]
+            half = m // 2
+            ph, pl, pr = _add_arrays(h[:half], l[:half], r[:half], h[half:2 * half], l[half:2 * half], r[half:2 * half])
+            if m % 2:
+                ph, pl, pr = (np.concatenate([p, c[2 * half:]], axis=0) for p, c in ((ph, h), (pl, l), (pr, r)))
+            h, l, r = ph, pl, pr
+    return DDBall(h[0], l[0], r[0])
 
 
 def _matmul(a: DDBall, b: DDBall) -> DDBall:

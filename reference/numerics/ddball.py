@@ -36,7 +36,13 @@ underflow).  Quotients and square roots are taken by a residual: for a
 double-double candidate z, a/b − z = (a − z b)/b and √a − z = (a − z²)/(√a + z),
 whose numerators are evaluated as balls by the operations above, so
 |a/b − z| ≤ |a − z b| / min|b| and |√a − z| ≤ |a − z²| / z.  Sums over an axis
-are pairwise trees of ball additions.  sin and cos are evaluated per element
+are pairwise trees of ball additions; sums of products over the points are
+taken in row blocks that stay in the cache, and the Gram-type ones (AᵀC with
+many more products than columns: the covariance's Σ_i A_i A_iᵀ) by
+error-free slices: each column's midpoints split exactly into six 18-bit
+slices on a common grid (Rump's ExtractScalar), whose products BLAS sums
+exactly, the remainders and the radii bounded by BLAS sums of magnitudes
+(:func:`_gram_block`).  sin and cos are evaluated per element
 at 160 bits by mpmath from the exact midpoint, the ball widened by the
 argument's radius (both functions are 1-Lipschitz) and 2⁻¹⁵⁰.
 

@@ -136,3 +136,71 @@ def test_the_points_become_mpmath_intervals_only_when_a_minimum_check_asks(monke
     again = fit("sphere", rows, digits=20)
     assert again.to_dict() == res.to_dict()
     assert seen == [((30, 3), built[0])] and len(built) == 1
+
+
+def _read_value_by_value(points, dim, centre):
+    """prepare_points' reading of every value as a Decimal, then the Decimal centroid and shift (the reference)."""
+    from decimal import Decimal, Inexact, localcontext
+
+    from reference.fitting import fit as fit_module
+    from reference.numerics.numbers import centroid
+
+    dec = fit_module._read_decimals([list(r) for r in points], dim)
+    c0 = centroid(dec) if centre else [Decimal(0)] * dim
+    with localcontext() as ctx:
+        ctx.prec = 10000
+        ctx.traps[Inexact] = True
+        centred = [[x - c for x, c in zip(p, c0)] for p in dec]
+    return dec, c0, centred, np.array([[float(x) for x in p] for p in centred])
+
+
+def test_scaled_integer_reading_gives_the_same_exact_points_in_every_arithmetic():
+    """Plain decimal strings read as scaled integers: the same Decimals, c0, floats, MPFR, Arb, intervals and balls."""
+    from mpmath import iv, mp
+
+    from reference.fitting import fit as fit_module
+    from reference.numerics import ddball
+    from reference.numerics.numbers import ScaledRows
+
+    rng = np.random.default_rng(7)
+    cases = [[[f"{v:.{k}f}" for v in row] for row in rng.normal(3 * s, s, (40, d))]
+             for k, s, d in [(0, 1e3, 2), (3, 1.0, 3), (5, 1e3, 3), (7, 1e-3, 2), (10, 1.0, 3)]]
+    cases += [[["0.000", "-1.500"], ["2.000", "0.000"]], [["1", "2"], ["3", "4"], ["5", "7"]]]
+    fallbacks = [[["-0.000", "-1.500"], ["2.000", "0.000"]],           # a negative zero keeps its sign
+                 [["1.5", "2"], ["3", "4"]], [[" 1.5", "2.5"], ["3.5", "4.5"]],
+                 [["99999999999999", "1"], ["-9999999999999", "2"]]]  # more digits than the integers take
+    for points in cases + fallbacks:
+        dim = len(points[0])
+        for centre in (True, False):
+            want = _read_value_by_value(points, dim, centre)
+            got = fit_module.prepare_points(points, dim, centre)
+            _, c0, centred, X = fit_module._prepare(points, dim, centre)
+            assert isinstance(centred, ScaledRows) == (points in cases)
+            for a, b in [(want[0], got[0]), (want[2], got[2]), (want[2], list(centred))]:
+                assert [[str(x) for x in r] for r in a] == [[str(x) for x in r] for r in b]
+            assert [str(x) for x in want[1]] == [str(x) for x in got[1]] == [str(x) for x in c0]
+            assert np.array_equal(want[3], X) and np.array_equal(np.signbit(want[3]), np.signbit(X))
+            slow, fast = fit_module._Data(want[2]), fit_module._Data(centred)
+            saved = iv.prec
+            try:
+                with mp.workdps(50):
+                    iv.prec = mp.prec
+                    assert all(x == y and x.precision == y.precision for x, y in zip(slow.gm().ravel(), fast.gm().ravel()))
+                    assert all(x.mid() == y.mid() and x.rad() == y.rad() for x, y in zip(slow.arb().ravel(), fast.arb().ravel()))
+                    assert [str(x) for x in slow.iv().ravel()] == [str(x) for x in fast.iv().ravel()]
+            finally:
+                iv.prec = saved
+            assert np.array_equal(slow.fiv().lo, fast.fiv().lo) and np.array_equal(slow.fiv().hi, fast.fiv().hi)
+            b1, b2 = ddball.from_decimals(want[2]), ddball.from_decimals(centred)
+            assert all(np.array_equal(getattr(b1, c), getattr(b2, c)) for c in ("hi", "lo", "rad"))
+
+
+def test_bad_points_get_the_same_sentence_whichever_reading():
+    """A bad value or row after good plain strings raises the sentence of the value-by-value reading."""
+    good = [["1.50", "2.50"], ["3.50", "4.50"]]
+    for bad, message in [(good + [["1.50", "x"]], "coordinate 2 of point 3 must be a number"),
+                         (good + [["1.50"]], "point 3 has 1 coordinates, expected 2"),
+                         ([["1.50", "nan"]] + good + [["1.50"]], "coordinate 2 of point 1 must be finite"),
+                         (good + [5], "point 3 is not a list of coordinates")]:
+        with pytest.raises(InputError, match=message):
+            fit("line2d", bad)

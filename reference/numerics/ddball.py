@@ -115,14 +115,8 @@ def _two_prod(a, b):
     return p, e
 
 
-def _check_range(*xs):
-    for x in xs:
-        if x.size and not np.abs(x).max() < _BIG:     # NaN fails the comparison too
-            raise ArithmeticError("a double-double operand is not finite or too large to split exactly")
-
-
 def _check_abs_range(*xs):
-    """:func:`_check_range` of arrays already taken in absolute value."""
+    """Refuse magnitudes (arrays of |hi|) at or beyond 2⁹⁹⁵, where the splitting is no longer exact, and NaN."""
     for x in xs:
         if x.size and not x.max() < _BIG:
             raise ArithmeticError("a double-double operand is not finite or too large to split exactly")

@@ -44,7 +44,7 @@ from ..numerics import fastiv
 from ..numerics.arith import iv_hi, iv_lo
 from ..numerics.fastiv import FIV
 
-__all__ = ["Enclosure", "FastEvaluators", "krawczyk", "interval_cholesky_pd"]
+__all__ = ["Enclosure", "FastEvaluators", "krawczyk", "krawczyk_balls", "interval_cholesky_pd", "fiv_of_balls"]
 
 # errors by which the fast route says it cannot evaluate a formula or a box
 _CANNOT = (TypeError, ValueError, ArithmeticError)
@@ -75,6 +75,25 @@ class FastEvaluators:
 
     gradient: Callable
     jacobian: Callable
+
+
+def fiv_of_balls(A) -> FIV:
+    """Float64 intervals that contain the double-double balls A (:mod:`reference.numerics.ddball`), rounded outward.
+
+    A ball hi + lo ± rad lies in [hi − w, hi + w] with w ≥ |lo| + rad (w is
+    fl(|lo| + rad) enlarged by 2⁻⁵⁰, more than that sum's rounding); each end,
+    rounded to nearest, is then moved one float64 outward.
+    """
+    from ..numerics.ddball import ddb
+
+    b = ddb(A if hasattr(A, "hi") else np.asarray(A, dtype=object))
+    with np.errstate(over="ignore", invalid="ignore"):
+        w = (np.abs(b.lo) + b.rad) * (1 + 2.0**-50)
+        lo = np.nextafter(b.hi - w, -np.inf)
+        hi = np.nextafter(b.hi + w, np.inf)
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        raise ArithmeticError("a ball too wide for float64 intervals")
+    return FIV(lo, hi)
 
 
 def _subset_interior(k, x) -> bool:
@@ -203,6 +222,72 @@ def _krawczyk_fast(jacobian, Fc, c, scales, pd_blocks, J_approx, tries):
                              "Krawczyk test passed", tuple(box), "fast")
         r = _inflate(r, K, c)
     return None
+
+
+def krawczyk_balls(gradient, c, scales, pd_blocks, J, reach, J_approx, tries: int = 8) -> Enclosure:
+    """The fast test with one enclosure J of the Jacobian in double-double balls, valid over ``reach``.
+
+    ``gradient(c)`` encloses F(c) (iv intervals, at the working precision);
+    ``J`` (p×p balls, :mod:`reference.numerics.ddball`) encloses the Jacobian
+    over the box ``reach`` (a list of (lo, hi) mpf pairs), which every box
+    tried must lie in; ``J_approx`` (float64) is the approximate Hessian of the
+    guard (:data:`_SANITY`).  The preconditioner is the float64 inverse Y₀ of
+    J's midpoints refined once in double-double, Y = Y₀ + Y₀(I − J_mid Y₀),
+    whose entries (exact sums of two float64 numbers) are used exactly: then
+    ‖I − Y J(X)‖ is about (κu)² plus J's relative width instead of κu, so the
+    term (I − Y J(X))(X − c) stays far below the working precision even when
+    the centre c is only ~32 digits accurate, and K(X) is as narrow as when it
+    is polished to the working precision.  I − Y J(X) is enclosed in balls and
+    rounded outward to float64 intervals for the product with X − c; positive
+    definiteness is proved by the interval Cholesky factorisation of J in
+    float64 intervals.  Returns an unsuccessful Enclosure with method
+    ``"undecided"`` when it cannot decide (the caller has another route).
+    """
+    from ..numerics.ddball import DDBall, ddb
+
+    undecided = Enclosure(False, (), (), False, "the fast route could not decide the Krawczyk test", (), "undecided")
+    p = len(c)
+    try:
+        Jb = ddb(J if hasattr(J, "hi") else np.asarray(J, dtype=object))
+        JF = fiv_of_balls(Jb)
+        A = np.asarray(J_approx, dtype=float)
+        if Jb.shape != (p, p) or not np.all(np.isfinite(A)):
+            return undecided
+        if np.any(np.abs(JF.mid() - A) > _SANITY * np.outer(_guard_scales(A), _guard_scales(A))):
+            return undecided
+        Y0 = np.linalg.inv(Jb.hi)
+        if not np.all(np.isfinite(Y0)):
+            return undecided
+        Y0b = DDBall(Y0)
+        R = DDBall(np.eye(p)) - DDBall(Jb.hi, Jb.lo) @ Y0b
+        Yb = Y0b + Y0b @ R
+        Y = DDBall(Yb.hi, Yb.lo)                                # a chosen matrix: its midpoints, exactly
+        M = fiv_of_balls(DDBall(np.eye(p)) - Y @ Jb)
+        Fc = list(gradient(c))
+        if not _finite_iv(Fc):
+            return undecided
+    except (np.linalg.LinAlgError, *_CANNOT):
+        return undecided
+    Yiv = [[iv.mpf(float(Y.hi[i, j])) + iv.mpf(float(Y.lo[i, j])) for j in range(p)] for i in range(p)]
+    c_iv = [iv.mpf(ci) for ci in c]
+    YF = [sum((Yiv[i][j] * Fc[j] for j in range(p)), iv.mpf(0)) for i in range(p)]
+    centre = [c_iv[i] - YF[i] for i in range(p)]
+    r = _radii([(iv_lo(y) + iv_hi(y)) / 2 for y in YF], c, scales)
+    for _ in range(tries):
+        X = [iv.mpf([c[j] - r[j], c[j] + r[j]]) for j in range(p)]
+        if not all(iv_lo(x) >= lo and iv_hi(x) <= hi for x, (lo, hi) in zip(X, reach)):
+            return undecided
+        D = fastiv.fiv(np.array([X[j] - c_iv[j] for j in range(p)], dtype=object))
+        t = M @ D
+        K = [centre[j] + fastiv.to_iv(t[j]) for j in range(p)]
+        if all(_subset_interior(K[j], X[j]) for j in range(p)):
+            box = [iv.mpf([max(iv_lo(K[j]), iv_lo(X[j])), min(iv_hi(K[j]), iv_hi(X[j]))]) for j in range(p)]
+            if not all(fastiv.interval_cholesky_pd(JF[np.ix_(blk, blk)]) for blk in pd_blocks):
+                return undecided
+            return Enclosure(True, tuple(iv_lo(b) for b in box), tuple(iv_hi(b) for b in box), True,
+                             "Krawczyk test passed", tuple(box), "fast")
+        r = _inflate(r, K, c)
+    return undecided
 
 
 def _krawczyk_iv(system, Fc, c, scales, pd_blocks, J_approx, tries) -> Enclosure:

@@ -28,17 +28,21 @@ from . import sensitivity
 from ..numerics import fastiv
 from ..numerics.arith import (ARB, F64, GM, IV, MP, arb_precision, arb_to_iv, exclusive_precision, gm_precision,
                               iv_hi, iv_lo, to_mp)
-from .certify import FastEvaluators, krawczyk
+from .certify import FastEvaluators, krawczyk, krawczyk_balls
 from ..errors import InputError, UnknownFeatureError
 from ..geometry import CONTACT_PAIRS, FIT_FEATURES, get_feature
 from ..numerics.numbers import bound_string, centroid, decimal_or_none, decimals_for, fixed, to_decimal
-from .solver import _evaluate, polish, solve_from, subsample
+from .solver import _evaluate, polish, polish_ddb, solve_from, subsample
 
 __all__ = ["FitResult", "fit", "prepare_points", "STATUS_MESSAGES"]
 
 # below this scaled condition number the polish holds Newton's matrix at its float64
 # value (each step then gains at least ~5 digits; see reference.fitting.solver.polish)
 SIMPLIFIED_NEWTON_CONDITION = 1e10
+
+#: the double-double route's certificate is used only when every half-width of its box is within
+#: 10^(this − working digits) of the parameter's scale (the MPFR route's boxes: 10^(1−dps) to 10^(2−dps))
+DDB_BOX_DIGITS = 4
 
 STATUS_MESSAGES = {
     "certified": "the minimiser is enclosed and every parameter carries a verified bound",
@@ -189,17 +193,29 @@ class _Data:
     def fiv(self):
         return self._get(("fiv",), lambda: fastiv.from_decimals(self.centred))
 
+    def ddb(self):
+        """The points as double-double balls (:mod:`reference.numerics.ddball`), for the double-double polish."""
+        from ..numerics.ddball import DDB
+
+        return self._get(("ddb",), lambda: DDB.array(self.centred))
+
     def fiv_backend(self):
         """The float64-interval backend for these points: sines and cosines of their bearings enclosed once."""
         return self._get(("fiv-backend",), fastiv.FIVB.remembering)
 
 
-def _fast_evaluators(feat, chart, data: _Data) -> FastEvaluators:
-    """F(c) in Arb at the working precision, J(X) in float64 intervals (see reference.fitting.certify)."""
+def _fast_evaluators(feat, chart, data: _Data, seen: dict | None = None) -> FastEvaluators:
+    """F(c) in Arb at the working precision, J(X) in float64 intervals (see reference.fitting.certify).
+
+    With ``seen`` (a dict), the enclosure of E(c) that the same Arb evaluation
+    yields is kept there as ``seen["E"]`` (an iv interval), for the published objective.
+    """
 
     def gradient(c):
         with arb_precision(iv.prec):
-            _, F, _ = feat.system([ARB.number(x) for x in c], chart, data.arb(), ARB, 1)
+            E, F, _ = feat.system([ARB.number(x) for x in c], chart, data.arb(), ARB, 1)
+            if seen is not None:
+                seen["E"] = arb_to_iv(E)
             return [arb_to_iv(f) for f in F]
 
     def jacobian(box):
@@ -444,10 +460,17 @@ def _polish_and_certify(feat, q64, chart, scales, X, data, digits, cond, c0, tra
     # MPFR for the polish, Arb and float64 intervals for the certificate
     fast = feat.fast_intervals
     Bp = GM if fast else MP
+    # well-conditioned data whose formulas run on balls: first the double-double centre (_ddb_route)
+    ddb_first = fast and feat.ball_covariance and H64 is not None
     try:
         for attempt in range(3):
             with mp.workdps(dps):
                 iv.prec = mp.prec
+                if attempt == 0 and ddb_first:
+                    got = _ddb_route(feat, q64, chart, scales, H64, X, data, digits, dps, c0, trace)
+                    if got is not None:
+                        result = got
+                        break
                 Xp = data.gm() if fast else data.mp()
                 # well-conditioned: Newton's matrix (and Krawczyk's preconditioner) in
                 # float64, only E and F in extended precision; otherwise, and on any
@@ -484,17 +507,137 @@ def _polish_and_certify(feat, q64, chart, scales, X, data, digits, cond, c0, tra
                     if attempt == 2:
                         hint = feat.explain_failure(q64, chart, X)
                         why = f"{enc.message}; {hint}" if hint else enc.message
-                        result = _publish(feat, n, q, chart, None, c0, digits, dps, Xp, Bp, E_mp, "uncertified", why)
+                        result = _publish(feat, n, q, chart, None, c0, digits, dps, _gm_extent(Xp),
+                                          _rms_string(feat, q, chart, Xp, Bp, n), mp.nstr(E_mp, 25), "uncertified", why)
                         break
                     dps += 20
                     continue
-                result = _publish(feat, n, q, chart, enc, c0, digits, dps, Xp, Bp, E_mp, None, None)
+                result = _publish(feat, n, q, chart, enc, c0, digits, dps, _gm_extent(Xp),
+                                  _rms_string(feat, q, chart, Xp, Bp, n), mp.nstr(E_mp, 25), None, None)
                 if result["certified_digits"] >= digits or attempt == 2:
                     break
                 dps += 20
     finally:
         iv.prec = saved_iv
     return ("ok", result)
+
+
+def _ddb_route(feat, q64, chart, scales, H64, X, data, digits, dps, c0, trace):
+    """The first attempt of :func:`_polish_and_certify` on well-conditioned data, or None to take the MPFR route.
+
+    Newton's method in double-double balls (:func:`~reference.fitting.solver.polish_ddb`:
+    two steps of simplified Newton from the float64 solution, to ~32 digits,
+    the second of which also encloses J over a box of relative half-width
+    2⁻⁷⁰ around its point), then Krawczyk's test centred at the result
+    (:func:`~reference.fitting.certify.krawczyk_balls`), with F(c) enclosed in
+    Arb at the working precision and that enclosure of J for every box tried.
+    Its image c − Y F(c) + (I − Y J(X))(X − c) is c − Y F(c) (working-precision
+    narrow) plus a term of width ‖I − Y J(X)‖·|X − c| with |X − c| ~ 1e-32:
+    with Y refined in double-double and J(X) ~1e-20 narrow, ‖I − Y J(X)‖ is
+    ~(κu)², and the box is as narrow as the MPFR route's, which it must be
+    (:data:`DDB_BOX_DIGITS`).  (The float64-interval J(X) of the MPFR route,
+    whose sums carry γ_n Σ|·| ≈ 1e-12 at 10⁴ points, and a float64 Y, ~κu
+    from J⁻¹, would leave that term at ~1e-44: ten to a hundred times the box.)
+    The published objective is the midpoint of Arb's E(c) from the same
+    evaluation, the rms residual comes from the residuals in double-double
+    balls; each is used only when its printed string is the same over the
+    whole enclosure.  Anything short of the MPFR route's outcome — the balls
+    cannot evaluate a formula, the polish does not settle, the test cannot
+    decide, the zero is not a verified minimum, a wider box, fewer than
+    ``digits`` digits, an undecided string — returns None, and the caller runs
+    the MPFR route from the start, so this route only saves time.
+    """
+    n = X.shape[0]
+    try:
+        got = polish_ddb(feat, data.ddb(), list(q64), chart, scales, H64)
+    except (TypeError, ValueError, ArithmeticError, ZeroDivisionError):
+        return None
+    if not got.converged:
+        return None
+    q = got.q
+    # J over every box Krawczyk's test tries: the polish's enclosure, over a box that must hold them
+    reach = [(iv_hi(iv.mpf(m) - iv.mpf(r)), iv_lo(iv.mpf(m) + iv.mpf(r))) for m, r in zip(got.box_mid, got.box_rad)]
+    seen = {}
+    enc = krawczyk_balls(_fast_evaluators(feat, chart, data, seen).gradient, q, scales, feat.pd_blocks(), got.J,
+                         reach, H64)
+    if not (enc.success and enc.positive_definite and enc.method == "fast") or "E" not in seen:
+        return None
+    # as narrow as the MPFR route's box (~10^-dps of each parameter's scale): on ill-conditioned data the
+    # centre's error, and with it the box, grows with the condition number; there the MPFR route decides
+    limit = mp.mpf(10) ** (DDB_BOX_DIGITS - dps)
+    if any(hi - lo > 2 * limit * (abs(x) + s) for lo, hi, x, s in zip(enc.lo, enc.hi, q, scales)):
+        return None
+    if feat.verify_minimum(enc.box, chart, data.iv) is not None:
+        return None
+    objective = _decided_string(iv_lo(seen["E"]), iv_hi(seen["E"]), 25)
+    if objective is None:
+        return None
+    rms = _ddb_rms_string(feat, q, chart, data, n)
+    if rms is None:
+        return None
+    # the certified minimiser's best estimate: the box's midpoint (the centre q is ~1e-32 from it)
+    q_mid = [(lo + hi) / 2 for lo, hi in zip(enc.lo, enc.hi)]
+    result = _publish(feat, n, q_mid, chart, enc, c0, digits, dps, _decimal_extent(data.centred, X), rms, objective,
+                      None, None)
+    if result["certified_digits"] < digits:
+        return None
+    trace.extend(got.trace)
+    return result
+
+
+def _decided_string(lo, hi, digits):
+    """mp.nstr(x, digits) for every x in [lo, hi] widened by 2⁻⁽ᵖʳᵉᶜ⁻⁸⁾ relative, or None if it is not one string.
+
+    The widening covers the rounding by which the MPFR route's own value of x
+    may differ from the exact one, so the string is also the one that route prints.
+    """
+    if not (mp.isfinite(lo) and mp.isfinite(hi)) or lo > hi:
+        return None
+    slack = mp.mpf(2) ** (8 - mp.prec)
+    lo = lo - abs(lo) * slack
+    hi = hi + abs(hi) * slack
+    a, b = mp.nstr(lo, digits), mp.nstr(hi, digits)
+    return a if a == b else None
+
+
+def _ddb_rms_string(feat, q, chart, data, n):
+    """The published rms residual (20 digits) from the residuals at q in double-double balls, or None if undecided."""
+    from ..numerics.ddball import DDB, ddb, mid_rad_mpf
+
+    try:
+        res = feat.residuals([ddb(x) for x in q], chart, data.ddb(), DDB)
+        ss = (res**2).sum()
+    except (TypeError, ValueError, ArithmeticError, ZeroDivisionError):
+        return None
+    mid, rad = mid_rad_mpf(ss)
+    with mp.workprec(mp.prec + 20):
+        lo = iv.mpf(mid) - iv.mpf(rad)
+        hi = iv.mpf(mid) + iv.mpf(rad)
+    lo_v, hi_v = iv_lo(lo), iv_hi(hi)
+    if not lo_v > 0:
+        return None
+    r = iv.sqrt(iv.mpf([lo_v, hi_v]) / n)
+    return _decided_string(iv_lo(r), iv_hi(r), 20)
+
+
+def _gm_extent(Xp):
+    """The largest |coordinate| of the centred points as held in the polish's backend (an mpf; 1 if all are 0)."""
+    return to_mp(max(abs(x) for x in Xp.flatten())) or mp.mpf(1)
+
+
+def _decimal_extent(centred, X):
+    """:func:`_gm_extent` without the MPFR points: the exact largest |decimal| rounded to ``mp.prec`` bits.
+
+    Rounding to nearest is monotone and odd, so the largest |x| rounded is the
+    largest of the rounded |x|; its float64 value is the largest float64 |x|,
+    so only the coordinates with that float64 value are compared as decimals.
+    """
+    A = np.abs(X)
+    top = float(np.max(A))
+    rows, cols = np.nonzero(A == top)
+    m = max(abs(centred[i][j]) for i, j in zip(rows, cols))
+    with gm_precision(mp.prec):
+        return to_mp(GM.number(m)) or mp.mpf(1)
 
 
 def _data_record(feat, coordinates) -> dict:
@@ -528,10 +671,18 @@ def _residual_square_sum(feat, q, chart, Xp, Bp):
         return to_mp(sum(r**2 for r in res))
 
 
-def _publish(feat, n, q, chart, enc, c0, digits, dps, Xp, Bp, E_mp, status, message):
-    """Decimal values and verified bounds for the canonical parameters (Xp: the points in Bp)."""
+def _rms_string(feat, q, chart, Xp, Bp, n):
+    """The published rms residual: √(Σ r_i²/n) at q in Bp (Xp: the points in Bp), 20 digits."""
+    return mp.nstr(mp.sqrt(_residual_square_sum(feat, q, chart, Xp, Bp) / n), 20)
+
+
+def _publish(feat, n, q, chart, enc, c0, digits, dps, extent, rms, objective, status, message):
+    """Decimal values and verified bounds for the canonical parameters.
+
+    ``extent`` is the largest |centred coordinate| (an mpf), ``rms`` and
+    ``objective`` the published strings of the rms residual and of E.
+    """
     sig = digits + 6
-    extent = to_mp(max(abs(x) for x in Xp.flatten())) or mp.mpf(1)
     if enc is not None:
         canon_iv = feat.canonical(list(enc.box), chart, IV)
     else:
@@ -562,7 +713,6 @@ def _publish(feat, n, q, chart, enc, c0, digits, dps, Xp, Bp, E_mp, status, mess
         bstr = [bound_string(b) for b in bs]
         values[name] = strs if isinstance(val, list) else strs[0]
         bounds[name] = bstr if isinstance(val, list) else bstr[0]
-    rms = mp.sqrt(_residual_square_sum(feat, q, chart, Xp, Bp) / n)
     certified = min(digs) if enc is not None else 0
     if status is None:
         status = "certified" if certified >= digits else "uncertified"
@@ -577,8 +727,8 @@ def _publish(feat, n, q, chart, enc, c0, digits, dps, Xp, Bp, E_mp, status, mess
         "parameters": values,
         "bounds": bounds,
         "certified_digits": certified,
-        "rms_residual": mp.nstr(rms, 20),
-        "objective": mp.nstr(E_mp, 25),
+        "rms_residual": rms,
+        "objective": objective,
         "working_digits": dps,
         "status": status,
         "message": message,

@@ -21,7 +21,7 @@ from mpmath import mp
 from ..numerics.arith import F64, GM, MP, gm_precision, to_mp
 from ..geometry.base import Chart, Feature
 
-__all__ = ["Step", "FloatSolution", "solve_float", "solve_from", "polish"]
+__all__ = ["Step", "FloatSolution", "BallPolish", "solve_float", "solve_from", "polish", "polish_ddb"]
 
 
 @dataclass(frozen=True)
@@ -240,3 +240,93 @@ def polish(feature: Feature, X_mp, q0, chart: Chart, scales, tol_digits: int, ma
         else:
             E, g, H = _evaluate(feature, q, chart, X_mp, backend, 2)
     return done(False)
+
+
+#: the double-double polish starts only from a float64 solution this close to a zero of F (scaled step);
+#: farther away the MPFR polish, with its line search, takes over
+DDB_START = 1e-10
+#: half-width of the box over which the double-double polish's second evaluation encloses J, relative to
+#: |q_j| + scale_j: wide enough to hold the final centre and Krawczyk's boxes around it (~1e-31 away), narrow
+#: enough that the width it gives J (~κ·2⁻⁷⁰ relative) adds nothing to ‖I − Y J(X)‖ (~κ·10⁻¹⁵ from Y alone)
+DDB_BOX = 2.0**-70
+
+
+@dataclass(frozen=True)
+class BallPolish:
+    """:func:`polish_ddb`'s outcome: the centre q, and J enclosed over the box [mid ± rad] around the step before it."""
+
+    q: list             # mpf, each exactly a double-double
+    converged: bool
+    trace: tuple
+    box_mid: list       # mpf: the iterate at which J was enclosed
+    box_rad: list       # float: the box's half-widths
+    J: object           # p×p balls (a DDBall or an object array of ball scalars) over that box; None if not converged
+
+
+def polish_ddb(feature: Feature, X_ddb, q0, chart: Chart, scales, hessian) -> BallPolish:
+    """Two steps of simplified Newton in double-double balls from the float64 solution ``q0``.
+
+    F is evaluated in :data:`~reference.numerics.ddball.DDB` (about 106 bits,
+    at numpy speed) with Newton's matrix held at its float64 value
+    ``hessian``, as in :func:`polish`'s simplified mode.  From a converged
+    float64 solution (q scaled-accurate to ~1e-16) the first step reaches the
+    rounding noise of F in double-double (~1e-32 relative on well-conditioned
+    data).  The second evaluation takes q as balls of half-width
+    :data:`DDB_BOX`·(|q_j| + scale_j): its midpoints give F at the iterate (the
+    midpoint arithmetic is that of a point), and the same pass encloses J over
+    the whole box, which is what Krawczyk's test needs for every box it tries
+    around the final point — enclosed to ~1e-24 relative instead of the float64
+    intervals' γ_n Σ|·| (~1e-12 at 10⁴ points), so the certificate's box is as
+    narrow as when the centre is polished to the working precision.  Converged
+    when the second step is no larger than the step F's rounding alone could
+    cause; that point is only a centre for Krawczyk's test
+    (:mod:`reference.fitting.certify`), and the caller takes the MPFR route
+    whenever this does not converge or the certificate is not as good.  A
+    formula the balls cannot evaluate (a comparison on a ball) raises
+    TypeError, ValueError or ArithmeticError, which the caller treats the
+    same way.
+    """
+    from ..numerics.ddball import DDB, DDBall, ddb, to_mpf
+
+    H64 = np.asarray(hessian, dtype=float)
+    sc = np.asarray(scales, dtype=float)
+    q = [mp.mpf(float(x)) for x in q0]
+    trace = []
+    failed = BallPolish(q, False, (), q, [], None)
+    try:
+        Hinv = np.linalg.inv(H64)
+    except np.linalg.LinAlgError:
+        return failed
+    if not np.all(np.isfinite(Hinv)):
+        return failed
+    noise = math.inf
+    for it in range(2):
+        q_abs = np.abs(np.array([float(x) for x in q]))
+        if it == 0:
+            balls_q = [ddb(x) for x in q]
+        else:
+            rad = DDB_BOX * (q_abs + sc)
+            balls_q = [DDBall(b.hi, b.lo, np.float64(r)) for b, r in zip((ddb(x) for x in q), rad)]
+        E, F, J = feature.system(balls_q, chart, X_ddb, DDB, 1 if it == 0 else 2)
+        balls = [ddb(f) for f in F]
+        mid = np.array([float(b.hi) for b in balls])
+        s64 = -(Hinv @ mid)
+        if not np.all(np.isfinite(s64)):
+            return failed
+        full = float(np.max(np.abs(s64) / (q_abs + sc)))
+        if it == 0:
+            if not full < DDB_START:
+                return failed
+            # the largest step F's rounding alone could cause (|H⁻¹| times the radii), scaled
+            radii = np.array([float(b.rad) for b in balls])
+            noise = float(np.max((np.abs(Hinv) @ radii) / (q_abs + sc)))
+            if not math.isfinite(noise):
+                return failed
+        else:
+            box_mid, box_rad = q, [float(r) for r in rad]
+        # q + s rounded to a double-double: the centre is then exactly what ddb() evaluates
+        q = [to_mpf(ddb(qi + mp.mpf(float(si)))) for qi, si in zip(q, s64)]
+        trace.append(Step("newton-dd", it, float(ddb(E).hi), full, chart.mode))
+    if not full <= 2 * noise:
+        return BallPolish(q, False, tuple(trace), q, [], None)
+    return BallPolish(q, True, tuple(trace), box_mid, box_rad, J)

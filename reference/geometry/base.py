@@ -43,6 +43,10 @@ from ..errors import InputError
 __all__ = ["Partials", "Feature", "Chart", "CHUNK"]
 
 CHUNK = 4096
+#: backends (by name) whose sums may be taken in any order, because their results are enclosures, and
+#: which pay per element operation (Arb balls in object arrays): :meth:`Feature.point_sums` takes the
+#: gradient by moments in them (the double-double balls are enclosures too, but vectorised: no gain there)
+ENCLOSING_BACKENDS = ("arb",)
 
 
 @dataclass
@@ -360,6 +364,8 @@ class Feature:
         def wcol(w):
             return w[:, None] if _is_array(w) else w
 
+        if order == 1 and self.has_direction and getattr(B, "name", None) in ENCLOSING_BACKENDS:
+            return E, self._gradient_by_moments(nv, u, h, pt, off, B, wsum), None
         Gh, GP = self._block_gradients(nv, u, h, n_pts, off, B)
         g = B.zeros(k)
         if _z(pt.h):
@@ -590,6 +596,41 @@ class Feature:
             for c in range(r):
                 R[r, c] = R[c, r]
         return J, R
+
+    def _gradient_by_moments(self, nv, u, h, pt, off, B, wsum):
+        """Σ_i ∇_v φ_i from weighted sums of the points, without the per-point gradients of h and P.
+
+        With ∇h_i = (−n, u_i) and ∇P_i = (−2(u_i − h_i n), −2 h_i u_i) in (a, n)
+        (:meth:`_block_gradients`), the sums are
+        Σφ_h ∇h + Σφ_P ∇P = (−n Σφ_h − 2 Σφ_P u_i + 2 n Σφ_P h_i,  Σ(φ_h − 2 φ_P h_i) u_i):
+        about a third of the operations of the per-point form.  The same
+        number, summed in another order, so only for the backends whose
+        results are enclosures (:data:`ENCLOSING_BACKENDS`), in which an order
+        changes a radius, never what is enclosed.
+        """
+        d = self.dim
+        k = self.k
+        g = B.zeros(k)
+
+        def wdot(w):                        # Σ_i w_i u_i (a d-vector)
+            return w @ u if _is_array(w) else w * u.sum(axis=0)
+
+        a = nw = None
+        if _z(pt.h):
+            a = -nv * wsum(pt.h)
+            nw = pt.h
+        if _z(pt.P):
+            wPh = pt.P * h
+            t = -2 * wdot(pt.P) + 2 * nv * wsum(wPh)
+            a = t if a is None else a + t
+            nw = -2 * wPh if nw is None else nw - 2 * wPh
+        if a is not None:
+            g[:d] = a
+            g[d:off] = wdot(nw)
+        for j, fe in enumerate(pt.e):
+            if _z(fe):
+                g[off + j] = g[off + j] + wsum(fe)
+        return g
 
     def _block_gradients(self, nv, u, h, n_pts, off, B):
         """The nonzero columns (the first ``off``) of ∇h and ∇P per point; ∇h is None without a direction."""

@@ -30,8 +30,8 @@ extended-precision Newton steps, certificate = Krawczyk's test, covariance =
 ``sensitivity.canonical_covariance``, other = parsing the decimals, publishing
 and the rest), and the relative difference of the two fits' rms residuals (the
 same minimum: float64's ~1e-10 or below).  Stage times are measured by wrapping
-``reference.fitting.fit``'s calls to ``solve_from``, ``polish``, ``krawczyk`` and
-``sensitivity.canonical_covariance``.
+``reference.fitting.fit``'s calls to ``solve_from``, ``polish`` (and ``polish_ddb``), ``krawczyk``
+(and ``krawczyk_balls``) and ``sensitivity.canonical_covariance``.
 
 ``--baseline PATH`` (a checkout of another commit, e.g. ``git worktree add
 /tmp/fit-baseline <commit>``) also runs each row's certified fit with that
@@ -473,6 +473,9 @@ class _StageTimer:
         self.times = dict.fromkeys(STAGES, 0.0)
         self.patches = [(rf, "solve_from", "start"), (rf, "polish", "polish"), (rf, "krawczyk", "certificate"),
                         (rf.sensitivity, "canonical_covariance", "covariance")]
+        # the double-double polish and the certificate centred there (where the checkout has them)
+        self.patches += [(rf, name, stage) for name, stage in (("polish_ddb", "polish"), ("krawczyk_balls", "certificate"))
+                         if hasattr(rf, name)]
 
     def _wrap(self, fn, stage):
         def timed(*a, **k):

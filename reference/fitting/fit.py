@@ -8,7 +8,8 @@ Pipeline (docs/architecture.md; the reference's bound: docs/conventions.md, "The
    solved in float64, and the lowest minimum kept; on ill-conditioned data more
    starts are tried around it, so that a spurious local minimum is not taken;
 3. Newton's method polishes it in mpmath at a working precision well above
-   the target;
+   the target (on well-conditioned data first in double-double balls, to a
+   centre for the certificate: ``_ddb_route``);
 4. Krawczyk's test (:mod:`reference.fitting.certify`) encloses the exact minimiser,
    and the enclosure is mapped to the canonical parameters, whose published
    decimal values carry bounds that include their own rounding;
@@ -586,16 +587,22 @@ def _ddb_route(feat, q64, chart, scales, H64, X, data, digits, dps, c0, trace):
 
 
 def _decided_string(lo, hi, digits):
-    """mp.nstr(x, digits) for every x in [lo, hi] widened by 2⁻⁽ᵖʳᵉᶜ⁻⁸⁾ relative, or None if it is not one string.
+    """mp.nstr(x, digits) for every x in [lo, hi] widened, or None if that is not one string.
 
-    The widening covers the rounding by which the MPFR route's own value of x
-    may differ from the exact one, so the string is also the one that route prints.
+    The MPFR route prints the same quantity as evaluated in MPFR at the
+    working precision, whose rounding error is not bounded, only of the order
+    of an enclosure's width at that precision (the same formulas, the same
+    precision) times a modest factor, or of n ulps for a sum of n terms: the
+    interval is widened by 16 times its own width and 2⁴⁸ ulps of its ends
+    before the two ends are printed, so a decided string is also the one the
+    MPFR route prints.
     """
     if not (mp.isfinite(lo) and mp.isfinite(hi)) or lo > hi:
         return None
-    slack = mp.mpf(2) ** (8 - mp.prec)
-    lo = lo - abs(lo) * slack
-    hi = hi + abs(hi) * slack
+    width = hi - lo
+    slack = mp.mpf(2) ** (48 - mp.prec)
+    lo = lo - 16 * width - abs(lo) * slack
+    hi = hi + 16 * width + abs(hi) * slack
     a, b = mp.nstr(lo, digits), mp.nstr(hi, digits)
     return a if a == b else None
 

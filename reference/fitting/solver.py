@@ -7,8 +7,10 @@ thresholds at the points where no old derivative information is reused
 (seed 001, "Modified Levenberg-Marquardt Algorithm", steps 2 and 5).  The
 polish is Newton's method with the exact Hessian, which converges
 quadratically also on problems with large residuals, where Gauss-Newton would
-be linear.  Every step is kept in a trace, which is evidence for the
-certificate.
+be linear.  On well-conditioned data :func:`polish_ddb` takes two simplified
+Newton steps in double-double balls instead, to a ~32-digit centre for the
+certificate, and encloses J for it on the way.  Every step is kept in a
+trace, which is evidence for the certificate.
 """
 from __future__ import annotations
 

@@ -570,7 +570,7 @@ def _ddb_route(feat, q64, chart, scales, H64, X, data, digits, dps, c0, trace):
         return None
     if feat.verify_minimum(enc.box, chart, data.iv) is not None:
         return None
-    objective = _decided_string(iv_lo(seen["E"]), iv_hi(seen["E"]), 25)
+    objective = _decided_string(iv_lo(seen["E"]), iv_hi(seen["E"]), 25, n)
     if objective is None:
         return None
     rms = _ddb_rms_string(feat, q, chart, data, n)
@@ -586,21 +586,21 @@ def _ddb_route(feat, q64, chart, scales, H64, X, data, digits, dps, c0, trace):
     return result
 
 
-def _decided_string(lo, hi, digits):
+def _decided_string(lo, hi, digits, n):
     """mp.nstr(x, digits) for every x in [lo, hi] widened, or None if that is not one string.
 
-    The MPFR route prints the same quantity as evaluated in MPFR at the
-    working precision, whose rounding error is not bounded, only of the order
-    of an enclosure's width at that precision (the same formulas, the same
-    precision) times a modest factor, or of n ulps for a sum of n terms: the
-    interval is widened by 16 times its own width and 2⁴⁸ ulps of its ends
-    before the two ends are printed, so a decided string is also the one the
-    MPFR route prints.
+    The MPFR route prints the same quantity, a sum of n terms, as evaluated in
+    MPFR at the working precision: its rounding error is at most about n ulps
+    of the sum plus the terms' own errors, which are of the order of an
+    enclosure's width at that precision (the same formulas, the same
+    precision).  The interval is widened by 16 times its own width and 16n
+    ulps of its ends before the two ends are printed, so that a decided string
+    is also the one the MPFR route prints.
     """
     if not (mp.isfinite(lo) and mp.isfinite(hi)) or lo > hi:
         return None
     width = hi - lo
-    slack = mp.mpf(2) ** (48 - mp.prec)
+    slack = 16 * max(n, 1) * mp.mpf(2) ** (-mp.prec)
     lo = lo - 16 * width - abs(lo) * slack
     hi = hi + 16 * width + abs(hi) * slack
     a, b = mp.nstr(lo, digits), mp.nstr(hi, digits)
@@ -624,7 +624,7 @@ def _ddb_rms_string(feat, q, chart, data, n):
     if not lo_v > 0:
         return None
     r = iv.sqrt(iv.mpf([lo_v, hi_v]) / n)
-    return _decided_string(iv_lo(r), iv_hi(r), 20)
+    return _decided_string(iv_lo(r), iv_hi(r), 20, n)
 
 
 def _gm_extent(Xp):

@@ -155,10 +155,19 @@ def test_balls_become_float64_intervals_that_contain_them():
 
 def test_a_string_is_decided_only_when_the_whole_enclosure_prints_it():
     with mp.workdps(40):
-        assert _decided_string(mp.mpf("1.2345678901"), mp.mpf("1.2345678902"), 5) == "1.2346"
-        assert _decided_string(mp.mpf("1.23454999"), mp.mpf("1.23455001"), 5) is None
-        assert _decided_string(mp.mpf("-1e-30"), mp.mpf("1e-30"), 5) is None
-        assert _decided_string(mp.mpf(2), mp.mpf(1), 5) is None
+        assert _decided_string(mp.mpf("1.2345678901"), mp.mpf("1.2345678902"), 5, 100) == "1.2346"
+        assert _decided_string(mp.mpf("1.23454999"), mp.mpf("1.23455001"), 5, 100) is None
+        # the widening: 16 times the width, and 16 ulps per term of the sum
+        assert _decided_string(mp.mpf("1.234549"), mp.mpf("1.2345491"), 5, 100) is None
+        # just below the point where the printed string turns (mpmath's own rounding, found by bisection)
+        a, b = mp.mpf("1.2345"), mp.mpf("1.2346")
+        for _ in range(200):
+            m = (a + b) / 2
+            a, b = (m, b) if mp.nstr(m, 5) == "1.2345" else (a, m)
+        x = a - mp.mpf(10) ** -37
+        assert _decided_string(x, x, 5, 1) == "1.2345" and _decided_string(x, x, 5, 10**6) is None
+        assert _decided_string(mp.mpf("-1e-30"), mp.mpf("1e-30"), 5, 100) is None
+        assert _decided_string(mp.mpf(2), mp.mpf(1), 5, 100) is None
 
 
 def test_the_ball_test_says_when_it_cannot_decide():

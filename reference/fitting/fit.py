@@ -44,6 +44,10 @@ SIMPLIFIED_NEWTON_CONDITION = 1e10
 #: the double-double route's certificate is used only when every half-width of its box is within
 #: 10^(this − working digits) of the parameter's scale (the MPFR route's boxes: 10^(1−dps) to 10^(2−dps))
 DDB_BOX_DIGITS = 4
+#: and only when no bound owes more than this fraction to the box's width: a bound is |string − box| rounded up
+#: to 2 digits, so a box as wide as the MPFR route's within a factor of a few changes its string with
+#: probability below ~100× this (a parameter the data fix exactly has a bound that is all box: MPFR route)
+DDB_BOX_SHARE = 1e-7
 
 STATUS_MESSAGES = {
     "certified": "the minimiser is enclosed and every parameter carries a verified bound",
@@ -520,6 +524,8 @@ def _polish_and_certify(feat, q64, chart, scales, X, data, digits, cond, c0, tra
                 dps += 20
     finally:
         iv.prec = saved_iv
+    if result is not None:
+        result.pop("box_share", None)
     return ("ok", result)
 
 
@@ -580,7 +586,9 @@ def _ddb_route(feat, q64, chart, scales, H64, X, data, digits, dps, c0, trace):
     q_mid = [(lo + hi) / 2 for lo, hi in zip(enc.lo, enc.hi)]
     result = _publish(feat, n, q_mid, chart, enc, c0, digits, dps, _decimal_extent(data.centred, X), rms, objective,
                       None, None)
-    if result["certified_digits"] < digits:
+    # a bound that the box's own width sets (a parameter the data fix exactly, whose string is its value)
+    # is the box's width printed: only the MPFR route's box prints the MPFR route's bound
+    if result.pop("box_share") > DDB_BOX_SHARE or result["certified_digits"] < digits:
         return None
     trace.extend(got.trace)
     return result
@@ -696,6 +704,7 @@ def _publish(feat, n, q, chart, enc, c0, digits, dps, extent, rms, objective, st
         canon_iv = feat.canonical([iv.mpf(x) for x in q], chart, IV)
     positions = feat.position_entries
     values, bounds, digs = {}, {}, []
+    share = mp.mpf(0)       # the largest half-width of a canonical interval, as a fraction of its bound
     for name, val in canon_iv.items():
         vec = val if isinstance(val, list) else [val]
         if name in positions:
@@ -715,6 +724,8 @@ def _publish(feat, n, q, chart, enc, c0, digits, dps, extent, rms, objective, st
         for s, x in zip(strs, vec):
             diff = iv.mpf(s) - x
             bs.append(max(abs(iv_lo(diff)), abs(iv_hi(diff))))
+            half = (iv_hi(x) - iv_lo(x)) / 2
+            share = max(share, half / bs[-1] if bs[-1] > 0 else (mp.inf if half > 0 else 0))
         worst = max(bs)
         digs.append(int(math.floor(float(mp.log10(scale / worst)))) if worst > 0 else sig)
         bstr = [bound_string(b) for b in bs]
@@ -741,4 +752,5 @@ def _publish(feat, n, q, chart, enc, c0, digits, dps, extent, rms, objective, st
         "message": message,
         "q": q,
         "certificate": enc.method if enc is not None else None,
+        "box_share": share,
     }

@@ -67,6 +67,16 @@ def test_an_ill_conditioned_fit_keeps_the_mpfr_route(monkeypatch):
     assert {k: res.to_dict()[k] for k in PUBLISHED} == {k: doc["reference"][k] for k in PUBLISHED}
 
 
+def test_a_bound_that_is_the_box_width_keeps_the_mpfr_route(monkeypatch):
+    # the normal is exactly (1, 0, 0): its strings are exact, its bounds are the box's half-widths (2.8e-50),
+    # which only the MPFR route's own box prints (the double-double one is as narrow, not the same)
+    doc = _dataset("circle3d-lower-008")
+    taken = _spy_route(monkeypatch)
+    res = fit(doc["feature"], doc["points"], criterion=doc["criterion"])
+    assert taken == [False]
+    assert res.to_dict()["bounds"] == doc["reference"]["bounds"]
+
+
 def test_a_polish_that_does_not_settle_falls_back_to_the_same_result(monkeypatch):
     doc = _dataset("cylinder-lower-003")
     fast = fit(doc["feature"], doc["points"]).to_dict()

@@ -41,6 +41,10 @@ __all__ = ["FitResult", "fit", "prepare_points", "STATUS_MESSAGES"]
 # value (each step then gains at least ~5 digits; see reference.fitting.solver.polish)
 SIMPLIFIED_NEWTON_CONDITION = 1e10
 
+#: the double-double route is tried below this scaled condition number: above it the two steps stop short of
+#: their noise (the second step is ~κu times the first) and the route would only cost time (it took every
+#: committed dataset up to 1.2e3, none from 4.9e5)
+DDB_CONDITION = 1e5
 #: the double-double route's certificate is used only when every half-width of its box is within
 #: 10^(this − working digits) of the parameter's scale (the MPFR route's boxes: 10^(1−dps) to 10^(2−dps))
 DDB_BOX_DIGITS = 4
@@ -466,7 +470,7 @@ def _polish_and_certify(feat, q64, chart, scales, X, data, digits, cond, c0, tra
     fast = feat.fast_intervals
     Bp = GM if fast else MP
     # well-conditioned data whose formulas run on balls: first the double-double centre (_ddb_route)
-    ddb_first = fast and feat.ball_covariance and H64 is not None
+    ddb_first = fast and feat.ball_covariance and H64 is not None and cond < DDB_CONDITION
     try:
         for attempt in range(3):
             with mp.workdps(dps):

@@ -58,12 +58,12 @@ def test_the_double_double_route_publishes_the_committed_reference(monkeypatch, 
 
 
 def test_an_ill_conditioned_fit_keeps_the_mpfr_route(monkeypatch):
-    # scaled condition 1.4e9: the double-double polish stops at its noise far from the working
-    # precision, so the route refuses and the MPFR polish publishes as before
+    # scaled condition 1.4e9: two double-double steps would stop far from the working precision,
+    # so the route is not tried, and the MPFR polish publishes as before
     doc = _dataset("cone-higher-006")
     taken = _spy_route(monkeypatch)
     res = fit(doc["feature"], doc["points"], criterion=doc["criterion"])
-    assert taken == [False]
+    assert taken == []
     assert {k: res.to_dict()[k] for k in PUBLISHED} == {k: doc["reference"][k] for k in PUBLISHED}
 
 

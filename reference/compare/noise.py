@@ -159,7 +159,7 @@ def noise_comparison(feature: str, reference: dict, Rm: dict, Tm: dict, values: 
         u = None
         if feature not in feats and points is not None:
             if propagated is None:
-                propagated = propagated_uncertainties(feature, names, M, Rm, Tm, points)
+                propagated = propagated_uncertainties(feature, names, M, Rm, Tm, points, values=values)
             u = propagated.get(name)
         elif feature in feats:
             if name == "separation":

@@ -82,3 +82,30 @@ def test_every_measure_has_a_noise_uncertainty_and_the_largest_ratio_is_the_larg
         assert m["deviation_to_noise"] is not None, k
         ratios.append(float(m["deviation_to_noise"]))
     assert float(doc["measurement_noise"]["largest_ratio"]) == pytest.approx(max(ratios), rel=1e-2)
+
+
+@pytest.mark.parametrize("name", FEATURES)
+@pytest.mark.parametrize("size", ["1e-13", "1e-4"])
+def test_float64_sigma_points_give_the_mpmath_sums_digits(name, size):
+    """The sigma points evaluated at once in float64 (propagate._propagated_f64) are taken for a float64-sized and a
+    noise-sized deviation, and agree with the 20-digit mpmath sums far below the three digits the report prints."""
+    from reference.compare import propagate as PR
+
+    ds = _load(name)
+    feature = ds["feature"]
+    with mp.workdps(20):
+        P = prepare(feature, ds["points"])
+        R = parse_reference(feature, ds["reference"])
+        T = parse_submission(feature, _shifted(ds, mp.mpf(size)))
+        B = M.Arith(mp)
+        Rm, Tm = M.geometry(R, B, P.c0, False), M.geometry(T, B, P.c0, False)
+        names, cov = _matrix(ds["reference"]["covariance"])
+        propagated_uncertainties(feature, names, cov, Rm, Tm, P)       # the reference's side, memoised
+        ref = next(v for k, v in P._memo.items() if k[0] == "propagation")
+        fast = PR._propagated(feature, Rm, Tm, ref)
+        slow = PR._propagated_mp(feature, Rm, Tm, ref)
+        assert PR._propagated_f64(feature, Tm, ref) is not None
+    assert set(fast) == set(slow)
+    for k in slow:
+        assert slow[k] > 0, k
+        assert abs(fast[k] - slow[k]) <= mp.mpf("1e-8") * slow[k], (k, fast[k], slow[k])

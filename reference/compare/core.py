@@ -29,6 +29,7 @@ from . import ndim as ND
 from .assess import deviation_kind
 from .explain import dominant_source, why_undecided
 from .noise import noise_comparison
+from .interval import GIV_CONTEXT, giv_points
 from .points import PreparedPoints, prepare
 from .submission import CANONICAL, FEATURE_SPECS, parse_reference, parse_submission
 from .uncertainty import UNDECIDED, decide, enclosure_bound, overall, standard_uncertainty
@@ -324,7 +325,8 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
 
 
 def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, reference, measures_only=False):
-    B, I = M.Arith(mp), M.Arith(iv)
+    # the enclosures in mpmath.iv's arithmetic on MPFR numbers (.interval): the same endpoints, faster
+    B, I = M.Arith(mp), M.Arith(GIV_CONTEXT)
     c0 = P.c0
     origin = [-mp.mpf(str(c)) for c in c0]    # the data frame's origin (a scanner's position), centred
     # the reference's side is the same for every submission on these points: made once
@@ -332,7 +334,9 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
     Rm, Rbox, Rpt = P._memoised(
         ("reference-geometry",) + rkey,
         lambda: (M.geometry(R, B, c0, False), M.geometry(R, I, c0, True), M.geometry(R, I, c0, False)))
-    Tm, Tbox, Tpt = M.geometry(T, B, c0, False), M.geometry(T, I, c0, True), M.geometry(T, I, c0, False)
+    conversions = {}        # the submission's numbers converted once for all its geometries (measures.geometry)
+    Tm, Tbox, Tpt = (M.geometry(T, B, c0, False, conversions), M.geometry(T, I, c0, True, conversions),
+                     M.geometry(T, I, c0, False, conversions))
     if exhaustive:
         pts, ipts = P.mp_points(), (P.iv_points(range(P.n)) if P.coordinates == "cartesian" else [])
         values = M.measures(feature, Rm, Tm, pts, B)
@@ -358,7 +362,7 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
                  for n, h in T.halfwidths.items()}
         if not any(x > 0 for x in (alone[pname] if isinstance(alone[pname], list) else [alone[pname]])):
             continue
-        Tj = M.geometry(replace(T, halfwidths=alone), I, c0, True)
+        Tj = M.geometry(replace(T, halfwidths=alone), I, c0, True, conversions)
         if exhaustive:
             only = M.measures(feature, Rpt, Tj, ipts, I)
         else:
@@ -487,8 +491,8 @@ def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None, referen
 
     if kind == "centre":
         return M.measures(feature, Rg, Tg, [], B)
-    pts_of = P.iv_points if B.interval else P.mp_points
-    I_ = M.Arith(iv)
+    pts_of = (lambda idx: giv_points(P, idx)) if B.interval else P.mp_points
+    I_ = M.Arith(GIV_CONTEXT)
     cap = S.MAX_EXACT
     if kind == "axis":
         def ends(attempt):

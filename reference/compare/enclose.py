@@ -35,17 +35,32 @@ from __future__ import annotations
 from mpmath import iv
 
 from ..numerics.arith import iv_hi, iv_lo
+from .interval import GIV, GIV_CONTEXT, from_mpf
 
 __all__ = ["unit_box", "axial_offset", "intersect"]
 
 
+def _interval(lo, hi, like):
+    """The interval [lo, hi] of two mpf (exact endpoints, as ``iv.mpf([lo, hi])`` takes them), a
+    :class:`.interval.GIV` when ``like`` is one."""
+    if isinstance(like, GIV):
+        assert lo <= hi, "endpoints must be properly ordered"
+        return GIV(from_mpf(lo), from_mpf(hi))
+    return iv.mpf([lo, hi])
+
+
+def _sqrt(x):
+    return GIV_CONTEXT.sqrt(x) if isinstance(x, GIV) else iv.sqrt(x)
+
+
 def intersect(a, b):
     """The intersection of two enclosures of the same quantity (both hold, so it does)."""
-    return iv.mpf([max(iv_lo(a), iv_lo(b)), min(iv_hi(a), iv_hi(b))])
+    return _interval(max(iv_lo(a), iv_lo(b)), min(iv_hi(a), iv_hi(b)), a)
 
 
 def _half(box, mid):
-    return max(abs(iv_lo(box - mid)), abs(iv_hi(box - mid)))
+    d = box - mid
+    return max(abs(iv_lo(d)), abs(iv_hi(d)))
 
 
 def axial_offset(w_box: list, w0: list, n_box: list, n0: list):
@@ -65,7 +80,7 @@ def axial_offset(w_box: list, w0: list, n_box: list, n0: list):
         norm2 = norm2 + x
     if not iv_lo(norm2) > 0:
         return None
-    norm = iv.sqrt(norm2)
+    norm = _sqrt(norm2)
     cube = norm2 * norm
     c2 = n0[0] ** 2
     for x in n0[1:]:
@@ -73,11 +88,11 @@ def axial_offset(w_box: list, w0: list, n_box: list, n0: list):
     acc = n0[0] * w0[0]
     for a, b in zip(n0[1:], w0[1:]):
         acc = acc + a * b
-    acc = acc / iv.sqrt(c2)
+    acc = acc / _sqrt(c2)
     for i in range(dim):
         hw, hn = _half(w_box[i], w0[i]), _half(n_box[i], n0[i])
         if hw > 0:
-            acc = acc + (n_box[i] / norm) * iv.mpf([-hw, hw])
+            acc = acc + (n_box[i] / norm) * _interval(-hw, hw, norm)
         if hn > 0:
             others = [k for k in range(dim) if k != i]
             s_sq = sq[others[0]]
@@ -85,7 +100,7 @@ def axial_offset(w_box: list, w0: list, n_box: list, n0: list):
             for k in others[1:]:
                 s_sq = s_sq + sq[k]
                 s_nw = s_nw + n_box[k] * w_box[k]
-            acc = acc + ((w_box[i] * s_sq - n_box[i] * s_nw) / cube) * iv.mpf([-hn, hn])
+            acc = acc + ((w_box[i] * s_sq - n_box[i] * s_nw) / cube) * _interval(-hn, hn, cube)
     return acc
 
 
@@ -97,17 +112,18 @@ def unit_box(n0: list, box: list) -> list:
         norm2 = norm2 + s
     if not iv_lo(norm2) > 0:
         return list(box)
-    cube = norm2 * iv.sqrt(norm2)          # ‖n‖³ over the box
+    cube = norm2 * _sqrt(norm2)          # ‖n‖³ over the box
     c2 = n0[0] ** 2
     for x in n0[1:]:
         c2 = c2 + x**2
-    c_norm = iv.sqrt(c2)
+    c_norm = _sqrt(c2)
     out = []
     dim = len(box)
+    hs = [_half(box[j], n0[j]) for j in range(dim)]
     for i in range(dim):
         acc = n0[i] / c_norm
         for j in range(dim):
-            h = max(abs(iv_lo(box[j] - n0[j])), abs(iv_hi(box[j] - n0[j])))
+            h = hs[j]
             if h == 0:
                 continue
             if i == j:
@@ -117,9 +133,9 @@ def unit_box(n0: list, box: list) -> list:
                     num = num + s
             else:
                 num = -(box[i] * box[j])
-            acc = acc + (num / cube) * iv.mpf([-h, h])
+            acc = acc + (num / cube) * _interval(-h, h, cube)
         # the naive quotient is an enclosure too, and the tighter one where the components are alike (the mean-value
         # form sums |J_ij| h_j over every j): both hold, so their intersection does
-        naive = box[i] / iv.sqrt(norm2)
-        out.append(iv.mpf([max(iv_lo(acc), iv_lo(naive)), min(iv_hi(acc), iv_hi(naive))]))
+        naive = box[i] / _sqrt(norm2)
+        out.append(_interval(max(iv_lo(acc), iv_lo(naive)), min(iv_hi(acc), iv_hi(naive)), naive))
     return out

@@ -48,6 +48,7 @@ from __future__ import annotations
 
 from decimal import Decimal, localcontext
 
+import gmpy2
 import mpmath
 import numpy as np
 from mpmath import mp
@@ -390,7 +391,18 @@ class DDArith(VectorAlgebra):
 def ball(x) -> tuple[float, float]:
     """Float64 midpoint m and radius r with the interval (or number) x inside [m − r, m + r]."""
     from ..numerics.arith import iv_hi, iv_lo
+    from .interval import GIV, midpoint_float
 
+    if type(x) is GIV:
+        # the same floats from its MPFR endpoints: each rounded to nearest, the midpoint at mp.prec first
+        lo, hi = x.lo, x.hi
+        if not (gmpy2.is_finite(lo) and gmpy2.is_finite(hi)):
+            return 0.0, np.inf
+        flo = np.nextafter(float(lo), -np.inf)
+        fhi = np.nextafter(float(hi), np.inf)
+        m = midpoint_float(lo, hi, mp.prec)
+        r = np.nextafter(max(fhi - m, m - flo), np.inf)
+        return m, float(r * _INFL + _TINY)
     lo, hi = iv_lo(x), iv_hi(x)
     if not (mpmath.isfinite(lo) and mpmath.isfinite(hi)):
         return 0.0, np.inf

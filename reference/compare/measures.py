@@ -55,6 +55,7 @@ from ..numerics.arith import iv_hi, iv_lo
 from ..errors import InputError
 from ..numerics.numbers import shown
 from .enclose import axial_offset, intersect, unit_box
+from .interval import GIV, GIV_CONTEXT, giv
 
 __all__ = ["Arith", "MEASURES", "LENGTH", "ANGLE", "geometry", "measures", "distances", "objective", "polar_points",
            "centred_points", "axial_positions", "axis_separation", "plane_separations", "plane_feet",
@@ -111,11 +112,16 @@ class VectorAlgebra:
 
 
 class Arith(VectorAlgebra):
-    """mpmath floating point or interval arithmetic behind one small interface."""
+    """mpmath floating point or interval arithmetic behind one small interface.
+
+    ``ctx`` is ``mpmath.mp``, ``mpmath.iv``, or :data:`.interval.GIV_CONTEXT` (``mpmath.iv``'s arithmetic, the
+    same endpoints, on MPFR numbers: what the comparison uses for its enclosures).
+    """
 
     def __init__(self, ctx):
         self.ctx = ctx
-        self.interval = ctx is iv
+        self.interval = ctx is iv or getattr(ctx, "interval", False) is True
+        self.fast = ctx is GIV_CONTEXT
 
     def num(self, d) -> object:
         """An exact decimal: rounded to nearest (mp) or enclosed (iv)."""
@@ -161,12 +167,18 @@ class Arith(VectorAlgebra):
         xs = list(xs)
         if not self.interval:
             return max(xs)
+        if self.fast:       # the same exact endpoints as below
+            gs = [giv(x) for x in xs]
+            return GIV(max(g.lo for g in gs), max(g.hi for g in gs))
         return iv.mpf([max(iv_lo(x) for x in xs), max(iv_hi(x) for x in xs)])
 
     def min(self, xs):
         xs = list(xs)
         if not self.interval:
             return min(xs)
+        if self.fast:
+            gs = [giv(x) for x in xs]
+            return GIV(min(g.lo for g in gs), min(g.hi for g in gs))
         return iv.mpf([min(iv_lo(x) for x in xs), min(iv_hi(x) for x in xs)])
 
 
@@ -183,7 +195,7 @@ def _sub(u, v):
 
 
 
-def geometry(parsed, B: Arith, c0, boxed: bool) -> dict:
+def geometry(parsed, B: Arith, c0, boxed: bool, memo: dict | None = None) -> dict:
     """The feature's geometry in the centred frame, from parsed parameters.
 
     Returns ``pos`` (centre or axis point), ``dir`` (direction or normal, any
@@ -196,19 +208,33 @@ def geometry(parsed, B: Arith, c0, boxed: bool) -> dict:
     its unit vector over the box (:func:`.enclose.unit_box`, a mean-value
     form), which every measure may use for it since they depend on a
     direction only through its unit vector.
+
+    ``memo``: a dict kept for the geometries of one comparison, in which each written number's conversion (and a
+    direction's unit-vector enclosure) is made once for all of them; the same operations on the same numbers.
     """
     v, hw = parsed.values, parsed.halfwidths
+    kind = (B.interval, getattr(B, "fast", False))
+
+    def conv(x, h, shift=None):
+        """B.box(x − shift, h), i.e. B.num(x − shift) for h = 0."""
+        key = (kind, x, h, shift)
+        if memo is not None:
+            hit = memo.get(key)
+            if hit is not None:
+                return hit
+        if shift is not None:
+            x = _exact_sub(x, shift)
+        out = B.box(x, h) if h else B.num(x)
+        if memo is not None:
+            memo[key] = out
+        return out
 
     def get(name, shift=None):
         val, h = v[name], hw[name]
         if isinstance(val, list):
-            out = []
-            for i, (x, hx) in enumerate(zip(val, h)):
-                if shift is not None:
-                    x = _exact_sub(x, shift[i])
-                out.append(B.box(x, hx) if boxed else B.num(x))
-            return out
-        return B.box(val, h) if boxed else B.num(val)
+            return [conv(x, hx if boxed else 0, None if shift is None else shift[i])
+                    for i, (x, hx) in enumerate(zip(val, h))]
+        return conv(val, h if boxed else 0)
 
     g = {"dir": None, "r": None, "rminor": None, "half": None}
     names = set(parsed.names)
@@ -221,12 +247,18 @@ def geometry(parsed, B: Arith, c0, boxed: bool) -> dict:
             if boxed and B.interval:
                 # the written axis (thin) and the raw box of the direction, for mean-value forms (enclose.py)
                 pos_name = next(p for p in ("center", "point", "apex") if p in names)
-                g["mvf"] = {"pos0": [B.num(_exact_sub(x, c)) for x, c in zip(v[pos_name], c0)],
-                            "dir0": [B.num(x) for x in v[d]], "dir_box": list(g["dir"])}
+                g["mvf"] = {"pos0": [conv(x, 0, c) for x, c in zip(v[pos_name], c0)],
+                            "dir0": [conv(x, 0) for x in v[d]], "dir_box": list(g["dir"])}
             if boxed and B.interval and _anisotropic(hw[d]):
                 # the unit vector's mean-value enclosure: the components' correlation through the norm is kept
                 # (a box alike in every component loses nothing to it, and its raw intervals are as tight)
-                g["dir"] = unit_box([B.num(x) for x in v[d]], g["dir"])
+                key = ("unit-box", kind, tuple(v[d]), tuple(hw[d]))
+                hit = None if memo is None else memo.get(key)
+                if hit is None:
+                    hit = unit_box([conv(x, 0) for x in v[d]], g["dir"])
+                    if memo is not None:
+                        memo[key] = hit
+                g["dir"] = list(hit)
     if "apex_angle_deg" in names:
         g["half"] = get("apex_angle_deg") * B.pi / 360
     if "radius" in names:

@@ -106,8 +106,10 @@ class PreparedPoints:
         return self._memoised(("arb-polar",), make)
 
     def centroid(self, B):
-        """The exact centroid of the centred points in ``B``'s arithmetic (enclosed in intervals)."""
-        return [B.num(s) / self.n for s in self.sums]
+        """The exact centroid of the centred points in ``B``'s arithmetic (enclosed in intervals); made once per
+        arithmetic and precision."""
+        key = ("centroid", B.interval, getattr(B, "fast", False), B.ctx.prec)
+        return list(self._memoised(key, lambda: [B.num(s) / self.n for s in self.sums]))
 
 
 def _polar(rows, ctx):

@@ -47,9 +47,9 @@ N. J. Higham, *Accuracy and Stability of Numerical Algorithms*, 2nd ed., SIAM
 from __future__ import annotations
 
 import numpy as np
-from mpmath import iv
 
 from .fast import _INFL, _TINY, ball, gamma
+from .interval import GIV_CONTEXT
 
 __all__ = ["MAX_EXACT", "Screen", "axial", "plane", "plane_reference"]
 
@@ -115,7 +115,7 @@ def axial(P, R: dict) -> Screen:
     """The axial positions t_i = (p_i − a_R)·n̂_R, over R's box (an ``mpmath.iv`` geometry)."""
     from .measures import Arith
 
-    I = Arith(iv)
+    I = Arith(GIV_CONTEXT)
     n = I.unit(R["dir"])
     k = I.dot(R["pos"], n)
     mv, rv = _balls(n)
@@ -127,7 +127,7 @@ def plane_reference(R: dict) -> tuple:
     """(n̂_R, a_R·n̂_R) over R's box: what :func:`plane` needs of the reference alone."""
     from .measures import Arith
 
-    I = Arith(iv)
+    I = Arith(GIV_CONTEXT)
     nR = I.unit(R["dir"])
     return nR, I.dot(R["pos"], nR)
 
@@ -145,7 +145,7 @@ def plane(P, R: dict, T: dict, reference=None) -> tuple[Screen, list, object, ob
     """
     from .measures import Arith
 
-    I = Arith(iv)
+    I = Arith(GIV_CONTEXT)
     nR, kR = plane_reference(R) if reference is None else reference
     nT = T["dir"]
     den = I.dot(nR, nT)

@@ -160,8 +160,36 @@ def _value_string(v, bound) -> str:
     if not mp.isfinite(bound) or bound == 0:
         n = 3 if not mp.isfinite(bound) else 40
     else:
-        n = int(math.ceil(float(mp.log10(abs(v) / bound)))) + 2
+        n = _ceil_log10(abs(v) / bound) + 2
     return mp.nstr(v, max(3, min(n, 40)), min_fixed=-4, max_fixed=6)
+
+
+def _ceil_log10(x) -> int:
+    """ceil(float(mp.log10(x))) for a positive mpf x: in float64 when that is more than 1e-9 from an integer."""
+    f = float(x)
+    if 1e-300 < f < 1e300:
+        lf = math.log10(f)
+        if abs(lf - round(lf)) > 1e-9:
+            return int(math.ceil(lf))
+    return int(math.ceil(float(mp.log10(x))))
+
+
+def _lre_string(err, scale, cap) -> str:
+    """f"{float(max(min(cap, −log10(err/scale)), 0)):.1f}" for err > 0 (the digits of agreement), the logarithm in
+    float64 when it is more than 1e-9 from the cap and from 0 and its first decimal more than 1e-6 from a rounding
+    boundary (float64's own error in it is ~1e-15), else in mpmath."""
+    f = float(err / scale)
+    if 1e-300 < f < 1e300:
+        y = -math.log10(f)
+        c = float(cap)
+        if c - y > 1e-9 and abs(y) > 1e-9:
+            t = y * 10
+            if abs((t - math.floor(t)) - 0.5) > 1e-6:
+                return f"{max(y, 0.0):.1f}"
+        elif y - c > 1e-9:
+            return f"{float(max(cap, 0)):.1f}"
+    lre = min(cap, -mp.log10(err / scale))
+    return f"{float(max(lre, 0)):.1f}"
 
 
 def _mpe(x, what):
@@ -863,8 +891,7 @@ def _digits(ref_side, normalised) -> dict:
         lres = []
         for tj, rj, cap in zip(ts, rs, caps):
             err = abs(tj - rj)
-            lre = cap if err == 0 else min(cap, -mp.log10(err / scale))
-            lres.append(f"{float(max(lre, 0)):.1f}")
+            lres.append(f"{float(max(cap, 0)):.1f}" if err == 0 else _lre_string(err, scale, cap))
         out[name] = lres if vec else lres[0]
     return out
 

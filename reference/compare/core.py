@@ -29,6 +29,7 @@ from . import ndim as ND
 from .assess import deviation_kind
 from .explain import dominant_source, why_undecided
 from .noise import noise_comparison
+from .interval import GIV_CONTEXT, giv_points
 from .points import PreparedPoints, prepare
 from .submission import CANONICAL, FEATURE_SPECS, parse_reference, parse_submission
 from .uncertainty import UNDECIDED, decide, enclosure_bound, overall, standard_uncertainty
@@ -159,8 +160,36 @@ def _value_string(v, bound) -> str:
     if not mp.isfinite(bound) or bound == 0:
         n = 3 if not mp.isfinite(bound) else 40
     else:
-        n = int(math.ceil(float(mp.log10(abs(v) / bound)))) + 2
+        n = _ceil_log10(abs(v) / bound) + 2
     return mp.nstr(v, max(3, min(n, 40)), min_fixed=-4, max_fixed=6)
+
+
+def _ceil_log10(x) -> int:
+    """ceil(float(mp.log10(x))) for a positive mpf x: in float64 when that is more than 1e-9 from an integer."""
+    f = float(x)
+    if 1e-300 < f < 1e300:
+        lf = math.log10(f)
+        if abs(lf - round(lf)) > 1e-9:
+            return int(math.ceil(lf))
+    return int(math.ceil(float(mp.log10(x))))
+
+
+def _lre_string(err, scale, cap) -> str:
+    """f"{float(max(min(cap, −log10(err/scale)), 0)):.1f}" for err > 0 (the digits of agreement), the logarithm in
+    float64 when it is more than 1e-9 from the cap and from 0 and its first decimal more than 1e-6 from a rounding
+    boundary (float64's own error in it is ~1e-15), else in mpmath."""
+    f = float(err / scale)
+    if 1e-300 < f < 1e300:
+        y = -math.log10(f)
+        c = float(cap)
+        if c - y > 1e-9 and abs(y) > 1e-9:
+            t = y * 10
+            if abs((t - math.floor(t)) - 0.5) > 1e-6:
+                return f"{max(y, 0.0):.1f}"
+        elif y - c > 1e-9:
+            return f"{float(max(cap, 0)):.1f}"
+    lre = min(cap, -mp.log10(err / scale))
+    return f"{float(max(lre, 0)):.1f}"
 
 
 def _mpe(x, what):
@@ -324,7 +353,8 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
 
 
 def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, reference, measures_only=False):
-    B, I = M.Arith(mp), M.Arith(iv)
+    # the enclosures in mpmath.iv's arithmetic on MPFR numbers (.interval): the same endpoints, faster
+    B, I = M.Arith(mp), M.Arith(GIV_CONTEXT)
     c0 = P.c0
     origin = [-mp.mpf(str(c)) for c in c0]    # the data frame's origin (a scanner's position), centred
     # the reference's side is the same for every submission on these points: made once
@@ -332,7 +362,9 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
     Rm, Rbox, Rpt = P._memoised(
         ("reference-geometry",) + rkey,
         lambda: (M.geometry(R, B, c0, False), M.geometry(R, I, c0, True), M.geometry(R, I, c0, False)))
-    Tm, Tbox, Tpt = M.geometry(T, B, c0, False), M.geometry(T, I, c0, True), M.geometry(T, I, c0, False)
+    conversions = {}        # the submission's numbers converted once for all its geometries (measures.geometry)
+    Tm, Tbox, Tpt = (M.geometry(T, B, c0, False, conversions), M.geometry(T, I, c0, True, conversions),
+                     M.geometry(T, I, c0, False, conversions))
     if exhaustive:
         pts, ipts = P.mp_points(), (P.iv_points(range(P.n)) if P.coordinates == "cartesian" else [])
         values = M.measures(feature, Rm, Tm, pts, B)
@@ -358,7 +390,7 @@ def _compare(feature, criterion, units, R, T, P, mpes, k, status, exhaustive, re
                  for n, h in T.halfwidths.items()}
         if not any(x > 0 for x in (alone[pname] if isinstance(alone[pname], list) else [alone[pname]])):
             continue
-        Tj = M.geometry(replace(T, halfwidths=alone), I, c0, True)
+        Tj = M.geometry(replace(T, halfwidths=alone), I, c0, True, conversions)
         if exhaustive:
             only = M.measures(feature, Rpt, Tj, ipts, I)
         else:
@@ -487,8 +519,8 @@ def _screened_measures(feature, P, Rg, Tg, B, Rs, Ts, screens, tol=None, referen
 
     if kind == "centre":
         return M.measures(feature, Rg, Tg, [], B)
-    pts_of = P.iv_points if B.interval else P.mp_points
-    I_ = M.Arith(iv)
+    pts_of = (lambda idx: giv_points(P, idx)) if B.interval else P.mp_points
+    I_ = M.Arith(GIV_CONTEXT)
     cap = S.MAX_EXACT
     if kind == "axis":
         def ends(attempt):
@@ -859,8 +891,7 @@ def _digits(ref_side, normalised) -> dict:
         lres = []
         for tj, rj, cap in zip(ts, rs, caps):
             err = abs(tj - rj)
-            lre = cap if err == 0 else min(cap, -mp.log10(err / scale))
-            lres.append(f"{float(max(lre, 0)):.1f}")
+            lres.append(f"{float(max(cap, 0)):.1f}" if err == 0 else _lre_string(err, scale, cap))
         out[name] = lres if vec else lres[0]
     return out
 

@@ -6,7 +6,7 @@ sentence and exits with status 2.
 """
 from __future__ import annotations
 
-__all__ = ["FitrefError", "InputError", "DegenerateDataError", "UnknownFeatureError", "NotFoundError",
+__all__ = ["a_or_an", "FitrefError", "InputError", "DegenerateDataError", "UnknownFeatureError", "NotFoundError",
            "GenerationError", "CertificationError"]
 
 
@@ -36,3 +36,9 @@ class GenerationError(FitrefError):
 
 class CertificationError(FitrefError):
     """A candidate optimum was found but its optimality conditions could not be proven."""
+
+
+def a_or_an(noun) -> str:
+    """``noun`` with its indefinite article, for the sentences errors carry ("an ellipse", "a sphere")."""
+    noun = str(noun)
+    return ("an " if noun[:1].lower() in "aeiou" else "a ") + noun

@@ -82,6 +82,8 @@ OBJECTIVE_TEXT = {
     "height": "Σ h², h the vertical offset along the last coordinate",
     "squared_lengths": "Σ (|X − C|² − r²)²",
     "quadratic_coefficients": "Σ (f·w)² / |f|², w = (1, Y, |Y|²) about the mean",
+    # scored by reference.compare.quadric; named here with the other criteria's objectives
+    "quadratic_form": "Σ [(x − c)ᵀ A (x − c) − 1]², A = Σ u uᵀ / (a² |u|²) over the principal axes",
 }
 
 #: the warning of the orthogonal comparison about Σd², which does not concern these criteria

@@ -14,7 +14,7 @@ import mpmath
 import numpy as np
 
 from ..numerics.arith import exclusive_precision, iv_hi, iv_lo
-from ..errors import InputError, UnknownFeatureError
+from ..errors import InputError, UnknownFeatureError, a_or_an
 from ..geometry import CONTACT_PAIRS
 from ..numerics.numbers import bound_string, to_decimal
 from . import fast as F
@@ -324,9 +324,9 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
                                coordinates=coordinates, mpe_length=mpe_length, mpe_angle=mpe_angle,
                                coverage_factor=coverage_factor, exhaustive=exhaustive)
     if criterion != "orthogonal" and _CRITERIA.get(criterion) != feature:
-        raise UnknownFeatureError(f"the criterion {criterion!r} is not available for comparing a {feature}")
+        raise UnknownFeatureError(f"the criterion {criterion!r} is not available for comparing {a_or_an(feature)}")
     if coordinates not in ("cartesian", "polar") or (coordinates == "polar" and feature != "sphere"):
-        raise InputError(f"the coordinates {coordinates!r} are not available for comparing a {feature}")
+        raise InputError(f"the coordinates {coordinates!r} are not available for comparing {a_or_an(feature)}")
     if not isinstance(coverage_factor, int) or isinstance(coverage_factor, bool) or coverage_factor < 1:
         raise InputError(f"the coverage factor must be a positive integer, got {coverage_factor!r}")
     mpes = {M.LENGTH: _mpe(mpe_length, "the length MPE"), M.ANGLE: _mpe(mpe_angle, "the angle MPE")}
@@ -336,11 +336,11 @@ def compare(feature: str, reference, submission, points, *, criterion: str = "or
         P = points
         if P.dim != FEATURE_SPECS[feature][0] or P.coordinates != coordinates:
             raise InputError(f"the prepared points are {P.coordinates} rows of {P.dim} coordinates, not "
-                             f"{coordinates} rows for comparing a {feature}")
+                             f"{coordinates} rows for comparing {a_or_an(feature)}")
     else:
         P = prepare(feature, points, coordinates=coordinates)
     if P.n < 2 and M._SEPARATION[feature] != "centre":
-        raise InputError(f"comparing a {feature} needs at least 2 data points, got {P.n}")
+        raise InputError(f"comparing {a_or_an(feature)} needs at least 2 data points, got {P.n}")
 
     saved = (mp.prec, iv.prec)
     try:

@@ -45,7 +45,7 @@ from decimal import Decimal
 from flint import fmpq, fmpq_mat
 from mpmath import iv, mp
 
-from ..errors import InputError
+from ..errors import InputError, a_or_an
 from ..fitting.scatter import scatter_matrix
 from ..geometry.ndim import NDIM_CRITERIA, check_dim
 from ..numerics.arith import exclusive_precision
@@ -346,7 +346,7 @@ def compare(feature, reference, submission, points, *, criterion="orthogonal", u
     if not isinstance(submission, dict):
         raise InputError("the result must be a JSON object with 'feature' and 'parameters'")
     if submission.get("feature", feature) != feature:
-        raise InputError(f"the result is for a {submission.get('feature')}, but the dataset holds a {feature}")
+        raise InputError(f"the result is for {a_or_an(submission.get('feature'))}, but the dataset holds a {feature}")
     if "parameters" not in submission:
         raise InputError("the result has no 'parameters' object")
     sub, numbers = submission["parameters"], submission.get("numbers")

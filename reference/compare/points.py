@@ -21,7 +21,7 @@ import numpy as np
 from mpmath import iv, mp
 
 from ..numerics.arith import arb_precision
-from ..errors import InputError
+from ..errors import InputError, a_or_an
 from ..fitting.fit import prepare_points
 from .fast import DD, decimals_to_dd
 from .submission import FEATURE_SPECS
@@ -132,7 +132,7 @@ def prepare(feature: str, points, *, coordinates: str = "cartesian") -> Prepared
 
     if feature in NDIM_FEATURES:                     # issue 15: the points' width is the dimension
         if coordinates != "cartesian":
-            raise InputError(f"a {feature} compares Cartesian points, not {coordinates!r} rows")
+            raise InputError(f"{a_or_an(feature)} compares Cartesian points, not {coordinates!r} rows")
         try:
             dim = len(list(points)[0])
         except (TypeError, IndexError):
@@ -142,7 +142,7 @@ def prepare(feature: str, points, *, coordinates: str = "cartesian") -> Prepared
     if feature not in FEATURE_SPECS:
         raise InputError(f"unknown feature {feature!r}; known features: {', '.join(sorted(FEATURE_SPECS))}")
     if coordinates not in ("cartesian", "polar") or (coordinates == "polar" and feature != "sphere"):
-        raise InputError(f"the coordinates {coordinates!r} are not available for comparing a {feature}")
+        raise InputError(f"the coordinates {coordinates!r} are not available for comparing {a_or_an(feature)}")
     dim = FEATURE_SPECS[feature][0]
     dec, c0, centred, _ = prepare_points(points, dim, centre=coordinates == "cartesian")
     if coordinates == "polar":

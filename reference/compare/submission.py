@@ -58,7 +58,7 @@ from decimal import Decimal
 
 import math
 
-from ..errors import InputError
+from ..errors import InputError, a_or_an
 from ..numerics.numbers import JSONNumber, shown, to_decimal
 
 __all__ = ["FEATURE_SPECS", "CANONICAL", "Parsed", "half_ulp", "quantization", "read_as", "read_value", "NUMBERS", "parse_parameters", "parse_submission", "parse_reference",
@@ -214,7 +214,7 @@ def parse_parameters(feature: str, params, *, who: str = "the result", conventio
     unknown = sorted(given - known)
     if unknown:
         raise InputError(
-            f"unknown parameter {unknown[0]!r} for a {feature} in {who}; expected {_names_sentence(feature)}")
+            f"unknown parameter {unknown[0]!r} for {a_or_an(feature)} in {who}; expected {_names_sentence(feature)}")
     match = [a for a in alts if set(a) == given]
     if not match:
         # the alternative sharing most names says what is missing or doubled
@@ -223,9 +223,9 @@ def parse_parameters(feature: str, params, *, who: str = "the result", conventio
         extra = sorted(given - set(best))
         if extra:
             raise InputError(
-                f"{who} mixes representations of a {feature}: {extra[0]!r} does not go with "
+                f"{who} mixes representations of {a_or_an(feature)}: {extra[0]!r} does not go with "
                 f"{', '.join(repr(n) for n in best if n in given)}; give {_names_sentence(feature)}")
-        raise InputError(f"{who} is missing the parameter {missing[0]!r} of a {feature}")
+        raise InputError(f"{who} is missing the parameter {missing[0]!r} of {a_or_an(feature)}")
     names = match[0]
     values, hw, kinds = {}, {}, {}
     for name in names:
@@ -244,22 +244,22 @@ def parse_parameters(feature: str, params, *, who: str = "the result", conventio
             break
         if name in _VEC:
             if not isinstance(raw, (list, tuple)):
-                raise InputError(f"{name!r} of a {feature} in {who} must be a list of {dim} coordinates")
+                raise InputError(f"{name!r} of {a_or_an(feature)} in {who} must be a list of {dim} coordinates")
             if len(raw) != dim:
-                raise InputError(f"{name!r} of a {feature} in {who} needs {dim} coordinates, got {len(raw)}")
+                raise InputError(f"{name!r} of {a_or_an(feature)} in {who} needs {dim} coordinates, got {len(raw)}")
             vals = [to_decimal(x, f"coordinate {i + 1} of {name!r} in {who}") for i, x in enumerate(raw)]
             if name in _DIRECTIONS and all(v == 0 for v in vals):
-                raise InputError(f"{name!r} of a {feature} in {who} has zero length")
+                raise InputError(f"{name!r} of {a_or_an(feature)} in {who} has zero length")
             read = [read_value(x, v, numbers) for x, v in zip(raw, vals)]
             values[name] = [r[0] for r in read]
             hw[name] = [r[1] for r in read]
             kinds[name] = "binary64" if all(r[2] == "binary64" for r in read) else "decimal"
         else:
             if isinstance(raw, (list, tuple, dict)):
-                raise InputError(f"{name!r} of a {feature} in {who} must be a single number")
+                raise InputError(f"{name!r} of {a_or_an(feature)} in {who} must be a single number")
             v = to_decimal(raw, f"{name!r} in {who}")
             if name in _NONNEGATIVE and v < 0:
-                raise InputError(f"{name!r} of a {feature} in {who} must not be negative, got {shown(v)}")
+                raise InputError(f"{name!r} of {a_or_an(feature)} in {who} must not be negative, got {shown(v)}")
             if name == "apex_angle_deg" and not 0 < v < 180:
                 raise InputError(
                     f"'apex_angle_deg' of a cone in {who} must lie strictly between 0 and 180 degrees, got {shown(v)}")
@@ -358,7 +358,7 @@ def parse_submission(feature: str, doc) -> Parsed:
         raise InputError("the result must be a JSON object with 'feature' and 'parameters'")
     f = doc.get("feature", feature)
     if f != feature:
-        raise InputError(f"the result is for a {f}, but the dataset holds a {feature}")
+        raise InputError(f"the result is for {a_or_an(f)}, but the dataset holds {a_or_an(feature)}")
     if "parameters" not in doc:
         raise InputError("the result has no 'parameters' object")
     conv = doc.get("convention", "fitref")
@@ -378,7 +378,7 @@ def parse_reference(feature: str, ref) -> Parsed:
     params = ref["parameters"]
     if isinstance(params, dict) and set(params) != set(CANONICAL.get(feature, ())) and feature in CANONICAL:
         raise InputError(
-            f"the reference parameters of a {feature} must be exactly {', '.join(CANONICAL[feature])}")
+            f"the reference parameters of {a_or_an(feature)} must be exactly {', '.join(CANONICAL[feature])}")
     return parse_parameters(feature, params, who="the reference", halfwidths=ref.get("bounds") or {})
 
 

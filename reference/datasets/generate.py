@@ -64,7 +64,7 @@ from mpmath import mp
 
 from ..fitting import sensitivity
 from ..numerics.arith import F64, MP, exclusive_precision
-from ..errors import GenerationError, InputError
+from ..errors import GenerationError, InputError, a_or_an
 from ..geometry import CONTACT_PAIRS, CRITERIA, FEATURES, NDIM_FEATURES, get_feature
 from ..geometry.linear_models import EXACT
 from ..fitting.fit import fit, prepare_points
@@ -518,7 +518,7 @@ def _feet(design, draws, origin):
                 normals.append([nrm])
             truth = {"center": zero, "normal": _orient(d), "major_radius": size, "minor_radius": rho}
         else:  # pragma: no cover - every registered feature is handled above
-            raise GenerationError(f"the generator has no construction for a {name}")
+            raise GenerationError(f"the generator has no construction for {a_or_an(name)}")
     return feet, normals, truth, size
 
 

@@ -32,7 +32,7 @@ from ..numerics import fastiv
 from ..numerics.arith import (ARB, F64, GM, IV, MP, arb_precision, arb_to_iv, exclusive_precision, gm_precision,
                               iv_hi, iv_lo, to_mp)
 from .certify import FastEvaluators, krawczyk, krawczyk_balls
-from ..errors import InputError, UnknownFeatureError
+from ..errors import InputError, UnknownFeatureError, a_or_an
 from ..geometry import CONTACT_PAIRS, FIT_FEATURES, get_feature
 from ..numerics.numbers import (ScaledRows, bound_string, centre_scaled, centroid, decimal_or_none, decimals_for, fixed,
                                 scaled_decimals, to_decimal)
@@ -392,7 +392,7 @@ def fit(
         raise UnknownFeatureError(f"unknown feature {feature!r}; known features: {', '.join(sorted(FIT_FEATURES))}")
     points, width = _ndim_width(feature, points)
     if dimension is not None and feature != "flat":
-        raise InputError(f"a dimension is given for a {feature}, but only a flat takes one")
+        raise InputError(f"a dimension is given for {a_or_an(feature)}, but only a flat takes one")
     feat = get_feature(feature, criterion, coordinates, dim=width,
                        k=dimension if width is not None or dimension is not None else None)
     if (feature, criterion) in CONTACT_PAIRS:       # minimum zone, circumscribed, inscribed (issue 14)

@@ -1,7 +1,7 @@
 """The features, one module each, and the registry that names them."""
 from __future__ import annotations
 
-from ..errors import InputError, UnknownFeatureError
+from ..errors import InputError, UnknownFeatureError, a_or_an
 from .base import Chart, Feature
 from .circle2d import FEATURE as _circle2d
 from .circle3d import FEATURE as _circle3d
@@ -77,10 +77,10 @@ def get_feature(name: str, criterion: str = "orthogonal", coordinates: str = "ca
         raise UnknownFeatureError(f"unknown feature {name!r}; known features: {', '.join(FIT_FEATURES)}")
     if name in NDIM_FEATURES:                       # issue 15: n-D features
         if criterion not in NDIM_CRITERIA[name]:
-            raise UnknownFeatureError(f"the criterion {criterion!r} is not available for a {name}; available: "
+            raise UnknownFeatureError(f"the criterion {criterion!r} is not available for {a_or_an(name)}; available: "
                                       f"{', '.join(FIT_CRITERIA[name])}")
         if coordinates == "polar":
-            raise UnknownFeatureError(f"polar range data are not available for a {name} fitted by the {criterion} "
+            raise UnknownFeatureError(f"polar range data are not available for {a_or_an(name)} fitted by the {criterion} "
                                       f"criterion")
         if coordinates != "cartesian":
             raise InputError(f"coordinates must be 'cartesian' or 'polar', got {coordinates!r}")
@@ -93,7 +93,7 @@ def get_feature(name: str, criterion: str = "orthogonal", coordinates: str = "ca
         feat = _REGISTRY.get(key) or _EXACT[key]
     except KeyError:
         raise UnknownFeatureError(
-            f"the criterion {criterion!r} is not available for a {name}; available: {', '.join(FIT_CRITERIA[name])}"
+            f"the criterion {criterion!r} is not available for {a_or_an(name)}; available: {', '.join(FIT_CRITERIA[name])}"
         ) from None
     if coordinates == "cartesian":
         return feat
@@ -102,7 +102,7 @@ def get_feature(name: str, criterion: str = "orthogonal", coordinates: str = "ca
     try:
         return _POLAR[(name, criterion)]
     except KeyError:
-        raise UnknownFeatureError(f"polar range data are not available for a {name} fitted by the {criterion} criterion") from None
+        raise UnknownFeatureError(f"polar range data are not available for {a_or_an(name)} fitted by the {criterion} criterion") from None
 
 
 # the contact-based criteria (issue 14): a feature lists them once reference.fitting.minimax registers its solver

@@ -7,7 +7,7 @@ import numpy as np
 
 from . import axis as hopp
 from ..numerics.arith import F64
-from ..errors import DegenerateDataError, InputError
+from ..errors import DegenerateDataError, InputError, a_or_an
 from .base import Chart, Feature, Partials
 
 __all__ = ["radial_partials", "algebraic_sphere", "principal_axes", "AxisFeature", "CenterNormalFeature", "require_points"]
@@ -43,7 +43,7 @@ def hyperplane_partials(h, B, order):
 
 def require_points(X: np.ndarray, feature: str, minimum: int) -> None:
     if X.shape[0] < minimum:
-        raise InputError(f"a {feature} needs at least {minimum} points, got {X.shape[0]}")
+        raise InputError(f"{a_or_an(feature)} needs at least {minimum} points, got {X.shape[0]}")
 
 
 def principal_axes(X: np.ndarray):

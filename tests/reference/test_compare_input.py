@@ -44,6 +44,7 @@ def _sub(**changes):
     (_sub(apex_angle_deg=180), "'apex_angle_deg' of a cone in the result must lie strictly between 0 and 180 "
                                "degrees, got 180"),
     ({"feature": "cylinder", "parameters": GOOD}, "the result is for a cylinder, but the dataset holds a cone"),
+    ({"feature": "ellipse", "parameters": GOOD}, "the result is for an ellipse, but the dataset holds a cone"),
     ({"feature": "cone"}, "the result has no 'parameters' object"),
     ([1, 2], "the result must be a JSON object with 'feature' and 'parameters'"),
     ({"feature": "cone", "parameters": GOOD, "convention": "nist"},

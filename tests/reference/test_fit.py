@@ -204,3 +204,11 @@ def test_bad_points_get_the_same_sentence_whichever_reading():
                          (good + [5], "point 3 is not a list of coordinates")]:
         with pytest.raises(InputError, match=message):
             fit("line2d", bad)
+
+
+def test_an_ellipse_is_named_with_its_article_in_errors():
+    """A sentence about an ellipse says "an ellipse", not "a ellipse"."""
+    with pytest.raises(InputError) as err:
+        fit("ellipse", [["0", "1"], ["1", "0"], ["2", "3"], ["1", "5"], ["3", "3"]], criterion="height")
+    assert str(err.value) == ("the criterion 'height' is not available for an ellipse; available: orthogonal, "
+                              "quadratic_form")

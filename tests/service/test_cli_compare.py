@@ -169,3 +169,17 @@ def test_an_exact_criterion_and_the_paraboloid_are_scored_with_their_own_objecti
     assert doc["criterion"] == "height" and list(doc["measures"]) == ["separation"]
     assert doc["measures"]["separation"]["verdict"] == "conformance"
     assert len(doc["digits"]["coefficients"]) == 6
+
+
+def test_the_table_names_the_quadratic_form_objective(tmp_path):
+    """An ellipse fitted by its quadratic form: the objective excess says which E it is, not Σd²."""
+    from reference.datasets.dataset_file import DATASETS_DIR, read_document
+
+    path = DATASETS_DIR / "open" / "ellipse-quadratic-form-average-001.json"
+    ref = read_document(path)["reference"]["parameters"]
+    res = tmp_path / "ellipse.json"
+    res.write_text(json.dumps({"feature": "ellipse", "parameters": ref}))
+    out = runner.invoke(app, ["compare", str(path), str(res)])
+    assert out.exit_code == 0, out.output
+    line = next(x for x in out.stdout.splitlines() if x.startswith("objective excess"))
+    assert "E = Σ [(x − c)ᵀ A (x − c) − 1]²" in line and "Σd²" not in line

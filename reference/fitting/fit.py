@@ -31,6 +31,7 @@ from ..numerics.arith import (ARB, F64, GM, IV, MP, arb_precision, arb_to_iv, ex
 from .certify import FastEvaluators, krawczyk
 from ..errors import InputError, UnknownFeatureError
 from ..geometry import CONTACT_PAIRS, FIT_FEATURES, get_feature
+from ..geometry.moments import MomentData
 from ..numerics.numbers import bound_string, centroid, decimal_or_none, decimals_for, fixed, to_decimal
 from .solver import _evaluate, polish, solve_from, subsample
 
@@ -354,7 +355,9 @@ def fit(
 
     # --- mpmath polish and interval certification ---------------------------
     trace = list(best.trace)
-    data = _Data(centred)
+    # line2d, line3d, plane: one exact pass over the points, every later stage from their moments
+    rows = feat.point_moments(centred, X) if hasattr(feat, "point_moments") else centred
+    data = _Data(centred) if rows is centred else MomentData(rows)
     outcome = None
     alt = feat.cusp_variant(q64, chart, X)
     if alt is not None:
@@ -388,7 +391,7 @@ def fit(
     # the covariance are computed in extended precision, so no BLAS decides a digit
     bounds = [float(b) for v in result["bounds"].values() for b in (v if isinstance(v, list) else [v])]
     resolution = max(bounds, default=0.0) * max(float(np.max(np.abs(X))), 1.0)
-    cov, names, sig, src, cond = sensitivity.canonical_covariance(feat, q_final, chart, centred, sigma,
+    cov, names, sig, src, cond = sensitivity.canonical_covariance(feat, q_final, chart, rows, sigma,
                                                                   mp.mpf(result["objective"]), resolution)
     if result["bounds"]:
         # what the digits alone do not say (the ellipse's and ellipsoid's nearly equal semi-axes)

@@ -64,10 +64,16 @@ def _working_precision():
         yield
 
 
+def _points(rows, B):
+    """The decimal rows in backend B; or exact moments standing for them (reference.geometry.moments), in B."""
+    convert = getattr(rows, "in_backend", None)
+    return B.array(rows) if convert is None else convert(B)
+
+
 def _extended_inputs(feat, q_mp, rows):
     """(backend, minimiser, points) in the feature's extended backend at the current precision."""
     B = _extended(feat)
-    return B, [B.number(x) for x in q_mp], B.array(rows)
+    return B, [B.number(x) for x in q_mp], _points(rows, B)
 
 
 def _extended_jacobian(feat, q_mp, chart, B) -> np.ndarray:
@@ -219,7 +225,7 @@ def _ball_covariance(feat, q_mp, chart, rows, sigma, objective, resolution):
         return None
     try:
         q = [ddb(x) for x in q_mp]
-        X = DDB.array(rows)
+        X = _points(rows, DDB)
         if sigma is None:
             if objective is None:
                 return None

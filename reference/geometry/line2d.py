@@ -26,9 +26,10 @@ import numpy as np
 from .base import Feature
 from .charts import line2d_chart
 from .common import check_rank, hyperplane_partials, principal_axes, require_points
+from .moments import MomentSums
 
 
-class Line2d(Feature):
+class Line2d(MomentSums, Feature):
     name = "line2d"
     dim = 2
     has_direction = True
@@ -39,6 +40,7 @@ class Line2d(Feature):
     param_names = ("psi", "delta")
     param_kinds = ("angle", "length")
     direction_entry = "direction"
+    moment_kind = "h2"       # E = Σ h² is a quadratic form in the moments (reference.geometry.moments)
 
     def F(self, h, P, ext, B, order):
         return hyperplane_partials(h, B, order)

@@ -26,9 +26,10 @@ import numpy as np
 from .base import Partials
 from .charts import hopp_axis_chart
 from .common import AxisFeature, check_rank, principal_axes, require_points
+from .moments import MomentSums
 
 
-class Line3d(AxisFeature):
+class Line3d(MomentSums, AxisFeature):
     name = "line3d"
     dim = 3
     n_extras = 0
@@ -39,6 +40,7 @@ class Line3d(AxisFeature):
     param_kinds = ("angle", "angle", "length", "length")
     direction_entry = "direction"
     codimension = 2          # a point leaves a line in two independent directions
+    moment_kind = "P"        # E = Σ P = tr U₂ − nᵀU₂n from the moments (reference.geometry.moments)
 
     def F(self, h, P, ext, B, order):
         if order == 0:

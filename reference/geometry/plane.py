@@ -25,9 +25,10 @@ from ..numerics.arith import F64
 from .base import Chart, Feature
 from .charts import plane_chart
 from .common import check_rank, hyperplane_partials, principal_axes, require_points
+from .moments import MomentSums
 
 
-class Plane(Feature):
+class Plane(MomentSums, Feature):
     name = "plane"
     dim = 3
     has_direction = True
@@ -38,6 +39,7 @@ class Plane(Feature):
     param_names = ("t1", "t2", "delta")
     param_kinds = ("angle", "angle", "length")
     direction_entry = "normal"
+    moment_kind = "h2"       # E = Σ h² is a quadratic form in the moments (reference.geometry.moments)
 
     def F(self, h, P, ext, B, order):
         return hyperplane_partials(h, B, order)

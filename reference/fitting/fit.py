@@ -324,9 +324,12 @@ def fit(
     n = X.shape[0]
     size = max(float(np.max(np.abs(X))), 1e-300)
 
+    # line2d, line3d, plane: one exact pass over the points, every later stage from their moments
+    rows = feat.point_moments(centred, X) if hasattr(feat, "point_moments") else centred
+    Xf, Xs = (X, subsample(X)) if rows is centred else (rows.in_backend(F64), None)
+
     # --- float64: several starts, keep the lowest minimum -----------------
-    Xs = subsample(X)
-    sols = [solve_from(feat, X, params, size, Xs) for params in feat.initial_estimates(X)]
+    sols = [solve_from(feat, Xf, params, size, Xs) for params in feat.initial_estimates(X)]
     good = [s for s in sols if np.isfinite(s.objective)]
     if not good:
         return _failure(feat, criterion, n, "not-converged", "no starting value led to a finite objective", (), coordinates)
@@ -337,7 +340,7 @@ def fit(
         rng = np.random.default_rng(seed)
         base = feat.canonical_f64(best.q, best.chart)
         for _ in range(12):
-            s = solve_from(feat, X, feat.perturb(base, rng, size), size, Xs)
+            s = solve_from(feat, Xf, feat.perturb(base, rng, size), size, Xs)
             sols.append(s)
             if np.isfinite(s.objective) and s.objective < best.objective * (1 - 1e-12):
                 best = s
@@ -355,8 +358,6 @@ def fit(
 
     # --- mpmath polish and interval certification ---------------------------
     trace = list(best.trace)
-    # line2d, line3d, plane: one exact pass over the points, every later stage from their moments
-    rows = feat.point_moments(centred, X) if hasattr(feat, "point_moments") else centred
     data = _Data(centred) if rows is centred else MomentData(rows)
     outcome = None
     alt = feat.cusp_variant(q64, chart, X)
@@ -370,7 +371,7 @@ def fit(
             feat, outcome = feat_c, got
             warnings.append(feat_c.describe_cusp())
     if outcome is None:
-        outcome = _polish_and_certify(feat, q64, chart, scales, X, data, digits, cond, c0, trace)
+        outcome = _polish_and_certify(feat, q64, chart, scales, Xf, data, digits, cond, c0, trace)
     if outcome[0] == "fail":
         status, why = outcome[1], outcome[2]
         if status == "not-converged" and not best.converged and feat.explain_failure(q64, chart, X) is None:

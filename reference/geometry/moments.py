@@ -24,14 +24,30 @@ integers N_ij over a common 10^s, and N, Σ N_ij and Σ N_ij N_ik are summed
 exactly (int64 in blocks that cannot overflow, Python integers across
 blocks).  :class:`PointMoments` keeps them exact; :meth:`PointMoments.in_backend`
 converts them into any backend as the points would be (decimal strings:
-rounded to nearest in MP and GM, enclosed in IV, ARB, the float64 intervals
-and the double-double balls), as a :class:`Moments` that a moment-aware
-feature's ``system``, ``hessian_and_mixed_gram`` and ``residuals`` take in
-place of the point array.  In MP and GM the objective E itself is evaluated
-exactly, in rationals from the exact moments and the exact binary values of
-a and n, and rounded once: E is a sum of squares that the quadratic form
-writes as a difference of sums about 1/σ² larger (the polish compares it
-step by step, and it is published to 25 digits).
+rounded to nearest in F64, MP and GM, enclosed in IV, ARB, the float64
+intervals and the double-double balls), as a :class:`Moments` that a
+moment-aware feature's ``system``, ``hessian_and_mixed_gram`` and
+``residuals`` take in place of the point array.  In F64, MP and GM the
+objective E itself is evaluated exactly, in rationals from the exact moments
+and the exact binary values of a and n, and rounded once: E is a sum of
+squares that the quadratic form writes as a difference of sums about
+(extent/σ)² larger (the float64 search and the polish compare it step by
+step, and it is published to 25 digits).  F and J need no such care: F ≈ 0
+at the minimum, and the absolute error of either, a few units in the last
+place of N·extent², moves the solution by a few units in the last place, as
+the per-point sums do.
+
+``fit`` makes the pass once, after the float64 points' degeneracy check, and
+runs every later stage on the moments: the float64 start search (the
+closed-form starts still read the float64 points), the polish, the
+certificate, the publication (the rms from E; the extent from the largest
+coordinate) and the covariance (``sensitivity``).  The result is the same
+document as the per-point route's (tests/reference/test_moments.py) except
+where a published number is set by rounding noise rather than by the data:
+a bound that is the Krawczyk box's radius (a parameter whose printed string
+is exact) comes out tighter, and the objective of points lying exactly on
+the feature is E at the polished point (~1e-90) where the per-point sums
+rounded every residual to 0.
 
 :class:`MomentData` stands in for ``reference.fitting.fit._Data`` (the points
 in each arithmetic, converted once per precision).
@@ -40,6 +56,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from decimal import Decimal, InvalidOperation, localcontext
+from fractions import Fraction
 from itertools import chain
 
 from typing import ClassVar
@@ -130,8 +147,8 @@ class Moments:
 
 
 def _rational(x):
-    """The exact value of an MP or GM number as a gmpy2 rational."""
-    if isinstance(x, type(gmpy2.mpfr(0))):
+    """The exact value of an MP, GM or float64 number as a gmpy2 rational."""
+    if isinstance(x, (float, type(gmpy2.mpfr(0)))):
         return gmpy2.mpq(x)
     sign, man, exp, _ = x._mpf_ if hasattr(x, "_mpf_") else mp.mpf(x)._mpf_
     if man == 0:
@@ -141,7 +158,7 @@ def _rational(x):
 
 
 def exact_value(kind: str, a, nv, moments: PointMoments, B):
-    """E at naive (a, n) exactly from the exact moments, rounded once into ``B`` (MP or GM).
+    """E at naive (a, n) exactly from the exact moments, rounded once into ``B`` (MP, GM or F64).
 
     ``kind`` is ``"h2"`` (E = nᵀU₂n: line2d, plane) or ``"P"`` (E = tr U₂ − nᵀU₂n: line3d).
     """
@@ -153,8 +170,10 @@ def exact_value(kind: str, a, nv, moments: PointMoments, B):
     U2 = [[S[j][k] - s[j] * ar[k] - ar[j] * s[k] + N * ar[j] * ar[k] for k in range(d)] for j in range(d)]
     hh = sum(nr[j] * U2[j][k] * nr[k] for j in range(d) for k in range(d))
     E = hh if kind == "h2" else sum(U2[j][j] for j in range(d)) - hh
-    if isinstance(a[0], type(gmpy2.mpfr(0))):
+    if B is GM:
         return gmpy2.mpfr(E)
+    if B is F64:
+        return float(Fraction(int(E.numerator), int(E.denominator)))     # correctly rounded
     return mp.make_mpf(libmp.from_rational(int(E.numerator), int(E.denominator), mp.prec, libmp.round_nearest))
 
 
@@ -227,11 +246,11 @@ def point_moments(centred, X64: np.ndarray) -> PointMoments:
     s = max([0] + [-x.as_tuple().exponent for row in centred for x in row])
     with localcontext() as ctx:
         ctx.prec = 10000
-        ints = [[int(x.scaleb(s)) for x in row] for row in centred]
-    first = [sum(r[j] for r in ints) for j in range(d)]
-    second = [[sum(r[j] * r[k] for r in ints) for k in range(d)] for j in range(d)]
-    peak = max((abs(v) for r in ints for v in r), default=0)
-    return PointMoments(n, d, s, tuple(first), tuple(tuple(r) for r in second), peak)
+        ints = np.array([[int(x.scaleb(s)) for x in row] for row in centred], dtype=object).reshape(n, d)
+    first = [int(v) for v in ints.sum(axis=0)] if n else [0] * d
+    second = ints.T @ ints                     # Python integers: exact
+    peak = int(np.max(np.abs(ints))) if n else 0
+    return PointMoments(n, d, s, tuple(first), tuple(tuple(int(v) for v in r) for r in second), peak)
 
 
 class MomentData:
@@ -310,13 +329,13 @@ def moment_sums(kind: str, v, X: Moments, B, order: int, parts=None):
 
         Σ∇φ = (−2 (U₁ − (U₁·n) n), −2 U₂n),  Σ∇²φ = [[2N (I − nnᵀ), 2 n U₁ᵀ + 2 (U₁·n) I], [·ᵀ, −2 U₂]].
 
-    In MP and GM, E is :func:`exact_value` (exact, rounded once).  ``parts``:
+    In MP, GM and F64, E is :func:`exact_value` (exact, rounded once).  ``parts``:
     :func:`_parts` at (v, X) already evaluated.
     """
     d = len(X.s)
     N = X.n
     a, nv, U1, U2, U2n, hh, sh = _parts(v, X) if parts is None else parts
-    if B is MP or B is GM:
+    if B is MP or B is GM or B is F64:
         E = exact_value(kind, list(v[:d]), list(v[d:2 * d]), X.exact, B)
     elif kind == "h2":
         E = hh

@@ -142,6 +142,10 @@ class Moments:
     def shape(self):
         return (self.n, len(self.s))
 
+    def __getitem__(self, rows):
+        # a per-point formula (Feature.mixed, point_terms, ...) slices its points into chunks
+        raise InputError("this needs the points one by one, not their moments")
+
     def flatten(self):
         return np.array([self.peak], dtype=object)
 
@@ -427,7 +431,9 @@ class MomentSums:
     ``moment_kind`` is ``"h2"`` or ``"P"`` (:func:`moment_sums`).  Given the point
     array instead, every method is the feature's per-point one.  ``fit`` asks
     :meth:`point_moments` for the exact moments (the one pass over the points)
-    and runs the polish, the certificate and the covariance on them.
+    and runs the polish, the certificate and the covariance on them.  The
+    per-point formulas (``mixed``, ``point_terms``) are the feature's own and
+    refuse moments.
     """
 
     moment_kind: ClassVar[str]
@@ -462,11 +468,6 @@ class MomentSums:
     def _all_coordinates(self, coordinates):
         if coordinates is not None and list(coordinates) != list(range(self.dim)):
             raise InputError(f"a {self.name} fit from moments propagates the noise of every coordinate")
-
-    def mixed(self, q, chart, X, B=F64):
-        if isinstance(X, Moments):
-            raise InputError(f"the per-point sensitivities of a {self.name} fit need the points, not their moments")
-        return super().mixed(q, chart, X, B)
 
     def residuals(self, q, chart, X, B):
         """Signed distances; from moments, one number of the same square sum, √E (all that ``fit`` sums)."""

@@ -218,6 +218,6 @@ def test_a_rigid_motion_of_the_data_moves_the_fit_with_it(name):
 def test_per_point_sensitivities_refuse_moments():
     feat, centred, X, chart, q64 = _setup("line2d", _cloud("line2d", n=10))
     pm = point_moments(centred, X)
-    with pytest.raises(InputError, match="need the points"):
+    with pytest.raises(InputError, match="needs the points one by one"):
         feat.mixed(q64, chart, pm.in_backend(MP), MP)
     assert isinstance(pm.in_backend(MP), Moments)

@@ -34,6 +34,7 @@ from ..numerics.arith import (ARB, F64, GM, IV, MP, arb_precision, arb_to_iv, ex
 from .certify import FastEvaluators, krawczyk, krawczyk_balls
 from ..errors import InputError, UnknownFeatureError, a_or_an
 from ..geometry import CONTACT_PAIRS, FIT_FEATURES, get_feature
+from ..geometry.moments import MomentData
 from ..numerics.numbers import (ScaledRows, bound_string, centre_scaled, centroid, decimal_or_none, decimals_for, fixed,
                                 scaled_decimals, to_decimal)
 from .solver import _evaluate, polish, polish_ddb, solve_from, solve_starts, subsample
@@ -416,9 +417,12 @@ def fit(
     n = X.shape[0]
     size = max(float(np.max(np.abs(X))), 1e-300)
 
+    # line2d, line3d, plane: one exact pass over the points, every later stage from their moments
+    rows = feat.point_moments(centred, X) if hasattr(feat, "point_moments") else centred
+    Xf, Xs = (X, subsample(X)) if rows is centred else (rows.in_backend(F64), None)
+
     # --- float64: several starts, keep the lowest minimum -----------------
-    Xs = subsample(X)
-    sols = solve_starts(feat, X, feat.initial_estimates(X), size, Xs)
+    sols = solve_starts(feat, Xf, feat.initial_estimates(X), size, Xs)
     good = [s for s in sols if np.isfinite(s.objective)]
     if not good:
         return _failure(feat, criterion, n, "not-converged", "no starting value led to a finite objective", (), coordinates)
@@ -429,7 +433,7 @@ def fit(
         rng = np.random.default_rng(seed)
         base = feat.canonical_f64(best.q, best.chart)
         for _ in range(12):
-            s = solve_from(feat, X, feat.perturb(base, rng, size), size, Xs)
+            s = solve_from(feat, Xf, feat.perturb(base, rng, size), size, Xs)
             sols.append(s)
             if np.isfinite(s.objective) and s.objective < best.objective * (1 - 1e-12):
                 best = s
@@ -447,7 +451,7 @@ def fit(
 
     # --- mpmath polish and interval certification ---------------------------
     trace = list(best.trace)
-    data = _Data(centred)
+    data = _Data(centred) if rows is centred else MomentData(rows)
     outcome = None
     alt = feat.cusp_variant(q64, chart, X)
     if alt is not None:
@@ -460,7 +464,7 @@ def fit(
             feat, outcome = feat_c, got
             warnings.append(feat_c.describe_cusp())
     if outcome is None:
-        outcome = _polish_and_certify(feat, q64, chart, scales, X, data, digits, cond, c0, trace)
+        outcome = _polish_and_certify(feat, q64, chart, scales, Xf, data, digits, cond, c0, trace)
     if outcome[0] == "fail":
         status, why = outcome[1], outcome[2]
         if status == "not-converged" and not best.converged and feat.explain_failure(q64, chart, X) is None:
@@ -481,7 +485,7 @@ def fit(
     # the covariance are computed in extended precision, so no BLAS decides a digit
     bounds = [float(b) for v in result["bounds"].values() for b in (v if isinstance(v, list) else [v])]
     resolution = max(bounds, default=0.0) * max(float(np.max(np.abs(X))), 1.0)
-    cov, names, sig, src, cond = sensitivity.canonical_covariance(feat, q_final, chart, centred, sigma,
+    cov, names, sig, src, cond = sensitivity.canonical_covariance(feat, q_final, chart, rows, sigma,
                                                                   mp.mpf(result["objective"]), resolution)
     if result["bounds"]:
         # what the digits alone do not say (the ellipse's and ellipsoid's nearly equal semi-axes)
@@ -537,8 +541,10 @@ def _polish_and_certify(feat, q64, chart, scales, X, data, digits, cond, c0, tra
     # MPFR for the polish, Arb and float64 intervals for the certificate
     fast = feat.fast_intervals
     Bp = GM if fast else MP
-    # well-conditioned data whose formulas run on balls: first the double-double centre (_ddb_route)
-    ddb_first = fast and feat.ball_covariance and H64 is not None and cond < DDB_CONDITION
+    # well-conditioned data whose formulas run on balls: first the double-double centre (_ddb_route);
+    # only for points (_Data): from exact moments (line2d, line3d, plane) every MPFR pass is O(1) already
+    ddb_first = (fast and feat.ball_covariance and H64 is not None and cond < DDB_CONDITION
+                 and isinstance(data, _Data))
     try:
         for attempt in range(3):
             with mp.workdps(dps):

@@ -66,6 +66,12 @@ def _working_precision():
         yield
 
 
+def _points(rows, B):
+    """The decimal rows in backend B; or exact moments standing for them (reference.geometry.moments), in B."""
+    convert = getattr(rows, "in_backend", None)
+    return B.array(rows) if convert is None else convert(B)
+
+
 def _extended_inputs(feat, q_mp, rows):
     """(backend, minimiser, points) in the feature's extended backend at the current precision.
 
@@ -73,7 +79,9 @@ def _extended_inputs(feat, q_mp, rows):
     integers N/10^k MPFR converts by one correctly rounded division (the value ``mpfr(str)`` gives).
     """
     B = _extended(feat)
-    if isinstance(rows, ScaledRows):
+    if getattr(rows, "in_backend", None) is not None:       # exact moments (reference.geometry.moments)
+        X = rows.in_backend(B)
+    elif isinstance(rows, ScaledRows):
         if B is GM:
             X = np.frompyfunc(gmpy2.div, 2, 1)(rows.numerators.astype(object), gmpy2.mpfr(rows.denominator))
         else:
@@ -232,7 +240,7 @@ def _ball_covariance(feat, q_mp, chart, rows, sigma, objective, resolution):
         return None
     try:
         q = [ddb(x) for x in q_mp]
-        X = DDB.array(rows)
+        X = _points(rows, DDB)
         if sigma is None:
             if objective is None:
                 return None

@@ -475,6 +475,7 @@ def fit(
     message = result.pop("message")
     q_final = result.pop("q")
     certificate = result.pop("certificate")
+    ball_hessian = result.pop("ball_hessian", None)     # only from the double-double route
     # --- sensitivities and covariance ---------------------------------------
     # the conditioning reported is that of the certified minimiser, in the chart it
     # was certified in: it does not depend on which float64 start got there; it and
@@ -482,7 +483,9 @@ def fit(
     bounds = [float(b) for v in result["bounds"].values() for b in (v if isinstance(v, list) else [v])]
     resolution = max(bounds, default=0.0) * max(float(np.max(np.abs(X))), 1.0)
     cov, names, sig, src, cond = sensitivity.canonical_covariance(feat, q_final, chart, centred, sigma,
-                                                                  mp.mpf(result["objective"]), resolution)
+                                                                  mp.mpf(result["objective"]), resolution,
+                                                                  points=None if ball_hessian is None else data.ddb(),
+                                                                  hessian=ball_hessian)
     if result["bounds"]:
         # what the digits alone do not say (the ellipse's and ellipsoid's nearly equal semi-axes)
         warnings.extend(feat.result_warnings(result["parameters"], result["bounds"], cov, names))
@@ -624,7 +627,9 @@ def _ddb_route(feat, q64, chart, scales, H64, X, data, digits, dps, c0, trace):
     cannot evaluate a formula, the polish does not settle, the test cannot
     decide, the zero is not a verified minimum, a wider box, fewer than
     ``digits`` digits, an undecided string — returns None, and the caller runs
-    the MPFR route from the start, so this route only saves time.
+    the MPFR route from the start, so this route only saves time.  The result
+    also carries ``ball_hessian``, the polish's (box_mid, box_rad, J), which
+    the covariance's ball route uses for J (:func:`~reference.fitting.sensitivity.canonical_covariance`).
     """
     n = X.shape[0]
     try:
@@ -663,6 +668,8 @@ def _ddb_route(feat, q64, chart, scales, H64, X, data, digits, dps, c0, trace):
     if result.pop("box_share") > DDB_BOX_SHARE or result["certified_digits"] < digits:
         return None
     trace.extend(got.trace)
+    # the polish's enclosure of J over a box holding the certified minimiser: the covariance's J
+    result["ball_hessian"] = (got.box_mid, got.box_rad, got.J)
     return result
 
 

@@ -166,7 +166,8 @@ def canonical_sensitivities(feat, q_mp, chart, rows) -> np.ndarray:
         return np.vectorize(float, otypes=[float])(Sc)
 
 
-def canonical_covariance(feat, q_mp, chart, rows, sigma, objective=None, resolution: float = 0.0, balls: bool = True):
+def canonical_covariance(feat, q_mp, chart, rows, sigma, objective=None, resolution: float = 0.0, balls: bool = True,
+                         points=None, hessian=None):
     """(covariance as nested float lists, names, σ used, 'stated' | 'residuals', condition number).
 
     cov(c) = σ² G (Σ_i S_i S_iᵀ) Gᵀ, every step at :data:`WORK_BITS` bits; with
@@ -184,10 +185,14 @@ def canonical_covariance(feat, q_mp, chart, rows, sigma, objective=None, resolut
     With ``balls`` (the default) the sums over the points are first evaluated
     as double-double balls (:func:`_ball_covariance`), whose result is used
     when their radii decide every published string; ``balls=False`` takes the
-    MPFR route directly (the tests' independent evaluation).
+    MPFR route directly (the tests' independent evaluation).  ``points`` (the
+    rows already as double-double balls) and ``hessian`` (an enclosure of J
+    over a box, ``(mid, rad, J)``: the double-double polish's, which holds the
+    certified minimiser) only spare the ball route work.
     """
     with _working_precision():
-        fast = _ball_covariance(feat, q_mp, chart, rows, sigma, objective, resolution) if balls else None
+        fast = _ball_covariance(feat, q_mp, chart, rows, sigma, objective, resolution, points, hessian) \
+            if balls else None
         if fast is not None:
             return fast
         B, q, X = _extended_inputs(feat, q_mp, rows)
@@ -210,7 +215,7 @@ def canonical_covariance(feat, q_mp, chart, rows, sigma, objective=None, resolut
         return matrix, canonical_names(feat), float(sigma), source, cond
 
 
-def _ball_covariance(feat, q_mp, chart, rows, sigma, objective, resolution):
+def _ball_covariance(feat, q_mp, chart, rows, sigma, objective, resolution, points=None, hessian=None):
     """:func:`canonical_covariance`'s result from double-double balls, or None where they cannot decide it.
 
     J and Σ_i B_i B_iᵀ are evaluated by the feature's own formulas in
@@ -226,13 +231,21 @@ def _ball_covariance(feat, q_mp, chart, rows, sigma, objective, resolution):
     enclosure reaching a square root's or quotient's singularity) the caller
     takes the MPFR route, which then decides the strings.  Published bytes are
     those of the exact quantity rounded once either way.
+
+    ``points`` is ``DDB.array(rows)`` when the caller has it.  ``hessian`` =
+    ``(mid, rad, J)``, J enclosed over the box [mid ± rad] (the double-double
+    polish's second step, :func:`~reference.fitting.solver.polish_ddb`: ~1e-21
+    relative, far narrower than the 7 digits need), is used for J when the box
+    holds q_mp (:func:`_box_holds`), and then only Σ_i B_i B_iᵀ is summed over
+    the points (``mixed_gram``, about 60 % of ``hessian_and_mixed_gram``'s
+    time); a wider J only makes the strings less often decided.
     """
     from ..numerics.ddball import DDB, ddb
     if not (feat.fast_intervals and feat.ball_covariance):
         return None
     try:
         q = [ddb(x) for x in q_mp]
-        X = DDB.array(rows)
+        X = DDB.array(rows) if points is None else points
         if sigma is None:
             if objective is None:
                 return None
@@ -242,7 +255,11 @@ def _ball_covariance(feat, q_mp, chart, rows, sigma, objective, resolution):
             source = "residuals"
         else:
             sig, source = sigma, "stated"
-        J, gram = feat.hessian_and_mixed_gram(q, chart, X, DDB, feat.noise_coordinates)
+        if hessian is not None and _box_holds(hessian[0], hessian[1], q_mp):
+            J = hessian[2]
+            gram = feat.mixed_gram(q, chart, X, DDB, feat.noise_coordinates)
+        else:
+            J, gram = feat.hessian_and_mixed_gram(q, chart, X, DDB, feat.noise_coordinates)
         Jm, Jr = _mid_rad(J)
         Sm, Sr = _mid_rad(gram)
         Hm, Hr = (Jm, Jr) if feat.condition_matrix(q, chart, X, DDB, J) is J else \
@@ -273,6 +290,17 @@ def _ball_covariance(feat, q_mp, chart, rows, sigma, objective, resolution):
     if cond is None:
         return None
     return matrix, canonical_names(feat), float(sig), source, cond
+
+
+def _box_holds(mid, rad, q) -> bool:
+    """Whether every q_j lies in [mid_j − rad_j, mid_j + rad_j], the differences rounded outwards."""
+    if len(mid) != len(q) or len(rad) != len(q):
+        return False
+    for m, r, x in zip(mid, rad, q):
+        r = mp.mpf(r)
+        if not (mp.fsub(x, m, rounding="u") <= r and mp.fsub(x, m, rounding="d") >= -r):
+            return False
+    return True
 
 
 def _mid_rad(A):

@@ -219,3 +219,40 @@ def test_sliced_products_enclose_the_exact_sum_of_products():
                 # and as tight as the ball products' trees: 1e-29 of the sum of magnitudes
                 scale = sum(abs(Fraction(float(hi[i, r])) * Fraction(float(hi[i, c]))) for i in range(m))
                 assert G.rad[r, c] <= 1e-29 * float(scale) + 1e-290     # (2⁻¹⁰⁰⁰ per point for underflow)
+
+
+@pytest.mark.parametrize("name", ["cone-lower-012", "torus-lower-001"])
+def test_the_ball_route_takes_the_polishs_enclosure_of_j_and_gives_the_mpfr_routes_strings(monkeypatch, name):
+    """fit() hands the double-double polish's J (over a box holding the minimiser) to the covariance: only the gram is summed."""
+    from reference.geometry.base import Feature
+    seen = []
+    real = sensitivity._ball_covariance
+
+    def spied(*args, **kwargs):
+        got = real(*args, **kwargs)
+        seen.append((args[-1] if len(args) > 8 else kwargs.get("hessian"), got))
+        return got
+
+    evaluated = []
+    real_both = Feature.hessian_and_mixed_gram
+    monkeypatch.setattr(sensitivity, "_ball_covariance", spied)
+    monkeypatch.setattr(Feature, "hessian_and_mixed_gram",
+                        lambda self, *a, **k: evaluated.append(1) or real_both(self, *a, **k))
+    res, feat, chart, q, centred = _case(name)
+    assert len(seen) == 1
+    hessian, fast = seen[0]
+    assert hessian is not None and fast is not None
+    assert sensitivity._box_holds(hessian[0], hessian[1], q)
+    assert evaluated == []
+    monkeypatch.undo()
+    slow = sensitivity.canonical_covariance(feat, q, chart, centred, None, mp.mpf(res.objective), balls=False)
+    assert [[f"{x:.6e}" for x in r] for r in res.covariance] == [[f"{x:.6e}" for x in r] for r in slow[0]]
+    assert f"{res.sigma:.6e}" == f"{slow[2]:.6e}" and f"{res.condition:.3e}" == f"{slow[4]:.3e}"
+
+
+def test_a_box_that_does_not_hold_the_minimiser_is_not_used():
+    with mp.workprec(128):
+        mid = [mp.mpf(1), mp.mpf(2)]
+        assert sensitivity._box_holds(mid, [1e-20, 1e-20], [mp.mpf(1) + mp.mpf("1e-21"), mp.mpf(2)])
+        assert not sensitivity._box_holds(mid, [1e-20, 1e-20], [mp.mpf(1), mp.mpf(2) - mp.mpf("2e-20")])
+        assert not sensitivity._box_holds(mid, [1e-20], [mp.mpf(1), mp.mpf(2)])

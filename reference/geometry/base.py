@@ -390,16 +390,7 @@ class Feature:
             pairs.append((wG, GP))
             pairs.append((GP, wG))
         fused = getattr(B, "pair_sums", None)
-        if B is F64 and pairs:
-            # float64 (the start search and the float64 Newton matrix): each pair's k×k sums as one matrix
-            # product, summed over the pairs in the order above; BLAS rounds each entry's n-term sum in its own
-            # order, a few ulps from the dot products below, which only the float64 solver sees
-            acc = None
-            for A, C in pairs:
-                t = A.T @ C
-                acc = t if acc is None else acc + t
-            H[:off, :off] = np.triu(acc)
-        elif fused is not None and pairs:
+        if fused is not None and pairs:
             # a backend whose sums need no fixed order (balls): the upper triangle in a few array products,
             # the φ_hP pair once for both of its terms
             sym = pairs[:-2] if _z(pt.hP) else pairs
@@ -430,11 +421,10 @@ class Feature:
                 su = wu.sum(axis=0)                 # Σ φ_P u
                 sPh = np.dot(wcol(pt.P)[:, 0], h) if _is_array(pt.P) else pt.P * h.sum()
                 an = 2 * np.outer(nv, su) + 2 * sPh * I
-                uu = wu.T @ u if B is F64 else None     # Σ φ_P u uᵀ, one product in float64
                 for r in range(d):
                     for c in range(r, d):
                         H[r, c] = H[r, c] + aa[r, c]
-                        H[d + r, d + c] = H[d + r, d + c] - 2 * (uu[r, c] if uu is not None else np.dot(wu[:, r], u[:, c]))
+                        H[d + r, d + c] = H[d + r, d + c] - 2 * np.dot(wu[:, r], u[:, c])
                     for c in range(d):
                         H[r, d + c] = H[r, d + c] + an[r, c]
             else:

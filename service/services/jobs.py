@@ -76,12 +76,22 @@ class Jobs:
         try:
             answer = self.pool.run(request, timeout_s, cancelled=lambda: self.huey.is_revoked(task))
         except FitCancelled:
+            self._consume_revocation(task)
             return None
         except TimeoutError:
             return {"status": "timeout"}
         except RuntimeError as exc:    # the worker died without an answer: the service answers 500
             return {"status": "crash", "kind": type(exc).__name__, "message": str(exc)}
-        return None if self.huey.is_revoked(task) else answer
+        if self.huey.is_revoked(task):
+            self._consume_revocation(task)
+            return None
+        return answer
+
+    def _consume_revocation(self, task) -> None:
+        """Drop the revocation record of a job stopped while it ran: huey removes it only when it sees the job
+        before running it, so a job revoked while running would leave it in the queue's store for good."""
+        if task is not None:
+            self.huey.is_revoked(task, peek=False)
 
     # -- submitting -----------------------------------------------------------------------------------------------
     def retry_after(self) -> int:

@@ -80,7 +80,9 @@ def test_an_abandoned_running_fit_is_stopped_and_its_result_never_stored(tmp_pat
             await task
             await asyncio.to_thread(_wait_for, lambda: not worker.alive(), "the stop of the fit's worker", 30)
             assert worker.proc.returncode == -signal.SIGKILL
-            assert jobs.huey.result_count() == 0 and jobs.huey.pending_count() == 0
+            # the drain thread drops the stopped job's revocation once the pool reports the stop
+            await asyncio.to_thread(_wait_for, lambda: jobs.huey.result_count() == 0 and jobs.huey.pending_count() == 0,
+                                    "the removal of the abandoned job's records", 30)
             # the fit pool is free again: the next fit is computed (by a new worker) and answered
             again, sent2 = post_then_hang_up(app, "/v1/fits", _fit_body(42), asyncio.Event())
             await again
@@ -105,8 +107,8 @@ def test_an_abandoned_waiting_fit_is_never_run(tmp_path, suite_dir):
             await asyncio.to_thread(_wait_for, lambda: jobs.huey.pending_count() == 1, "the job's queueing")
             hang_up.set()
             await task
-            jobs.start_draining(1)
             assert jobs.huey.result_count() == 1       # the revocation, kept in the queue's store until the job is seen
+            jobs.start_draining(1)
             # the drain takes the job, sees the revocation (and drops it) without running the fit
             await asyncio.to_thread(_wait_for, lambda: jobs.huey.pending_count() == 0 and jobs.huey.result_count() == 0,
                                     "the revoked job's removal")
@@ -181,7 +183,9 @@ def test_an_abandoned_blind_dataset_order_is_stopped_and_the_run_dropped(tmp_pat
             await task
             await asyncio.to_thread(_wait_for, lambda: not worker.alive(), "the stop of the blind dataset's worker", 30)
             assert worker.proc.returncode == -signal.SIGKILL
-            assert jobs.huey.result_count() == 0 and jobs.huey.pending_count() == 0
+            # the drain thread drops the stopped job's revocation once the pool reports the stop
+            await asyncio.to_thread(_wait_for, lambda: jobs.huey.result_count() == 0 and jobs.huey.pending_count() == 0,
+                                    "the removal of the abandoned job's records", 30)
             assert runs() == (1, 1)                  # the abandoned order's reservation is given back
             # the pool is free again: the next order is certified (by a new worker) and answered
             again, sent2 = _order(app, order, key, asyncio.Event())

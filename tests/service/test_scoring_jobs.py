@@ -132,7 +132,9 @@ def test_an_abandoned_running_scoring_is_stopped_and_nothing_is_stored(tmp_path,
             await task
             await asyncio.to_thread(_wait_for, lambda: not worker.alive(), "the stop of the scoring's worker", 30)
             assert worker.proc.returncode == -signal.SIGKILL
-            assert jobs.huey.result_count() == 0 and jobs.huey.pending_count() == 0
+            # the drain thread drops the stopped job's revocation once the pool reports the stop
+            await asyncio.to_thread(_wait_for, lambda: jobs.huey.result_count() == 0 and jobs.huey.pending_count() == 0,
+                                    "the removal of the abandoned job's records", 30)
             assert _count(app) == 1                 # only the first evaluation
             again, sent2 = post_then_hang_up(app, "/v1/evaluations", body(2), asyncio.Event())
             await again

@@ -141,8 +141,9 @@ def scipy_range_sphere_fit(points, criterion, start="algebraic"):
     return {"center": [float(x) for x in sol.x[:3]], "radius": float(sol.x[3])}
 
 
-def post_then_hang_up(app, path: str, body: bytes, hang_up: asyncio.Event):
-    """POST through the app's ASGI interface; the client disconnects once ``hang_up`` is set."""
+def post_then_hang_up(app, path: str, body: bytes, hang_up: asyncio.Event, headers=()):
+    """POST through the app's ASGI interface (``headers``: extra (name, value) byte pairs); the client disconnects
+    once ``hang_up`` is set."""
     sent = []
     delivered = False
 
@@ -160,6 +161,6 @@ def post_then_hang_up(app, path: str, body: bytes, hang_up: asyncio.Event):
     scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1", "method": "POST", "scheme": "http",
              "path": path, "raw_path": path.encode(), "query_string": b"", "root_path": "",
              "headers": [(b"host", b"testserver"), (b"content-type", b"application/json"),
-                         (b"content-length", str(len(body)).encode())],
+                         (b"content-length", str(len(body)).encode()), *headers],
              "client": ("127.0.0.1", 1), "server": ("testserver", 80)}
     return app(scope, receive, send), sent

@@ -199,24 +199,5 @@ def test_an_abandoned_blind_dataset_order_is_stopped_and_the_run_dropped(tmp_pat
 
 
 def _order(app, body: bytes, key: str, hang_up: asyncio.Event):
-    """POST /v1/test-runs with the participant's key through the ASGI interface; hangs up once ``hang_up`` is set."""
-    sent = []
-    delivered = False
-
-    async def receive():
-        nonlocal delivered
-        if not delivered:
-            delivered = True
-            return {"type": "http.request", "body": body, "more_body": False}
-        await hang_up.wait()
-        return {"type": "http.disconnect"}
-
-    async def send(message):
-        sent.append(message)
-
-    scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1", "method": "POST", "scheme": "http",
-             "path": "/v1/test-runs", "raw_path": b"/v1/test-runs", "query_string": b"", "root_path": "",
-             "headers": [(b"host", b"testserver"), (b"content-type", b"application/json"),
-                         (b"content-length", str(len(body)).encode()), (b"x-api-key", key.encode())],
-             "client": ("127.0.0.1", 1), "server": ("testserver", 80)}
-    return app(scope, receive, send), sent
+    """POST /v1/test-runs with the participant's key; hangs up once ``hang_up`` is set."""
+    return post_then_hang_up(app, "/v1/test-runs", body, hang_up, headers=[(b"x-api-key", key.encode())])
